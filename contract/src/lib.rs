@@ -1,0 +1,1 @@
+//! contract (work in progress).

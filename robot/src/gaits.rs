@@ -1,0 +1,1 @@
+//! Snake gaits (work in progress).

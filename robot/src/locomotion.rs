@@ -1,0 +1,1 @@
+//! Planar snake locomotion (work in progress).

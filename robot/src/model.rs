@@ -1,0 +1,243 @@
+//! The immutable robot model: a serial chain of fixed placements and revolute joints.
+//!
+//! Joint `i` rotates body `i` about the z axis of its joint frame. The joint frame is
+//! placed by `joints[i].placement` relative to body `i-1` (the base for `i = 0`), so
+//! the pose of body `i` is `body[i-1] * placement[i] * Rz(q[i])`. The end-effector
+//! (tool) frame is `body[N-1] * tool`. This is how URDF and rigid-body libraries
+//! represent a chain; Denavit-Hartenberg tables are one way to build it
+//! ([`crate::spec`]).
+
+use crate::spatial::Pose;
+use glam::{DMat3, DVec3};
+
+/// Position, velocity and effort limits of one revolute joint.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointLimit {
+    /// Lower position limit (rad); `-inf` when unlimited.
+    pub lower_rad: f64,
+    /// Upper position limit (rad); `+inf` when unlimited.
+    pub upper_rad: f64,
+    /// Maximum speed (rad/s).
+    pub velocity_rad_s: f64,
+    /// Maximum torque (N m).
+    pub effort_nm: f64,
+}
+
+impl JointLimit {
+    /// No limits at all.
+    pub const NONE: JointLimit = JointLimit {
+        lower_rad: f64::NEG_INFINITY,
+        upper_rad: f64::INFINITY,
+        velocity_rad_s: f64::INFINITY,
+        effort_nm: f64::INFINITY,
+    };
+
+    /// Whether `q_rad` lies within the position limits (inclusive).
+    #[inline]
+    pub fn contains(&self, q_rad: f64) -> bool {
+        q_rad >= self.lower_rad && q_rad <= self.upper_rad
+    }
+
+    /// The nearest position limit that `q_rad` violates, if any.
+    #[inline]
+    pub fn violated_bound(&self, q_rad: f64) -> Option<f64> {
+        if q_rad < self.lower_rad {
+            Some(self.lower_rad)
+        } else if q_rad > self.upper_rad {
+            Some(self.upper_rad)
+        } else {
+            None
+        }
+    }
+}
+
+/// One revolute joint.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    /// Name used in messages and files.
+    pub name: String,
+    /// Joint frame relative to the previous body (m, rad).
+    pub placement: Pose,
+    /// Limits.
+    pub limit: JointLimit,
+}
+
+/// Mass properties of one body, in the body frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkInertia {
+    /// Mass (kg).
+    pub mass_kg: f64,
+    /// Centre of mass in the body frame (m).
+    pub com_m: DVec3,
+    /// Rotational inertia about the centre of mass, body axes (kg m^2).
+    pub inertia_kg_m2: DMat3,
+}
+
+impl LinkInertia {
+    /// A massless body.
+    pub const ZERO: LinkInertia = LinkInertia { mass_kg: 0.0, com_m: DVec3::ZERO, inertia_kg_m2: DMat3::ZERO };
+
+    /// Inertia of a body that is symmetric about the unit `axis` through its centre of
+    /// mass: `I = I_t (E - a a^T) + I_a a a^T` (kg m^2).
+    pub fn axisymmetric(mass_kg: f64, com_m: DVec3, axis: DVec3, axial_kg_m2: f64, transverse_kg_m2: f64) -> Self {
+        let a = axis.normalize();
+        let aat = DMat3::from_cols(a * a.x, a * a.y, a * a.z);
+        LinkInertia {
+            mass_kg,
+            com_m,
+            inertia_kg_m2: (DMat3::IDENTITY - aat) * transverse_kg_m2 + aat * axial_kg_m2,
+        }
+    }
+}
+
+/// A serial chain with `N` revolute joints (the number known at compile time).
+///
+/// Immutable after construction; all algorithms write into a separate
+/// [`crate::Data`] of preallocated buffers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Model<const N: usize> {
+    /// Robot name.
+    pub name: String,
+    /// Joints, base to tip.
+    pub joints: [Joint; N],
+    /// Body `i` moves with joint `i`.
+    pub links: [LinkInertia; N],
+    /// End-effector frame in the last body's frame.
+    pub tool: Pose,
+    /// Gravity acceleration in the base frame (m/s^2), e.g. `(0, 0, -9.81)`.
+    pub gravity: DVec3,
+    /// Stable 64-bit hash of every number above (FNV-1a over the f64 bits); peers
+    /// compare it to be sure they compute with the same robot.
+    pub hash: u64,
+}
+
+/// A chain whose joint count is known only at run time (as read from a file).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Chain {
+    /// Robot name.
+    pub name: String,
+    /// Joints, base to tip.
+    pub joints: Vec<Joint>,
+    /// One body per joint.
+    pub links: Vec<LinkInertia>,
+    /// End-effector frame in the last body's frame.
+    pub tool: Pose,
+    /// Gravity in the base frame (m/s^2).
+    pub gravity: DVec3,
+}
+
+/// The chain has another number of joints than the code was compiled for.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("robot `{name}` has {found} joints, but this code path is built for {expected}")]
+pub struct DofMismatch {
+    /// Robot name.
+    pub name: String,
+    /// Joints the code expects.
+    pub expected: usize,
+    /// Joints the chain has.
+    pub found: usize,
+}
+
+impl Chain {
+    /// Number of joints.
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Fix the joint count at compile time.
+    pub fn into_model<const N: usize>(self) -> Result<Model<N>, DofMismatch> {
+        if self.joints.len() != N || self.links.len() != N {
+            return Err(DofMismatch { name: self.name, expected: N, found: self.joints.len() });
+        }
+        let mut joints = self.joints.into_iter();
+        let mut links = self.links.into_iter();
+        let joints: [Joint; N] = std::array::from_fn(|_| joints.next().expect("length checked"));
+        let links: [LinkInertia; N] = std::array::from_fn(|_| links.next().expect("length checked"));
+        Ok(Model::new(self.name, joints, links, self.tool, self.gravity))
+    }
+}
+
+impl<const N: usize> Model<N> {
+    /// Build a model and compute its hash.
+    pub fn new(name: String, joints: [Joint; N], links: [LinkInertia; N], tool: Pose, gravity: DVec3) -> Self {
+        let mut m = Model { name, joints, links, tool, gravity, hash: 0 };
+        m.hash = m.compute_hash();
+        m
+    }
+
+    /// Number of joints.
+    pub const DOF: usize = N;
+
+    /// Lower position limits (rad).
+    pub fn lower(&self) -> [f64; N] {
+        std::array::from_fn(|i| self.joints[i].limit.lower_rad)
+    }
+
+    /// Upper position limits (rad).
+    pub fn upper(&self) -> [f64; N] {
+        std::array::from_fn(|i| self.joints[i].limit.upper_rad)
+    }
+
+    /// Total mass (kg).
+    pub fn total_mass_kg(&self) -> f64 {
+        self.links.iter().map(|l| l.mass_kg).sum()
+    }
+
+    /// A copy with every joint's position limits removed (velocity and effort kept).
+    pub fn without_position_limits(&self) -> Self {
+        let mut m = self.clone();
+        for j in &mut m.joints {
+            j.limit.lower_rad = f64::NEG_INFINITY;
+            j.limit.upper_rad = f64::INFINITY;
+        }
+        m
+    }
+
+    fn compute_hash(&self) -> u64 {
+        let mut h = Fnv::new();
+        h.u64(N as u64);
+        let pose = |h: &mut Fnv, p: &Pose| {
+            for c in [p.rot.x_axis, p.rot.y_axis, p.rot.z_axis, p.pos] {
+                h.vec(c);
+            }
+        };
+        for (j, l) in self.joints.iter().zip(&self.links) {
+            pose(&mut h, &j.placement);
+            for v in [j.limit.lower_rad, j.limit.upper_rad, j.limit.velocity_rad_s, j.limit.effort_nm, l.mass_kg] {
+                h.f64(v);
+            }
+            h.vec(l.com_m);
+            for c in [l.inertia_kg_m2.x_axis, l.inertia_kg_m2.y_axis, l.inertia_kg_m2.z_axis] {
+                h.vec(c);
+            }
+        }
+        pose(&mut h, &self.tool);
+        h.vec(self.gravity);
+        h.0
+    }
+}
+
+/// 64-bit FNV-1a.
+struct Fnv(u64);
+
+impl Fnv {
+    fn new() -> Self {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+    fn u64(&mut self, v: u64) {
+        for b in v.to_le_bytes() {
+            self.0 ^= b as u64;
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    fn f64(&mut self, v: f64) {
+        // Normalise -0.0 so that equal models hash equally.
+        let v = if v == 0.0 { 0.0 } else { v };
+        self.u64(v.to_bits());
+    }
+    fn vec(&mut self, v: DVec3) {
+        self.f64(v.x);
+        self.f64(v.y);
+        self.f64(v.z);
+    }
+}
