@@ -18,11 +18,15 @@
 pub mod data;
 pub mod dynamics;
 pub mod gaits;
+pub mod ik;
 pub mod kinematics;
 pub mod locomotion;
 pub mod model;
+pub mod preflight;
 pub mod spatial;
 pub mod spec;
+pub mod trajectory;
+pub mod workspace;
 
 pub use data::Data;
 pub use model::{Chain, DofMismatch, Joint, JointLimit, LinkInertia, Model};

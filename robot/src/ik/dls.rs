@@ -1,0 +1,237 @@
+//! Damped least-squares resolved-rate IK with closed-loop error feedback (CLIK).
+//!
+//! `qd = J^T (J J^T + lambda^2 I)^-1 (v_ref + K e)`, with the damping growing near
+//! singularities from the manipulability `w = sqrt(det(J J^T))` (Nakamura):
+//! `lambda^2 = lambda_max^2 (1 - (w / w0)^2)` for `w < w0`, else 0. For the 3-DOF arm
+//! the task is the end-effector position only (ERRATA 3: a 3-joint arm cannot also hold
+//! a zero angular velocity); for longer chains it may be the full pose.
+
+use super::LimitViolation;
+use crate::data::Data;
+use crate::kinematics::{forward_kinematics, jacobian_from_fk, jdot_qd_from_fk};
+use crate::model::Model;
+use crate::spatial::rot_log;
+use crate::trajectory::CartesianSample;
+use crate::JVec;
+use glam::{DMat3, DVec3};
+use nalgebra::{SMatrix, SVector};
+
+/// Damping schedule.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Damping {
+    /// Largest damping, reached at a singularity (m/rad for position tasks).
+    pub lambda_max: f64,
+    /// Manipulability below which damping starts.
+    pub w_threshold: f64,
+}
+
+impl Default for Damping {
+    fn default() -> Self {
+        Damping { lambda_max: 0.05, w_threshold: 0.02 }
+    }
+}
+
+impl Damping {
+    /// `lambda^2` for manipulability `w`.
+    #[inline]
+    pub fn lambda_sq(&self, w: f64) -> f64 {
+        if w >= self.w_threshold {
+            0.0
+        } else {
+            let r = w / self.w_threshold;
+            self.lambda_max * self.lambda_max * (1.0 - r * r)
+        }
+    }
+}
+
+/// Solve `J x = b` in the damped least-squares sense; returns `x`, the manipulability
+/// and the `lambda^2` used. Allocation-free for any fixed `M x N`.
+#[inline]
+pub fn dls_solve<const M: usize, const N: usize>(
+    j: &SMatrix<f64, M, N>,
+    b: &SVector<f64, M>,
+    damping: &Damping,
+) -> (SVector<f64, N>, f64, f64) {
+    let jjt = j * j.transpose();
+    // Manipulability from the Cholesky factor: det(J J^T) = prod(L_ii)^2.
+    let chol = jjt.cholesky();
+    let w = chol.as_ref().map_or(0.0, |c| {
+        let l = c.l_dirty();
+        (0..M).map(|i| l[(i, i)]).product::<f64>().abs()
+    });
+    let l2 = damping.lambda_sq(w);
+    let y: SVector<f64, M> = match chol {
+        Some(c) if l2 == 0.0 => c.solve(b),
+        _ => {
+            let mut a = jjt;
+            // A tiny floor keeps an exact singularity with no damping solvable.
+            let d = l2.max(1e-12);
+            for i in 0..M {
+                a[(i, i)] += d;
+            }
+            a.cholesky().map_or_else(SVector::zeros, |c| c.solve(b))
+        }
+    };
+    (j.transpose() * y, w, l2)
+}
+
+/// What the IK tracks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Task {
+    /// End-effector position (3 rows).
+    Position,
+    /// Position and orientation (6 rows); the orientation target is held fixed.
+    Pose,
+}
+
+/// Settings of the CLIK integrator.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Clik {
+    /// Error feedback gain (1/s); `0` gives open-loop resolved rate.
+    pub gain_per_s: f64,
+    /// Damping schedule.
+    pub damping: Damping,
+    /// What is tracked.
+    pub task: Task,
+    /// Clamp the integrated joints to their limits (and report it).
+    pub enforce_limits: bool,
+}
+
+impl Default for Clik {
+    fn default() -> Self {
+        Clik { gain_per_s: 50.0, damping: Damping::default(), task: Task::Position, enforce_limits: true }
+    }
+}
+
+/// The outcome of one CLIK step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClikStep<const N: usize> {
+    /// Joint position this step's command is for (rad): the input `q`.
+    pub q: JVec<N>,
+    /// Joint velocity (rad/s).
+    pub qd: JVec<N>,
+    /// Joint acceleration from `J qdd = a - Jdot qd` (rad/s^2), ERRATA 6.
+    pub qdd: JVec<N>,
+    /// End-effector position at `q` (m).
+    pub position: DVec3,
+    /// Position error `|p_ref - p(q)|` (m).
+    pub error_m: f64,
+    /// Manipulability of the task Jacobian.
+    pub manipulability: f64,
+    /// Damping used (`lambda^2`).
+    pub lambda_sq: f64,
+    /// Set when the next `q` had to be clamped to a limit.
+    pub limit_violation: Option<LimitViolation>,
+}
+
+impl Clik {
+    /// One step at `q` toward `target`: computes `qd` and `qdd`, leaves FK and the
+    /// Jacobian at `q` in `data` (for RNEA), and advances `q` by `qd dt` (clamped to
+    /// the limits when `enforce_limits`). `orientation` is the held orientation for
+    /// [`Task::Pose`].
+    pub fn step<const N: usize>(
+        &self,
+        model: &Model<N>,
+        data: &mut Data<N>,
+        q: &mut JVec<N>,
+        target: &CartesianSample,
+        orientation: &DMat3,
+        dt_s: f64,
+    ) -> ClikStep<N> {
+        let q_now = *q;
+        forward_kinematics(model, data, &q_now);
+        jacobian_from_fk(data);
+        let p = data.tool.pos;
+        let e = target.p - p;
+        let (qd, qdd, w, l2) = match self.task {
+            Task::Position => {
+                let jv: SMatrix<f64, 3, N> = data.jacobian.fixed_rows::<3>(0).into_owned();
+                let v = target.v + e * self.gain_per_s;
+                let (qd, w, l2) = dls_solve(&jv, &SVector::<f64, 3>::new(v.x, v.y, v.z), &self.damping);
+                let jdqd = jdot_qd_from_fk(data, &qd);
+                let acc = SVector::<f64, 3>::new(target.a.x - jdqd[0], target.a.y - jdqd[1], target.a.z - jdqd[2]);
+                let (qdd, _, _) = dls_solve(&jv, &acc, &self.damping);
+                (qd, qdd, w, l2)
+            }
+            Task::Pose => {
+                let eo = rot_log(*orientation * data.tool.rot.transpose()) * self.gain_per_s;
+                let v = target.v + e * self.gain_per_s;
+                let b = SVector::<f64, 6>::new(v.x, v.y, v.z, eo.x, eo.y, eo.z);
+                let (qd, w, l2) = dls_solve(&data.jacobian, &b, &self.damping);
+                let jdqd = jdot_qd_from_fk(data, &qd);
+                let acc = SVector::<f64, 6>::new(
+                    target.a.x - jdqd[0],
+                    target.a.y - jdqd[1],
+                    target.a.z - jdqd[2],
+                    -jdqd[3],
+                    -jdqd[4],
+                    -jdqd[5],
+                );
+                let (qdd, _, _) = dls_solve(&data.jacobian, &acc, &self.damping);
+                (qd, qdd, w, l2)
+            }
+        };
+        let mut next = q_now + qd * dt_s;
+        let mut violation = None;
+        for i in 0..N {
+            if let Some(limit) = model.joints[i].limit.violated_bound(next[i]) {
+                if violation.is_none() {
+                    violation = Some(LimitViolation { joint: i, value_rad: next[i], limit_rad: limit });
+                }
+                if self.enforce_limits {
+                    next[i] = limit;
+                }
+            }
+        }
+        *q = next;
+        ClikStep {
+            q: q_now,
+            qd,
+            qdd,
+            position: p,
+            error_m: e.length(),
+            manipulability: w,
+            lambda_sq: l2,
+            limit_violation: violation,
+        }
+    }
+}
+
+/// Position IK by damped Newton iterations from `q` (rad), to `tol_m`; returns the
+/// final error (m). Used by the preflight check; joint limits are not applied, so
+/// that a violation can be found and reported.
+pub fn solve_position<const N: usize>(
+    model: &Model<N>,
+    data: &mut Data<N>,
+    q: &mut JVec<N>,
+    target: DVec3,
+    tol_m: f64,
+    max_iter: usize,
+) -> f64 {
+    let damping = Damping { lambda_max: 1e-3, w_threshold: 1e-3 };
+    let mut err = f64::INFINITY;
+    for _ in 0..max_iter {
+        forward_kinematics(model, data, q);
+        let e = target - data.tool.pos;
+        err = e.length();
+        if err <= tol_m {
+            break;
+        }
+        jacobian_from_fk(data);
+        let jv: SMatrix<f64, 3, N> = data.jacobian.fixed_rows::<3>(0).into_owned();
+        let (dq, _, _) = dls_solve(&jv, &SVector::<f64, 3>::new(e.x, e.y, e.z), &damping);
+        *q += dq;
+    }
+    err
+}
+
+/// Manipulability of the position Jacobian at the last FK.
+pub fn position_manipulability<const N: usize>(data: &mut Data<N>) -> f64 {
+    jacobian_from_fk(data);
+    let jv: SMatrix<f64, 3, N> = data.jacobian.fixed_rows::<3>(0).into_owned();
+    (jv * jv.transpose()).cholesky().map_or(0.0, |c| {
+        let l = c.l_dirty();
+        (l[(0, 0)] * l[(1, 1)] * l[(2, 2)]).abs()
+    })
+}
+

@@ -1,0 +1,205 @@
+//! Feasibility of a trajectory before anything moves: walk it through position IK
+//! and return the first violation, located in time by bisection.
+
+use crate::data::Data;
+use crate::ik::dls::{position_manipulability, solve_position};
+use crate::kinematics::forward_kinematics;
+use crate::model::Model;
+use crate::trajectory::Trajectory;
+use crate::JVec;
+use glam::DVec3;
+
+/// The first thing that makes a trajectory infeasible.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PreflightError {
+    /// The start configuration does not put the end effector on the trajectory's start.
+    #[error("the start configuration puts the end effector {distance_m:.6} m from the trajectory's start")]
+    StartMismatch {
+        /// Distance (m).
+        distance_m: f64,
+    },
+    /// A joint passes a position limit.
+    #[error("joint {joint_number} ({name}) passes its limit {:.2} deg at t = {t_s:.3} s (it would reach {:.2} deg by the end)", limit_rad.to_degrees(), worst_rad.to_degrees(), joint_number = joint + 1)]
+    JointLimit {
+        /// When it crosses (s).
+        t_s: f64,
+        /// Joint index (0-based).
+        joint: usize,
+        /// Joint name.
+        name: String,
+        /// The limit (rad).
+        limit_rad: f64,
+        /// The most extreme value the joint reaches along the trajectory (rad).
+        worst_rad: f64,
+    },
+    /// A joint would need more speed than its limit.
+    #[error("joint {joint_number} ({name}) needs {:.3} rad/s at t = {t_s:.3} s, above its limit {limit_rad_s:.3} rad/s", speed_rad_s, joint_number = joint + 1)]
+    VelocityLimit {
+        /// When (s).
+        t_s: f64,
+        /// Joint index (0-based).
+        joint: usize,
+        /// Joint name.
+        name: String,
+        /// Needed speed (rad/s).
+        speed_rad_s: f64,
+        /// Limit (rad/s).
+        limit_rad_s: f64,
+    },
+    /// A point of the trajectory cannot be reached.
+    #[error("the point ({:.5}, {:.5}, {:.5}) m at t = {t_s:.3} s is unreachable ({distance_m:.6} m from the workspace)", point.x, point.y, point.z)]
+    Unreachable {
+        /// When (s).
+        t_s: f64,
+        /// The point (m).
+        point: DVec3,
+        /// Distance to the workspace (m); the IK residual when no exact distance is known.
+        distance_m: f64,
+    },
+    /// The trajectory passes too close to a singularity.
+    #[error("the trajectory passes a singularity at t = {t_s:.3} s (manipulability {manipulability:.2e} below {threshold:.2e})")]
+    Singular {
+        /// When (s).
+        t_s: f64,
+        /// Manipulability there.
+        manipulability: f64,
+        /// The threshold.
+        threshold: f64,
+    },
+}
+
+/// Settings of the check.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PreflightOptions {
+    /// Step between checked instants (s).
+    pub dt_s: f64,
+    /// How long to check a periodic trajectory (s); ignored for one-shot ones.
+    pub horizon_s: f64,
+    /// IK tolerance (m).
+    pub tol_m: f64,
+    /// Manipulability below which the path counts as singular.
+    pub min_manipulability: f64,
+    /// Check position limits.
+    pub check_limits: bool,
+}
+
+impl Default for PreflightOptions {
+    fn default() -> Self {
+        PreflightOptions { dt_s: 1e-3, horizon_s: 60.0, tol_m: 1e-10, min_manipulability: 1e-3, check_limits: true }
+    }
+}
+
+/// What a feasible trajectory needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PreflightReport<const N: usize> {
+    /// Instants checked.
+    pub samples: usize,
+    /// Joint angles at the last checked instant (rad).
+    pub q_end: JVec<N>,
+    /// Smallest and largest angle each joint reaches (rad).
+    pub q_min: JVec<N>,
+    /// Largest angle each joint reaches (rad).
+    pub q_max: JVec<N>,
+    /// Largest speed of each joint (rad/s).
+    pub qd_max: JVec<N>,
+    /// Smallest position manipulability along the path.
+    pub min_manipulability: f64,
+}
+
+/// Walk `traj` from `q0` through IK. `distance` gives the distance of an unreachable
+/// point to the workspace (m), where the caller knows it.
+pub fn preflight<const N: usize>(
+    model: &Model<N>,
+    traj: &Trajectory,
+    q0: &JVec<N>,
+    opts: &PreflightOptions,
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+) -> Result<PreflightReport<N>, PreflightError> {
+    let mut data = Data::new(model);
+    let start = traj.sample(0.0).p;
+    let p0 = forward_kinematics(model, &mut data, q0).pos;
+    if (p0 - start).length() > 1e-6 {
+        return Err(PreflightError::StartMismatch { distance_m: (p0 - start).length() });
+    }
+    let horizon = traj.duration_s().unwrap_or(opts.horizon_s);
+    let steps = (horizon / opts.dt_s).ceil() as usize;
+    let mut q = *q0;
+    let mut report = PreflightReport {
+        samples: 0,
+        q_end: q,
+        q_min: q,
+        q_max: q,
+        qd_max: JVec::zeros(),
+        min_manipulability: f64::INFINITY,
+    };
+    let mut first_limit: Option<(f64, usize, f64)> = None;
+    let mut q_prev = q;
+    for k in 0..=steps {
+        let t = (k as f64 * opts.dt_s).min(horizon);
+        let target = traj.sample(t).p;
+        let err = solve_position(model, &mut data, &mut q, target, opts.tol_m, 60);
+        if err > 1e-6 {
+            let d = distance(target).unwrap_or(err);
+            return Err(PreflightError::Unreachable { t_s: t, point: target, distance_m: d });
+        }
+        let w = position_manipulability(&mut data);
+        report.min_manipulability = report.min_manipulability.min(w);
+        if w < opts.min_manipulability {
+            return Err(PreflightError::Singular { t_s: t, manipulability: w, threshold: opts.min_manipulability });
+        }
+        if k > 0 {
+            let qd = (q - q_prev) / opts.dt_s;
+            for i in 0..N {
+                report.qd_max[i] = report.qd_max[i].max(qd[i].abs());
+                let lim = model.joints[i].limit.velocity_rad_s;
+                if qd[i].abs() > lim {
+                    return Err(PreflightError::VelocityLimit {
+                        t_s: t,
+                        joint: i,
+                        name: model.joints[i].name.clone(),
+                        speed_rad_s: qd[i].abs(),
+                        limit_rad_s: lim,
+                    });
+                }
+            }
+        }
+        for i in 0..N {
+            report.q_min[i] = report.q_min[i].min(q[i]);
+            report.q_max[i] = report.q_max[i].max(q[i]);
+            if opts.check_limits
+                && first_limit.is_none()
+                && let Some(limit) = model.joints[i].limit.violated_bound(q[i])
+            {
+                // Bisect between the previous instant and this one.
+                let (mut lo, mut hi) = (t - opts.dt_s, t);
+                let mut q_lo = q_prev;
+                for _ in 0..50 {
+                    let mid = 0.5 * (lo + hi);
+                    let mut qm = q_lo;
+                    solve_position(model, &mut data, &mut qm, traj.sample(mid).p, opts.tol_m, 60);
+                    if model.joints[i].limit.violated_bound(qm[i]).is_some() {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                        q_lo = qm;
+                    }
+                }
+                first_limit = Some((hi, i, limit));
+            }
+        }
+        report.samples += 1;
+        q_prev = q;
+    }
+    report.q_end = q;
+    if let Some((t, i, limit)) = first_limit {
+        let worst = if limit < 0.0 { report.q_min[i] } else { report.q_max[i] };
+        return Err(PreflightError::JointLimit {
+            t_s: t,
+            joint: i,
+            name: model.joints[i].name.clone(),
+            limit_rad: limit,
+            worst_rad: worst,
+        });
+    }
+    Ok(report)
+}
