@@ -1,1 +1,129 @@
-fn main() {}
+//! Robot math benchmarks: FK, Jacobian, RNEA, CRBA and forward dynamics for the arm
+//! (3 joints) and the snake (10), and the cost of RNEA and CRBA against the number of
+//! joints on generated chains of 3, 10, 30 and 100 joints.
+//!
+//! Run: `cargo bench --bench robot_math -- --warm-up-time 1 --measurement-time 2`
+//!
+//! Results on this machine, release, median:
+//!   (filled in below after the run)
+//!
+//! For comparison, Pinocchio (C++, -O3 -march=native) measured on this machine:
+//! arm RNEA 360-480 ns, snake RNEA about 1.24 us. Target: snake RNEA below 1 us.
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use glam::DVec3;
+use robot::dynamics::Wrench;
+use robot::dynamics::crba::crba;
+use robot::dynamics::forward::forward_dynamics;
+use robot::dynamics::rnea::rnea;
+use robot::kinematics::{forward_kinematics, jacobian};
+use robot::spec::RobotSpec;
+use robot::{Chain, Data, Joint, JointLimit, LinkInertia, Model, Pose};
+use std::hint::black_box;
+
+/// Deterministic xorshift numbers.
+struct Rng(u64);
+
+impl Rng {
+    /// Uniform in [lo, hi).
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
+    }
+
+    fn jvec<const N: usize>(&mut self, scale: f64) -> robot::JVec<N> {
+        robot::JVec::<N>::from_fn(|_, _| self.uniform(-scale, scale))
+    }
+}
+
+fn load<const N: usize>(name: &str) -> Model<N> {
+    let path = format!("{}/config/robots/{name}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).expect("robot file");
+    RobotSpec::parse(&text, &path).expect("valid robot file").chain.into_model::<N>().expect("joint count")
+}
+
+/// A random serial chain of `N` revolute joints: DH-like placements (a 0.05-0.3 m,
+/// d 0-0.2 m, twist 0 or +/-90 deg or random) and rod-like links (1-5 kg, COM halfway
+/// along the link).
+fn generated<const N: usize>(seed: u64) -> Model<N> {
+    let mut rng = Rng(seed | 1);
+    let mut joints = Vec::with_capacity(N);
+    let mut links = Vec::with_capacity(N);
+    for i in 0..N {
+        let a = rng.uniform(0.05, 0.3);
+        let d = rng.uniform(0.0, 0.2);
+        let alpha = match i % 4 {
+            0 => 0.0,
+            1 => std::f64::consts::FRAC_PI_2,
+            2 => -std::f64::consts::FRAC_PI_2,
+            _ => rng.uniform(-3.0, 3.0),
+        };
+        let placement = if i == 0 { Pose::IDENTITY } else { Pose::dh(a, alpha, d, rng.uniform(-1.0, 1.0)) };
+        joints.push(Joint { name: format!("j{i}"), placement, limit: JointLimit::NONE });
+        let m = rng.uniform(1.0, 5.0);
+        let len = rng.uniform(0.1, 0.4);
+        let axis = DVec3::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), 1.0);
+        links.push(LinkInertia::axisymmetric(m, axis.normalize() * len / 2.0, axis, m * 1e-3, m * len * len / 12.0));
+    }
+    let tool = Pose::translation(DVec3::new(0.1, 0.0, 0.0));
+    let chain = Chain { name: format!("generated-{N}"), joints, links, tool, gravity: DVec3::new(0.0, 0.0, -9.81) };
+    chain.into_model::<N>().expect("N joints")
+}
+
+/// FK, Jacobian, RNEA, CRBA and forward dynamics of one robot.
+fn bench_robot<const N: usize>(c: &mut Criterion, group_name: &str, model: &Model<N>) {
+    let mut rng = Rng(0x5eed);
+    let (q, qd, qdd) = (rng.jvec::<N>(1.0), rng.jvec::<N>(1.0), rng.jvec::<N>(1.0));
+    let w = Wrench { force: DVec3::new(10.0, 0.0, 0.0), moment: DVec3::ZERO };
+    let mut data = Box::new(Data::new(model));
+    let tau = rnea(model, &mut data, &q, &qd, &qdd, &w);
+    let mut g = c.benchmark_group(group_name);
+    g.bench_function("fk", |b| b.iter(|| forward_kinematics(model, &mut data, black_box(&q))));
+    g.bench_function("jacobian", |b| b.iter(|| *jacobian(model, &mut data, black_box(&q))));
+    g.bench_function("rnea", |b| {
+        b.iter(|| rnea(model, &mut data, black_box(&q), black_box(&qd), black_box(&qdd), black_box(&w)))
+    });
+    g.bench_function("crba", |b| b.iter(|| crba(model, &mut data, black_box(&q))));
+    g.bench_function("forward_dynamics", |b| {
+        b.iter(|| forward_dynamics(model, &mut data, black_box(&q), black_box(&qd), black_box(&tau), black_box(&w)))
+    });
+    g.finish();
+}
+
+fn robots(c: &mut Criterion) {
+    bench_robot(c, "arm", &load::<3>("arm.toml"));
+    bench_robot(c, "snake", &load::<10>("snake.toml"));
+}
+
+/// RNEA and CRBA of one generated chain into the "cost vs number of joints" group.
+fn scaling_point<const N: usize>(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>) {
+    let model = generated::<N>(N as u64 * 7919);
+    let mut rng = Rng(N as u64);
+    let (q, qd, qdd) = (rng.jvec::<N>(1.0), rng.jvec::<N>(1.0), rng.jvec::<N>(1.0));
+    // Data<100> holds a 100 x 100 mass matrix (80 kB): keep it on the heap.
+    let mut data = Box::new(Data::new(&model));
+    g.bench_with_input(BenchmarkId::new("rnea", N), &N, |b, _| {
+        b.iter(|| rnea(&model, &mut data, black_box(&q), black_box(&qd), black_box(&qdd), &Wrench::ZERO))
+    });
+    g.bench_with_input(BenchmarkId::new("crba", N), &N, |b, _| {
+        b.iter(|| {
+            crba(&model, &mut data, black_box(&q));
+            // Read the result in place rather than copy 80 kB out per iteration.
+            black_box(data.mass[(N - 1, 0)])
+        })
+    });
+}
+
+fn scaling(c: &mut Criterion) {
+    let mut g = c.benchmark_group("cost_vs_joints");
+    scaling_point::<3>(&mut g);
+    scaling_point::<10>(&mut g);
+    scaling_point::<30>(&mut g);
+    scaling_point::<100>(&mut g);
+    g.finish();
+}
+
+criterion_group!(benches, robots, scaling);
+criterion_main!(benches);

@@ -113,9 +113,7 @@ fn check_tau_against_parts(file: &str, n: usize, seed: u64) {
             assert!(close(tau[r], expect, 1e-9), "{file} line {}: tau[{r}] = {} vs {expect}", k + 1, tau[r]);
             let cqd: f64 = (0..n).map(|s| cm[r][s] * qd[s]).sum();
             assert!(close(c[r], cqd, 1e-8), "{file} line {}: c[{r}] = {} vs C qd = {cqd}", k + 1, c[r]);
-            for s in 0..n {
-                assert!(close(m[r][s], m[s][r], 1e-12), "mass not symmetric");
-            }
+            assert!(m[r].iter().enumerate().all(|(s, x)| close(*x, m[s][r], 1e-12)), "mass not symmetric");
             assert!(m[r][r] > 0.0, "mass diagonal must be positive");
         }
     }

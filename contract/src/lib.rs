@@ -1,1 +1,14 @@
-//! contract (work in progress).
+//! The wire contract between the controller, the hardware side and the monitor.
+//!
+//! - [`wire`]: `#[repr(C)]` samples (command, state, telemetry), their header, flags,
+//!   and the validation every receiver runs before using a sample.
+//! - [`names`]: service names under a run prefix.
+//! - [`scenario`]: the scenario file every process reads.
+//! - [`ports`]: the iceoryx2 node, services and ports with the contract's settings.
+//!
+//! `docs/contract.md` describes the same contract for implementers in other languages.
+
+pub mod names;
+pub mod ports;
+pub mod scenario;
+pub mod wire;

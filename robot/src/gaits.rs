@@ -25,10 +25,10 @@
 //!
 //! Joint indices in code are 0-based: code joint `j` is the seed's joint `j + 1`.
 
+use crate::JVec;
 use crate::data::Data;
 use crate::kinematics::{forward_kinematics, jacobian};
 use crate::model::Model;
-use crate::JVec;
 use glam::DVec3;
 use nalgebra::{Matrix3, SMatrix, Vector3};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
@@ -60,7 +60,11 @@ pub enum GaitError {
 }
 
 fn finite(name: &'static str, value: f64) -> Result<f64, GaitError> {
-    if value.is_finite() { Ok(value) } else { Err(GaitError::InvalidParameter { name, value, reason: "must be finite" }) }
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(GaitError::InvalidParameter { name, value, reason: "must be finite" })
+    }
 }
 
 fn positive(name: &'static str, value: f64) -> Result<f64, GaitError> {
@@ -135,6 +139,8 @@ pub struct SeedSinusoid {
 impl SeedSinusoid {
     /// The seed's numbers: 10 joints, `A = 0.7853 rad`, `omega = 0.25 pi rad/s`, yaw phase
     /// step `pi`, lift in `[0, pi/4]` with a `pi/2` lag.
+    // 0.7853 is the seed's literal (just below pi/4), not an approximation of it.
+    #[allow(clippy::approx_constant)]
     pub fn seed() -> Self {
         SeedSinusoid {
             joints: 10,
@@ -587,7 +593,11 @@ pub fn track_point<const N: usize, R: PointReference>(
     for i in 0..N {
         let v = finite("q0", q0[i])?;
         if !model.joints[i].limit.contains(v) {
-            return Err(GaitError::InvalidParameter { name: "q0", value: v, reason: "start pose outside the joint limits" });
+            return Err(GaitError::InvalidParameter {
+                name: "q0",
+                value: v,
+                reason: "start pose outside the joint limits",
+            });
         }
     }
     let steps_f = (duration / dt).round();
@@ -624,7 +634,14 @@ pub fn track_point<const N: usize, R: PointReference>(
         let e = err.length();
         max_err = max_err.max(e);
         sum_sq += e * e;
-        samples.push(IvkSample { t_s: t, q, requested_m: p_ref, reached_m: reached, manipulability_m3: w, clamped: clamped_now });
+        samples.push(IvkSample {
+            t_s: t,
+            q,
+            requested_m: p_ref,
+            reached_m: reached,
+            manipulability_m3: w,
+            clamped: clamped_now,
+        });
         if step == steps {
             break;
         }

@@ -135,6 +135,17 @@ impl SnakeParams {
         }
     }
 
+    /// Rough largest stable RK4 step (s): the PD damping makes the equations stiff, with
+    /// a fastest decay rate of about `4 k_d / J` (alternating joint mode), and RK4 is stable
+    /// for `dt |lambda| < 2.78`. Liljeback's numbers give about 0.2 ms; the tests use 0.2 ms
+    /// and agree with 0.1 ms and 0.05 ms to 1e-10 m.
+    pub fn stable_step_s(&self) -> f64 {
+        let damping = 4.0 * self.kd / self.inertia_kg_m2;
+        let stiffness = (4.0 * self.kp / self.inertia_kg_m2).sqrt();
+        let friction = 4.0 * self.c_n.max(self.c_t) / self.mass_kg;
+        2.5 / damping.max(stiffness).max(friction).max(1e-12)
+    }
+
     /// Body length `2 l N` (m).
     pub fn body_length_m(&self) -> f64 {
         2.0 * self.half_length_m * self.links as f64
@@ -151,7 +162,7 @@ impl SnakeParams {
         check("c_n", self.c_n, self.c_n >= 0.0, "must be >= 0")?;
         check("kp", self.kp, self.kp >= 0.0, "must be >= 0")?;
         check("kd", self.kd, self.kd >= 0.0, "must be >= 0")?;
-        if !(self.max_torque_nm > 0.0) {
+        if self.max_torque_nm.is_nan() || self.max_torque_nm <= 0.0 {
             return Err(LocomotionError::InvalidParameter {
                 name: "max_torque_nm",
                 value: self.max_torque_nm,
@@ -272,6 +283,7 @@ impl SnakeSim {
     /// Set the body shape: joint angles `phi` (rad) and rates (rad/s), both of length
     /// `links - 1`, mean link angle `heading_rad` with zero mean rate. CM position and
     /// velocity are kept.
+    #[allow(clippy::needless_range_loop)]
     pub fn set_shape(&mut self, phi: &[f64], phi_dot: &[f64], heading_rad: f64) -> Result<(), LocomotionError> {
         let n = self.params.links;
         if phi.len() != n - 1 || phi_dot.len() != n - 1 {
@@ -324,9 +336,9 @@ impl SnakeSim {
         &self.x[n + 2..2 * n + 2]
     }
 
-    /// Joint angle `phi_k = theta_k - theta_{k+1}` (rad), `k < links - 1`.
-    pub fn joint_angle_rad(&self, k: usize) -> f64 {
-        self.x[k] - self.x[k + 1]
+    /// Joint angle `phi_k = theta_k - theta_{k+1}` (rad); `None` unless `k < links - 1`.
+    pub fn joint_angle_rad(&self, k: usize) -> Option<f64> {
+        (k + 1 < self.params.links).then(|| self.x[k] - self.x[k + 1])
     }
 
     /// CM position (m).
@@ -352,8 +364,12 @@ impl SnakeSim {
         self.cm_velocity_m_s().dot(DVec2::new(h.cos(), h.sin()))
     }
 
-    /// Centre of link `i` (m).
-    pub fn link_position_m(&self, i: usize) -> DVec2 {
+    /// Centre of link `i` (m); `None` unless `i < links`.
+    pub fn link_position_m(&self, i: usize) -> Option<DVec2> {
+        (i < self.params.links).then(|| self.link_pos(i))
+    }
+
+    fn link_pos(&self, i: usize) -> DVec2 {
         let n = self.params.links;
         let l = self.params.half_length_m;
         let mut r = self.cm_position_m();
@@ -367,12 +383,16 @@ impl SnakeSim {
     /// Centres of all links (m), written into `out` (length `links`); no allocation.
     pub fn link_positions_m(&self, out: &mut [DVec2]) {
         for (i, o) in out.iter_mut().enumerate().take(self.params.links) {
-            *o = self.link_position_m(i);
+            *o = self.link_pos(i);
         }
     }
 
-    /// Velocity of the centre of link `i` (m/s).
-    pub fn link_velocity_m_s(&self, i: usize) -> DVec2 {
+    /// Velocity of the centre of link `i` (m/s); `None` unless `i < links`.
+    pub fn link_velocity_m_s(&self, i: usize) -> Option<DVec2> {
+        (i < self.params.links).then(|| self.link_vel(i))
+    }
+
+    fn link_vel(&self, i: usize) -> DVec2 {
         let n = self.params.links;
         let l = self.params.half_length_m;
         let mut v = self.cm_velocity_m_s();
@@ -388,7 +408,7 @@ impl SnakeSim {
         let p = &self.params;
         let rates = self.link_rates_rad_s();
         (0..p.links)
-            .map(|i| 0.5 * p.mass_kg * self.link_velocity_m_s(i).length_squared() + 0.5 * p.inertia_kg_m2 * rates[i] * rates[i])
+            .map(|i| 0.5 * p.mass_kg * self.link_vel(i).length_squared() + 0.5 * p.inertia_kg_m2 * rates[i] * rates[i])
             .sum()
     }
 
@@ -398,7 +418,7 @@ impl SnakeSim {
         let cm = self.cm_position_m();
         let rates = self.link_rates_rad_s();
         (0..p.links)
-            .map(|i| p.mass_kg * (self.link_position_m(i) - cm).perp_dot(self.link_velocity_m_s(i)) + p.inertia_kg_m2 * rates[i])
+            .map(|i| p.mass_kg * (self.link_pos(i) - cm).perp_dot(self.link_vel(i)) + p.inertia_kg_m2 * rates[i])
             .sum()
     }
 
@@ -410,25 +430,19 @@ impl SnakeSim {
     /// Advance by `dt_s` (s) with one RK4 step.
     pub fn step(&mut self, dt_s: f64) -> Result<(), LocomotionError> {
         check("dt_s", dt_s, dt_s > 0.0, "must be > 0")?;
-        let dim = self.x.len();
         let t = self.t_s;
         let mut clamped = 0;
         let [k1, k2, k3, k4] = &mut self.k;
-        clamped += rhs(&self.params, &self.a, &self.g, self.gait.as_deref(), &mut self.work, t, &self.x, k1);
-        for i in 0..dim {
-            self.tmp[i] = self.x[i] + 0.5 * dt_s * k1[i];
-        }
-        rhs(&self.params, &self.a, &self.g, self.gait.as_deref(), &mut self.work, t + 0.5 * dt_s, &self.tmp, k2);
-        for i in 0..dim {
-            self.tmp[i] = self.x[i] + 0.5 * dt_s * k2[i];
-        }
-        rhs(&self.params, &self.a, &self.g, self.gait.as_deref(), &mut self.work, t + 0.5 * dt_s, &self.tmp, k3);
-        for i in 0..dim {
-            self.tmp[i] = self.x[i] + dt_s * k3[i];
-        }
-        rhs(&self.params, &self.a, &self.g, self.gait.as_deref(), &mut self.work, t + dt_s, &self.tmp, k4);
-        for i in 0..dim {
-            self.x[i] += dt_s / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        let gait = self.gait.as_deref();
+        clamped += rhs(&self.params, &self.a, &self.g, gait, &mut self.work, t, &self.x, k1);
+        lincomb(&mut self.tmp, &self.x, 0.5 * dt_s, k1);
+        rhs(&self.params, &self.a, &self.g, gait, &mut self.work, t + 0.5 * dt_s, &self.tmp, k2);
+        lincomb(&mut self.tmp, &self.x, 0.5 * dt_s, k2);
+        rhs(&self.params, &self.a, &self.g, gait, &mut self.work, t + 0.5 * dt_s, &self.tmp, k3);
+        lincomb(&mut self.tmp, &self.x, dt_s, k3);
+        rhs(&self.params, &self.a, &self.g, gait, &mut self.work, t + dt_s, &self.tmp, k4);
+        for (i, x) in self.x.iter_mut().enumerate() {
+            *x += dt_s / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
         self.t_s = t + dt_s;
         if self.gait.is_some() {
@@ -441,8 +455,16 @@ impl SnakeSim {
     }
 }
 
+/// `out = x + h k`.
+fn lincomb(out: &mut [f64], x: &[f64], h: f64, k: &[f64]) {
+    for ((o, &xi), &ki) in out.iter_mut().zip(x).zip(k) {
+        *o = xi + h * ki;
+    }
+}
+
 /// State derivative of `x` at `t` into `out`; returns how many joint references were clamped.
-#[allow(clippy::too_many_arguments)]
+// Index loops mirror the matrix formulas of the module docs.
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
 fn rhs(
     p: &SnakeParams,
     a: &[f64],
@@ -604,7 +626,8 @@ pub struct Trajectory {
 ///
 /// Starts straight along +x with the CM at the origin at rest, then sets the shape to the
 /// (clamped) gait at `t = 0` so that the PD controller starts on its reference.
-/// `snapshot_times_s` (s) are the instants of the body snapshots.
+/// `snapshot_times_s` (s) are the instants of the body snapshots. `dt_s` should not exceed
+/// [`SnakeParams::stable_step_s`]; a diverging run returns [`LocomotionError::Diverged`].
 pub fn simulate(
     params: &SnakeParams,
     gait: impl Gait + Send + Sync + 'static,
@@ -621,7 +644,8 @@ pub fn simulate(
     let joints = params.links - 1;
     let mut phi = vec![0.0; joints];
     let mut phi_dot = vec![0.0; joints];
-    gait.sample_slice(0.0, &mut phi, &mut phi_dot).map_err(|_| LocomotionError::GaitDof { gait: gait.dof(), joints })?;
+    gait.sample_slice(0.0, &mut phi, &mut phi_dot)
+        .map_err(|_| LocomotionError::GaitDof { gait: gait.dof(), joints })?;
     for k in 0..joints {
         if phi[k].abs() > params.joint_limit_rad {
             phi[k] = phi[k].clamp(-params.joint_limit_rad, params.joint_limit_rad);
@@ -649,7 +673,11 @@ pub fn simulate(
         while next_snap < pending.len() && pending[next_snap] <= t + 0.5 * dt_s {
             let mut centres = vec![DVec2::ZERO; params.links];
             sim.link_positions_m(&mut centres);
-            snapshots.push(BodySnapshot { t_s: t, link_centres_m: centres, link_angles_rad: sim.link_angles_rad().to_vec() });
+            snapshots.push(BodySnapshot {
+                t_s: t,
+                link_centres_m: centres,
+                link_angles_rad: sim.link_angles_rad().to_vec(),
+            });
             next_snap += 1;
         }
         if step == steps {

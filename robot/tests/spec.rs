@@ -45,7 +45,7 @@ alpha_deg = 0.0
 d_m = 0.0
 "#;
 
-/// Row 1's body as a square tube (the body spans the 0.3 m to the tool).
+/// Row 1's body as a square tube (from joint 2 to the tool).
 const TUBE: &str = "[dh.link.square_tube]\nouter_m = 0.09\ninner_m = 0.08\ndensity_kg_m3 = 7600.0\n";
 
 /// `text` with the first `from` replaced by `to` (which must be there).
@@ -85,8 +85,9 @@ fn base_and_tube_texts_parse() {
     let tube = edit(BASE, "[dh.link]\nmass_kg = 2.0\ncom_m = [0.2, 0.0, 0.0]\n", TUBE);
     let tube = edit(&tube, "inertia_kg_m2 = [[0.01, 0.0, 0.0], [0.0, 0.05, 0.0], [0.0, 0.0, 0.05]]\n", "");
     let spec = RobotSpec::parse(&tube, LABEL).unwrap();
-    // m = rho L (a_o^2 - a_i^2) with L = 0.3 m (to the tool).
-    let m = 7600.0 * 0.3 * (0.09f64.powi(2) - 0.08f64.powi(2));
+    // m = rho L (a_o^2 - a_i^2); the body spans row 1's d = 0.1 and a = 0.4, then
+    // (twisted 90 deg about x) the tool row's a = 0.3: to (0.7, 0, 0.1), L = sqrt(0.5) m.
+    let m = 7600.0 * 0.5f64.sqrt() * (0.09f64.powi(2) - 0.08f64.powi(2));
     assert!((spec.chain.links[1].mass_kg - m).abs() < 1e-12, "{}", spec.chain.links[1].mass_kg);
 }
 
@@ -113,11 +114,8 @@ fn missing_field_points_at_its_table() {
     let t = edit(BASE, ", effort_limit_nm = 10.0 }", " }");
     rejected(&t, line_of(&t, "name = \"j1\"", 0), "effort_limit_nm");
     // A joint row without a body.
-    let t = edit(
-        BASE,
-        "link = { mass_kg = 1.0, com_m = [0.25, 0.0, 0.0], inertia_kg_m2 = [[0.01, 0.0, 0.0], [0.0, 0.02, 0.0], [0.0, 0.0, 0.02]] }\n",
-        "",
-    );
+    let t: String = BASE.lines().filter(|l| !l.starts_with("link = {")).map(|l| format!("{l}\n")).collect();
+    assert_eq!(t.lines().count() + 1, BASE.lines().count());
     rejected(&t, line_of(&t, "[[dh]]", 0), "dh[0].link");
 }
 
@@ -183,7 +181,7 @@ fn syntax_errors_are_located() {
     let t = edit(BASE, "a_m = 0.4", "a_m = 0.4.1");
     rejected(&t, line_of(&t, "a_m = 0.4.1", 0), "(syntax)");
     let t = edit(BASE, "upper_deg = 45.0", "upper_deg = ");
-    rejected(&t, line_of(&t, "upper_deg = ", 0), "(syntax)");
+    rejected(&t, line_of(&t, "upper_deg = ", 1), "(syntax)");
     let t = edit(BASE, "[[dh]]\nframe = \"2-t\"", "[[dh]\nframe = \"2-t\"");
     rejected(&t, line_of(&t, "[[dh]", 2), "(syntax)");
 }
@@ -224,14 +222,18 @@ fn arm_has_the_seeds_joints_and_links() {
     assert_eq!(arm.gravity.to_array(), [0.0, 0.0, -9.81]);
 }
 
-fn hash(text: &str) -> u64 {
-    let chain = RobotSpec::parse(text, LABEL).unwrap_or_else(|e| panic!("{e}")).chain;
-    match chain.dof() {
+fn try_hash(text: &str) -> Result<u64, SpecError> {
+    let chain = RobotSpec::parse(text, LABEL)?.chain;
+    Ok(match chain.dof() {
         2 => chain.into_model::<2>().unwrap().hash,
         3 => chain.into_model::<3>().unwrap().hash,
         10 => chain.into_model::<10>().unwrap().hash,
         n => panic!("unexpected dof {n}"),
-    }
+    })
+}
+
+fn hash(text: &str) -> u64 {
+    try_hash(text).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Byte ranges of the numeric literals outside strings and comments.
@@ -264,29 +266,38 @@ fn numbers(text: &str) -> Vec<(usize, usize)> {
     out
 }
 
-/// Every number in `text` nudged by one part in a million must change the hash.
-fn check_hash_tracks_every_number(text: &str, expected_numbers: usize) {
+/// Every number in `text` nudged by one part in a million must change the hash, except
+/// `asymmetric` off-diagonal inertia entries, whose nudge the validator must reject.
+fn check_hash_tracks_every_number(text: &str, expected_numbers: usize, asymmetric: usize) {
     let h = hash(text);
     assert_eq!(h, hash(text), "same text, same hash");
     let nums = numbers(text);
+    let mut rejected = 0;
     assert_eq!(nums.len(), expected_numbers, "numbers found in the text");
     for &(s, e) in &nums {
         let v: f64 = text[s..e].parse().unwrap();
         let nudged = format!("{:?}", v * (1.0 + 1e-6) + 1e-6);
         let t = format!("{}{nudged}{}", &text[..s], &text[e..]);
         let line = text[..s].matches('\n').count() + 1;
-        assert_ne!(hash(&t), h, "changing `{}` to {nudged} on line {line} left the hash unchanged", &text[s..e]);
+        match try_hash(&t) {
+            Ok(h2) => {
+                assert_ne!(h2, h, "changing `{}` to {nudged} on line {line} left the hash unchanged", &text[s..e])
+            }
+            Err(e) if e.field.ends_with("inertia_kg_m2") && e.message.contains("symmetric") => rejected += 1,
+            Err(e) => panic!("{e}"),
+        }
     }
+    assert_eq!(rejected, asymmetric, "asymmetric inertias rejected");
 }
 
 #[test]
 fn model_hash_is_stable_and_tracks_every_number() {
-    check_hash_tracks_every_number(BASE, 3 + (3 + 4 + 1 + 3 + 9) + (4 + 4 + 1 + 3 + 9) + 3);
+    check_hash_tracks_every_number(BASE, 3 + (3 + 4 + 1 + 3 + 9) + (4 + 4 + 1 + 3 + 9) + 3, 2 * 6);
     // The arm's `length_m` is only a check against the DH table; drop it so that
     // every remaining number changes the model.
     let arm = shipped("arm.toml").replace(", length_m = 1.0", "");
-    check_hash_tracks_every_number(&arm, 3 + 6 * 4 + 2 + 2 * 4 + 3 * 3);
-    check_hash_tracks_every_number(&shipped("snake.toml"), 3 + 10 * 10);
+    check_hash_tracks_every_number(&arm, 3 + 6 * 4 + 2 + 2 * 4 + 3 * 3, 0);
+    check_hash_tracks_every_number(&shipped("snake.toml"), 3 + 10 * 10, 0);
     // Names and comments are not numbers of the model.
     let renamed = shipped("snake.toml").replace("seed-snake-10", "another-name").replace("# ", "#  ");
     assert_eq!(hash(&renamed), hash(&shipped("snake.toml")));

@@ -1,0 +1,251 @@
+//! The iceoryx2 node, services and ports with the contract's settings.
+//!
+//! Every service is opened-or-created with the same settings by every process, so
+//! processes can start in any order. iceoryx2 refuses to open a service whose sample
+//! type (name, size, alignment) differs, which turns a peer built for another
+//! contract version into a clear error at start-up; the header check of
+//! [`crate::wire`] catches the rest (model hash, joint count) per sample.
+
+use crate::names::Prefix;
+use crate::wire::{CommandSample, OperatorSample, StateSample, TelemetrySample};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::publish_subscribe::{PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError};
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+use std::fmt::Debug;
+use std::time::Duration;
+
+/// The service variant: inter-process, ports used on one thread each.
+pub type Svc = ipc::Service;
+
+/// A failure to set up communication, naming the service.
+#[derive(Debug, thiserror::Error)]
+pub enum PortError {
+    /// The iceoryx2 node could not be created.
+    #[error("cannot create the iceoryx2 node `{node}`: {message}")]
+    Node {
+        /// Node name.
+        node: String,
+        /// Why.
+        message: String,
+    },
+    /// A service exists with another sample layout.
+    #[error(
+        "service `{service}` exists with another sample layout: the peer was built for another contract version (this build speaks v{})",
+        crate::wire::CONTRACT_VERSION
+    )]
+    IncompatiblePeer {
+        /// Service name.
+        service: String,
+    },
+    /// A service could not be opened or created.
+    #[error("cannot open service `{service}`: {message}")]
+    Service {
+        /// Service name.
+        service: String,
+        /// Why.
+        message: String,
+    },
+    /// A port could not be created.
+    #[error("cannot create a {what} on `{service}`: {message}")]
+    Port {
+        /// Publisher, subscriber, notifier or listener.
+        what: &'static str,
+        /// Service name.
+        service: String,
+        /// Why.
+        message: String,
+    },
+}
+
+/// Capacity of the buffers of subscribers that must not miss samples (the monitor).
+pub const MONITOR_BUFFER: usize = 8192;
+
+/// Quiet iceoryx2's own console logger (it writes to stderr) down to errors.
+pub fn quiet_iceoryx2_log() {
+    set_log_level_from_env_or(LogLevel::Error);
+}
+
+/// A node of the stack, with the services of one run prefix.
+pub struct Ipc {
+    /// The iceoryx2 node.
+    pub node: Node<Svc>,
+    /// The run prefix.
+    pub prefix: Prefix,
+}
+
+impl Ipc {
+    /// Create the node (this also removes the resources of dead nodes of earlier runs).
+    pub fn new(prefix: &Prefix, node_name: &str) -> Result<Ipc, PortError> {
+        quiet_iceoryx2_log();
+        let name = format!("rtbot-{}-{node_name}", prefix.as_str());
+        let node_name_v =
+            NodeName::new(&name).map_err(|e| PortError::Node { node: name.clone(), message: format!("{e:?}") })?;
+        let node = NodeBuilder::new()
+            .name(&node_name_v)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Svc>()
+            .map_err(|e| PortError::Node { node: name.clone(), message: format!("{e:?}") })?;
+        Ok(Ipc { node, prefix: prefix.clone() })
+    }
+
+    fn pubsub<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        service: &str,
+        history: usize,
+    ) -> Result<PortFactory<Svc, T, ()>, PortError> {
+        let sn = ServiceName::new(service)
+            .map_err(|e| PortError::Service { service: service.into(), message: format!("{e:?}") })?;
+        self.node
+            .service_builder(&sn)
+            .publish_subscribe::<T>()
+            .history_size(history)
+            .subscriber_max_buffer_size(MONITOR_BUFFER)
+            .subscriber_max_borrowed_samples(4)
+            .max_publishers(4)
+            .max_subscribers(8)
+            .max_nodes(16)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| match e {
+                PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(PublishSubscribeOpenError::IncompatibleTypes) => {
+                    PortError::IncompatiblePeer { service: service.into() }
+                }
+                other => PortError::Service { service: service.into(), message: format!("{other:?}") },
+            })
+    }
+
+    fn event(&self, service: &str) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, PortError> {
+        let sn = ServiceName::new(service)
+            .map_err(|e| PortError::Service { service: service.into(), message: format!("{e:?}") })?;
+        self.node
+            .service_builder(&sn)
+            .event()
+            .max_notifiers(8)
+            .max_listeners(8)
+            .max_nodes(16)
+            .open_or_create()
+            .map_err(|e| PortError::Service { service: service.into(), message: format!("{e:?}") })
+    }
+
+    /// Publisher of one of the contract's services.
+    pub fn publisher<T: Debug + ZeroCopySend + Copy + 'static>(&self, service: &str) -> Result<Publisher<Svc, T, ()>, PortError> {
+        self.pubsub::<T>(service, 1)?
+            .publisher_builder()
+            .max_loaned_samples(2)
+            .create()
+            .map_err(|e| PortError::Port { what: "publisher", service: service.into(), message: format!("{e:?}") })
+    }
+
+    /// Subscriber with a buffer of `buffer` samples (newest kept on overflow).
+    pub fn subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        service: &str,
+        buffer: usize,
+    ) -> Result<Subscriber<Svc, T, ()>, PortError> {
+        self.pubsub::<T>(service, 1)?
+            .subscriber_builder()
+            .buffer_size(buffer.clamp(1, MONITOR_BUFFER))
+            .create()
+            .map_err(|e| PortError::Port { what: "subscriber", service: service.into(), message: format!("{e:?}") })
+    }
+
+    /// Notifier of an event service.
+    pub fn notifier(&self, service: &str) -> Result<Notifier<Svc>, PortError> {
+        self.event(service)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| PortError::Port { what: "notifier", service: service.into(), message: format!("{e:?}") })
+    }
+
+    /// Listener of an event service.
+    pub fn listener(&self, service: &str) -> Result<Listener<Svc>, PortError> {
+        self.event(service)?
+            .listener_builder()
+            .create()
+            .map_err(|e| PortError::Port { what: "listener", service: service.into(), message: format!("{e:?}") })
+    }
+
+    /// Command publisher.
+    pub fn command_publisher(&self) -> Result<Publisher<Svc, CommandSample, ()>, PortError> {
+        self.publisher(&self.prefix.command())
+    }
+    /// Command subscriber.
+    pub fn command_subscriber(&self, buffer: usize) -> Result<Subscriber<Svc, CommandSample, ()>, PortError> {
+        self.subscriber(&self.prefix.command(), buffer)
+    }
+    /// State publisher.
+    pub fn state_publisher(&self) -> Result<Publisher<Svc, StateSample, ()>, PortError> {
+        self.publisher(&self.prefix.state())
+    }
+    /// State subscriber.
+    pub fn state_subscriber(&self, buffer: usize) -> Result<Subscriber<Svc, StateSample, ()>, PortError> {
+        self.subscriber(&self.prefix.state(), buffer)
+    }
+    /// Telemetry publisher.
+    pub fn telemetry_publisher(&self) -> Result<Publisher<Svc, TelemetrySample, ()>, PortError> {
+        self.publisher(&self.prefix.telemetry())
+    }
+    /// Telemetry subscriber.
+    pub fn telemetry_subscriber(&self, buffer: usize) -> Result<Subscriber<Svc, TelemetrySample, ()>, PortError> {
+        self.subscriber(&self.prefix.telemetry(), buffer)
+    }
+    /// Operator publisher.
+    pub fn operator_publisher(&self) -> Result<Publisher<Svc, OperatorSample, ()>, PortError> {
+        self.publisher(&self.prefix.operator())
+    }
+    /// Operator subscriber.
+    pub fn operator_subscriber(&self) -> Result<Subscriber<Svc, OperatorSample, ()>, PortError> {
+        self.subscriber(&self.prefix.operator(), 8)
+    }
+}
+
+/// Loan a sample, zero it in place, let `fill` write it, and send it: the payload is
+/// written directly in shared memory. Returns the number of subscribers reached.
+#[inline]
+pub fn publish_in_place<T: Debug + ZeroCopySend + Copy>(
+    publisher: &Publisher<Svc, T, ()>,
+    fill: impl FnOnce(&mut T),
+) -> Result<usize, iceoryx2::port::SendError> {
+    let mut s = publisher.loan_uninit().map_err(iceoryx2::port::SendError::from)?;
+    // SAFETY: every sample type of the contract is plain old data (integers, floats and
+    // arrays of them), for which all-zero bytes are a valid value.
+    let mut s = unsafe {
+        std::ptr::write_bytes(s.payload_mut().as_mut_ptr(), 0, 1);
+        s.assume_init()
+    };
+    fill(s.payload_mut());
+    s.send()
+}
+
+/// Drain a subscriber, passing each sample to `f` (in arrival order). Returns how many
+/// were received. Allocation-free.
+#[inline]
+pub fn drain<T: Debug + ZeroCopySend + Copy>(sub: &Subscriber<Svc, T, ()>, mut f: impl FnMut(&T)) -> usize {
+    let mut n = 0;
+    while let Ok(Some(s)) = sub.receive() {
+        f(s.payload());
+        n += 1;
+    }
+    n
+}
+
+/// Wait up to `timeout` for an event on `listener`, draining every pending one.
+/// Returns whether any arrived.
+#[inline]
+pub fn wait_event(listener: &Listener<Svc>, timeout: Duration) -> bool {
+    let mut got = false;
+    let _ = listener.timed_wait(|_| got = true, timeout);
+    got
+}
+
+/// Drain pending events without waiting.
+#[inline]
+pub fn take_events(listener: &Listener<Svc>) -> bool {
+    let mut got = false;
+    let _ = listener.try_wait(|_| got = true);
+    got
+}

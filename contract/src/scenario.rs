@@ -1,0 +1,460 @@
+//! Scenario files (`config/scenarios/*.toml`): the task, the robot it runs on, and
+//! the settings of each process. Every process reads the same file; errors name the
+//! file, the line and the field.
+
+use glam::DVec3;
+use robot::spec::{RobotSpec, SpecError};
+use robot::trajectory::{Line, Profile, Trajectory};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
+
+/// A scenario that cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// A file could not be read.
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A file is malformed or inconsistent.
+    #[error(transparent)]
+    Invalid(#[from] SpecError),
+}
+
+/// How the controller turns references into commands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControlMode {
+    /// PD on the measured state computed by the controller, `tau_ff + tau_fb` applied.
+    Torque,
+    /// Gains sent along; the hardware evaluates the PD at its own rate.
+    Impedance,
+}
+
+/// Controller settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControllerSettings {
+    /// Torque or impedance commands.
+    pub mode: ControlMode,
+    /// CLIK error gain (1/s).
+    pub clik_gain_per_s: f64,
+    /// Joint stiffness (N m/rad).
+    pub kp: Vec<f64>,
+    /// Joint damping (N m s/rad).
+    pub kd: Vec<f64>,
+    /// Spin before each release (us); 0 sleeps only.
+    pub spin_us: u64,
+    /// Deadline after the release, in periods.
+    pub deadline_periods: f64,
+    /// A state older than this many periods counts as lost hardware.
+    pub state_timeout_periods: u64,
+    /// Speed of the move to the trajectory's start after (re)attaching (m/s).
+    pub approach_speed_m_s: f64,
+    /// Force loop gain: the reference moves along the wrench direction by this much per
+    /// newton of force error per second (m/(N s)); 0 disables it.
+    pub force_gain_m_per_n_s: f64,
+    /// Resume the hardware after a safe stop without an operator request.
+    pub auto_resume: bool,
+    /// SCHED_FIFO priority.
+    pub fifo_priority: i32,
+}
+
+/// Hardware-side settings (used by the simulator and by drivers).
+#[derive(Clone, Debug, PartialEq)]
+pub struct HardwareSettings {
+    /// Integration substeps per period.
+    pub substeps: u32,
+    /// Periods without a fresh command before the safe stop.
+    pub watchdog_periods: u64,
+    /// Largest torque change (N m/s).
+    pub torque_rate_limit_nm_per_s: f64,
+    /// Standard deviation of position noise (rad).
+    pub noise_q_rad: f64,
+    /// Standard deviation of velocity noise (rad/s).
+    pub noise_qd_rad_s: f64,
+    /// Delay of measurements and commands, in periods.
+    pub transport_delay_periods: u32,
+    /// SCHED_FIFO priority.
+    pub fifo_priority: i32,
+}
+
+/// A vertical wall at `x = x_m`, the robot on the `x < x_m` side.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Wall {
+    /// Whether the wall exists.
+    pub enabled: bool,
+    /// Position of the plane (m).
+    pub x_m: f64,
+    /// Contact stiffness (N/m).
+    pub stiffness_n_per_m: f64,
+    /// Contact damping (N s/m).
+    pub damping_n_s_per_m: f64,
+}
+
+/// A parsed, validated scenario.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// Scenario name.
+    pub name: String,
+    /// The scenario file.
+    pub path: PathBuf,
+    /// The robot file (resolved).
+    pub robot_path: PathBuf,
+    /// The robot.
+    pub robot: RobotSpec,
+    /// Default tick rate (Hz).
+    pub rate_hz: f64,
+    /// Default run length (s).
+    pub duration_s: f64,
+    /// Start point of the end effector (m).
+    pub start_point: DVec3,
+    /// Configuration hint that picks the IK branch at the start (rad).
+    pub q_hint: Vec<f64>,
+    /// The end-effector trajectory.
+    pub trajectory: Trajectory,
+    /// Wrench the end effector exerts on the environment `[f; m]` (N, N m).
+    pub wrench: [f64; 6],
+    /// Controller settings.
+    pub controller: ControllerSettings,
+    /// Hardware settings.
+    pub hardware: HardwareSettings,
+    /// The wall.
+    pub wall: Wall,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileSpec {
+    name: String,
+    #[allow(dead_code)]
+    robot: String,
+    #[serde(default)]
+    description: Option<String>,
+    rate_hz: Spanned<f64>,
+    duration_s: Spanned<f64>,
+    start: StartSpec,
+    trajectory: TrajSpec,
+    #[serde(default)]
+    wrench: Option<WrenchSpec>,
+    #[serde(default)]
+    controller: Option<Spanned<CtrlSpec>>,
+    #[serde(default)]
+    hardware: Option<HwSpec>,
+    #[serde(default)]
+    wall: Option<WallSpec>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StartSpec {
+    point_m: Spanned<[f64; 3]>,
+    #[serde(default)]
+    q_hint_deg: Option<Spanned<Vec<f64>>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TrajSpec {
+    kind: Spanned<String>,
+    direction: Spanned<[f64; 3]>,
+    length_m: Spanned<f64>,
+    leg_duration_s: Spanned<f64>,
+    profile: Spanned<String>,
+    #[serde(default)]
+    blend_fraction: Option<Spanned<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WrenchSpec {
+    force_n: Spanned<[f64; 3]>,
+    #[serde(default)]
+    moment_nm: Option<Spanned<[f64; 3]>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CtrlSpec {
+    #[serde(default)]
+    mode: Option<Spanned<String>>,
+    #[serde(default)]
+    clik_gain_per_s: Option<Spanned<f64>>,
+    kp_nm_per_rad: Spanned<Vec<f64>>,
+    kd_nm_s_per_rad: Spanned<Vec<f64>>,
+    #[serde(default)]
+    spin_us: Option<u64>,
+    #[serde(default)]
+    deadline_periods: Option<Spanned<f64>>,
+    #[serde(default)]
+    state_timeout_periods: Option<u64>,
+    #[serde(default)]
+    approach_speed_m_s: Option<Spanned<f64>>,
+    #[serde(default)]
+    force_gain_m_per_n_s: Option<Spanned<f64>>,
+    #[serde(default)]
+    auto_resume: Option<bool>,
+    #[serde(default)]
+    fifo_priority: Option<Spanned<i32>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HwSpec {
+    #[serde(default)]
+    substeps: Option<Spanned<u32>>,
+    #[serde(default)]
+    watchdog_periods: Option<Spanned<u64>>,
+    #[serde(default)]
+    torque_rate_limit_nm_per_s: Option<Spanned<f64>>,
+    #[serde(default)]
+    noise_q_rad: Option<Spanned<f64>>,
+    #[serde(default)]
+    noise_qd_rad_s: Option<Spanned<f64>>,
+    #[serde(default)]
+    transport_delay_periods: Option<u32>,
+    #[serde(default)]
+    fifo_priority: Option<Spanned<i32>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WallSpec {
+    enabled: bool,
+    x_m: Spanned<f64>,
+    stiffness_n_per_m: Spanned<f64>,
+    damping_n_s_per_m: Spanned<f64>,
+}
+
+struct Cx<'a> {
+    src: &'a str,
+    file: &'a str,
+}
+
+impl Cx<'_> {
+    fn err(&self, offset: usize, field: &str, message: impl Into<String>) -> SpecError {
+        let offset = offset.min(self.src.len());
+        let before = &self.src[..offset];
+        SpecError {
+            file: self.file.to_string(),
+            line: before.matches('\n').count() + 1,
+            column: before.rfind('\n').map_or(offset, |p| offset - p - 1) + 1,
+            field: field.to_string(),
+            message: message.into(),
+        }
+    }
+    fn num(&self, v: &Spanned<f64>, field: &str, lo: f64, hi: f64) -> Result<f64, SpecError> {
+        let x = *v.get_ref();
+        if x.is_finite() && x >= lo && x <= hi {
+            Ok(x)
+        } else {
+            Err(self.err(v.span().start, field, format!("must be a number in [{lo}, {hi}], got {x}")))
+        }
+    }
+    fn opt(&self, v: &Option<Spanned<f64>>, field: &str, lo: f64, hi: f64, default: f64) -> Result<f64, SpecError> {
+        v.as_ref().map_or(Ok(default), |v| self.num(v, field, lo, hi))
+    }
+    fn vec3(&self, v: &Spanned<[f64; 3]>, field: &str) -> Result<DVec3, SpecError> {
+        let a = *v.get_ref();
+        if a.iter().all(|x| x.is_finite()) {
+            Ok(DVec3::from_array(a))
+        } else {
+            Err(self.err(v.span().start, field, "must be three finite numbers"))
+        }
+    }
+}
+
+/// The highest tick rate the stack accepts (Hz).
+pub const MAX_RATE_HZ: f64 = 10_000.0;
+/// The lowest tick rate the stack accepts (Hz).
+pub const MIN_RATE_HZ: f64 = 100.0;
+
+impl Scenario {
+    /// Read and validate a scenario and the robot file it names (relative to the
+    /// scenario's folder).
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io { path: path.to_path_buf(), source: e })?;
+        let label = path.display().to_string();
+        let (robot_rel, robot_at) = peek_robot(&text, &label)?;
+        let robot_path = path.parent().unwrap_or(Path::new(".")).join(&robot_rel);
+        let robot_text = std::fs::read_to_string(&robot_path).map_err(|e| {
+            let cx = Cx { src: &text, file: &label };
+            ScenarioError::Invalid(cx.err(robot_at, "robot", format!("cannot read robot file {}: {e}", robot_path.display())))
+        })?;
+        let robot = RobotSpec::parse(&robot_text, &robot_path.display().to_string())?;
+        Ok(Scenario::parse(&text, &label, path, robot_path, robot)?)
+    }
+
+    /// Validate the scenario text against an already parsed robot.
+    pub fn parse(text: &str, label: &str, path: &Path, robot_path: PathBuf, robot: RobotSpec) -> Result<Scenario, SpecError> {
+        let cx = Cx { src: text, file: label };
+        let f: FileSpec = toml::from_str(text).map_err(|e| {
+            let start = e.span().map_or(0, |s| s.start);
+            let msg = e.message().to_string();
+            let field = ["unknown field `", "missing field `"]
+                .iter()
+                .find_map(|k| msg.find(k).and_then(|p| msg[p + k.len()..].split('`').next().map(str::to_string)))
+                .unwrap_or_else(|| "(syntax)".into());
+            cx.err(start, &field, msg)
+        })?;
+        let _ = &f.description;
+        let dof = robot.chain.dof();
+        let rate_hz = cx.num(&f.rate_hz, "rate_hz", MIN_RATE_HZ, MAX_RATE_HZ)?;
+        let duration_s = cx.num(&f.duration_s, "duration_s", 0.0, 1e6)?;
+        let start_point = cx.vec3(&f.start.point_m, "start.point_m")?;
+        let q_hint = match &f.start.q_hint_deg {
+            Some(v) => {
+                if v.get_ref().len() != dof || v.get_ref().iter().any(|x| !x.is_finite()) {
+                    return Err(cx.err(v.span().start, "start.q_hint_deg", format!("needs {dof} finite angles (deg), one per joint")));
+                }
+                v.get_ref().iter().map(|d| d.to_radians()).collect()
+            }
+            None => vec![0.0; dof],
+        };
+        let t = &f.trajectory;
+        let dir = cx.vec3(&t.direction, "trajectory.direction")?;
+        if dir.length() < 1e-9 {
+            return Err(cx.err(t.direction.span().start, "trajectory.direction", "must not be zero"));
+        }
+        let length_m = cx.num(&t.length_m, "trajectory.length_m", 0.0, 100.0)?;
+        let leg = cx.num(&t.leg_duration_s, "trajectory.leg_duration_s", 1e-3, 1e6)?;
+        let profile = match t.profile.get_ref().as_str() {
+            "constant" => Profile::Constant,
+            "quintic" => Profile::Quintic,
+            "trapezoid" => Profile::Trapezoid { blend_fraction: cx.opt(&t.blend_fraction, "trajectory.blend_fraction", 1e-3, 0.5, 0.2)? },
+            other => {
+                return Err(cx.err(
+                    t.profile.span().start,
+                    "trajectory.profile",
+                    format!("unknown profile `{other}`; use constant, quintic or trapezoid"),
+                ));
+            }
+        };
+        let line = Line { start: start_point, direction: dir.normalize(), length_m, duration_s: leg, profile };
+        let trajectory = match t.kind.get_ref().as_str() {
+            "once" => Trajectory::Once(line),
+            "back_and_forth" => Trajectory::BackAndForth(line),
+            other => {
+                return Err(cx.err(t.kind.span().start, "trajectory.kind", format!("unknown kind `{other}`; use once or back_and_forth")));
+            }
+        };
+        let wrench = match &f.wrench {
+            Some(w) => {
+                let fv = cx.vec3(&w.force_n, "wrench.force_n")?;
+                let mv = match &w.moment_nm {
+                    Some(m) => cx.vec3(m, "wrench.moment_nm")?,
+                    None => DVec3::ZERO,
+                };
+                [fv.x, fv.y, fv.z, mv.x, mv.y, mv.z]
+            }
+            None => [0.0; 6],
+        };
+        let Some(c) = &f.controller else {
+            return Err(cx.err(0, "controller", "missing table [controller] (gains are robot-specific)"));
+        };
+        let c_at = c.span().start;
+        let c = c.get_ref();
+        let gains = |v: &Spanned<Vec<f64>>, name: &str| -> Result<Vec<f64>, SpecError> {
+            let g = v.get_ref();
+            if g.len() != dof {
+                return Err(cx.err(v.span().start, name, format!("needs {dof} gains (the robot has {dof} joints), got {}", g.len())));
+            }
+            if g.iter().any(|x| !x.is_finite() || *x < 0.0) {
+                return Err(cx.err(v.span().start, name, "gains must be finite and not negative"));
+            }
+            Ok(g.clone())
+        };
+        let mode = match c.mode.as_ref().map(|m| m.get_ref().as_str()) {
+            None | Some("torque") => ControlMode::Torque,
+            Some("impedance") => ControlMode::Impedance,
+            Some(other) => {
+                let at = c.mode.as_ref().map_or(c_at, |m| m.span().start);
+                return Err(cx.err(at, "controller.mode", format!("unknown mode `{other}`; use torque or impedance")));
+            }
+        };
+        let prio = |p: &Option<Spanned<i32>>, field: &str, default: i32| -> Result<i32, SpecError> {
+            match p {
+                Some(v) if !(1..=99).contains(v.get_ref()) => Err(cx.err(v.span().start, field, "must be in 1..=99")),
+                Some(v) => Ok(*v.get_ref()),
+                None => Ok(default),
+            }
+        };
+        let controller = ControllerSettings {
+            mode,
+            clik_gain_per_s: cx.opt(&c.clik_gain_per_s, "controller.clik_gain_per_s", 0.0, 1e4, 50.0)?,
+            kp: gains(&c.kp_nm_per_rad, "controller.kp_nm_per_rad")?,
+            kd: gains(&c.kd_nm_s_per_rad, "controller.kd_nm_s_per_rad")?,
+            spin_us: c.spin_us.unwrap_or(100),
+            deadline_periods: cx.opt(&c.deadline_periods, "controller.deadline_periods", 0.05, 100.0, 1.0)?,
+            state_timeout_periods: c.state_timeout_periods.unwrap_or(20).max(1),
+            approach_speed_m_s: cx.opt(&c.approach_speed_m_s, "controller.approach_speed_m_s", 1e-3, 10.0, 0.05)?,
+            force_gain_m_per_n_s: cx.opt(&c.force_gain_m_per_n_s, "controller.force_gain_m_per_n_s", 0.0, 1.0, 0.0)?,
+            auto_resume: c.auto_resume.unwrap_or(true),
+            fifo_priority: prio(&c.fifo_priority, "controller.fifo_priority", 80)?,
+        };
+        let h = f.hardware.as_ref();
+        let hardware = HardwareSettings {
+            substeps: match h.and_then(|h| h.substeps.as_ref()) {
+                Some(s) if !(1..=1000).contains(s.get_ref()) => return Err(cx.err(s.span().start, "hardware.substeps", "must be in 1..=1000")),
+                Some(s) => *s.get_ref(),
+                None => 10,
+            },
+            watchdog_periods: match h.and_then(|h| h.watchdog_periods.as_ref()) {
+                Some(s) if *s.get_ref() == 0 => return Err(cx.err(s.span().start, "hardware.watchdog_periods", "must be at least 1")),
+                Some(s) => *s.get_ref(),
+                None => 20,
+            },
+            torque_rate_limit_nm_per_s: cx.opt(
+                &h.and_then(|h| h.torque_rate_limit_nm_per_s.clone()),
+                "hardware.torque_rate_limit_nm_per_s",
+                1.0,
+                1e9,
+                100_000.0,
+            )?,
+            noise_q_rad: cx.opt(&h.and_then(|h| h.noise_q_rad.clone()), "hardware.noise_q_rad", 0.0, 0.1, 0.0)?,
+            noise_qd_rad_s: cx.opt(&h.and_then(|h| h.noise_qd_rad_s.clone()), "hardware.noise_qd_rad_s", 0.0, 1.0, 0.0)?,
+            transport_delay_periods: h.and_then(|h| h.transport_delay_periods).unwrap_or(0).min(100),
+            fifo_priority: prio(&h.and_then(|h| h.fifo_priority.clone()), "hardware.fifo_priority", 70)?,
+        };
+        let wall = match &f.wall {
+            Some(w) => Wall {
+                enabled: w.enabled,
+                x_m: cx.num(&w.x_m, "wall.x_m", -100.0, 100.0)?,
+                stiffness_n_per_m: cx.num(&w.stiffness_n_per_m, "wall.stiffness_n_per_m", 1.0, 1e8)?,
+                damping_n_s_per_m: cx.num(&w.damping_n_s_per_m, "wall.damping_n_s_per_m", 0.0, 1e6)?,
+            },
+            None => Wall { enabled: false, x_m: 0.0, stiffness_n_per_m: 1e5, damping_n_s_per_m: 0.0 },
+        };
+        Ok(Scenario {
+            name: f.name,
+            path: path.to_path_buf(),
+            robot_path,
+            robot,
+            rate_hz,
+            duration_s,
+            start_point,
+            q_hint,
+            trajectory,
+            wrench,
+            controller,
+            hardware,
+            wall,
+        })
+    }
+}
+
+/// The `robot = "..."` entry and its offset, before the full parse (which needs the robot).
+fn peek_robot(text: &str, label: &str) -> Result<(String, usize), SpecError> {
+    #[derive(Deserialize)]
+    struct Peek {
+        robot: Option<Spanned<String>>,
+    }
+    let cx = Cx { src: text, file: label };
+    let p: Peek = toml::from_str(text).map_err(|e| cx.err(e.span().map_or(0, |s| s.start), "(syntax)", e.message().to_string()))?;
+    match p.robot {
+        Some(r) => Ok((r.get_ref().clone(), r.span().start)),
+        None => Err(cx.err(0, "robot", "missing field `robot` (the robot file, relative to this scenario)")),
+    }
+}

@@ -1,0 +1,13 @@
+//! Real-time process plumbing shared by the controller, the hardware side and the monitor.
+//!
+//! - [`clock`]: `CLOCK_MONOTONIC` in ns and absolute-time sleeps (`clock_nanosleep`
+//!   with `TIMER_ABSTIME`), with an optional spin for the last microseconds.
+//! - [`setup`]: pinning (core_affinity), `SCHED_FIFO`, `mlockall`, holding
+//!   `/dev/cpu_dma_latency` at 0; each reports plainly what it got.
+//! - [`pool`]: a lock-free fixed-block pool allocator that serves small allocations
+//!   after start-up without calling the system allocator, and counts every call (the
+//!   counting allocator of the no-allocation tests).
+
+pub mod clock;
+pub mod pool;
+pub mod setup;
