@@ -445,6 +445,17 @@ impl Scenario {
     }
 }
 
+impl Scenario {
+    /// The start configuration (rad): position IK of the start point from the hint.
+    /// Err carries the IK residual (m) when the point is not reached.
+    pub fn start_configuration<const N: usize>(&self, model: &robot::Model<N>) -> Result<robot::JVec<N>, f64> {
+        let mut data = robot::Data::new(model);
+        let mut q = robot::JVec::<N>::from_fn(|i, _| self.q_hint.get(i).copied().unwrap_or(0.0));
+        let residual = robot::ik::dls::solve_position(model, &mut data, &mut q, self.start_point, 1e-12, 100);
+        if residual > 1e-9 { Err(residual) } else { Ok(q) }
+    }
+}
+
 /// The `robot = "..."` entry and its offset, before the full parse (which needs the robot).
 fn peek_robot(text: &str, label: &str) -> Result<(String, usize), SpecError> {
     #[derive(Deserialize)]

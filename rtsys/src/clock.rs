@@ -36,7 +36,7 @@ pub fn wait_until_ns(t_ns: u64, spin_ns: u64) -> u64 {
             if now >= t_ns {
                 return now;
             }
-            std::hint::spin_loop();
+            // No PAUSE: in a VM it can trap to the hypervisor (pause-loop exiting).
         }
     } else {
         sleep_until_ns(t_ns);

@@ -11,3 +11,4 @@
 pub mod clock;
 pub mod pool;
 pub mod setup;
+pub mod signals;

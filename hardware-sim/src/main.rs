@@ -1,0 +1,17 @@
+//! `hardware-sim`: the simulated hardware process (also `rtbot hardware-sim`).
+
+use clap::Parser;
+
+#[global_allocator]
+static ALLOC: rtsys::pool::PoolAllocator = rtsys::pool::PoolAllocator;
+
+#[derive(Parser)]
+#[command(name = "hardware-sim", about = "The rtbot simulated hardware process")]
+struct Cli {
+    #[command(flatten)]
+    args: hardware_sim::HardwareArgs,
+}
+
+fn main() -> anyhow::Result<std::process::ExitCode> {
+    hardware_sim::run(Cli::parse().args)
+}

@@ -1,0 +1,335 @@
+//! The hardware-simulator process.
+//!
+//! Controller clock (default): the simulator sleeps on the command event; each valid
+//! command advances the physics by one period and a state is published (and the
+//! state event notified). If no command comes within 1.5 periods the physics still
+//! advances with the last command (a real drive does not stop time) and the period
+//! counts as missed. Hardware clock: the simulator runs its own absolute schedule and
+//! applies the newest command each period. In both, when no fresh command arrives
+//! for `watchdog_periods`, it enters a safe stop (brakes), flags it, and leaves it only
+//! on a command with `RESUME`. Every command is validated (header, model hash, NaN,
+//! ranges, torque rate) and a rejected one is counted and never applied.
+
+use crate::plant::{Plant, PlantConfig};
+use anyhow::{Context, Result, bail};
+use clap::ValueEnum;
+use contract::names::Prefix;
+use contract::ports::{Ipc, drain, publish_in_place, wait_event};
+use contract::scenario::Scenario;
+use contract::wire::{self, CommandSample, Expect, Header, ProcessInfo, Ranges, Reject, command_flags, kind, mode, status};
+use rtsys::clock::{Schedule, now_ns, wait_until_ns};
+use rtsys::setup::{RtGranted, RtRequest};
+use rtsys::signals;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+/// Who owns the clock.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ClockMode {
+    /// Step when the controller's command arrives.
+    Controller,
+    /// Step on the simulator's own schedule.
+    Hardware,
+}
+
+/// Options of the hardware-simulator process.
+#[derive(clap::Args, Clone, Debug)]
+pub struct HardwareArgs {
+    /// Scenario file.
+    #[arg(long, default_value = "config/scenarios/default.toml")]
+    pub scenario: PathBuf,
+    /// Run prefix.
+    #[arg(long, default_value = "default")]
+    pub prefix: String,
+    /// Period rate (Hz); default from the scenario.
+    #[arg(long)]
+    pub rate: Option<f64>,
+    /// Who owns the clock.
+    #[arg(long, value_enum, default_value_t = ClockMode::Controller)]
+    pub clock: ClockMode,
+    /// Stop after this long (s); default: until SIGINT/SIGTERM.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Core to pin to.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// Do not ask for SCHED_FIFO or mlockall.
+    #[arg(long)]
+    pub no_rt: bool,
+    /// Write hardware.json (counters) into this folder at the end.
+    #[arg(long)]
+    pub run_dir: Option<PathBuf>,
+    /// Accept joint positions beyond the limits (for runs with the limits lifted).
+    #[arg(long)]
+    pub ignore_joint_limits: bool,
+    /// Test hook: publish a wrong model hash (to test that peers refuse it).
+    #[arg(long, hide = true)]
+    pub test_wrong_model_hash: bool,
+}
+
+/// Run the hardware-simulator process.
+pub fn run(args: HardwareArgs) -> Result<ExitCode> {
+    let scenario = Scenario::load(&args.scenario).with_context(|| format!("loading scenario {}", args.scenario.display()))?;
+    let chain = scenario.robot.chain.clone();
+    robot::dispatch(chain, Visit { args, scenario }).map_err(anyhow::Error::from)?
+}
+
+struct Visit {
+    args: HardwareArgs,
+    scenario: Scenario,
+}
+
+impl robot::DofVisitor for Visit {
+    type Output = Result<ExitCode>;
+    fn visit<const N: usize>(self, model: robot::Model<N>) -> Result<ExitCode> {
+        run_n::<N>(self.args, self.scenario, model)
+    }
+}
+
+#[derive(Default)]
+struct Counters {
+    periods: u64,
+    commands: u64,
+    rejected: u64,
+    rejected_by_code: [u64; Reject::CODES],
+    missed: u64,
+    first_reject: Option<String>,
+}
+
+fn run_n<const N: usize>(args: HardwareArgs, scenario: Scenario, model: robot::Model<N>) -> Result<ExitCode> {
+    signals::install();
+    let rate = args.rate.unwrap_or(scenario.rate_hz);
+    if !(contract::scenario::MIN_RATE_HZ..=contract::scenario::MAX_RATE_HZ).contains(&rate) {
+        bail!("--rate {rate} Hz is outside 100..=10000 Hz");
+    }
+    let period_ns = (1e9 / rate).round() as u64;
+    let period_s = period_ns as f64 * 1e-9;
+    let prefix = Prefix::new(&args.prefix)?;
+    let expect = Expect::for_model(&model);
+    let margin = if args.ignore_joint_limits { 10.0 } else { 0.2 };
+    let ranges = Ranges::from_model(&model, margin, 3.0);
+    let q0 = scenario
+        .start_configuration(&model)
+        .map_err(|r| anyhow::anyhow!("the scenario's start point is not reachable (IK residual {r:.3e} m)"))?;
+    let cfg = PlantConfig { hw: scenario.hardware.clone(), wall: scenario.wall, brake_time_constant_s: 0.005 };
+    let mut plant = Plant::new(model, cfg, q0);
+
+    let ipc = Ipc::new(&prefix, "hardware")?;
+    let commands = ipc.command_subscriber(16)?;
+    let states = ipc.state_publisher()?;
+    let command_ready = ipc.listener(&prefix.command_event())?;
+    let state_ready = ipc.notifier(&prefix.state_event())?;
+    let sender = wire::new_sender_id();
+    let published_hash = if args.test_wrong_model_hash { expect.model_hash ^ 0xdead_beef } else { expect.model_hash };
+
+    let req = if args.no_rt {
+        RtRequest { core: args.cpu, ..Default::default() }
+    } else {
+        RtRequest { core: args.cpu, fifo_priority: Some(scenario.hardware.fifo_priority), lock_memory: true, hold_dma_latency: false }
+    };
+    let granted = rtsys::setup::apply(&req);
+    println!(
+        "hardware-sim: {} joints, {rate} Hz, {} clock, prefix {}, {} substeps, watchdog {} periods, wall {}, {}",
+        N,
+        if args.clock == ClockMode::Controller { "controller" } else { "hardware" },
+        prefix.as_str(),
+        scenario.hardware.substeps,
+        scenario.hardware.watchdog_periods,
+        if scenario.wall.enabled { format!("at x = {} m", scenario.wall.x_m) } else { "off".into() },
+        granted
+    );
+    let info = process_info(&granted);
+    rtsys::setup::prefault_stack(256 * 1024);
+    rtsys::pool::arm();
+
+    let mut c = Counters::default();
+    let watchdog_ns = scenario.hardware.watchdog_periods * period_ns;
+    let start = now_ns();
+    let end = args.duration.map(|d| start + (d * 1e9) as u64);
+    let mut last_cmd_recv = 0u64;
+    let mut last_cmd: Option<CommandSample> = None;
+    let mut last_cmd_pub = 0u64;
+    let mut last_cmd_tick = 0u64;
+    let mut last_step = start;
+    // Physics time, in the CLOCK_MONOTONIC domain of the releases: it follows the
+    // controller's releases (controller clock) or this process's own (hardware clock),
+    // so skipped ticks and late commands never make simulated time drift from real time.
+    let mut sim_clock = start;
+    let mut seq = 0u64;
+    let mut sched = Schedule::new(start + period_ns, period_ns);
+    let mut rejected_since_state = false;
+
+    loop {
+        if signals::stop_requested() || end.is_some_and(|e| now_ns() >= e) {
+            break;
+        }
+        match args.clock {
+            ClockMode::Controller => {
+                wait_event(&command_ready, Duration::from_nanos(period_ns * 3 / 2));
+            }
+            ClockMode::Hardware => {
+                wait_until_ns(sched.next_release_ns(), 50_000);
+            }
+        }
+        let now = now_ns();
+        // Newest valid command; every invalid one is counted and dropped.
+        let mut newest: Option<CommandSample> = None;
+        drain(&commands, |cmd| match cmd.validate(&expect, &ranges) {
+            Ok(()) => newest = Some(*cmd),
+            Err(r) => {
+                c.rejected += 1;
+                c.rejected_by_code[r.code()] += 1;
+                rejected_since_state = true;
+                if c.first_reject.is_none() {
+                    c.first_reject = Some(r.to_string());
+                }
+            }
+        });
+        let mut fresh = false;
+        if let Some(cmd) = newest {
+            match plant.accept(&cmd, period_s) {
+                Ok(()) => {
+                    fresh = true;
+                    c.commands += 1;
+                    last_cmd_recv = now;
+                    last_cmd_pub = cmd.header.publish_time_ns;
+                    last_cmd_tick = cmd.header.tick;
+                    last_cmd = Some(cmd);
+                }
+                Err(r) => {
+                    c.rejected += 1;
+                    c.rejected_by_code[r.code()] += 1;
+                    rejected_since_state = true;
+                    if c.first_reject.is_none() {
+                        c.first_reject = Some(r.to_string());
+                    }
+                }
+            }
+        }
+        // Watchdog: no fresh command for too long while active puts the arm in safe stop.
+        let active = !plant.waiting() && !plant.in_safe_stop();
+        let final_hold = last_cmd.is_some_and(|c| c.flags & command_flags::FINAL != 0 && c.mode == mode::HOLD);
+        if active && !final_hold && last_cmd_recv > 0 && now.saturating_sub(last_cmd_recv) > watchdog_ns {
+            plant.enter_safe_stop(true);
+        }
+        let target = match args.clock {
+            ClockMode::Controller if fresh => {
+                last_cmd.map_or(now, |c| c.release_time_ns.saturating_add(period_ns)).max(sim_clock)
+            }
+            ClockMode::Controller if now.saturating_sub(last_step) >= period_ns * 3 / 2 => now,
+            ClockMode::Controller => continue,
+            ClockMode::Hardware => sched.next_release_ns(),
+        };
+        if !fresh && !plant.waiting() && !plant.in_safe_stop() {
+            c.missed += 1;
+        }
+        let mut steps = (target.saturating_sub(sim_clock)) / period_ns;
+        if steps > 100 {
+            // A long gap (start-up, a stall): do not replay it, jump.
+            sim_clock = target - 100 * period_ns;
+            steps = 100;
+        }
+        for _ in 0..steps {
+            plant.step(period_s);
+        }
+        sim_clock += steps * period_ns;
+        c.periods += steps;
+        last_step = now;
+        if args.clock == ClockMode::Hardware {
+            sched.advance(now_ns());
+        }
+        let (q, qd) = plant.measured();
+        let ee = plant.ee_position();
+        let mut st = 0;
+        if plant.in_safe_stop() {
+            st |= status::SAFE_STOP;
+        }
+        if plant.watchdog_tripped() {
+            st |= status::WATCHDOG;
+        }
+        if plant.contact_force_n() > 0.0 {
+            st |= status::CONTACT;
+        }
+        if plant.saturated() {
+            st |= status::SATURATED;
+        }
+        if plant.waiting() {
+            st |= status::WAITING;
+        }
+        if std::mem::take(&mut rejected_since_state) {
+            st |= status::COMMAND_REJECTED;
+        }
+        seq += 1;
+        let tau = *plant.tau_applied();
+        let force = plant.contact_force_n();
+        let hw_time = (plant.time_s() * 1e9) as u64;
+        let safe_stops = plant.safe_stop_events;
+        let _ = publish_in_place(&states, |s| {
+            s.header = Header::new(kind::STATE, &expect, sender);
+            s.header.model_hash = published_hash;
+            s.header.sequence = seq;
+            s.header.tick = last_cmd_tick;
+            s.status = st;
+            s.control_mode = mode::TORQUE;
+            s.hardware_time_ns = hw_time;
+            s.command_sequence = last_cmd.map_or(0, |c| c.header.sequence);
+            s.command_publish_ns = last_cmd_pub;
+            s.command_receive_ns = last_cmd_recv;
+            s.rejected_commands = c.rejected;
+            s.safe_stop_events = safe_stops;
+            s.missed_commands = c.missed;
+            for i in 0..N {
+                s.q[i] = q[i];
+                s.qd[i] = qd[i];
+                s.tau_applied[i] = tau[i];
+            }
+            s.wrench = [force, 0.0, 0.0, 0.0, 0.0, 0.0];
+            s.ee_position = ee.to_array();
+            s.process = info;
+            s.header.publish_time_ns = now_ns();
+        });
+        let _ = state_ready.notify();
+    }
+    println!(
+        "hardware-sim: {} periods, {} commands applied, {} rejected{}, {} periods without a fresh command, {} safe stops",
+        c.periods,
+        c.commands,
+        c.rejected,
+        c.first_reject.as_ref().map(|r| format!(" (first: {r})")).unwrap_or_default(),
+        c.missed,
+        plant.safe_stop_events
+    );
+    if let Some(dir) = &args.run_dir {
+        let rejected: serde_json::Map<String, serde_json::Value> = Reject::CODE_NAMES
+            .iter()
+            .zip(c.rejected_by_code.iter())
+            .map(|(n, v)| (n.to_string(), serde_json::json!(v)))
+            .collect();
+        let doc = serde_json::json!({
+            "periods": c.periods,
+            "commands_applied": c.commands,
+            "rejected_commands": c.rejected,
+            "rejected_by_reason": rejected,
+            "missed_periods": c.missed,
+            "safe_stop_events": plant.safe_stop_events,
+            "process": {"pid": info.pid, "core": info.core, "policy": if info.sched_policy == 1 { "SCHED_FIFO" } else { "SCHED_OTHER" },
+                        "priority": info.sched_priority, "memory_locked": info.memory_locked == 1, "granted": granted.to_string()},
+        });
+        std::fs::create_dir_all(dir).ok();
+        let path = dir.join("hardware.json");
+        std::fs::write(&path, serde_json::to_string_pretty(&doc)?).with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn process_info(g: &RtGranted) -> ProcessInfo {
+    ProcessInfo {
+        pid: std::process::id(),
+        core: g.core.map_or(-1, |c| c as i32),
+        sched_policy: g.policy_code(),
+        sched_priority: g.fifo_priority.unwrap_or(0),
+        memory_locked: u32::from(g.memory_locked),
+        dma_latency_held: u32::from(g.dma_latency.is_some()),
+    }
+}

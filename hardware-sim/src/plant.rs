@@ -1,0 +1,291 @@
+//! The simulated arm: forward dynamics with actuator limits, a torque-rate limit,
+//! a wall contact, brakes, and measurement noise and delay. Pure: no I/O, no clock.
+//!
+//! Integration: semi-implicit (symplectic) Euler with `substeps` per period,
+//! `qd += qdd dt; q += qd dt`, where `qdd = M^-1 (tau - C qd - g - J^T w)` from the
+//! robot crate's CRBA + RNEA, and `w` the contact force the end effector exerts on
+//! the wall. The wall is the plane `x = x_wall`; with penetration `d = x_ee - x_wall > 0`
+//! it pushes back with `F = max(0, k d + c v_x)` along -x (frictionless).
+//! Brakes (hold and safe stop): the joints are held, any motion decays with a time
+//! constant of 5 ms.
+
+use contract::scenario::{HardwareSettings, Wall};
+use contract::wire::{CommandSample, Reject, command_flags, mode};
+use glam::DVec3;
+use robot::dynamics::Wrench;
+use robot::dynamics::forward::forward_dynamics;
+use robot::kinematics::{forward_kinematics, jacobian_from_fk};
+use robot::{Data, JVec, Model};
+
+/// What the plant currently follows.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Target<const N: usize> {
+    /// Brakes on.
+    Hold,
+    /// A fixed torque.
+    Torque { tau: JVec<N> },
+    /// Feed-forward plus a PD evaluated every substep.
+    Impedance { tau_ff: JVec<N>, kp: JVec<N>, kd: JVec<N>, q_d: JVec<N>, qd_d: JVec<N> },
+}
+
+/// Settings of the plant.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlantConfig {
+    /// Hardware settings of the scenario.
+    pub hw: HardwareSettings,
+    /// The wall.
+    pub wall: Wall,
+    /// Time constant of the brakes (s).
+    pub brake_time_constant_s: f64,
+}
+
+/// The simulated hardware's state.
+pub struct Plant<const N: usize> {
+    model: Model<N>,
+    data: Data<N>,
+    cfg: PlantConfig,
+    q: JVec<N>,
+    qd: JVec<N>,
+    tau_applied: JVec<N>,
+    target: Target<N>,
+    last_total: Option<JVec<N>>,
+    periods_since_accept: u64,
+    safe_stop: bool,
+    watchdog_tripped: bool,
+    waiting: bool,
+    saturated: bool,
+    contact_force_n: f64,
+    time_s: f64,
+    rng: u64,
+    delay: Vec<(JVec<N>, JVec<N>)>,
+    delay_head: usize,
+    /// Safe stops entered.
+    pub safe_stop_events: u64,
+}
+
+impl<const N: usize> Plant<N> {
+    /// A plant at rest at `q0` (rad), waiting for its first command.
+    pub fn new(model: Model<N>, cfg: PlantConfig, q0: JVec<N>) -> Self {
+        let data = Data::new(&model);
+        let delay_len = cfg.hw.transport_delay_periods as usize + 1;
+        Plant {
+            model,
+            data,
+            cfg,
+            q: q0,
+            qd: JVec::zeros(),
+            tau_applied: JVec::zeros(),
+            target: Target::Hold,
+            last_total: None,
+            periods_since_accept: 0,
+            safe_stop: false,
+            watchdog_tripped: false,
+            waiting: true,
+            saturated: false,
+            contact_force_n: 0.0,
+            time_s: 0.0,
+            rng: 0x853c_49e6_748f_ea9b,
+            delay: vec![(q0, JVec::zeros()); delay_len],
+            delay_head: 0,
+            safe_stop_events: 0,
+        }
+    }
+
+    /// Take a validated command (header and ranges already checked by the caller).
+    /// Rejects a torque jump beyond the rate limit. A command with `RESUME` leaves a
+    /// safe stop; without it, a plant in safe stop stays there.
+    pub fn accept(&mut self, cmd: &CommandSample, period_s: f64) -> Result<(), Reject> {
+        if self.safe_stop {
+            if cmd.flags & command_flags::RESUME == 0 {
+                return Ok(());
+            }
+            self.safe_stop = false;
+            self.watchdog_tripped = false;
+            self.last_total = None;
+        }
+        let v = |a: &[f64]| JVec::<N>::from_fn(|i, _| a[i]);
+        let target = match cmd.mode {
+            mode::HOLD => Target::Hold,
+            mode::TORQUE => Target::Torque { tau: v(&cmd.tau_ff) + v(&cmd.tau_fb) },
+            mode::IMPEDANCE => {
+                Target::Impedance { tau_ff: v(&cmd.tau_ff), kp: v(&cmd.kp), kd: v(&cmd.kd), q_d: v(&cmd.q_d), qd_d: v(&cmd.qd_d) }
+            }
+            // Position mode is served by the position-controlled driver, not this plant.
+            other => return Err(Reject::UnknownCode(other)),
+        };
+        if let Target::Torque { tau } = target
+            && let Some(prev) = self.last_total
+        {
+            let allowed = self.cfg.hw.torque_rate_limit_nm_per_s * period_s * (self.periods_since_accept.max(1) as f64);
+            for i in 0..N {
+                let jump = (tau[i] - prev[i]).abs();
+                if jump > allowed {
+                    return Err(Reject::TorqueRate { joint: i, jump_nm: jump, limit_nm: allowed });
+                }
+            }
+        }
+        self.last_total = match target {
+            Target::Torque { tau } => Some(tau),
+            _ => None,
+        };
+        self.periods_since_accept = 0;
+        self.waiting = false;
+        self.target = target;
+        Ok(())
+    }
+
+    /// Brakes on, flagged, until a command with `RESUME`.
+    pub fn enter_safe_stop(&mut self, by_watchdog: bool) {
+        if !self.safe_stop {
+            self.safe_stop = true;
+            self.safe_stop_events += 1;
+        }
+        self.watchdog_tripped |= by_watchdog;
+        self.target = Target::Hold;
+        self.last_total = None;
+    }
+
+    /// Advance by one period (s).
+    pub fn step(&mut self, period_s: f64) {
+        let n = self.cfg.hw.substeps.max(1);
+        let dt = period_s / n as f64;
+        self.saturated = false;
+        self.periods_since_accept += 1;
+        for _ in 0..n {
+            self.substep(dt);
+        }
+        self.time_s += period_s;
+        let len = self.delay.len();
+        self.delay_head = (self.delay_head + 1) % len;
+        let (q, qd) = (self.q, self.qd);
+        self.delay[self.delay_head] = (q, qd);
+    }
+
+    fn contact(&mut self) -> (f64, Wrench) {
+        let ee = forward_kinematics(&self.model, &mut self.data, &self.q).pos;
+        let wall = self.cfg.wall;
+        if !wall.enabled {
+            return (0.0, Wrench::ZERO);
+        }
+        let d = ee.x - wall.x_m;
+        if d <= 0.0 {
+            return (0.0, Wrench::ZERO);
+        }
+        jacobian_from_fk(&mut self.data);
+        let vx: f64 = (0..N).map(|i| self.data.jacobian[(0, i)] * self.qd[i]).sum();
+        let f = (wall.stiffness_n_per_m * d + wall.damping_n_s_per_m * vx).max(0.0);
+        (f, Wrench { force: DVec3::new(f, 0.0, 0.0), moment: DVec3::ZERO })
+    }
+
+    fn substep(&mut self, dt: f64) {
+        let (f, w) = self.contact();
+        self.contact_force_n = f;
+        let tau_target = match self.target {
+            Target::Hold => None,
+            Target::Torque { tau } => Some(tau),
+            Target::Impedance { tau_ff, kp, kd, q_d, qd_d } => {
+                Some(tau_ff + (q_d - self.q).component_mul(&kp) + (qd_d - self.qd).component_mul(&kd))
+            }
+        };
+        match tau_target {
+            None => {
+                // Brakes: hold the joints, motion decays.
+                let k = (-dt / self.cfg.brake_time_constant_s).exp();
+                self.qd *= k;
+                self.q += self.qd * dt;
+                self.tau_applied = JVec::zeros();
+            }
+            Some(target) => {
+                let max_step = self.cfg.hw.torque_rate_limit_nm_per_s * dt;
+                for i in 0..N {
+                    let lim = self.model.joints[i].limit.effort_nm;
+                    let wanted = target[i].clamp(-lim, lim);
+                    let step = (wanted - self.tau_applied[i]).clamp(-max_step, max_step);
+                    if wanted != target[i] || step != wanted - self.tau_applied[i] {
+                        self.saturated = true;
+                    }
+                    self.tau_applied[i] += step;
+                }
+                match forward_dynamics(&self.model, &mut self.data, &self.q, &self.qd, &self.tau_applied, &w) {
+                    Ok(qdd) => {
+                        self.qd += qdd * dt;
+                        self.q += self.qd * dt;
+                    }
+                    Err(_) => self.enter_safe_stop(false),
+                }
+            }
+        }
+    }
+
+    fn gauss(&mut self) -> f64 {
+        let mut u = || {
+            self.rng ^= self.rng << 13;
+            self.rng ^= self.rng >> 7;
+            self.rng ^= self.rng << 17;
+            ((self.rng >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let (a, b) = (u(), u());
+        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+    }
+
+    /// Measured positions and velocities (rad, rad/s): delayed and noisy as configured.
+    pub fn measured(&mut self) -> (JVec<N>, JVec<N>) {
+        let len = self.delay.len();
+        let (mut q, mut qd) = self.delay[(self.delay_head + 1) % len];
+        if len == 1 {
+            (q, qd) = (self.q, self.qd);
+        }
+        if self.cfg.hw.noise_q_rad > 0.0 || self.cfg.hw.noise_qd_rad_s > 0.0 {
+            for i in 0..N {
+                q[i] += self.cfg.hw.noise_q_rad * self.gauss();
+                qd[i] += self.cfg.hw.noise_qd_rad_s * self.gauss();
+            }
+        }
+        (q, qd)
+    }
+
+    /// True joint positions (rad).
+    pub fn q(&self) -> &JVec<N> {
+        &self.q
+    }
+    /// True joint velocities (rad/s).
+    pub fn qd(&self) -> &JVec<N> {
+        &self.qd
+    }
+    /// Torque applied in the last substep (N m).
+    pub fn tau_applied(&self) -> &JVec<N> {
+        &self.tau_applied
+    }
+    /// Contact force the end effector exerts on the wall (N, along +x).
+    pub fn contact_force_n(&self) -> f64 {
+        self.contact_force_n
+    }
+    /// End-effector position (m).
+    pub fn ee_position(&mut self) -> DVec3 {
+        forward_kinematics(&self.model, &mut self.data, &self.q).pos
+    }
+    /// In safe stop.
+    pub fn in_safe_stop(&self) -> bool {
+        self.safe_stop
+    }
+    /// The safe stop came from the watchdog.
+    pub fn watchdog_tripped(&self) -> bool {
+        self.watchdog_tripped
+    }
+    /// No command yet.
+    pub fn waiting(&self) -> bool {
+        self.waiting
+    }
+    /// A torque was limited in the last period.
+    pub fn saturated(&self) -> bool {
+        self.saturated
+    }
+    /// Simulated time (s).
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+    /// The model.
+    pub fn model(&self) -> &Model<N> {
+        &self.model
+    }
+}

@@ -1,0 +1,168 @@
+//! End-to-end: the real processes, short runs, behaviour asserted (never timing).
+
+mod common;
+use common::*;
+use contract::names::Prefix;
+use contract::ports::{Ipc, publish_in_place};
+use contract::scenario::Scenario;
+use contract::wire::{CommandSample, Expect, Header, kind, mode, phase, status, telemetry_flags};
+use std::time::Duration;
+
+fn expect() -> Expect {
+    let sc = Scenario::load(std::path::Path::new(&scenario())).unwrap();
+    Expect::for_model(&sc.robot.chain.into_model::<3>().unwrap())
+}
+
+#[test]
+fn samples_flow_both_ways_with_continuous_sequences_and_the_arm_tracks_and_presses() {
+    let p = prefix("flow");
+    let mut w = Watch::new(&p);
+    let _hw = hardware(&p, &[]);
+    let mut ctl = controller(&p, "3", &[]);
+    w.pump(Duration::from_millis(200));
+    let st = ctl.wait_exit(Duration::from_secs(30));
+    w.pump(Duration::from_millis(200));
+    assert!(st.is_some_and(|s| s.success()), "controller exit {st:?}");
+    // Sequences: +1 per sample, no gaps, one sender each.
+    for (name, seqs) in [
+        ("state", w.state_log.iter().map(|(_, s)| (s.header.sender_id, s.header.sequence)).collect::<Vec<_>>()),
+        ("telemetry", w.telemetry_log.iter().map(|(_, s)| (s.header.sender_id, s.header.sequence)).collect()),
+    ] {
+        assert!(seqs.len() > 1000, "{name}: only {} samples", seqs.len());
+        for pair in seqs.windows(2) {
+            assert_eq!(pair[1].0, pair[0].0, "{name}: one sender");
+            assert_eq!(pair[1].1, pair[0].1 + 1, "{name}: sequence gap");
+        }
+    }
+    // Commands reached the hardware (states echo them) and states reached the controller
+    // (telemetry carries the measured q).
+    let applied = w.state_log.last().unwrap().1.command_sequence;
+    assert!(applied > 2000, "hardware applied {applied} commands");
+    let running: Vec<_> = w.telemetry_log.iter().filter(|(_, t)| t.phase == phase::RUNNING).collect();
+    assert!(running.len() > 1500, "{} running ticks", running.len());
+    assert!(running.iter().all(|(_, t)| t.q[1] != 0.0));
+    // Tracking: the end effector follows the line within 1 mm.
+    let worst = running.iter().map(|(_, t)| t.tracking_error_m).fold(0.0, f64::max);
+    assert!(worst < 1e-3, "tracking error up to {worst} m");
+    // The contact force settles near 10 N (last second of the run).
+    let tail: Vec<f64> = running.iter().rev().take(1000).map(|(_, t)| t.force[0]).collect();
+    let mean = tail.iter().sum::<f64>() / tail.len() as f64;
+    assert!((mean - 10.0).abs() < 0.5, "contact force {mean} N");
+    assert!(w.state_log.iter().rev().take(500).all(|(_, s)| s.status & status::CONTACT != 0));
+}
+
+#[test]
+fn killing_the_controller_puts_the_hardware_in_safe_stop_and_a_restart_resumes() {
+    let p = prefix("killctl");
+    let mut w = Watch::new(&p);
+    let _hw = hardware(&p, &[]);
+    let mut ctl = controller(&p, "60", &[]);
+    assert!(w.until_telemetry(Duration::from_secs(20), |t| t.phase == phase::RUNNING), "controller never ran");
+    w.pump(Duration::from_millis(300));
+    let before = w.state_log.len();
+    ctl.signal(libc::SIGKILL);
+    let _ = ctl.wait_exit(Duration::from_secs(5));
+    assert!(w.until_state(Duration::from_secs(5), |s| s.status & status::SAFE_STOP != 0), "no safe stop");
+    // Within the watchdog: counted in hardware periods after the last applied command.
+    let after = &w.state_log[before..];
+    let last_cmd = after.iter().map(|(_, s)| s.command_sequence).max().unwrap();
+    let first_fresh_stop = after.iter().position(|(_, s)| s.status & status::SAFE_STOP != 0).unwrap();
+    let last_applied = after.iter().position(|(_, s)| s.command_sequence == last_cmd).unwrap();
+    let periods = first_fresh_stop - last_applied;
+    assert!(periods <= 20 + 2, "safe stop {periods} periods after the last command (watchdog 20)");
+    assert!(after[first_fresh_stop].1.status & status::WATCHDOG != 0);
+    // The arm holds its position while stopped.
+    w.pump(Duration::from_millis(500));
+    let stopped: Vec<_> = w.state_log.iter().filter(|(_, s)| s.status & status::SAFE_STOP != 0).collect();
+    let (q0, q1) = (stopped.first().unwrap().1.q, stopped.last().unwrap().1.q);
+    for i in 0..3 {
+        assert!((q1[i] - q0[i]).abs() < 2e-3, "joint {i} moved {} rad in safe stop", q1[i] - q0[i]);
+    }
+    // A new controller resumes the loop (auto-resume in the scenario).
+    let mut ctl2 = controller(&p, "60", &[]);
+    assert!(w.until_state(Duration::from_secs(10), |s| s.status & status::SAFE_STOP == 0), "no resume");
+    assert!(w.until_telemetry(Duration::from_secs(20), |t| t.phase == phase::RUNNING), "not running again");
+    ctl2.signal(libc::SIGTERM);
+    assert!(ctl2.wait_exit(Duration::from_secs(10)).is_some());
+}
+
+#[test]
+fn killing_the_hardware_makes_the_controller_hold_and_report_and_a_restart_resumes() {
+    let p = prefix("killhw");
+    let mut w = Watch::new(&p);
+    let mut hw = hardware(&p, &[]);
+    let _ctl = controller(&p, "60", &[]);
+    assert!(w.until_telemetry(Duration::from_secs(20), |t| t.phase == phase::RUNNING));
+    hw.signal(libc::SIGKILL);
+    let _ = hw.wait_exit(Duration::from_secs(5));
+    assert!(
+        w.until_telemetry(Duration::from_secs(5), |t| t.flags & telemetry_flags::HARDWARE_LOST != 0 && t.phase == phase::HOLDING),
+        "the controller did not report the lost hardware"
+    );
+    let _hw2 = hardware(&p, &[]);
+    assert!(w.until_telemetry(Duration::from_secs(20), |t| t.phase == phase::RUNNING), "no resume after the restart");
+}
+
+#[test]
+fn a_peer_with_another_model_is_refused() {
+    // Hardware that computes with another robot: the controller never moves.
+    let p = prefix("hash");
+    let mut w = Watch::new(&p);
+    let _hw = hardware(&p, &["--test-wrong-model-hash"]);
+    let _ctl = controller(&p, "60", &[]);
+    assert!(w.until_telemetry(Duration::from_secs(10), |t| t.rejected_states_total > 50));
+    assert!(w.telemetry_log.iter().all(|(_, t)| t.phase == phase::WAITING));
+    // And a controller with another model: the hardware rejects every command.
+    let p = prefix("hash2");
+    let mut w = Watch::new(&p);
+    let _hw = hardware(&p, &[]);
+    let _ctl = controller(&p, "60", &["--test-wrong-model-hash"]);
+    assert!(w.until_state(Duration::from_secs(10), |s| s.rejected_commands > 50));
+    assert!(w.state_log.iter().all(|(_, s)| s.status & status::WAITING != 0 && s.command_sequence == 0));
+}
+
+#[test]
+fn a_nan_command_is_rejected_and_counted() {
+    let p = prefix("nan");
+    let mut w = Watch::new(&p);
+    let _hw = hardware(&p, &[]);
+    assert!(w.until_state(Duration::from_secs(10), |_| true));
+    let ex = expect();
+    let ipc = Ipc::new(&Prefix::new(&p).unwrap(), "rogue").unwrap();
+    let publisher = ipc.command_publisher().unwrap();
+    let notifier = ipc.notifier(&Prefix::new(&p).unwrap().command_event()).unwrap();
+    for k in 1..=5u64 {
+        publish_in_place(&publisher, |c: &mut CommandSample| {
+            c.header = Header::new(kind::COMMAND, &ex, 99);
+            c.header.sequence = k;
+            c.mode = mode::TORQUE;
+            c.tau_ff[1] = f64::NAN;
+        })
+        .unwrap();
+        notifier.notify().unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(w.until_state(Duration::from_secs(5), |s| s.rejected_commands >= 5), "NaN commands not counted");
+    let last = w.state_log.last().unwrap().1;
+    assert_eq!(last.command_sequence, 0, "a NaN command was applied");
+    assert!(last.status & status::WAITING != 0);
+    assert!(last.tau_applied.iter().all(|t| *t == 0.0));
+}
+
+#[test]
+fn runs_with_different_prefixes_do_not_interfere() {
+    let (a, b) = (prefix("iso-a"), prefix("iso-b"));
+    let mut wa = Watch::new(&a);
+    let mut wb = Watch::new(&b);
+    let _hw_a = hardware(&a, &[]);
+    let _hw_b = hardware(&b, &[]);
+    let _ctl_a = controller(&a, "60", &[]);
+    assert!(wa.until_telemetry(Duration::from_secs(20), |t| t.phase == phase::RUNNING));
+    wb.pump(Duration::from_millis(300));
+    // B has a hardware side but no controller: it must not see A's commands or telemetry.
+    assert!(wb.telemetry_log.is_empty(), "B saw A's telemetry");
+    assert!(wb.state_log.iter().all(|(_, s)| s.command_sequence == 0 && s.status & status::WAITING != 0));
+    let senders_a: std::collections::HashSet<u64> = wa.state_log.iter().map(|(_, s)| s.header.sender_id).collect();
+    assert_eq!(senders_a.len(), 1);
+    assert!(wb.state_log.iter().all(|(_, s)| !senders_a.contains(&s.header.sender_id)));
+}
