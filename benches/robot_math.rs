@@ -4,11 +4,30 @@
 //!
 //! Run: `cargo bench --bench robot_math -- --warm-up-time 1 --measurement-time 2`
 //!
-//! Results on this machine, release, median:
-//!   (filled in below after the run)
+//! Results on this machine, release, median (2 shared cores, other builds running, so
+//! expect +/- 30 %; arm RNEA was 134-198 ns over three runs):
+//!
+//! | robot  | FK     | Jacobian | RNEA   | CRBA   | forward dynamics |
+//! |--------|--------|----------|--------|--------|------------------|
+//! | arm    | 84 ns  | 87 ns    | 198 ns | 150 ns | 278 ns           |
+//! | snake  | 217 ns | 196 ns   | 441 ns | 587 ns | 1.26 us          |
+//!
+//! Cost vs number of joints (generated chains):
+//!
+//! | joints | RNEA    | RNEA / joint | CRBA    |
+//! |--------|---------|--------------|---------|
+//! | 3      | 136 ns  | 45 ns        | 147 ns  |
+//! | 10     | 452 ns  | 45 ns        | 583 ns  |
+//! | 30     | 1.31 us | 44 ns        | 2.46 us |
+//! | 100    | 4.38 us | 44 ns        | 19.6 us |
+//!
+//! RNEA grows linearly (constant cost per joint); CRBA has a linear composite-body
+//! pass plus the quadratic N(N+1)/2 entry loop, which dominates from ~30 joints on
+//! (x8 from 30 to 100 joints against x3.3 for RNEA).
 //!
 //! For comparison, Pinocchio (C++, -O3 -march=native) measured on this machine:
-//! arm RNEA 360-480 ns, snake RNEA about 1.24 us. Target: snake RNEA below 1 us.
+//! arm RNEA 360-480 ns, snake RNEA about 1.24 us. Target: snake RNEA below 1 us
+//! (met: 441 ns).
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use glam::DVec3;

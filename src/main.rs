@@ -7,8 +7,14 @@
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
+use std::process::ExitCode;
 
 mod cmd;
+mod figures;
+mod rundir;
+
+#[global_allocator]
+static ALLOC: rtsys::pool::PoolAllocator = rtsys::pool::PoolAllocator;
 
 #[derive(Parser)]
 #[command(name = "rtbot", version, about = "Soft-real-time robot control stack: run, plan, evaluate, benchmark")]
@@ -19,17 +25,38 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Launch hardware, monitor and controller for one soft-real-time run (the default).
+    Run(cmd::run::Args),
+    /// The controller process (normally started by `run`).
+    Controller(controller::ControllerArgs),
+    /// The simulated hardware process (normally started by `run`).
+    HardwareSim(hardware_sim::HardwareArgs),
+    /// The monitor process (normally started by `run`).
+    Monitor(monitor::MonitorArgs),
     /// Evaluate kinematics and dynamics for JSON lines on stdin.
     Eval(cmd::eval::Args),
+    /// Compute a scenario offline: preflight, IK, inverse dynamics, CSV and figures.
+    Plan(cmd::plan::Args),
+    /// Draw the arm's workspace, or answer whether a point is reachable.
+    Workspace(cmd::workspace::Args),
+    /// Snake gaits, inverse velocity kinematics and locomotion, with figures.
+    Snake(cmd::snake::Args),
+    /// Redraw the figures of a real-time run folder from its samples.csv.
+    Figures(figures::Args),
 }
 
-fn main() -> Result<()> {
+fn main() -> Result<ExitCode> {
     let cli = Cli::parse();
     match cli.command {
-        Some(Command::Eval(a)) => cmd::eval::run(a),
-        None => {
-            eprintln!("rtbot: the real-time launcher is not built yet; see `rtbot --help`");
-            Ok(())
-        }
+        None => cmd::run::run(cmd::run::Args::default()),
+        Some(Command::Run(a)) => cmd::run::run(a),
+        Some(Command::Controller(a)) => controller::run(a),
+        Some(Command::HardwareSim(a)) => hardware_sim::run(a),
+        Some(Command::Monitor(a)) => monitor::run(a),
+        Some(Command::Eval(a)) => cmd::eval::run(a).map(|()| ExitCode::SUCCESS),
+        Some(Command::Plan(a)) => cmd::plan::run(a).map(|()| ExitCode::SUCCESS),
+        Some(Command::Workspace(a)) => cmd::workspace::run(a).map(|()| ExitCode::SUCCESS),
+        Some(Command::Snake(a)) => cmd::snake::run(a).map(|()| ExitCode::SUCCESS),
+        Some(Command::Figures(a)) => figures::run(a).map(|()| ExitCode::SUCCESS),
     }
 }

@@ -57,6 +57,7 @@ pub fn step_config<const N: usize>(scenario: &Scenario, enforce_limits: bool) ->
         force_shift_max_m: 0.005,
         approach_speed_m_s: c.approach_speed_m_s,
         auto_resume: c.auto_resume,
+        measure_ee: true,
     }
 }
 

@@ -49,6 +49,9 @@ pub struct StepConfig<const N: usize> {
     pub approach_speed_m_s: f64,
     /// Ask the hardware to leave a safe stop without an operator.
     pub auto_resume: bool,
+    /// Compute the measured end-effector position (FK of the measured q) in the step;
+    /// the real-time loop turns this off and does it after publishing the command.
+    pub measure_ee: bool,
 }
 
 /// What the step asks the hardware to do.
@@ -162,6 +165,11 @@ impl<const N: usize> Controller<N> {
         self.d = saved;
     }
 
+    /// End-effector position (m) at `q`, with the step's buffers.
+    pub fn end_effector(&mut self, q: &JVec<N>) -> DVec3 {
+        forward_kinematics(&self.model, &mut self.data, q).pos
+    }
+
     /// The model.
     pub fn model(&self) -> &Model<N> {
         &self.model
@@ -264,7 +272,7 @@ impl<const N: usize> Controller<N> {
         limit_clamped: bool,
     ) -> Output<N> {
         let tau_fb = (q_d - m.q).component_mul(&self.cfg.kp) + (qd_d - m.qd).component_mul(&self.cfg.kd);
-        let ee = forward_kinematics(&self.model, &mut self.data, &m.q).pos;
+        let ee = if self.cfg.measure_ee { forward_kinematics(&self.model, &mut self.data, &m.q).pos } else { DVec3::ZERO };
         Output {
             hold: false,
             resume: false,
@@ -276,7 +284,7 @@ impl<const N: usize> Controller<N> {
             wrench,
             ee_ref,
             ee,
-            tracking_error_m: (ee_ref - ee).length(),
+            tracking_error_m: if self.cfg.measure_ee { (ee_ref - ee).length() } else { 0.0 },
             t_traj_s: t_traj,
             phase: self.d.phase,
             limit_clamped,

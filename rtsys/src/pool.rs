@@ -86,19 +86,21 @@ fn index_of(p: *mut u8) -> Option<usize> {
 /// Link every block into the free list, touch the memory, and start serving small
 /// allocations from the pool. Call once at start-up, before the real-time loop.
 pub fn arm() {
-    if ARMED.swap(true, Ordering::AcqRel) {
-        return;
-    }
-    for i in 0..BLOCKS {
-        let next: u32 = if i + 1 < BLOCKS { (i + 2) as u32 } else { 0 };
-        // SAFETY: before arming nobody else uses the arena; the first 4 bytes of a free
-        // block hold the next index + 1.
-        unsafe {
-            std::ptr::write_bytes(block_ptr(i), 0, BLOCK_BYTES);
-            (block_ptr(i) as *mut u32).write(next);
+    static INIT: std::sync::Once = std::sync::Once::new();
+    INIT.call_once(|| {
+        for i in 0..BLOCKS {
+            let next: u32 = if i + 1 < BLOCKS { (i + 2) as u32 } else { 0 };
+            // SAFETY: before arming nobody else uses the arena; the first 4 bytes of a
+            // free block hold the next index + 1.
+            unsafe {
+                std::ptr::write_bytes(block_ptr(i), 0, BLOCK_BYTES);
+                (block_ptr(i) as *mut u32).write(next);
+            }
         }
-    }
-    HEAD.store(1, Ordering::Release);
+        HEAD.store(1, Ordering::Release);
+        // Only now may allocations come from the pool.
+        ARMED.store(true, Ordering::Release);
+    });
 }
 
 /// Whether [`arm`] has run.
@@ -164,13 +166,19 @@ unsafe impl GlobalAlloc for PoolAllocator {
     }
 
     unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        // SAFETY: forwarded contract.
-        let p = unsafe { self.alloc(layout) };
-        if !p.is_null() && index_of(p).is_some() {
+        if ARMED.load(Ordering::Relaxed)
+            && layout.size() <= BLOCK_BYTES
+            && layout.align() <= ALIGN
+            && let Some(p) = pop()
+        {
+            bump(&POOL_ALLOCS);
             // SAFETY: p is a pool block of at least layout.size() bytes.
             unsafe { std::ptr::write_bytes(p, 0, layout.size()) };
+            return p;
         }
-        p
+        bump(&SYSTEM_ALLOCS);
+        // SAFETY: forwarded contract; the system allocator zeroes.
+        unsafe { System.alloc_zeroed(layout) }
     }
 
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {

@@ -53,3 +53,23 @@ fn concurrent_use_never_hands_out_a_block_twice() {
         t.join().unwrap();
     }
 }
+
+#[test]
+fn zeroed_allocations_are_zero_from_both_sources() {
+    // Dirty some system memory, free it, then ask for zeroed memory of the same size.
+    for _ in 0..100 {
+        let v = vec![0xAAu8; 4096];
+        drop(v);
+        let z = vec![0u8; 4096];
+        assert!(z.iter().all(|&b| b == 0));
+    }
+    pool::arm();
+    for _ in 0..100 {
+        let b = Box::new([0xAAu8; 200]);
+        drop(b);
+        let z: Box<[u8; 200]> = Box::new([0u8; 200]);
+        assert!(z.iter().all(|&b| b == 0));
+        let v: Vec<u64> = vec![0; 20];
+        assert!(v.iter().all(|&b| b == 0));
+    }
+}

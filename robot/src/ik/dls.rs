@@ -52,27 +52,54 @@ pub fn dls_solve<const M: usize, const N: usize>(
     b: &SVector<f64, M>,
     damping: &Damping,
 ) -> (SVector<f64, N>, f64, f64) {
-    let jjt = j * j.transpose();
-    // Manipulability from the Cholesky factor: det(J J^T) = prod(L_ii)^2.
-    let chol = jjt.cholesky();
-    let w = chol.as_ref().map_or(0.0, |c| {
-        let l = c.l_dirty();
-        (0..M).map(|i| l[(i, i)]).product::<f64>().abs()
-    });
-    let l2 = damping.lambda_sq(w);
-    let y: SVector<f64, M> = match chol {
-        Some(c) if l2 == 0.0 => c.solve(b),
-        _ => {
-            let mut a = jjt;
-            // A tiny floor keeps an exact singularity with no damping solvable.
-            let d = l2.max(1e-12);
-            for i in 0..M {
-                a[(i, i)] += d;
+    let f = DlsFactor::new(j, damping);
+    (f.solve(b), f.manipulability, f.lambda_sq)
+}
+
+/// A damped least-squares factorisation of one Jacobian, reusable for several
+/// right-hand sides (velocity, then acceleration).
+pub struct DlsFactor<'j, const M: usize, const N: usize> {
+    j: &'j SMatrix<f64, M, N>,
+    chol: Option<nalgebra::Cholesky<f64, nalgebra::Const<M>>>,
+    /// Manipulability `sqrt(det(J J^T))`.
+    pub manipulability: f64,
+    /// Damping used (`lambda^2`).
+    pub lambda_sq: f64,
+}
+
+impl<'j, const M: usize, const N: usize> DlsFactor<'j, M, N> {
+    /// Factor `J J^T + lambda^2 I` with the damping of `damping`.
+    #[inline]
+    pub fn new(j: &'j SMatrix<f64, M, N>, damping: &Damping) -> Self {
+        let jjt = j * j.transpose();
+        let chol = jjt.cholesky();
+        let w = chol.as_ref().map_or(0.0, |c| {
+            let l = c.l_dirty();
+            (0..M).map(|i| l[(i, i)]).product::<f64>().abs()
+        });
+        let l2 = damping.lambda_sq(w);
+        let chol = match chol {
+            Some(c) if l2 == 0.0 => Some(c),
+            _ => {
+                let mut a = jjt;
+                let d = l2.max(1e-12);
+                for i in 0..M {
+                    a[(i, i)] += d;
+                }
+                a.cholesky()
             }
-            a.cholesky().map_or_else(SVector::zeros, |c| c.solve(b))
+        };
+        DlsFactor { j, chol, manipulability: w, lambda_sq: l2 }
+    }
+
+    /// `x = J^T (J J^T + lambda^2 I)^-1 b`.
+    #[inline]
+    pub fn solve(&self, b: &SVector<f64, M>) -> SVector<f64, N> {
+        match &self.chol {
+            Some(c) => self.j.transpose() * c.solve(b),
+            None => SVector::zeros(),
         }
-    };
-    (j.transpose() * y, w, l2)
+    }
 }
 
 /// What the IK tracks.
@@ -146,18 +173,20 @@ impl Clik {
         let (qd, qdd, w, l2) = match self.task {
             Task::Position => {
                 let jv: SMatrix<f64, 3, N> = data.jacobian.fixed_rows::<3>(0).into_owned();
+                let f = DlsFactor::new(&jv, &self.damping);
                 let v = target.v + e * self.gain_per_s;
-                let (qd, w, l2) = dls_solve(&jv, &SVector::<f64, 3>::new(v.x, v.y, v.z), &self.damping);
+                let qd = f.solve(&SVector::<f64, 3>::new(v.x, v.y, v.z));
                 let jdqd = jdot_qd_from_fk(data, &qd);
                 let acc = SVector::<f64, 3>::new(target.a.x - jdqd[0], target.a.y - jdqd[1], target.a.z - jdqd[2]);
-                let (qdd, _, _) = dls_solve(&jv, &acc, &self.damping);
-                (qd, qdd, w, l2)
+                (qd, f.solve(&acc), f.manipulability, f.lambda_sq)
             }
             Task::Pose => {
                 let eo = rot_log(*orientation * data.tool.rot.transpose()) * self.gain_per_s;
                 let v = target.v + e * self.gain_per_s;
                 let b = SVector::<f64, 6>::new(v.x, v.y, v.z, eo.x, eo.y, eo.z);
-                let (qd, w, l2) = dls_solve(&data.jacobian, &b, &self.damping);
+                let jac = data.jacobian;
+                let f = DlsFactor::new(&jac, &self.damping);
+                let qd = f.solve(&b);
                 let jdqd = jdot_qd_from_fk(data, &qd);
                 let acc = SVector::<f64, 6>::new(
                     target.a.x - jdqd[0],
@@ -167,8 +196,7 @@ impl Clik {
                     -jdqd[4],
                     -jdqd[5],
                 );
-                let (qdd, _, _) = dls_solve(&data.jacobian, &acc, &self.damping);
-                (qd, qdd, w, l2)
+                (qd, f.solve(&acc), f.manipulability, f.lambda_sq)
             }
         };
         let mut next = q_now + qd * dt_s;

@@ -1,0 +1,602 @@
+//! The run report: `report.json`, `report.md` and the `.hgrm` percentile distributions.
+//!
+//! # `report.json`
+//!
+//! Every key below is always present (numbers are 0 when nothing was measured; the
+//! `samples`/`count` fields tell). Times are ns unless the key says otherwise.
+//!
+//! | key | type | meaning |
+//! |---|---|---|
+//! | `rate_hz` | number | tick rate (Hz): `--rate`, else the controller's telemetry, else the scenario |
+//! | `duration_s` | number | time covered by the controller's telemetry: last minus first publish, plus one period (s) |
+//! | `ticks` | integer | controller ticks run (sum over controller starts of the last telemetry sequence number; includes ticks the monitor missed) |
+//! | `deadline_misses` | integer | ticks whose command was published after its deadline (max of the flags seen and the controller's own total) |
+//! | `overruns` | integer | releases the controller skipped (its `overruns_total`) |
+//! | `verdict` | `"pass"` / `"fail"` | pass iff `ticks > 0` and `deadline_misses <= max_miss_fraction * ticks` |
+//! | `latency.{wake,compute,command_delivery,round_trip,state_age}` | object | `{count, p50_ns, p90_ns, p99_ns, p999_ns, p9999_ns, max_ns}` |
+//! | `tracking` | object | `ee_error_max_m`, `ee_error_rms_m` over ticks in phase RUNNING, `samples` |
+//! | `contact_force` | object | `mean_n`, `std_n` (population) of `|f|` over states flagged CONTACT, `samples` |
+//! | `safety` | object | `safe_stop_events`, `rejected_commands` (by the hardware), `rejected_samples` (by the monitor), `monitor_missed` (sequence gaps), `missed_before_attach`, `rejected_states` (by the controller), `stale_states`, `missed_commands`, `rejected_by_reason` |
+//! | `machine` | object | `cpu`, `cores`, `kernel`, and `controller` / `hardware` / `monitor`: `{pid, core, policy, priority, memory_locked, dma_latency_held}` or `null` if never heard from |
+//! | `deadline_miss_ticks` | array | the first 1000 misses: `{tick, t_s, time_s, publish_after_release_ns}` |
+//! | `deadline_miss_ticks_truncated` | bool | more misses happened than listed |
+//! | `deadline_misses_seen` | integer | misses flagged in telemetry the monitor received |
+//! | `max_miss_fraction`, `verdict_rule` | number, string | the verdict's rule |
+//! | `incomplete`, `incomplete_reason` | bool, string or null | the run ended without the controller's FINAL telemetry, and why |
+//! | `scenario` | object | `name`, `path` |
+//! | `prefix`, `clock` | string, string or null | the run prefix; the clock mode (as given to the monitor) |
+//! | `streams.{telemetry,state,command}` | object | `{received, accepted, rejected, missed, missed_before_attach, out_of_order, senders}` |
+//! | `flags` | object | counts of telemetry/state flags (see [`crate::aggregate::FlagCounts`]) |
+//! | `rejected_examples` | array | the first rejected samples: `{stream, reason, message, sequence}` |
+//! | `monitor_elapsed_s`, `observed_rate_hz`, `contract_version`, `model_hash`, `joints` | | context |
+
+use crate::MonitorError;
+use crate::aggregate::DEADLINE_MISS_KEEP;
+use crate::aggregate::{
+    Aggregator, DeadlineMiss, FlagCounts, LatencyKind, LatencySummary, RejectNote, StreamCounts, StreamKind,
+};
+use contract::wire::{ProcessInfo, Reject};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Default of `--max-miss-fraction`: 0.1 % of the ticks may miss their deadline.
+///
+/// Not 0 because this class of machine (a shared 2-vCPU VM, no PREEMPT_RT) stalls
+/// for several milliseconds now and then in every configuration, cyclictest included;
+/// a zero-tolerance verdict would fail every run for reasons outside the stack. One
+/// miss per thousand ticks still fails a loop that misses systematically (a slow tick,
+/// a wrong priority, a busy-spinning peer). Pass 0 for a hard real-time check.
+pub const DEFAULT_MAX_MISS_FRACTION: f64 = 0.001;
+
+/// Pass or fail against the deadline.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Verdict {
+    /// Misses within the allowed fraction, and the run had ticks.
+    Pass,
+    /// Too many misses, or no tick at all.
+    Fail,
+}
+
+impl Verdict {
+    /// `"pass"` or `"fail"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Pass => "pass",
+            Verdict::Fail => "fail",
+        }
+    }
+}
+
+/// The verdict: pass iff `ticks > 0` and `misses <= max_miss_fraction * ticks`.
+pub fn verdict(ticks: u64, misses: u64, max_miss_fraction: f64) -> Verdict {
+    if ticks > 0 && (misses as f64) <= max_miss_fraction * ticks as f64 { Verdict::Pass } else { Verdict::Fail }
+}
+
+/// The machine the run ran on.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct MachineInfo {
+    /// CPU model.
+    pub cpu: String,
+    /// Cores available.
+    pub cores: usize,
+    /// Kernel release.
+    pub kernel: String,
+}
+
+/// What the report needs besides the samples: the run's settings and surroundings.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunMeta {
+    /// `--rate` (Hz), if given.
+    pub rate_hz: Option<f64>,
+    /// The scenario's rate (Hz).
+    pub scenario_rate_hz: f64,
+    /// Scenario name.
+    pub scenario_name: String,
+    /// Scenario file.
+    pub scenario_path: String,
+    /// Run prefix.
+    pub prefix: String,
+    /// Clock mode, as given.
+    pub clock: Option<String>,
+    /// The machine.
+    pub machine: MachineInfo,
+    /// The monitor's own settings.
+    pub monitor_process: ProcessInfo,
+    /// Why the run is incomplete although the FINAL telemetry arrived (rare), or why it
+    /// stopped (used when FINAL did not arrive).
+    pub stop_reason: Option<String>,
+    /// How long the monitor ran (s).
+    pub monitor_elapsed_s: f64,
+    /// The verdict's allowed fraction of missed deadlines.
+    pub max_miss_fraction: f64,
+}
+
+/// Per-latency summaries.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct LatencyReport {
+    /// Wake-up latency.
+    pub wake: LatencySummary,
+    /// Tick compute.
+    pub compute: LatencySummary,
+    /// Command publish to the hardware's receipt.
+    pub command_delivery: LatencySummary,
+    /// State publish to the answering command's publish.
+    pub round_trip: LatencySummary,
+    /// Age of the state used.
+    pub state_age: LatencySummary,
+}
+
+/// Tracking error over ticks in phase RUNNING.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct TrackingReport {
+    /// Largest end-effector error (m).
+    pub ee_error_max_m: f64,
+    /// RMS end-effector error (m).
+    pub ee_error_rms_m: f64,
+    /// Ticks counted.
+    pub samples: u64,
+}
+
+/// Contact force over states flagged CONTACT.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ContactForceReport {
+    /// Mean of `|f|` (N).
+    pub mean_n: f64,
+    /// Population standard deviation of `|f|` (N).
+    pub std_n: f64,
+    /// States counted.
+    pub samples: u64,
+}
+
+/// Safety counters.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct SafetyReport {
+    /// Safe stops the hardware entered.
+    pub safe_stop_events: u64,
+    /// Commands the hardware rejected.
+    pub rejected_commands: u64,
+    /// Samples the monitor rejected (all streams).
+    pub rejected_samples: u64,
+    /// Samples the monitor missed (sequence gaps, all streams).
+    pub monitor_missed: u64,
+    /// Samples published before the monitor attached to their sender.
+    pub missed_before_attach: u64,
+    /// States the controller rejected.
+    pub rejected_states: u64,
+    /// Ticks the controller ran without a fresh state.
+    pub stale_states: u64,
+    /// Hardware periods without a fresh command.
+    pub missed_commands: u64,
+    /// The monitor's rejects per reason.
+    pub rejected_by_reason: BTreeMap<&'static str, u64>,
+}
+
+/// A process's real-time settings.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct ProcessReport {
+    /// Process id.
+    pub pid: u32,
+    /// Pinned core, or null.
+    pub core: Option<i32>,
+    /// `SCHED_OTHER`, `SCHED_FIFO` or `unknown(<code>)`.
+    pub policy: String,
+    /// SCHED_FIFO priority (0 for SCHED_OTHER).
+    pub priority: i32,
+    /// mlockall succeeded.
+    pub memory_locked: bool,
+    /// /dev/cpu_dma_latency held at 0.
+    pub dma_latency_held: bool,
+}
+
+impl From<ProcessInfo> for ProcessReport {
+    fn from(p: ProcessInfo) -> Self {
+        ProcessReport {
+            pid: p.pid,
+            core: (p.core >= 0).then_some(p.core),
+            policy: match p.sched_policy {
+                0 => "SCHED_OTHER".into(),
+                1 => "SCHED_FIFO".into(),
+                other => format!("unknown({other})"),
+            },
+            priority: p.sched_priority,
+            memory_locked: p.memory_locked != 0,
+            dma_latency_held: p.dma_latency_held != 0,
+        }
+    }
+}
+
+/// The machine and what each process got.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct MachineReport {
+    /// CPU model.
+    pub cpu: String,
+    /// Cores.
+    pub cores: usize,
+    /// Kernel release.
+    pub kernel: String,
+    /// The controller (newest telemetry), or null.
+    pub controller: Option<ProcessReport>,
+    /// The hardware (newest state), or null.
+    pub hardware: Option<ProcessReport>,
+    /// The monitor itself.
+    pub monitor: Option<ProcessReport>,
+}
+
+/// Scenario identity.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct ScenarioReport {
+    /// Name.
+    pub name: String,
+    /// File.
+    pub path: String,
+}
+
+/// Per-stream counters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct StreamsReport {
+    /// Telemetry.
+    pub telemetry: StreamCounts,
+    /// States.
+    pub state: StreamCounts,
+    /// Commands.
+    pub command: StreamCounts,
+}
+
+/// `report.json`; see the module docs for every key.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    /// Tick rate (Hz).
+    pub rate_hz: f64,
+    /// Time covered by telemetry (s).
+    pub duration_s: f64,
+    /// Controller ticks.
+    pub ticks: u64,
+    /// Deadline misses.
+    pub deadline_misses: u64,
+    /// Skipped releases.
+    pub overruns: u64,
+    /// Pass or fail.
+    pub verdict: Verdict,
+    /// The rule, in words.
+    pub verdict_rule: String,
+    /// Allowed fraction of misses.
+    pub max_miss_fraction: f64,
+    /// Latencies.
+    pub latency: LatencyReport,
+    /// Tracking error.
+    pub tracking: TrackingReport,
+    /// Contact force.
+    pub contact_force: ContactForceReport,
+    /// Safety counters.
+    pub safety: SafetyReport,
+    /// Machine.
+    pub machine: MachineReport,
+    /// The first misses with tick and time.
+    pub deadline_miss_ticks: Vec<DeadlineMiss>,
+    /// More misses than listed.
+    pub deadline_miss_ticks_truncated: bool,
+    /// Misses flagged in received telemetry.
+    pub deadline_misses_seen: u64,
+    /// No FINAL telemetry.
+    pub incomplete: bool,
+    /// Why.
+    pub incomplete_reason: Option<String>,
+    /// Scenario.
+    pub scenario: ScenarioReport,
+    /// Run prefix.
+    pub prefix: String,
+    /// Clock mode.
+    pub clock: Option<String>,
+    /// Per-stream counters.
+    pub streams: StreamsReport,
+    /// Flag counters.
+    pub flags: FlagCounts,
+    /// First rejected samples.
+    pub rejected_examples: Vec<RejectNote>,
+    /// Monitor run time (s).
+    pub monitor_elapsed_s: f64,
+    /// Rate in the newest telemetry (Hz), or null.
+    pub observed_rate_hz: Option<f64>,
+    /// Contract version of this build.
+    pub contract_version: u16,
+    /// Model hash expected (hex).
+    pub model_hash: String,
+    /// Joints.
+    pub joints: usize,
+}
+
+impl Report {
+    /// Build the report of what `agg` has seen.
+    pub fn build(agg: &Aggregator, meta: &RunMeta) -> Report {
+        let observed_rate_hz = agg.last_telemetry().map(|t| t.rate_hz).filter(|r| r.is_finite() && *r > 0.0);
+        let rate_hz = meta.rate_hz.or(observed_rate_hz).unwrap_or(meta.scenario_rate_hz);
+        let duration_s = if agg.first_telemetry_ns.is_some() {
+            agg.telemetry_span_s() + if rate_hz > 0.0 { 1.0 / rate_hz } else { 0.0 }
+        } else {
+            0.0
+        };
+        let ticks = agg.ticks();
+        let misses = agg.deadline_misses();
+        let s = |k| agg.summary(k);
+        let mut by_reason = BTreeMap::new();
+        for (i, n) in agg.rejected_by_code().iter().enumerate() {
+            by_reason.insert(Reject::CODE_NAMES[i], *n);
+        }
+        let incomplete = !agg.final_seen();
+        let incomplete_reason = if incomplete {
+            Some(match &meta.stop_reason {
+                Some(r) => format!("no FINAL telemetry from the controller: {r}"),
+                None => "no FINAL telemetry from the controller".to_string(),
+            })
+        } else {
+            None
+        };
+        let expect = agg.check().expect();
+        Report {
+            rate_hz,
+            duration_s,
+            ticks,
+            deadline_misses: misses,
+            overruns: agg.overruns(),
+            verdict: verdict(ticks, misses, meta.max_miss_fraction),
+            verdict_rule: format!(
+                "pass iff ticks > 0 and deadline_misses <= {} * ticks (a miss: the tick's command was published after its deadline)",
+                meta.max_miss_fraction
+            ),
+            max_miss_fraction: meta.max_miss_fraction,
+            latency: LatencyReport {
+                wake: s(LatencyKind::Wake),
+                compute: s(LatencyKind::Compute),
+                command_delivery: s(LatencyKind::CommandDelivery),
+                round_trip: s(LatencyKind::RoundTrip),
+                state_age: s(LatencyKind::StateAge),
+            },
+            tracking: TrackingReport {
+                ee_error_max_m: agg.tracking().max(),
+                ee_error_rms_m: agg.tracking().rms(),
+                samples: agg.tracking().n,
+            },
+            contact_force: ContactForceReport {
+                mean_n: agg.contact_force().mean(),
+                std_n: agg.contact_force().std(),
+                samples: agg.contact_force().n,
+            },
+            safety: SafetyReport {
+                safe_stop_events: agg.safe_stop_events(),
+                rejected_commands: agg.hardware_rejected_commands(),
+                rejected_samples: agg.rejected_samples(),
+                monitor_missed: agg.monitor_missed(),
+                missed_before_attach: agg.missed_before_attach(),
+                rejected_states: agg.controller_rejected_states(),
+                stale_states: agg.controller_stale_states(),
+                missed_commands: agg.hardware_missed_commands(),
+                rejected_by_reason: by_reason,
+            },
+            machine: MachineReport {
+                cpu: meta.machine.cpu.clone(),
+                cores: meta.machine.cores,
+                kernel: meta.machine.kernel.clone(),
+                controller: agg.controller_process().map(ProcessReport::from),
+                hardware: agg.hardware_process().map(ProcessReport::from),
+                monitor: (meta.monitor_process.pid != 0).then(|| ProcessReport::from(meta.monitor_process)),
+            },
+            deadline_miss_ticks: agg.deadline_miss_ticks().to_vec(),
+            deadline_miss_ticks_truncated: agg.deadline_misses_seen() > DEADLINE_MISS_KEEP as u64
+                || misses > agg.deadline_miss_ticks().len() as u64,
+            deadline_misses_seen: agg.deadline_misses_seen(),
+            incomplete,
+            incomplete_reason,
+            scenario: ScenarioReport { name: meta.scenario_name.clone(), path: meta.scenario_path.clone() },
+            prefix: meta.prefix.clone(),
+            clock: meta.clock.clone(),
+            streams: StreamsReport {
+                telemetry: agg.stream(StreamKind::Telemetry),
+                state: agg.stream(StreamKind::State),
+                command: agg.stream(StreamKind::Command),
+            },
+            flags: *agg.flags(),
+            rejected_examples: agg.reject_notes().to_vec(),
+            monitor_elapsed_s: meta.monitor_elapsed_s,
+            observed_rate_hz,
+            contract_version: contract::wire::CONTRACT_VERSION,
+            model_hash: format!("{:#018x}", expect.model_hash),
+            joints: expect.n_joints as usize,
+        }
+    }
+
+    /// The summary of one latency.
+    pub fn latency(&self, k: LatencyKind) -> &LatencySummary {
+        match k {
+            LatencyKind::Wake => &self.latency.wake,
+            LatencyKind::Compute => &self.latency.compute,
+            LatencyKind::CommandDelivery => &self.latency.command_delivery,
+            LatencyKind::RoundTrip => &self.latency.round_trip,
+            LatencyKind::StateAge => &self.latency.state_age,
+        }
+    }
+
+    /// The human-readable report (Markdown).
+    pub fn markdown(&self) -> String {
+        let mut m = String::new();
+        let us = |ns: u64| format!("{:.1}", ns as f64 / 1e3);
+        let _ = writeln!(m, "# Run report: {} ({})\n", self.scenario.name, self.prefix);
+        let _ = writeln!(
+            m,
+            "**Verdict: {}** - {} deadline misses in {} ticks ({:.4} %), allowed fraction {}.{}\n",
+            self.verdict.as_str().to_uppercase(),
+            self.deadline_misses,
+            self.ticks,
+            if self.ticks > 0 { 100.0 * self.deadline_misses as f64 / self.ticks as f64 } else { 0.0 },
+            self.max_miss_fraction,
+            match &self.incomplete_reason {
+                Some(r) => format!(" Incomplete: {r}."),
+                None => String::new(),
+            }
+        );
+        let _ = writeln!(
+            m,
+            "Rate {} Hz, duration {:.3} s, overruns (skipped releases) {}, clock {}.\n",
+            self.rate_hz,
+            self.duration_s,
+            self.overruns,
+            self.clock.as_deref().unwrap_or("(not given)")
+        );
+        let _ = writeln!(m, "## Latency (us)\n");
+        let _ = writeln!(m, "| latency | count | p50 | p90 | p99 | p99.9 | p99.99 | max |");
+        let _ = writeln!(m, "|---|---:|---:|---:|---:|---:|---:|---:|");
+        for k in LatencyKind::ALL {
+            let l = self.latency(k);
+            let _ = writeln!(
+                m,
+                "| {} | {} | {} | {} | {} | {} | {} | {} |",
+                k.name(),
+                l.count,
+                us(l.p50_ns),
+                us(l.p90_ns),
+                us(l.p99_ns),
+                us(l.p999_ns),
+                us(l.p9999_ns),
+                us(l.max_ns)
+            );
+        }
+        let _ = writeln!(m);
+        for k in LatencyKind::ALL {
+            let _ = writeln!(m, "- `{}`: {} (`{}.hgrm`, `{}.hlog`)", k.name(), k.description(), k.name(), k.name());
+        }
+        let _ = writeln!(m, "\n## Deadline misses\n");
+        if self.deadline_miss_ticks.is_empty() {
+            let _ = writeln!(m, "{} misses.", self.deadline_misses);
+        } else {
+            let _ = writeln!(m, "| tick | t (s) | time since start (s) | publish after release (us) |");
+            let _ = writeln!(m, "|---:|---:|---:|---:|");
+            for d in self.deadline_miss_ticks.iter().take(50) {
+                let _ =
+                    writeln!(m, "| {} | {:.4} | {:.4} | {} |", d.tick, d.t_s, d.time_s, us(d.publish_after_release_ns));
+            }
+            if self.deadline_miss_ticks.len() > 50 || self.deadline_miss_ticks_truncated {
+                let _ = writeln!(
+                    m,
+                    "\n({} misses in all; the first {} are in report.json.)",
+                    self.deadline_misses,
+                    self.deadline_miss_ticks.len()
+                );
+            }
+        }
+        let _ = writeln!(m, "\n## Task\n");
+        let _ = writeln!(
+            m,
+            "- tracking error (RUNNING ticks: {}): max {:.6} mm, RMS {:.6} mm",
+            self.tracking.samples,
+            self.tracking.ee_error_max_m * 1e3,
+            self.tracking.ee_error_rms_m * 1e3
+        );
+        let _ = writeln!(
+            m,
+            "- contact force (states in contact: {}): mean {:.3} N, std {:.3} N",
+            self.contact_force.samples, self.contact_force.mean_n, self.contact_force.std_n
+        );
+        let s = &self.safety;
+        let _ = writeln!(m, "\n## Safety and data integrity\n");
+        let _ = writeln!(m, "| counter | value |\n|---|---:|");
+        for (k, v) in [
+            ("safe stop events", s.safe_stop_events),
+            ("commands rejected by the hardware", s.rejected_commands),
+            ("states rejected by the controller", s.rejected_states),
+            ("samples rejected by the monitor", s.rejected_samples),
+            ("samples missed by the monitor (gaps)", s.monitor_missed),
+            ("samples published before the monitor attached", s.missed_before_attach),
+            ("controller ticks without a fresh state", s.stale_states),
+            ("hardware periods without a fresh command", s.missed_commands),
+        ] {
+            let _ = writeln!(m, "| {k} | {v} |");
+        }
+        for (k, v) in &s.rejected_by_reason {
+            if *v > 0 {
+                let _ = writeln!(m, "| monitor rejects: {k} | {v} |");
+            }
+        }
+        let mc = &self.machine;
+        let _ = writeln!(m, "\n## Machine\n");
+        let _ = writeln!(m, "{} ({} cores), kernel {}\n", mc.cpu, mc.cores, mc.kernel);
+        let _ = writeln!(m, "| process | pid | core | policy | priority | memory locked | dma latency held |");
+        let _ = writeln!(m, "|---|---:|---:|---|---:|---|---|");
+        for (name, p) in [("controller", &mc.controller), ("hardware", &mc.hardware), ("monitor", &mc.monitor)] {
+            match p {
+                Some(p) => {
+                    let _ = writeln!(
+                        m,
+                        "| {name} | {} | {} | {} | {} | {} | {} |",
+                        p.pid,
+                        p.core.map_or("-".to_string(), |c| c.to_string()),
+                        p.policy,
+                        p.priority,
+                        p.memory_locked,
+                        p.dma_latency_held
+                    );
+                }
+                None => {
+                    let _ = writeln!(m, "| {name} | (never heard from) | | | | | |");
+                }
+            }
+        }
+        m
+    }
+}
+
+/// `report.json` in `dir`.
+pub fn report_path(dir: &Path) -> PathBuf {
+    dir.join("report.json")
+}
+
+/// Refuse a run folder that already holds a report.
+pub fn ensure_no_report(dir: &Path) -> Result<(), MonitorError> {
+    let p = report_path(dir);
+    if p.exists() { Err(MonitorError::ReportExists(p)) } else { Ok(()) }
+}
+
+/// Create a file that must not exist yet.
+pub fn create_new(path: &Path) -> Result<std::fs::File, MonitorError> {
+    std::fs::OpenOptions::new().write(true).create_new(true).open(path).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::AlreadyExists {
+            if path.file_name().is_some_and(|n| n == "report.json") {
+                MonitorError::ReportExists(path.to_path_buf())
+            } else {
+                MonitorError::FileExists(path.to_path_buf())
+            }
+        } else {
+            MonitorError::io(path, e)
+        }
+    })
+}
+
+fn write_file(path: &Path, bytes: &[u8]) -> Result<(), MonitorError> {
+    let mut f = create_new(path)?;
+    f.write_all(bytes).and_then(|_| f.sync_all()).map_err(|e| MonitorError::io(path, e))
+}
+
+/// Write `report.json` (first: it refuses an existing one before anything is written),
+/// `report.md` and one `<latency>.hgrm` per latency (values in us) into `dir`.
+/// Returns the files written.
+pub fn write_report(dir: &Path, report: &Report, agg: &Aggregator) -> Result<Vec<PathBuf>, MonitorError> {
+    let json = serde_json::to_string_pretty(report)?;
+    let mut written = Vec::new();
+    let p = report_path(dir);
+    write_file(&p, json.as_bytes())?;
+    written.push(p);
+    let p = dir.join("report.md");
+    write_file(&p, report.markdown().as_bytes())?;
+    written.push(p);
+    for k in LatencyKind::ALL {
+        let p = dir.join(format!("{}.hgrm", k.name()));
+        let mut buf = Vec::new();
+        crate::hdr::write_percentile_distribution(agg.histogram(k), 1e3, 5, &mut buf)
+            .map_err(|e| MonitorError::io(&p, e))?;
+        write_file(&p, &buf)?;
+        written.push(p);
+    }
+    Ok(written)
+}

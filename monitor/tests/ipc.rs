@@ -1,0 +1,93 @@
+//! The monitor process over real iceoryx2 services: a fake controller and hardware
+//! publish under a private prefix; the monitor ends at the FINAL telemetry and writes
+//! its report. Counts only, no timing assertions.
+
+mod common;
+
+use common::*;
+use contract::names::Prefix;
+use contract::ports::{Ipc, publish_in_place};
+use contract::wire::telemetry_flags;
+use monitor::{MonitorArgs, ViewMode};
+use serde_json::Value;
+use std::time::Duration;
+
+#[test]
+fn monitor_reports_a_run_published_over_iceoryx2() {
+    let dir = tempfile::tempdir().unwrap();
+    let run_dir = dir.path().join("run");
+    let prefix_name = format!("montest-{}", std::process::id());
+    let args = MonitorArgs {
+        scenario: concat!(env!("CARGO_MANIFEST_DIR"), "/../config/scenarios/default.toml").into(),
+        prefix: prefix_name.clone(),
+        run_dir: Some(run_dir.clone()),
+        duration: Some(60.0), // a safety net; the FINAL telemetry ends the run
+        view: ViewMode::None,
+        ..Default::default()
+    };
+    let monitor = std::thread::spawn(move || monitor::run(args));
+
+    let prefix = Prefix::new(&prefix_name).unwrap();
+    let ipc = Ipc::new(&prefix, "fake-peers").unwrap();
+    let tp = ipc.telemetry_publisher().unwrap();
+    let sp = ipc.state_publisher().unwrap();
+    let cp = ipc.command_publisher().unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let n = 300u64;
+    for seq in 1..=n {
+        let mut t = telemetry(seq);
+        if seq == n {
+            t.flags |= telemetry_flags::FINAL;
+        }
+        let mut s = contact_state(seq, [10.0, 0.0, 0.0]);
+        s.command_sequence = seq;
+        s.command_publish_ns = 1_000;
+        s.command_receive_ns = 3_000;
+        let c = command(seq);
+        publish_in_place(&cp, |p| *p = c).unwrap();
+        publish_in_place(&sp, |p| *p = s).unwrap();
+        if seq == 100 {
+            let mut bad = state(1);
+            bad.header.sender_id = 0x5555;
+            bad.q[0] = f64::NAN;
+            publish_in_place(&sp, |p| *p = bad).unwrap();
+        }
+        publish_in_place(&tp, |p| *p = t).unwrap();
+        std::thread::sleep(Duration::from_micros(500));
+    }
+    let code = monitor.join().unwrap().unwrap();
+    assert_eq!(code, std::process::ExitCode::SUCCESS);
+
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(run_dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(v["ticks"], n);
+    assert_eq!(v["incomplete"], false, "{v}");
+    let t = &v["streams"]["telemetry"];
+    let accounted =
+        t["accepted"].as_u64().unwrap() + t["missed"].as_u64().unwrap() + t["missed_before_attach"].as_u64().unwrap();
+    assert_eq!(accounted, n, "every telemetry sample is received or counted as missed: {t}");
+    assert_eq!(v["safety"]["rejected_samples"], 1);
+    let st = &v["streams"]["state"];
+    assert_eq!(st["senders"], 2, "the stray publisher is a sender of its own: {st}");
+    let accounted = st["accepted"].as_u64().unwrap()
+        + st["missed"].as_u64().unwrap()
+        + st["missed_before_attach"].as_u64().unwrap();
+    assert_eq!(accounted, n, "the stray sample does not disturb the hardware's continuity: {st}");
+    assert_eq!(v["safety"]["rejected_by_reason"]["non_finite"], 1);
+    let rows = std::fs::read_to_string(run_dir.join("samples.csv")).unwrap().lines().count() as u64 - 1;
+    assert_eq!(rows, t["accepted"].as_u64().unwrap());
+    for k in ["wake", "compute", "command_delivery", "round_trip", "state_age"] {
+        assert!(run_dir.join(format!("{k}.hlog")).exists());
+        assert!(run_dir.join(format!("{k}.hgrm")).exists());
+    }
+    // A second monitor on the same folder is refused.
+    let again = MonitorArgs {
+        scenario: concat!(env!("CARGO_MANIFEST_DIR"), "/../config/scenarios/default.toml").into(),
+        prefix: prefix_name,
+        run_dir: Some(run_dir),
+        duration: Some(0.1),
+        view: ViewMode::None,
+        ..Default::default()
+    };
+    let err = monitor::run(again).unwrap_err();
+    assert!(format!("{err:#}").contains("never overwrites"), "{err:#}");
+}

@@ -1,0 +1,469 @@
+//! `rtbot plan SCENARIO`: a scenario computed offline, without the processes.
+//!
+//! 1. Preflight: the whole trajectory is walked through position IK before anything
+//!    is computed; a refusal prints the preflight message on stderr and exits with 2.
+//!    `--ignore-joint-limits` lifts the position limits (the crossing is still found
+//!    and marked on every figure).
+//! 2. IK: closed-loop IK (CLIK, position task, gain from the scenario) at `--dt`
+//!    (default 1 ms) from the start configuration (closed form for the elbow arm,
+//!    `q_hint` picks the branch); `qd` from damped least squares and
+//!    `qdd` from `J_v qdd = a - Jdot_v qd` (ERRATA 6, no finite differences).
+//! 3. Inverse dynamics: RNEA with the scenario's wrench, exerted by the end effector
+//!    on the environment (ERRATA 5: `tau = M qdd + C qd + g + J^T w`).
+//!
+//! A one-shot trajectory is computed to its end, a back-and-forth one for one period
+//! (two legs). Output: `trajectory.csv` (`t, q1..qn, qd1..qdn, qdd1..qddn, x, y, z,
+//! tau1..taun`, SI units, radians), `summary.json` and the figures (PNG and SVG).
+//! `--compare-seed-method` also integrates the seed's own method (open-loop Euler at
+//! 0.05 s with the full 6x3 pseudo-inverse and zero angular velocity, ERRATA 3).
+
+use crate::figures::{self, Figure, LinePlot, Plot3d, RefLine, Series, Series3, Style};
+use crate::rundir::create_run_dir;
+use anyhow::{Context, Result, bail};
+use contract::scenario::Scenario;
+use glam::{DMat3, DVec3};
+use plotters::style::RGBColor;
+use robot::dynamics::Wrench;
+use robot::dynamics::rnea::rnea;
+use robot::ik::dls::{Clik, Task, solve_position};
+use robot::ik::elbow::ElbowIk;
+use robot::ik::seed_method::seed_step;
+use robot::kinematics::skeleton;
+use robot::preflight::{PreflightError, PreflightOptions, preflight};
+use robot::trajectory::Trajectory;
+use robot::workspace::ElbowWorkspace;
+use robot::{Data, DofVisitor, JVec, Model};
+use serde_json::json;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Options of `rtbot plan`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Scenario file (config/scenarios/*.toml).
+    pub scenario: PathBuf,
+    /// IK and dynamics step (s).
+    #[arg(long, default_value_t = 1e-3)]
+    pub dt: f64,
+    /// Compute even if a joint passes its position limit (reproduces the seed's figures).
+    #[arg(long)]
+    pub ignore_joint_limits: bool,
+    /// Also integrate the seed's method (open-loop Euler, 6x3 pseudo-inverse, dt 0.05 s).
+    #[arg(long)]
+    pub compare_seed_method: bool,
+    /// Output folder (default runs/<timestamp>-plan/); must be new or empty.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Exit status of a scenario the preflight refuses.
+pub const EXIT_REFUSED: i32 = 2;
+
+/// The seed method's step (s).
+const SEED_DT_S: f64 = 0.05;
+
+/// Run `rtbot plan`.
+pub fn run(a: Args) -> Result<()> {
+    if !(a.dt.is_finite() && a.dt > 0.0 && a.dt <= 0.1) {
+        bail!("--dt {}: must be in (0, 0.1] s", a.dt);
+    }
+    let sc = Scenario::load(&a.scenario).with_context(|| format!("loading scenario {}", a.scenario.display()))?;
+    let chain = sc.robot.chain.clone();
+    // The elbow arm's start configuration in closed form; other robots by Newton from the hint.
+    let elbow = if chain.dof() == 3 {
+        chain.clone().into_model::<3>().ok().and_then(|m| ElbowIk::from_model(&m).ok())
+    } else {
+        None
+    };
+    let plan = robot::dispatch(chain, Planner { sc: &sc, args: &a, elbow }).context("dispatching on the joint count")?;
+    match plan {
+        Ok(()) => Ok(()),
+        Err(PlanError::Refused(msg)) => {
+            eprintln!("rtbot plan: {}: refused by the preflight check: {msg}", a.scenario.display());
+            eprintln!("(run with --ignore-joint-limits to compute it anyway, as the seed did)");
+            std::process::exit(EXIT_REFUSED);
+        }
+        Err(PlanError::Other(e)) => Err(e),
+    }
+}
+
+enum PlanError {
+    Refused(String),
+    Other(anyhow::Error),
+}
+
+impl From<anyhow::Error> for PlanError {
+    fn from(e: anyhow::Error) -> Self {
+        PlanError::Other(e)
+    }
+}
+
+struct Planner<'a> {
+    sc: &'a Scenario,
+    args: &'a Args,
+    elbow: Option<ElbowIk>,
+}
+
+/// A joint limit crossed (with `--ignore-joint-limits`).
+struct Crossing {
+    joint: usize,
+    t_s: f64,
+    limit_rad: f64,
+    worst_rad: f64,
+}
+
+impl Crossing {
+    fn note(&self) -> String {
+        format!(
+            "joint {} passes its limit {:.0}° at t = {:.3} s (reaches {:.2}°): computed with --ignore-joint-limits",
+            self.joint + 1,
+            self.limit_rad.to_degrees(),
+            self.t_s,
+            self.worst_rad.to_degrees()
+        )
+    }
+}
+
+impl DofVisitor for Planner<'_> {
+    type Output = Result<(), PlanError>;
+    fn visit<const N: usize>(self, model: Model<N>) -> Self::Output {
+        plan::<N>(self, model)
+    }
+}
+
+struct Row<const N: usize> {
+    t: f64,
+    q: JVec<N>,
+    qd: JVec<N>,
+    qdd: JVec<N>,
+    p: DVec3,
+    tau: JVec<N>,
+    deviation_m: f64,
+    error_m: f64,
+}
+
+fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanError> {
+    let (sc, a) = (pl.sc, pl.args);
+    let traj = sc.trajectory;
+    let horizon = match traj {
+        Trajectory::Once(l) => l.duration_s,
+        Trajectory::BackAndForth(l) => 2.0 * l.duration_s,
+    };
+    let workspace = pl.elbow.clone().and_then(|ik| ElbowWorkspace::new(ik).ok());
+    let distance = |p: DVec3| workspace.as_ref().map(|w| w.distance(p));
+
+    // Start configuration.
+    if sc.q_hint.len() != N && !sc.q_hint.is_empty() {
+        return Err(anyhow::anyhow!("q_hint has {} values for a {N}-joint robot", sc.q_hint.len()).into());
+    }
+    let hint = JVec::<N>::from_fn(|i, _| sc.q_hint.get(i).copied().unwrap_or(0.0));
+    let start = traj.sample(0.0).p;
+    let q0: JVec<N> = match &pl.elbow {
+        Some(ik) => {
+            let h3 = [hint[0], hint[1], hint[2]];
+            let q = ik.solve(start, &JVec::<3>::from(h3), |p| distance(p).unwrap_or(f64::NAN));
+            match q {
+                Ok(q) => JVec::<N>::from_fn(|i, _| q[i]),
+                Err(e) if a.ignore_joint_limits => {
+                    // Outside the limits at the start: the nearest solution regardless of limits.
+                    let mut q = hint;
+                    let mut d = Data::new(&model);
+                    solve_position(&model, &mut d, &mut q, start, 1e-12, 100);
+                    eprintln!("rtbot plan: warning: start configuration: {e}");
+                    q
+                }
+                Err(e) => return Err(PlanError::Refused(format!("start configuration: {e}"))),
+            }
+        }
+        None => {
+            let mut q = hint;
+            let mut d = Data::new(&model);
+            let err = solve_position(&model, &mut d, &mut q, start, 1e-12, 200);
+            if err > 1e-6 {
+                return Err(PlanError::Refused(format!(
+                    "no start configuration reaches the start point ({:.6} m off)",
+                    err
+                )));
+            }
+            q
+        }
+    };
+
+    // Preflight.
+    let opts = PreflightOptions { dt_s: a.dt.min(1e-3), horizon_s: horizon, ..Default::default() };
+    let mut crossing = None;
+    match preflight(&model, &traj, &q0, &opts, &distance) {
+        Ok(_) => {}
+        Err(PreflightError::JointLimit { t_s, joint, limit_rad, worst_rad, .. }) if a.ignore_joint_limits => {
+            crossing = Some(Crossing { joint, t_s, limit_rad, worst_rad });
+            let lifted = PreflightOptions { check_limits: false, ..opts };
+            preflight(&model.without_position_limits(), &traj, &q0, &lifted, &distance)
+                .map_err(|e| PlanError::Refused(e.to_string()))?;
+        }
+        Err(e) => return Err(PlanError::Refused(e.to_string())),
+    }
+
+    // CLIK + RNEA along the trajectory.
+    let ik_model = if a.ignore_joint_limits { model.without_position_limits() } else { model.clone() };
+    let clik = Clik {
+        gain_per_s: sc.controller.clik_gain_per_s,
+        task: Task::Position,
+        enforce_limits: !a.ignore_joint_limits,
+        ..Default::default()
+    };
+    let wrench = Wrench::from_array(sc.wrench);
+    let mut data = Data::new(&ik_model);
+    let mut q = q0;
+    let orientation = DMat3::IDENTITY;
+    let steps = (horizon / a.dt).round() as usize;
+    let mut rows: Vec<Row<N>> = Vec::with_capacity(steps + 1);
+    for k in 0..=steps {
+        let t = (k as f64 * a.dt).min(horizon);
+        let target = traj.sample(t);
+        let s = clik.step(&ik_model, &mut data, &mut q, &target, &orientation, a.dt);
+        let tau = rnea(&ik_model, &mut data, &s.q, &s.qd, &s.qdd, &wrench);
+        if !(tau.iter().all(|v| v.is_finite()) && s.q.iter().all(|v| v.is_finite())) {
+            return Err(anyhow::anyhow!("the IK diverged at t = {t:.3} s").into());
+        }
+        rows.push(Row {
+            t,
+            q: s.q,
+            qd: s.qd,
+            qdd: s.qdd,
+            p: s.position,
+            tau,
+            deviation_m: traj.distance_from_line(s.position),
+            error_m: s.error_m,
+        });
+    }
+
+    // The seed's method.
+    let seed = a.compare_seed_method.then(|| {
+        let mut q = q0;
+        let mut d = Data::new(&ik_model);
+        let n = (horizon / SEED_DT_S).round() as usize;
+        (0..=n)
+            .map(|k| {
+                let t = k as f64 * SEED_DT_S;
+                let p = seed_step(&ik_model, &mut d, &mut q, traj.sample(t).v, SEED_DT_S);
+                (t, traj.distance_from_line(p), p)
+            })
+            .collect::<Vec<_>>()
+    });
+
+    let dir = create_run_dir(a.out.as_deref(), "plan")?;
+    write_csv(&dir.join("trajectory.csv"), &rows)?;
+    let files = draw(&dir, sc, &ik_model, &rows, seed.as_deref(), crossing.as_ref())?;
+
+    // Summary.
+    let max_dev = rows.iter().map(|r| r.deviation_m).fold(0.0, f64::max);
+    let max_err = rows.iter().map(|r| r.error_m).fold(0.0, f64::max);
+    let max_tau: Vec<f64> = (0..N).map(|j| rows.iter().map(|r| r.tau[j].abs()).fold(0.0, f64::max)).collect();
+    let seed_dev = seed.as_ref().map(|s| s.iter().map(|r| r.1).fold(0.0, f64::max));
+    let last = rows.last().map(|r| r.q).unwrap_or(q0);
+    let summary = json!({
+        "scenario": sc.name,
+        "scenario_file": a.scenario.display().to_string(),
+        "dt_s": a.dt,
+        "duration_s": horizon,
+        "rows": rows.len(),
+        "ignore_joint_limits": a.ignore_joint_limits,
+        "limit_crossing": crossing.as_ref().map(|c| json!({
+            "joint": c.joint + 1, "t_s": c.t_s, "limit_deg": c.limit_rad.to_degrees(), "worst_deg": c.worst_rad.to_degrees()
+        })),
+        "max_deviation_from_line_m": max_dev,
+        "max_tracking_error_m": max_err,
+        "max_abs_torque_nm": max_tau,
+        "q_end_deg": last.iter().map(|v| v.to_degrees()).collect::<Vec<_>>(),
+        "seed_method_max_deviation_m": seed_dev,
+        "wrench_exerted_on_environment": sc.wrench,
+        "figures": files.iter().filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned())).collect::<Vec<_>>(),
+    });
+    let sj = dir.join("summary.json");
+    std::fs::write(&sj, serde_json::to_string_pretty(&summary).context("encoding summary")? + "\n")
+        .with_context(|| format!("writing {}", sj.display()))?;
+
+    println!("plan {} ({} rows at dt = {} s over {horizon} s)", sc.name, rows.len(), a.dt);
+    if let Some(c) = &crossing {
+        println!("  WARNING: {}", c.note());
+    }
+    println!("  max deviation from the straight line: {:.3} µm (CLIK)", max_dev * 1e6);
+    println!("  max tracking error: {:.3} µm", max_err * 1e6);
+    if let Some(d) = seed_dev {
+        println!("  seed method (open-loop Euler, 6x3 pseudo-inverse, dt = 0.05 s): max deviation {:.4} m", d);
+    }
+    let taus: Vec<String> = max_tau.iter().enumerate().map(|(j, v)| format!("tau{} {:.2}", j + 1, v)).collect();
+    println!("  max |tau| (N m): {}", taus.join(", "));
+    println!("  q at the end (deg): {:?}", last.iter().map(|v| (v.to_degrees() * 100.0).round() / 100.0).collect::<Vec<_>>());
+    println!("{}", dir.display());
+    Ok(())
+}
+
+fn write_csv<const N: usize>(path: &Path, rows: &[Row<N>]) -> Result<()> {
+    let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let mut w = std::io::BufWriter::new(f);
+    let mut head = vec!["t".to_string()];
+    for p in ["q", "qd", "qdd"] {
+        head.extend((1..=N).map(|j| format!("{p}{j}")));
+    }
+    head.extend(["x", "y", "z"].map(String::from));
+    head.extend((1..=N).map(|j| format!("tau{j}")));
+    let io = |e| anyhow::anyhow!("writing {}: {e}", path.display());
+    writeln!(w, "{}", head.join(",")).map_err(io)?;
+    for r in rows {
+        let mut cells = vec![num(r.t)];
+        for v in [&r.q, &r.qd, &r.qdd] {
+            cells.extend(v.iter().copied().map(num));
+        }
+        cells.extend([r.p.x, r.p.y, r.p.z].map(num));
+        cells.extend(r.tau.iter().copied().map(num));
+        writeln!(w, "{}", cells.join(",")).map_err(io)?;
+    }
+    w.flush().map_err(io)?;
+    Ok(())
+}
+
+/// The shortest text that reads back to the same `f64` (scientific for tiny and huge values).
+fn num(x: f64) -> String {
+    let a = x.abs();
+    if a == 0.0 || (1e-4..1e7).contains(&a) { format!("{x}") } else { format!("{x:e}") }
+}
+
+fn series_per_joint<const N: usize>(
+    rows: &[Row<N>],
+    name: &str,
+    scale: f64,
+    f: impl Fn(&Row<N>) -> &JVec<N>,
+) -> Vec<Series> {
+    (0..N)
+        .map(|j| Series::line(format!("{name}{}", j + 1), rows.iter().map(|r| (r.t, f(r)[j] * scale)).collect()))
+        .collect()
+}
+
+fn draw<const N: usize>(
+    dir: &Path,
+    sc: &Scenario,
+    model: &Model<N>,
+    rows: &[Row<N>],
+    seed: Option<&[(f64, f64, DVec3)]>,
+    crossing: Option<&Crossing>,
+) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    let notes: Vec<String> = crossing.map(Crossing::note).into_iter().collect();
+    let red = RGBColor(200, 0, 0);
+    let deg = 1f64.to_degrees();
+    let tag = format!("scenario {}", sc.name);
+
+    // 3D path with the robot at a few instants.
+    let mut data = Data::new(model);
+    let mut p3 = Plot3d {
+        title: format!("End-effector path and the robot at a few instants ({tag})"),
+        labels: ["x (m)".into(), "y (m)".into(), "z (m)".into()],
+        notes: notes.clone(),
+        ..Default::default()
+    };
+    let line = sc.trajectory.line();
+    p3.series.push(Series3 {
+        name: "straight line (reference)".into(),
+        points: vec![line.start.to_array(), line.end().to_array()],
+        style: Style::Dashed(2),
+        color: Some(RGBColor(0, 0, 0)),
+    });
+    p3.series.push(Series3 {
+        name: "end-effector path (CLIK)".into(),
+        points: rows.iter().map(|r| r.p.to_array()).collect(),
+        style: Style::Line(3),
+        color: Some(red),
+    });
+    let shots = 5;
+    for k in 0..shots {
+        let i = (k * (rows.len() - 1)) / (shots - 1).max(1);
+        let r = &rows[i];
+        let pts = skeleton(model, &mut data, &r.q);
+        let c = figures::color(k);
+        p3.series.push(Series3 {
+            name: format!("robot at t = {:.2} s", r.t),
+            points: pts.iter().map(|p| p.to_array()).collect(),
+            style: Style::Line(3),
+            color: Some(c),
+        });
+        p3.series.push(Series3 {
+            name: String::new(),
+            points: pts.iter().map(|p| p.to_array()).collect(),
+            style: Style::Dots(4),
+            color: Some(c),
+        });
+    }
+    files.extend(figures::save(dir, "ee_path_3d", (1000, 900), &Figure::ThreeD(p3))?);
+
+    // Joint angles.
+    let mut p = LinePlot::new(format!("Joint angles ({tag})"), "t (s)", "joint angle (deg)");
+    p.series = series_per_joint(rows, "q", deg, |r| &r.q);
+    p.notes = notes.clone();
+    if let Some(c) = crossing {
+        p.hlines.push(RefLine {
+            value: c.limit_rad.to_degrees(),
+            label: format!("joint {} limit {:.0}°", c.joint + 1, c.limit_rad.to_degrees()),
+            color: red,
+        });
+        p.vlines.push(RefLine { value: c.t_s, label: format!("limit crossed at t = {:.3} s", c.t_s), color: red });
+        p.legend_lower = true;
+    }
+    files.extend(figures::save(dir, "joint_angles", figures::SIZE, &Figure::Plot(p))?);
+
+    let mut p = LinePlot::new(format!("Joint velocities ({tag})"), "t (s)", "joint velocity (deg/s)");
+    p.series = series_per_joint(rows, "qd", deg, |r| &r.qd);
+    p.notes = notes.clone();
+    files.extend(figures::save(dir, "joint_velocities", figures::SIZE, &Figure::Plot(p))?);
+
+    let mut p = LinePlot::new(format!("Joint accelerations ({tag})"), "t (s)", "joint acceleration (deg/s²)");
+    p.series = series_per_joint(rows, "qdd", deg, |r| &r.qdd);
+    p.notes = notes.clone();
+    files.extend(figures::save(dir, "joint_accelerations", figures::SIZE, &Figure::Plot(p))?);
+
+    let w = sc.wrench;
+    let mut p = LinePlot::new(
+        format!("Joint torques, RNEA with F = ({:.0}, {:.0}, {:.0}) N on the environment", w[0], w[1], w[2]),
+        "t (s)",
+        "joint torque (N m)",
+    );
+    p.series = series_per_joint(rows, "tau", 1.0, |r| &r.tau);
+    p.notes = notes.clone();
+    files.extend(figures::save(dir, "joint_torques", figures::SIZE, &Figure::Plot(p))?);
+
+    // Deviation from the straight line.
+    let floor = 1e-4; // µm: the log axis needs a positive value (exactly 0 at t = 0)
+    let mut p = LinePlot::new(format!("Deviation from the straight line ({tag})"), "t (s)", "deviation (µm)");
+    p.notes = notes;
+    let ours: Vec<(f64, f64)> = rows.iter().map(|r| (r.t, r.deviation_m * 1e6)).collect();
+    match seed {
+        Some(s) => {
+            p.log_y = true;
+            p.series.push(Series::line(
+                format!("this project: CLIK, position task, dt = {} ms", rows.get(1).map_or(0.0, |r| r.t * 1e3)),
+                ours.iter().map(|&(t, v)| (t, v.max(floor))).collect(),
+            ));
+            p.series.push(Series::line(
+                "seed's method: Euler dt = 50 ms, 6x3 pseudo-inverse, zero angular velocity",
+                s.iter().map(|&(t, d, _)| (t, (d * 1e6).max(floor))).collect(),
+            ));
+            p.legend_lower = true;
+        }
+        None => p.series.push(Series::line("distance of the end effector from the line", ours)),
+    }
+    files.extend(figures::save(dir, "deviation", figures::SIZE, &Figure::Plot(p))?);
+
+    if let Some(s) = seed {
+        // The seed's path against ours, in the x-z plane.
+        let mut p = LinePlot::new("End-effector path in the x-z plane", "x (m)", "z (m)");
+        p.series.push(
+            Series::dashed("straight line", vec![(line.start.x, line.start.z), (line.end().x, line.end().z)])
+                .with_color(RGBColor(0, 0, 0)),
+        );
+        p.series.push(Series::line("this project (CLIK)", rows.iter().map(|r| (r.p.x, r.p.z)).collect()));
+        p.series.push(Series::line("seed's method", s.iter().map(|r| (r.2.x, r.2.z)).collect()));
+        p.equal_aspect = true;
+        files.extend(figures::save(dir, "path_xz_seed_method", (900, 800), &Figure::Plot(p))?);
+    }
+    Ok(files)
+}

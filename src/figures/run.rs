@@ -1,0 +1,211 @@
+//! Figures of a real-time run folder, from the monitor's `samples.csv` (and the tick
+//! rate from `report.json`), and the `rtbot figures RUN_DIR` command that redraws them.
+
+use super::{Figure, LinePlot, SIZE, Series, histogram_ns, percentile_plot, save};
+use anyhow::{Context, Result, bail};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// `rtbot figures RUN_DIR`: (re)draw the figures of a real-time run folder.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The run folder (with `samples.csv`, and `report.json` for the tick rate).
+    pub run_dir: PathBuf,
+    /// Tick rate (Hz) for the deadline line when `report.json` has no `rate_hz`.
+    #[arg(long)]
+    pub rate_hz: Option<f64>,
+}
+
+/// Run the `figures` command.
+pub fn run(a: Args) -> Result<()> {
+    let files = match a.rate_hz {
+        None => run_figures(&a.run_dir)?,
+        rate => run_figures_with_rate(&a.run_dir, rate)?,
+    };
+    println!("{} figure files written to {}", files.len(), a.run_dir.display());
+    Ok(())
+}
+
+/// The figures of a run folder; the deadline line is drawn when `report.json` has
+/// `rate_hz`. Returns the files written.
+pub fn run_figures(run_dir: &Path) -> Result<Vec<PathBuf>> {
+    run_figures_with_rate(run_dir, None)
+}
+
+/// Columns of `samples.csv` by header name.
+struct Table {
+    cols: HashMap<String, Vec<f64>>,
+    rows: usize,
+}
+
+impl Table {
+    fn parse(text: &str, label: &str) -> Result<Table> {
+        let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+        let header = lines.next().with_context(|| format!("{label}: empty file, no header"))?;
+        let names: Vec<String> = header.split(',').map(|h| h.trim().to_string()).collect();
+        let mut data: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+        let mut rows = 0;
+        for (k, line) in lines.enumerate() {
+            let cells: Vec<&str> = line.split(',').collect();
+            if cells.len() < names.len() {
+                // A last line cut short by a crash: stop there.
+                eprintln!("{label}: line {} has {} of {} cells; ignoring it and what follows", k + 2, cells.len(), names.len());
+                break;
+            }
+            for (col, cell) in data.iter_mut().zip(&cells) {
+                col.push(cell.trim().parse::<f64>().unwrap_or(f64::NAN));
+            }
+            rows += 1;
+        }
+        Ok(Table { cols: names.into_iter().zip(data).collect(), rows })
+    }
+
+    fn get(&self, name: &str) -> Option<&[f64]> {
+        self.cols.get(name).map(Vec::as_slice)
+    }
+
+    fn need(&self, name: &str) -> Result<&[f64]> {
+        self.get(name).with_context(|| format!("samples.csv has no column `{name}`"))
+    }
+
+    /// Largest `n` such that `{prefix}1..{prefix}n` all exist.
+    fn count(&self, prefix: &str) -> usize {
+        (1..).take_while(|i| self.cols.contains_key(&format!("{prefix}{i}"))).count()
+    }
+}
+
+fn xy(t: &[f64], v: &[f64], scale: f64) -> Vec<(f64, f64)> {
+    t.iter().zip(v).map(|(&a, &b)| (a, b * scale)).collect()
+}
+
+/// Like [`run_figures`], with `fallback_rate_hz` for the deadline when `report.json`
+/// has no `rate_hz`.
+pub fn run_figures_with_rate(run_dir: &Path, fallback_rate_hz: Option<f64>) -> Result<Vec<PathBuf>> {
+    let csv_path = run_dir.join("samples.csv");
+    let text = std::fs::read_to_string(&csv_path).with_context(|| format!("reading {}", csv_path.display()))?;
+    let tab = Table::parse(&text, &csv_path.display().to_string())?;
+    if tab.rows == 0 {
+        bail!("{}: no samples", csv_path.display());
+    }
+    let rate = read_rate(run_dir).or(fallback_rate_hz).filter(|r| r.is_finite() && *r > 0.0);
+    let deadline_us = rate.map(|r| 1e6 / r);
+    let t = tab.need("t_s")?;
+    let mut out = Vec::new();
+
+    // End-effector path against the reference.
+    if let (Some(rx), Some(rz), Some(ex), Some(ez)) = (tab.get("ee_ref_x"), tab.get("ee_ref_z"), tab.get("ee_x"), tab.get("ee_z"))
+    {
+        let path = LinePlot::new("End-effector path (x-z plane)", "x (m)", "z (m)")
+            .with(Series::dashed("reference", rx.iter().copied().zip(rz.iter().copied()).collect()))
+            .with(Series::line("measured", ex.iter().copied().zip(ez.iter().copied()).collect()));
+        let mut z_t = LinePlot::new("End-effector height vs time", "t (s)", "z (m)");
+        z_t.series.push(Series::dashed("reference z", xy(t, rz, 1.0)));
+        z_t.series.push(Series::line("measured z", xy(t, ez, 1.0)));
+        if let (Some(ry), Some(ey)) = (tab.get("ee_ref_y"), tab.get("ee_y")) {
+            let dev: Vec<f64> = (0..tab.rows).map(|i| (ex[i] - rx[i]).hypot(ey[i] - ry[i])).collect();
+            let mut p = LinePlot::new("Horizontal offset from the reference", "t (s)", "|(x, y) - reference| (mm)");
+            p.series.push(Series::line("horizontal offset", xy(t, &dev, 1e3)));
+            out.extend(save(
+                run_dir,
+                "rt_ee_path",
+                (1500, 600),
+                &Figure::Panels { title: "End effector vs reference".into(), panels: vec![path, z_t, p], cols: 3 },
+            )?);
+        } else {
+            out.extend(save(
+                run_dir,
+                "rt_ee_path",
+                (1200, 600),
+                &Figure::Panels { title: "End effector vs reference".into(), panels: vec![path, z_t], cols: 2 },
+            )?);
+        }
+    }
+
+    // Joint angles, desired and measured.
+    let n = tab.count("q_d").max(tab.count("q"));
+    if n > 0 {
+        let mut p = LinePlot::new("Joint angles: desired (dashed) and measured", "t (s)", "joint angle (deg)");
+        for j in 1..=n {
+            let c = super::color(j - 1);
+            if let Some(qd) = tab.get(&format!("q_d{j}")) {
+                p.series.push(Series::dashed(format!("q{j} desired"), xy(t, qd, 1f64.to_degrees())).with_color(c));
+            }
+            if let Some(q) = tab.get(&format!("q{j}")) {
+                p.series.push(Series::line(format!("q{j} measured"), xy(t, q, 1f64.to_degrees())).with_color(c));
+            }
+        }
+        out.extend(save(run_dir, "rt_joint_angles", SIZE, &Figure::Plot(p))?);
+    }
+    let nt = tab.count("tau");
+    if nt > 0 {
+        let mut p = LinePlot::new("Commanded joint torques", "t (s)", "torque (N m)");
+        for j in 1..=nt {
+            p.series.push(Series::line(format!("tau{j}"), xy(t, tab.need(&format!("tau{j}"))?, 1.0)));
+        }
+        out.extend(save(run_dir, "rt_torques", SIZE, &Figure::Plot(p))?);
+    }
+    if let (Some(fx), Some(fy), Some(fz)) = (tab.get("force_x"), tab.get("force_y"), tab.get("force_z")) {
+        let p = LinePlot::new("Contact force on the environment", "t (s)", "force (N)")
+            .with(Series::line("F_x", xy(t, fx, 1.0)))
+            .with(Series::line("F_y", xy(t, fy, 1.0)))
+            .with(Series::line("F_z", xy(t, fz, 1.0)));
+        out.extend(save(run_dir, "rt_contact_force", SIZE, &Figure::Plot(p))?);
+    }
+    if let Some(e) = tab.get("tracking_error_m") {
+        let p = LinePlot::new("Tracking error |p_ref - p|", "t (s)", "tracking error (mm)")
+            .with(Series::line("tracking error", xy(t, e, 1e3)));
+        out.extend(save(run_dir, "rt_tracking_error", SIZE, &Figure::Plot(p))?);
+    }
+
+    // Latency percentile plots.
+    let lat = [
+        ("wake_latency_ns", "wake-up latency", "rt_latency_wake"),
+        ("compute_ns", "compute time", "rt_latency_compute"),
+        ("round_trip_ns", "round trip (IPC)", "rt_latency_round_trip"),
+        ("command_delivery_ns", "command delivery (IPC)", "rt_latency_command_delivery"),
+    ];
+    let mut hists = Vec::new();
+    for (col, label, file) in lat {
+        let Some(v) = tab.get(col) else { continue };
+        let h = histogram_ns(v.iter().copied())?;
+        if h.is_empty() {
+            continue;
+        }
+        let p = percentile_plot(&format!("Latency percentiles: {label}"), &[(label.to_string(), &h)], deadline_us);
+        out.extend(save(run_dir, file, SIZE, &Figure::Plot(p))?);
+        hists.push((label.to_string(), h));
+    }
+    if !hists.is_empty() {
+        let refs: Vec<(String, &hdrhistogram::Histogram<u64>)> = hists.iter().map(|(n, h)| (n.clone(), h)).collect();
+        let mut p = percentile_plot("Latency percentiles", &refs, deadline_us);
+        if let Some(r) = rate {
+            p.notes.push(format!("{} samples at {r:.0} Hz", tab.rows));
+        }
+        out.extend(save(run_dir, "rt_latency_percentiles", (1200, 750), &Figure::Plot(p))?);
+    }
+    if out.is_empty() {
+        bail!("{}: none of the known columns are present", csv_path.display());
+    }
+    Ok(out)
+}
+
+fn read_rate(run_dir: &Path) -> Option<f64> {
+    let text = std::fs::read_to_string(run_dir.join("report.json")).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    v.get("rate_hz").and_then(serde_json::Value::as_f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_by_header_names_with_extra_columns() {
+        let t = Table::parse("t_s, extra ,q_d1,q1\n0,1,2,3\n0.001,x,4,5\n0.002,1\n", "test").unwrap();
+        assert_eq!(t.rows, 2);
+        assert_eq!(t.get("q1").unwrap(), &[3.0, 5.0]);
+        assert!(t.get("extra").unwrap()[1].is_nan());
+        assert_eq!(t.count("q_d"), 1);
+        assert_eq!(t.count("tau"), 0);
+    }
+}

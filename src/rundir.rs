@@ -1,0 +1,95 @@
+//! Run folders: every command writes into a fresh folder and never overwrites an
+//! earlier run.
+
+use anyhow::{Context, Result, bail};
+use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+/// The folder a command writes into.
+///
+/// With `base = Some(dir)`: `dir`, created if missing; an existing non-empty `dir` is
+/// an error (an earlier run is never overwritten). With `None`:
+/// `runs/<YYYYmmdd-HHMMSS>-<command>/` (UTC) in the current folder, with `-2`, `-3`, ...
+/// appended when that name is taken.
+pub fn create_run_dir(base: Option<&Path>, command: &str) -> Result<PathBuf> {
+    if let Some(dir) = base {
+        if dir.exists() {
+            if !dir.is_dir() {
+                bail!("--out {}: exists and is not a folder", dir.display());
+            }
+            let mut entries = std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))?;
+            if entries.next().is_some() {
+                bail!("--out {}: the folder exists and is not empty; refusing to overwrite an earlier run", dir.display());
+            }
+            return Ok(dir.to_path_buf());
+        }
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        return Ok(dir.to_path_buf());
+    }
+    let runs = Path::new("runs");
+    std::fs::create_dir_all(runs).with_context(|| format!("creating {}", runs.display()))?;
+    let secs = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    let stem = format!("{}-{}", timestamp(secs), sanitize(command));
+    for k in 1..10_000 {
+        let name = if k == 1 { stem.clone() } else { format!("{stem}-{k}") };
+        let path = runs.join(name);
+        // create_dir fails if the folder exists: no race with a concurrent run.
+        match std::fs::create_dir(&path) {
+            Ok(()) => return Ok(path),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e).with_context(|| format!("creating {}", path.display())),
+        }
+    }
+    bail!("runs/{stem}: too many runs with this name")
+}
+
+fn sanitize(command: &str) -> String {
+    let s: String = command.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect();
+    if s.is_empty() { "run".into() } else { s }
+}
+
+/// `YYYYmmdd-HHMMSS` (UTC) of seconds since the Unix epoch.
+pub fn timestamp(secs: u64) -> String {
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    let (y, m, d) = civil_from_days(days);
+    format!("{y:04}{m:02}{d:02}-{:02}{:02}{:02}", rem / 3600, (rem / 60) % 60, rem % 60)
+}
+
+/// Proleptic Gregorian date of a day count since 1970-01-01 (H. Hinnant's algorithm).
+fn civil_from_days(z: i64) -> (i64, u32, u32) {
+    let z = z + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let y = yoe + era * 400;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    (if m <= 2 { y + 1 } else { y }, m, d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn timestamps() {
+        assert_eq!(timestamp(0), "19700101-000000");
+        assert_eq!(timestamp(951_782_400), "20000229-000000");
+        assert_eq!(timestamp(1_798_761_599), "20261231-235959");
+    }
+
+    #[test]
+    fn out_dir_must_be_new_or_empty() {
+        let base = std::env::temp_dir().join(format!("rtbot-rundir-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&base);
+        let d = create_run_dir(Some(&base), "x").unwrap();
+        assert_eq!(d, base);
+        assert!(create_run_dir(Some(&base), "x").is_ok(), "an empty folder is fine");
+        std::fs::write(base.join("f"), "1").unwrap();
+        assert!(create_run_dir(Some(&base), "x").is_err());
+        std::fs::remove_dir_all(&base).unwrap();
+    }
+}
