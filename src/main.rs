@@ -43,6 +43,13 @@ enum Command {
     Snake(cmd::snake::Args),
     /// Redraw the figures of a real-time run folder from its samples.csv.
     Figures(figures::Args),
+    /// Tick-latency benchmark suite: OS floor, IPC floor, compute and the system, side by side.
+    Bench(cmd::bench::Args),
+    /// The peer process of `bench`'s IPC ping-pong (started by `bench`).
+    #[command(hide = true)]
+    BenchPong(cmd::bench::PongArgs),
+    /// Export the robot for other tools: `export mjcf ROBOT_FILE` writes the MuJoCo model.
+    Export(cmd::export::Args),
 }
 
 fn main() -> Result<ExitCode> {
@@ -58,5 +65,8 @@ fn main() -> Result<ExitCode> {
         Some(Command::Workspace(a)) => cmd::workspace::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Snake(a)) => cmd::snake::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Figures(a)) => figures::run(a).map(|()| ExitCode::SUCCESS),
+        Some(Command::Bench(a)) => cmd::bench::run(a),
+        Some(Command::BenchPong(a)) => cmd::bench::pong(a),
+        Some(Command::Export(a)) => cmd::export::run(a).map(|()| ExitCode::SUCCESS),
     }
 }

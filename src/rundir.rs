@@ -19,7 +19,10 @@ pub fn create_run_dir(base: Option<&Path>, command: &str) -> Result<PathBuf> {
             }
             let mut entries = std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))?;
             if entries.next().is_some() {
-                bail!("--out {}: the folder exists and is not empty; refusing to overwrite an earlier run", dir.display());
+                bail!(
+                    "--out {}: the folder exists and is not empty; refusing to overwrite an earlier run",
+                    dir.display()
+                );
             }
             return Ok(dir.to_path_buf());
         }

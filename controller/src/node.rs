@@ -77,6 +77,9 @@ pub struct ControllerArgs {
     /// Override the scenario's spin before each release (us).
     #[arg(long)]
     pub spin_us: Option<u64>,
+    /// Do not warm the caches with a dry-run step during the spin before each release.
+    #[arg(long)]
+    pub no_warm_up: bool,
     /// Write controller.json (histograms and counters) into this folder at the end.
     #[arg(long)]
     pub run_dir: Option<PathBuf>,
@@ -242,13 +245,22 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
     let mut sched = Schedule::new(start_ns, period_ns);
     let mut stop_requested_by_operator = false;
     let mut ref_ring = [(u64::MAX, DVec3::ZERO); REF_RING];
-    let mut dbg_hist = Histogram::<u64>::new_with_bounds(1, 60_000_000_000, 3)?;
-    let mut dbg_hist2 = Histogram::<u64>::new_with_bounds(1, 60_000_000_000, 3)?;
+    let warm_up = !args.no_warm_up;
+    let mut last_measured: Option<Measured<N>> = None;
+    let mut pending_flags = 0u32;
 
     loop {
         let (mut release, wake) = match args.clock {
             ClockMode::Controller => {
                 let release = sched.next_release_ns();
+                if warm_up && spin_ns > 0 && now_ns() + spin_ns < release {
+                    // Sleep to the spin margin, then run the step once on the last state
+                    // and undo it, so that the real step finds its code and data in the
+                    // caches (this VM flushes L1 on every exit), then spin to the release.
+                    rtsys::clock::sleep_until_ns(release - spin_ns);
+                    pending_flags |= loop_state.take_newest(&ports.state, &expect, &ranges, &mut counters);
+                    ctl.warm_up((release.saturating_sub(start_ns)) as f64 * 1e-9, last_measured.as_ref());
+                }
                 (release, wait_until_ns(release, spin_ns))
             }
             ClockMode::Hardware => {
@@ -273,7 +285,8 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
         });
         let t_s = (wake.saturating_sub(start_ns)) as f64 * 1e-9;
         // Newest valid state.
-        let state_flags = loop_state.take_newest(&ports.state, &expect, &ranges, &mut counters);
+        let state_flags =
+            loop_state.take_newest(&ports.state, &expect, &ranges, &mut counters) | std::mem::take(&mut pending_flags);
         let state_tick = loop_state.newest.as_ref().map_or(0, |s| s.header.tick);
         let (measured, state_pub, state_seq) = match &loop_state.newest {
             Some(s) if wake.saturating_sub(s.header.publish_time_ns) <= state_timeout_ns => {
@@ -294,19 +307,8 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
             // The hardware's publish time is this tick's release.
             release = if state_pub > 0 { state_pub.min(wake) } else { wake };
         }
-        let t_step0 = now_ns();
         let mut out: Output<N> = ctl.step(t_s, measured.as_ref());
-        // Tracking error against the reference of the instant the state was measured at:
-        // a state answering tick k shows the arm at the release of tick k + 1.
-        ref_ring[(tick % REF_RING as u64) as usize] = (tick, out.ee_ref);
-        if measured.is_some() && !out.hold {
-            let (t_at, r_at) = ref_ring[((state_tick + 1) % REF_RING as u64) as usize];
-            if t_at == state_tick + 1 {
-                out.tracking_error_m = (r_at - out.ee).length();
-            }
-        }
         let compute_done = now_ns();
-        if std::env::var_os("RTBOT_DEBUG_STEP").is_some() { dbg_hist.saturating_record((compute_done - t_step0).max(1)); dbg_hist2.saturating_record((t_step0 - wake).max(1)); }
         let hw_safe_stop = measured.as_ref().is_some_and(|m| m.safe_stop);
         let seq = {
             loop_state.seq_cmd += 1;
@@ -337,6 +339,19 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
         });
         let _ = ports.command_ready.notify();
         let published = now_ns();
+        // After the command is out: the measured end-effector position, and the tracking
+        // error against the reference of the instant the state was measured at (a state
+        // answering tick k shows the arm at the release of tick k + 1).
+        ref_ring[(tick % REF_RING as u64) as usize] = (tick, out.ee_ref);
+        if let Some(m) = &measured {
+            out.ee = ctl.end_effector(&m.q);
+            out.tracking_error_m = 0.0;
+            let (t_at, r_at) = ref_ring[((state_tick + 1) % REF_RING as u64) as usize];
+            if !out.hold && t_at == state_tick + 1 {
+                out.tracking_error_m = (r_at - out.ee).length();
+            }
+        }
+        last_measured = measured;
         let missed = published > release + deadline_ns;
         counters.ticks += 1;
         if missed {
@@ -412,9 +427,9 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
             t.deadline_misses_total = counters.deadline_misses;
             t.rejected_states_total = counters.rejected_states;
             t.stale_states_total = counters.stale_ticks;
+            t.q[..N].copy_from_slice(&q_meas);
             for i in 0..N {
                 t.q_d[i] = out.q_d[i];
-                t.q[i] = q_meas[i];
                 t.tau[i] = out.tau_ff[i] + out.tau_fb[i];
             }
             t.ee_ref = out.ee_ref.to_array();
@@ -455,7 +470,6 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
     });
     expect.model_hash = published_hash;
     let _ = expect;
-    if std::env::var_os("RTBOT_DEBUG_STEP").is_some() { println!("DEBUG step p50 {} p99 {}; pre p50 {} p99 {}", dbg_hist.value_at_quantile(0.5), dbg_hist.value_at_quantile(0.99), dbg_hist2.value_at_quantile(0.5), dbg_hist2.value_at_quantile(0.99)); }
     let n_run = counters.running_ticks.max(1) as f64;
     let force_mean = counters.force_sum_n / n_run;
     let force_std = (counters.force_sq_sum / n_run - force_mean * force_mean).max(0.0).sqrt();

@@ -338,6 +338,10 @@ fn build_link(cx: &Ctx, r: usize, ls: Spanned<LinkSpec>, seg: DVec3) -> Result<L
     }
     let i = *inertia.get_ref();
     let at = inertia.span().start;
+    if i.iter().flatten().any(|x| !x.is_finite()) {
+        return Err(cx.err(at, f("inertia_kg_m2"), "must be finite"));
+    }
+    #[allow(clippy::needless_range_loop)]
     for a in 0..3 {
         for b in 0..3 {
             if !i[a][b].is_finite() {

@@ -1,6 +1,8 @@
 //! One module per command.
 
+pub mod bench;
 pub mod eval;
+pub mod export;
 pub mod plan;
 pub mod snake;
 pub mod workspace;

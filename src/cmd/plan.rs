@@ -75,7 +75,8 @@ pub fn run(a: Args) -> Result<()> {
     } else {
         None
     };
-    let plan = robot::dispatch(chain, Planner { sc: &sc, args: &a, elbow }).context("dispatching on the joint count")?;
+    let plan =
+        robot::dispatch(chain, Planner { sc: &sc, args: &a, elbow }).context("dispatching on the joint count")?;
     match plan {
         Ok(()) => Ok(()),
         Err(PlanError::Refused(msg)) => {
@@ -294,7 +295,10 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
     }
     let taus: Vec<String> = max_tau.iter().enumerate().map(|(j, v)| format!("tau{} {:.2}", j + 1, v)).collect();
     println!("  max |tau| (N m): {}", taus.join(", "));
-    println!("  q at the end (deg): {:?}", last.iter().map(|v| (v.to_degrees() * 100.0).round() / 100.0).collect::<Vec<_>>());
+    println!(
+        "  q at the end (deg): {:?}",
+        last.iter().map(|v| (v.to_degrees() * 100.0).round() / 100.0).collect::<Vec<_>>()
+    );
     println!("{}", dir.display());
     Ok(())
 }

@@ -73,7 +73,8 @@ pub fn run(a: Args) -> Result<()> {
     if !(a.steer_deg.is_finite() && a.steer_deg.abs() <= 45.0) {
         bail!("--steer-deg {}: must be within +/- 45 deg", a.steer_deg);
     }
-    let text = std::fs::read_to_string(&a.robot).with_context(|| format!("reading robot file {}", a.robot.display()))?;
+    let text =
+        std::fs::read_to_string(&a.robot).with_context(|| format!("reading robot file {}", a.robot.display()))?;
     let spec = RobotSpec::parse(&text, &a.robot.display().to_string())?;
     let model: Model<N> = spec.chain.into_model::<N>().context("the snake command needs the 10-joint snake")?;
     let planar = planar_variant(&model)?;
@@ -429,13 +430,14 @@ fn locomotion_figures(
         for (k, s) in run.snapshots.iter().enumerate() {
             let c = figures::color(k);
             p.series.push(
-                Series::line(format!("body at t = {:.1} s", s.t_s), body_polyline(params, &s.link_centres_m, &s.link_angles_rad))
-                    .with_color(c)
-                    .with_style(figures::Style::Line(3)),
+                Series::line(
+                    format!("body at t = {:.1} s", s.t_s),
+                    body_polyline(params, &s.link_centres_m, &s.link_angles_rad),
+                )
+                .with_color(c)
+                .with_style(figures::Style::Line(3)),
             );
-            p.series.push(
-                Series::dots("", s.link_centres_m.iter().map(|c| (c.x, c.y)).collect()).with_color(c),
-            );
+            p.series.push(Series::dots("", s.link_centres_m.iter().map(|c| (c.x, c.y)).collect()).with_color(c));
         }
         p.equal_aspect = true;
         p.legend_lower = true;

@@ -27,7 +27,7 @@ pub struct Args {
     #[arg(long, default_value = "config/robots/arm.toml")]
     pub robot: PathBuf,
     /// Answer whether this point (m, base frame) is reachable, instead of drawing.
-    #[arg(long, value_name = "X,Y,Z")]
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
     pub point: Option<String>,
     /// With --point: print JSON.
     #[arg(long)]
@@ -42,7 +42,8 @@ pub struct Args {
 
 /// Run `rtbot workspace`.
 pub fn run(a: Args) -> Result<()> {
-    let text = std::fs::read_to_string(&a.robot).with_context(|| format!("reading robot file {}", a.robot.display()))?;
+    let text =
+        std::fs::read_to_string(&a.robot).with_context(|| format!("reading robot file {}", a.robot.display()))?;
     let spec = RobotSpec::parse(&text, &a.robot.display().to_string())?;
     let model: Model<3> = spec.chain.into_model::<3>().context("the workspace command needs the 3-joint elbow arm")?;
     let ik = ElbowIk::from_model(&model)?;
@@ -143,7 +144,11 @@ fn draw(dir: &Path, model: &Model<3>, ws: &ElbowWorkspace, n: usize) -> Result<V
     let ik = ws.ik();
     let lim = |j: usize| {
         let (lo, hi) = ik.limits[j];
-        format!("{:+.0}..{:+.0}°", lo.max(-std::f64::consts::PI).to_degrees(), hi.min(std::f64::consts::PI).to_degrees())
+        format!(
+            "{:+.0}..{:+.0}°",
+            lo.max(-std::f64::consts::PI).to_degrees(),
+            hi.min(std::f64::consts::PI).to_degrees()
+        )
     };
     // Filled region: each cell of the (q2, q3) grid maps to a quadrilateral of the section.
     let pts = ws.section_samples(n);
@@ -159,15 +164,22 @@ fn draw(dir: &Path, model: &Model<3>, ws: &ElbowWorkspace, n: usize) -> Result<V
         "r = sqrt(x² + y²) (m)",
         "z (m)",
     );
-    p.regions.push(Region { name: "reachable within the joint limits".into(), polygons: cells, color: RGBColor(170, 205, 240) });
+    p.regions.push(Region {
+        name: "reachable within the joint limits".into(),
+        polygons: cells,
+        color: RGBColor(170, 205, 240),
+    });
     for (k, curve) in ws.section_boundary(400).into_iter().enumerate() {
         let name = if k == 0 { "boundary" } else { "" };
         p.series.push(Series::line(name, curve).with_color(RGBColor(20, 60, 160)).with_style(Style::Line(3)));
     }
     // The seed's line and the joints at home, for orientation.
     p.series.push(
-        Series::dashed("seed's line x = 1.70711 m, z 1.90711 → 1.20011 m", vec![(1.70711, 1.90711), (1.70711, 1.20011)])
-            .with_color(RGBColor(200, 0, 0)),
+        Series::dashed(
+            "seed's line x = 1.70711 m, z 1.90711 → 1.20011 m",
+            vec![(1.70711, 1.90711), (1.70711, 1.20011)],
+        )
+        .with_color(RGBColor(200, 0, 0)),
     );
     let mut data = Data::new(model);
     let home: Vec<(f64, f64)> = robot::kinematics::skeleton(model, &mut data, &JVec::<3>::zeros())

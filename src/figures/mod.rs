@@ -364,7 +364,7 @@ fn draw_plot<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &LinePlot) ->
 
 /// Tick label of a percentile axis: `v = 1/(1-p)` shown as `100 p %`.
 pub fn percentile_label(v: f64) -> String {
-    if !(v >= 1.0) {
+    if v.is_nan() || v < 1.0 {
         return String::new();
     }
     let p = 100.0 * (1.0 - 1.0 / v);
@@ -432,11 +432,12 @@ where
     }
     for l in &p.hlines {
         let c = l.color;
-        chart
+        let anno = chart
             .draw_series(DashedLineSeries::new(vec![(xs.start, l.value), (xs.end, l.value)], 10, 6, c.stroke_width(2)))
-            .pe()?
-            .label(&l.label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            .pe()?;
+        if !l.label.is_empty() {
+            anno.label(&l.label).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        }
     }
     for l in &p.vlines {
         let c = l.color;
@@ -463,15 +464,10 @@ where
     draw_notes(chart.plotting_area().strip_coord_spec(), &p.notes)
 }
 
-fn legend_glyph<DB: DrawingBackend>(
-    style: Style,
-    c: RGBColor,
-    x: i32,
-    y: i32,
-) -> DynElement<'static, DB, (i32, i32)> {
+fn legend_glyph<DB: DrawingBackend>(style: Style, c: RGBColor, x: i32, y: i32) -> DynElement<'static, DB, (i32, i32)> {
     match style {
         Style::Line(w) => PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(w)).into_dyn(),
-        Style::Dashed(w) => PathElement::new(vec![(x, y), (x + 7, y)], c.stroke_width(w)).into_dyn(),
+        Style::Dashed(w) => PathElement::new(vec![(x + 3, y), (x + 13, y)], c.stroke_width(w)).into_dyn(),
         Style::Dots(_) => Circle::new((x + 10, y), 4, c.filled()).into_dyn(),
         Style::Crosses(_) => Cross::new((x + 10, y), 5, c.stroke_width(2)).into_dyn(),
     }
@@ -553,16 +549,16 @@ fn draw_3d<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, p: &Plot3d) -> Res
             .draw()
             .pe()?;
     }
-    // Axis names at the far ends of the axes (plotters' 3D axes have no titles).
+    // Axis names beside the middle of each tick edge (plotters' 3D axes have no titles).
     let ends = [
-        ((c[0] + span, c[2] - span, c[1] - span), &p.labels[0]),
-        ((c[0] - span, c[2] - span, c[1] + span), &p.labels[1]),
-        ((c[0] - span, c[2] + span, c[1] - span), &p.labels[2]),
+        ((c[0], c[2] - span, c[1] + span), &p.labels[0], (-20, 34)),
+        ((c[0] + span, c[2] - span, c[1]), &p.labels[1], (30, 24)),
+        ((c[0] - span, c[2] + span, c[1] + span), &p.labels[2], (-30, -30)),
     ];
     let style = (FONT, 18).into_font().style(FontStyle::Bold).color(&BLACK);
-    for (pt, label) in ends {
+    for (pt, label, (dx, dy)) in ends {
         let px = chart.as_coord_spec().translate(&pt);
-        root.draw(&Text::new(label.clone(), (px.0 + 8, px.1 + 4), style.clone())).pe()?;
+        root.draw(&Text::new(label.clone(), (px.0 + dx, px.1 + dy), style.clone())).pe()?;
     }
     draw_notes(root.margin(36, 0, 0, 0), &p.notes)
 }
@@ -654,51 +650,5 @@ mod tests {
         assert!(lo < 2.0 && hi > 2.0);
         let (lo, hi) = bounds([0.0, 1e-6, 1e-3].into_iter(), true);
         assert!(lo > 0.0 && lo < 1e-6 && hi > 1e-3);
-    }
-}
-
-#[cfg(test)]
-mod font_probe {
-    use super::*;
-    #[test]
-    #[ignore]
-    fn probe() {
-        init_fonts().unwrap();
-        let root = BitMapBackend::new("/tmp/rt/probe.png", (600, 200)).into_drawing_area();
-        root.fill(&WHITE).unwrap();
-        root.draw(&Text::new("Hello axes (m)", (10, 10), (FONT, 60).into_font())).unwrap();
-        root.draw(&Text::new("Hello axes (m)", (10, 120), (FONT, 15).into_font())).unwrap();
-        root.present().unwrap();
-        let st: TextStyle = (FONT, 30).into_font().into();
-        let mut grid = vec![vec![' '; 40]; 40];
-        let _ = st.font.draw("o", (0, 0), |x, y, c: f32| {
-            if x >= 0 && y >= 0 && (x as usize) < 40 && (y as usize) < 40 {
-                grid[y as usize][x as usize] = if c > 0.66 { '#' } else if c > 0.05 { '.' } else { ' ' };
-            }
-            Ok::<(), ()>(())
-        });
-        for r in grid { println!("{}", r.iter().collect::<String>()); }
-        let mut buf = vec![255u8; 40 * 40 * 3];
-        let mut buf2 = vec![255u8; 40 * 40 * 3];
-        {
-            let mut be = BitMapBackend::with_buffer(&mut buf, (40, 40));
-            be.draw_text("o", &st, (0, 0)).unwrap();
-            let mut n = 0;
-            let _ = st.font.draw("o", (0, 0), |_x, _y, c: f32| { if c > 0.0 && c < 0.05 { n += 1; } Ok::<(), ()>(()) });
-            println!("tiny coverage pixels {n}");
-            let mut be2 = BitMapBackend::with_buffer(&mut buf2, (40, 40));
-            let col = BLACK.to_backend_color();
-            let _ = st.font.draw("o", (0, 0), |x, y, c: f32| { be2.draw_pixel((x + 20, y + 20), col.mix(c as f64)).unwrap(); Ok::<(), ()>(()) });
-            println!("mix0 alpha {} mix05 {}", col.mix(0.0).alpha, col.mix(0.5).alpha);
-            be2.draw_pixel((1, 1), col.mix(0.0)).unwrap();
-            be2.draw_pixel((3, 1), col.mix(0.5)).unwrap();
-            let mut cnt = std::collections::BTreeMap::new();
-            let _ = st.font.draw("o", (0, 0), |_x, _y, c: f32| { *cnt.entry((c * 10.0) as i32).or_insert(0) += 1; Ok::<(), ()>(()) });
-            println!("coverage deciles {cnt:?}");
-            drop(be2);
-            println!("px {} {} {}", buf2[(40 + 1) * 3], buf2[(40 + 2) * 3], buf2[(40 + 3) * 3]);
-            for y in 20..40 { println!("{}", (20..40).map(|x| { let v = buf2[(y * 40 + x) * 3]; if v < 80 { '#' } else if v < 250 { '.' } else { ' ' } }).collect::<String>()); }
-        }
-        for y in 0..40 { println!("{}", (0..40).map(|x| { let v = buf[(y * 40 + x) * 3]; if v < 80 { '#' } else if v < 250 { '.' } else { ' ' } }).collect::<String>()); }
     }
 }

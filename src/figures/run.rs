@@ -49,7 +49,12 @@ impl Table {
             let cells: Vec<&str> = line.split(',').collect();
             if cells.len() < names.len() {
                 // A last line cut short by a crash: stop there.
-                eprintln!("{label}: line {} has {} of {} cells; ignoring it and what follows", k + 2, cells.len(), names.len());
+                eprintln!(
+                    "{label}: line {} has {} of {} cells; ignoring it and what follows",
+                    k + 2,
+                    cells.len(),
+                    names.len()
+                );
                 break;
             }
             for (col, cell) in data.iter_mut().zip(&cells) {
@@ -93,7 +98,8 @@ pub fn run_figures_with_rate(run_dir: &Path, fallback_rate_hz: Option<f64>) -> R
     let mut out = Vec::new();
 
     // End-effector path against the reference.
-    if let (Some(rx), Some(rz), Some(ex), Some(ez)) = (tab.get("ee_ref_x"), tab.get("ee_ref_z"), tab.get("ee_x"), tab.get("ee_z"))
+    if let (Some(rx), Some(rz), Some(ex), Some(ez)) =
+        (tab.get("ee_ref_x"), tab.get("ee_ref_z"), tab.get("ee_x"), tab.get("ee_z"))
     {
         let path = LinePlot::new("End-effector path (x-z plane)", "x (m)", "z (m)")
             .with(Series::dashed("reference", rx.iter().copied().zip(rz.iter().copied()).collect()))

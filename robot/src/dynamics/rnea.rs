@@ -51,9 +51,12 @@ pub fn rnea_from_fk<const N: usize>(
         let link = &model.links[i];
         let c = body.rot * link.com_m;
         let a_c = a_o + dwi.cross(c) + wi.cross(wi.cross(c));
-        let inertia = body.rot * link.inertia_kg_m2 * body.rot.transpose();
+        // Euler's equation in the body frame (cheaper than rotating the inertia).
+        let rt = body.rot.transpose();
+        let wb = rt * wi;
+        let iw = link.inertia_kg_m2 * wb;
         data.force[i] = a_c * link.mass_kg;
-        data.moment[i] = inertia * dwi + wi.cross(inertia * wi);
+        data.moment[i] = body.rot * (link.inertia_kg_m2 * (rt * dwi) + wb.cross(iw));
         data.com[i] = c;
         w_prev = wi;
         dw_prev = dwi;

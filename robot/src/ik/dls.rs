@@ -60,7 +60,7 @@ pub fn dls_solve<const M: usize, const N: usize>(
 /// right-hand sides (velocity, then acceleration).
 pub struct DlsFactor<'j, const M: usize, const N: usize> {
     j: &'j SMatrix<f64, M, N>,
-    chol: Option<nalgebra::Cholesky<f64, nalgebra::Const<M>>>,
+    inv: Option<SMatrix<f64, M, M>>,
     /// Manipulability `sqrt(det(J J^T))`.
     pub manipulability: f64,
     /// Damping used (`lambda^2`).
@@ -72,6 +72,38 @@ impl<'j, const M: usize, const N: usize> DlsFactor<'j, M, N> {
     #[inline]
     pub fn new(j: &'j SMatrix<f64, M, N>, damping: &Damping) -> Self {
         let jjt = j * j.transpose();
+        if M == 3 {
+            // Closed form for position tasks: the adjugate of a symmetric 3x3.
+            let det = |a: &SMatrix<f64, M, M>| {
+                a[(0, 0)] * (a[(1, 1)] * a[(2, 2)] - a[(1, 2)] * a[(2, 1)])
+                    - a[(0, 1)] * (a[(1, 0)] * a[(2, 2)] - a[(1, 2)] * a[(2, 0)])
+                    + a[(0, 2)] * (a[(1, 0)] * a[(2, 1)] - a[(1, 1)] * a[(2, 0)])
+            };
+            let w = det(&jjt).max(0.0).sqrt();
+            let l2 = damping.lambda_sq(w);
+            let mut a = jjt;
+            let d = if l2 == 0.0 && w > 1e-9 { 0.0 } else { l2.max(1e-12) };
+            for i in 0..M {
+                a[(i, i)] += d;
+            }
+            let da = det(&a);
+            let inv = if da.abs() > 1e-300 {
+                let mut inv = SMatrix::<f64, M, M>::zeros();
+                inv[(0, 0)] = a[(1, 1)] * a[(2, 2)] - a[(1, 2)] * a[(2, 1)];
+                inv[(0, 1)] = a[(0, 2)] * a[(2, 1)] - a[(0, 1)] * a[(2, 2)];
+                inv[(0, 2)] = a[(0, 1)] * a[(1, 2)] - a[(0, 2)] * a[(1, 1)];
+                inv[(1, 0)] = a[(1, 2)] * a[(2, 0)] - a[(1, 0)] * a[(2, 2)];
+                inv[(1, 1)] = a[(0, 0)] * a[(2, 2)] - a[(0, 2)] * a[(2, 0)];
+                inv[(1, 2)] = a[(0, 2)] * a[(1, 0)] - a[(0, 0)] * a[(1, 2)];
+                inv[(2, 0)] = a[(1, 0)] * a[(2, 1)] - a[(1, 1)] * a[(2, 0)];
+                inv[(2, 1)] = a[(0, 1)] * a[(2, 0)] - a[(0, 0)] * a[(2, 1)];
+                inv[(2, 2)] = a[(0, 0)] * a[(1, 1)] - a[(0, 1)] * a[(1, 0)];
+                Some(inv / da)
+            } else {
+                None
+            };
+            return DlsFactor { j, inv, manipulability: w, lambda_sq: l2 };
+        }
         let chol = jjt.cholesky();
         let w = chol.as_ref().map_or(0.0, |c| {
             let l = c.l_dirty();
@@ -89,14 +121,14 @@ impl<'j, const M: usize, const N: usize> DlsFactor<'j, M, N> {
                 a.cholesky()
             }
         };
-        DlsFactor { j, chol, manipulability: w, lambda_sq: l2 }
+        DlsFactor { j, inv: chol.map(|c| c.inverse()), manipulability: w, lambda_sq: l2 }
     }
 
     /// `x = J^T (J J^T + lambda^2 I)^-1 b`.
     #[inline]
     pub fn solve(&self, b: &SVector<f64, M>) -> SVector<f64, N> {
-        match &self.chol {
-            Some(c) => self.j.transpose() * c.solve(b),
+        match &self.inv {
+            Some(inv) => self.j.transpose() * (inv * b),
             None => SVector::zeros(),
         }
     }

@@ -1,0 +1,124 @@
+//! Stage 3, compute: the controller tick alone (`Controller::step`, with
+//! `measure_ee` off as in the real-time loop) for the arm and the 10-joint snake, and
+//! the simulator step (`Plant::step`, all substeps of one period).
+//!
+//! The arm runs in closed loop with the simulator in this process at 1 kHz of
+//! simulated time, so every tick sees a realistic measured state (approach, running,
+//! contact with the wall); the tick and the plant step are timed separately. The snake
+//! follows its trajectory with perfect tracking (the measured state is the previous
+//! reference). Each value is one call timed with two CLOCK_MONOTONIC reads, so it
+//! includes one clock read (`clock_read` in bench.json's `extra`).
+
+use super::stats::{Progress, hist, record};
+use anyhow::{Context, Result, anyhow};
+use contract::scenario::Scenario;
+use contract::wire::{CommandSample, command_flags, mode};
+use controller::step::{Controller, Measured};
+use glam::DVec3;
+use hardware_sim::plant::{Plant, PlantConfig};
+use hdrhistogram::Histogram;
+use rtsys::clock::now_ns;
+use std::hint::black_box;
+
+/// The three compute histograms and the cost of a clock read.
+pub struct Compute {
+    /// Arm tick (ns).
+    pub arm_tick: Histogram<u64>,
+    /// Snake tick (ns).
+    pub snake_tick: Histogram<u64>,
+    /// Arm simulator step (ns).
+    pub arm_sim_step: Histogram<u64>,
+    /// Two back-to-back CLOCK_MONOTONIC reads (ns).
+    pub clock_read: Histogram<u64>,
+}
+
+/// Build a controller from a scenario as the controller process does (preflight and
+/// all), with `measure_ee` off.
+fn controller_for<const N: usize>(scenario: &Scenario) -> Result<(Controller<N>, robot::JVec<N>)> {
+    let model =
+        scenario.robot.chain.clone().into_model::<N>().map_err(|e| anyhow!("{}: {e}", scenario.path.display()))?;
+    let prepared = controller::setup::prepare(model.clone(), scenario, false)
+        .with_context(|| format!("preparing {}", scenario.path.display()))?;
+    let mut cfg = controller::setup::step_config::<N>(scenario, true);
+    cfg.measure_ee = false;
+    Ok((Controller::new(model, cfg, scenario.trajectory, prepared.q_start), prepared.q_start))
+}
+
+/// Run the compute stage on the calling thread (pin it first).
+pub fn measure(arm: &Scenario, snake: &Scenario, ticks: u64) -> Result<Compute> {
+    let mut clock_read = hist();
+    for _ in 0..100_000 {
+        let a = now_ns();
+        let b = now_ns();
+        record(&mut clock_read, b - a);
+    }
+    let (arm_tick, arm_sim_step) = arm_closed_loop(arm, ticks)?;
+    let snake_tick = snake_ticks(snake, ticks)?;
+    Ok(Compute { arm_tick, snake_tick, arm_sim_step, clock_read })
+}
+
+fn arm_closed_loop(scenario: &Scenario, ticks: u64) -> Result<(Histogram<u64>, Histogram<u64>)> {
+    let (mut ctl, q0) = controller_for::<3>(scenario)?;
+    let model = ctl.model().clone();
+    let cfg = PlantConfig { hw: scenario.hardware.clone(), wall: scenario.wall, brake_time_constant_s: 0.005 };
+    let mut plant = Plant::new(model, cfg, q0);
+    let dt = 1e-3;
+    let (mut tick_h, mut sim_h) = (hist(), hist());
+    let mut cmd = CommandSample::default();
+    let mut bar = Progress::new(format!("compute: arm tick + sim step ({ticks} ticks)"));
+    for k in 0..ticks {
+        let (q, qd) = plant.measured();
+        let m =
+            Measured { q, qd, force: DVec3::new(plant.contact_force_n(), 0.0, 0.0), safe_stop: plant.in_safe_stop() };
+        let t_s = k as f64 * dt;
+        let t0 = now_ns();
+        let out = ctl.step(black_box(t_s), Some(black_box(&m)));
+        let t1 = now_ns();
+        black_box(&out);
+        record(&mut tick_h, t1 - t0);
+        cmd.mode = if out.hold { mode::HOLD } else { mode::TORQUE };
+        cmd.flags = if out.resume { command_flags::RESUME } else { 0 };
+        for i in 0..3 {
+            cmd.q_d[i] = out.q_d[i];
+            cmd.qd_d[i] = out.qd_d[i];
+            cmd.tau_ff[i] = out.tau_ff[i];
+            cmd.tau_fb[i] = out.tau_fb[i];
+        }
+        let _ = plant.accept(&cmd, dt);
+        let t2 = now_ns();
+        plant.step(black_box(dt));
+        let t3 = now_ns();
+        record(&mut sim_h, t3 - t2);
+        if k % 4096 == 0 {
+            bar.set(k as f64 / ticks as f64);
+        }
+    }
+    bar.finish(&format!(
+        "tick p50 {} ns, sim step p50 {:.2} us",
+        tick_h.value_at_quantile(0.5),
+        sim_h.value_at_quantile(0.5) as f64 / 1e3
+    ));
+    Ok((tick_h, sim_h))
+}
+
+fn snake_ticks(scenario: &Scenario, ticks: u64) -> Result<Histogram<u64>> {
+    let (mut ctl, q0) = controller_for::<10>(scenario)?;
+    let dt = 1e-3;
+    let mut h = hist();
+    let mut m = Measured { q: q0, qd: robot::JVec::<10>::zeros(), force: DVec3::ZERO, safe_stop: false };
+    let mut bar = Progress::new(format!("compute: snake tick ({ticks} ticks)"));
+    for k in 0..ticks {
+        let t_s = k as f64 * dt;
+        let t0 = now_ns();
+        let out = ctl.step(black_box(t_s), Some(black_box(&m)));
+        let t1 = now_ns();
+        record(&mut h, t1 - t0);
+        m.q = out.q_d;
+        m.qd = out.qd_d;
+        if k % 4096 == 0 {
+            bar.set(k as f64 / ticks as f64);
+        }
+    }
+    bar.finish(&format!("p50 {} ns", h.value_at_quantile(0.5)));
+    Ok(h)
+}

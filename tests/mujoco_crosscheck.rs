@@ -1,0 +1,135 @@
+//! Cross-check of the two physics engines: at random states, MuJoCo's mass matrix
+//! (`mj_fullM` after `mj_forward`) and bias forces (`qfrc_bias`) of the model that
+//! `rtbot export mjcf` generates equal this project's `M(q)` (CRBA) and
+//! `C(q, qd) qd + g(q)` (RNEA) to 1e-6 relative, and the model hash the Python side
+//! recomputes from the MJCF equals `robot::Model::hash`.
+//!
+//! Runs `drivers/mujoco/crosscheck.py` with `python3` (or `$RTBOT_PYTHON`). Skipped,
+//! with a message, when `import mujoco` fails there (install: see drivers/mujoco/README.md).
+
+use robot::dynamics::crba::crba;
+use robot::dynamics::rnea::bias;
+use robot::spec::RobotSpec;
+use robot::{Data, JVec, Model};
+use std::path::PathBuf;
+use std::process::Command;
+
+const TOLERANCE: f64 = 1e-6;
+const CASES: usize = 64;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn python() -> String {
+    std::env::var("RTBOT_PYTHON").unwrap_or_else(|_| "python3".into())
+}
+
+fn mujoco_available() -> bool {
+    Command::new(python()).args(["-c", "import mujoco"]).output().map(|o| o.status.success()).unwrap_or(false)
+}
+
+struct Rng(u64);
+
+impl Rng {
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
+    }
+}
+
+/// Largest relative residual of (M, bias) over the cases, as (mass, bias).
+fn crosscheck<const N: usize>(model: &Model<N>, robot_file: &str, scenario: Option<&str>, tag: &str) -> (f64, f64) {
+    let dir = std::env::temp_dir().join(format!("rtbot-mj-crosscheck-{}-{tag}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let xml = dir.join("model.xml");
+    let mut export = Command::new(env!("CARGO_BIN_EXE_rtbot"));
+    export.current_dir(root()).args(["export", "mjcf", robot_file, "--out"]).arg(&xml);
+    if let Some(s) = scenario {
+        export.args(["--scenario", s]);
+    }
+    let out = export.output().unwrap();
+    assert!(out.status.success(), "rtbot export mjcf failed: {}", String::from_utf8_lossy(&out.stderr));
+
+    let mut rng = Rng(0x9E37_79B9_7F4A_7C15 ^ N as u64);
+    let mut data = Data::new(model);
+    let mut states = Vec::new();
+    let mut expected = Vec::new();
+    for _ in 0..CASES {
+        let q = JVec::<N>::from_fn(|i, _| {
+            let l = model.joints[i].limit;
+            rng.uniform(l.lower_rad.max(-std::f64::consts::PI), l.upper_rad.min(std::f64::consts::PI))
+        });
+        let qd = JVec::<N>::from_fn(|_, _| rng.uniform(-3.0, 3.0));
+        let m = crba(model, &mut data, &q);
+        let b = bias(model, &mut data, &q, &qd);
+        states.push(serde_json::json!({"q": q.as_slice(), "qd": qd.as_slice()}));
+        expected.push((m, b));
+    }
+    let cases = dir.join("cases.json");
+    std::fs::write(&cases, serde_json::json!({ "cases": states }).to_string()).unwrap();
+    let out =
+        Command::new(python()).arg(root().join("drivers/mujoco/crosscheck.py")).arg(&xml).arg(&cases).output().unwrap();
+    assert!(out.status.success(), "crosscheck.py failed: {}", String::from_utf8_lossy(&out.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).expect("crosscheck.py prints JSON");
+    assert_eq!(
+        doc["model_hash"].as_str().unwrap(),
+        format!("{:#018x}", model.hash),
+        "the hash recomputed in Python differs from robot::Model::hash"
+    );
+    let got = doc["cases"].as_array().unwrap();
+    assert_eq!(got.len(), CASES);
+    let (mut worst_m, mut worst_b) = (0.0f64, 0.0f64);
+    for (k, (g, (m, b))) in got.iter().zip(&expected).enumerate() {
+        let gm = g["mass"].as_array().unwrap();
+        let gb = g["bias"].as_array().unwrap();
+        let m_scale = m.abs().max();
+        let b_scale = b.abs().max().max(1e-9);
+        let mut dm = 0.0f64;
+        let mut db = 0.0f64;
+        for i in 0..N {
+            let row = gm[i].as_array().unwrap();
+            for j in 0..N {
+                dm = dm.max((row[j].as_f64().unwrap() - m[(i, j)]).abs());
+            }
+            db = db.max((gb[i].as_f64().unwrap() - b[i]).abs());
+        }
+        let (rm, rb) = (dm / m_scale, db / b_scale);
+        assert!(
+            rm <= TOLERANCE,
+            "{tag} case {k}: mass matrix differs by {rm:.3e} relative\nrtbot: {m}\nmujoco: {gm:?}"
+        );
+        assert!(rb <= TOLERANCE, "{tag} case {k}: bias forces differ by {rb:.3e} relative\nrtbot: {b}\nmujoco: {gb:?}");
+        worst_m = worst_m.max(rm);
+        worst_b = worst_b.max(rb);
+    }
+    println!(
+        "{tag}: {CASES} random states, MuJoCo {}: max relative residual M {worst_m:.3e}, bias {worst_b:.3e}; model hash {:#018x} matches",
+        doc["mujoco"].as_str().unwrap_or("?"),
+        model.hash
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    (worst_m, worst_b)
+}
+
+fn load<const N: usize>(file: &str) -> Model<N> {
+    let text = std::fs::read_to_string(root().join(file)).unwrap();
+    RobotSpec::parse(&text, file).unwrap().chain.into_model::<N>().unwrap()
+}
+
+#[test]
+fn mujoco_mass_matrix_and_bias_equal_crba_and_rnea() {
+    if !mujoco_available() {
+        println!(
+            "skipped: mujoco not installed (`{} -c \"import mujoco\"` failed; see drivers/mujoco/README.md)",
+            python()
+        );
+        return;
+    }
+    let arm: Model<3> = load("config/robots/arm.toml");
+    crosscheck(&arm, "config/robots/arm.toml", Some("config/scenarios/default.toml"), "arm");
+    let snake: Model<10> = load("config/robots/snake.toml");
+    crosscheck(&snake, "config/robots/snake.toml", None, "snake");
+}
