@@ -101,7 +101,8 @@ fn killing_the_hardware_makes_the_controller_hold_and_report_and_a_restart_resum
     hw.signal(libc::SIGKILL);
     let _ = hw.wait_exit(Duration::from_secs(5));
     assert!(
-        w.until_telemetry(Duration::from_secs(5), |t| t.flags & telemetry_flags::HARDWARE_LOST != 0 && t.phase == phase::HOLDING),
+        w.until_telemetry(Duration::from_secs(5), |t| t.flags & telemetry_flags::HARDWARE_LOST != 0
+            && t.phase == phase::HOLDING),
         "the controller did not report the lost hardware"
     );
     let _hw2 = hardware(&p, &[]);

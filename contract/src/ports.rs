@@ -111,9 +111,9 @@ impl Ipc {
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(|e| match e {
-                PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(PublishSubscribeOpenError::IncompatibleTypes) => {
-                    PortError::IncompatiblePeer { service: service.into() }
-                }
+                PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                    PublishSubscribeOpenError::IncompatibleTypes,
+                ) => PortError::IncompatiblePeer { service: service.into() },
                 other => PortError::Service { service: service.into(), message: format!("{other:?}") },
             })
     }
@@ -132,12 +132,15 @@ impl Ipc {
     }
 
     /// Publisher of one of the contract's services.
-    pub fn publisher<T: Debug + ZeroCopySend + Copy + 'static>(&self, service: &str) -> Result<Publisher<Svc, T, ()>, PortError> {
-        self.pubsub::<T>(service, 1)?
-            .publisher_builder()
-            .max_loaned_samples(2)
-            .create()
-            .map_err(|e| PortError::Port { what: "publisher", service: service.into(), message: format!("{e:?}") })
+    pub fn publisher<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        service: &str,
+    ) -> Result<Publisher<Svc, T, ()>, PortError> {
+        self.pubsub::<T>(service, 1)?.publisher_builder().max_loaned_samples(2).create().map_err(|e| PortError::Port {
+            what: "publisher",
+            service: service.into(),
+            message: format!("{e:?}"),
+        })
     }
 
     /// Subscriber with a buffer of `buffer` samples (newest kept on overflow).
@@ -155,18 +158,20 @@ impl Ipc {
 
     /// Notifier of an event service.
     pub fn notifier(&self, service: &str) -> Result<Notifier<Svc>, PortError> {
-        self.event(service)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| PortError::Port { what: "notifier", service: service.into(), message: format!("{e:?}") })
+        self.event(service)?.notifier_builder().create().map_err(|e| PortError::Port {
+            what: "notifier",
+            service: service.into(),
+            message: format!("{e:?}"),
+        })
     }
 
     /// Listener of an event service.
     pub fn listener(&self, service: &str) -> Result<Listener<Svc>, PortError> {
-        self.event(service)?
-            .listener_builder()
-            .create()
-            .map_err(|e| PortError::Port { what: "listener", service: service.into(), message: format!("{e:?}") })
+        self.event(service)?.listener_builder().create().map_err(|e| PortError::Port {
+            what: "listener",
+            service: service.into(),
+            message: format!("{e:?}"),
+        })
     }
 
     /// Command publisher.

@@ -275,20 +275,31 @@ impl Scenario {
     /// Read and validate a scenario and the robot file it names (relative to the
     /// scenario's folder).
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io { path: path.to_path_buf(), source: e })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|e| ScenarioError::Io { path: path.to_path_buf(), source: e })?;
         let label = path.display().to_string();
         let (robot_rel, robot_at) = peek_robot(&text, &label)?;
         let robot_path = path.parent().unwrap_or(Path::new(".")).join(&robot_rel);
         let robot_text = std::fs::read_to_string(&robot_path).map_err(|e| {
             let cx = Cx { src: &text, file: &label };
-            ScenarioError::Invalid(cx.err(robot_at, "robot", format!("cannot read robot file {}: {e}", robot_path.display())))
+            ScenarioError::Invalid(cx.err(
+                robot_at,
+                "robot",
+                format!("cannot read robot file {}: {e}", robot_path.display()),
+            ))
         })?;
         let robot = RobotSpec::parse(&robot_text, &robot_path.display().to_string())?;
         Ok(Scenario::parse(&text, &label, path, robot_path, robot)?)
     }
 
     /// Validate the scenario text against an already parsed robot.
-    pub fn parse(text: &str, label: &str, path: &Path, robot_path: PathBuf, robot: RobotSpec) -> Result<Scenario, SpecError> {
+    pub fn parse(
+        text: &str,
+        label: &str,
+        path: &Path,
+        robot_path: PathBuf,
+        robot: RobotSpec,
+    ) -> Result<Scenario, SpecError> {
         let cx = Cx { src: text, file: label };
         let f: FileSpec = toml::from_str(text).map_err(|e| {
             let start = e.span().map_or(0, |s| s.start);
@@ -307,7 +318,11 @@ impl Scenario {
         let q_hint = match &f.start.q_hint_deg {
             Some(v) => {
                 if v.get_ref().len() != dof || v.get_ref().iter().any(|x| !x.is_finite()) {
-                    return Err(cx.err(v.span().start, "start.q_hint_deg", format!("needs {dof} finite angles (deg), one per joint")));
+                    return Err(cx.err(
+                        v.span().start,
+                        "start.q_hint_deg",
+                        format!("needs {dof} finite angles (deg), one per joint"),
+                    ));
                 }
                 v.get_ref().iter().map(|d| d.to_radians()).collect()
             }
@@ -323,7 +338,9 @@ impl Scenario {
         let profile = match t.profile.get_ref().as_str() {
             "constant" => Profile::Constant,
             "quintic" => Profile::Quintic,
-            "trapezoid" => Profile::Trapezoid { blend_fraction: cx.opt(&t.blend_fraction, "trajectory.blend_fraction", 1e-3, 0.5, 0.2)? },
+            "trapezoid" => Profile::Trapezoid {
+                blend_fraction: cx.opt(&t.blend_fraction, "trajectory.blend_fraction", 1e-3, 0.5, 0.2)?,
+            },
             other => {
                 return Err(cx.err(
                     t.profile.span().start,
@@ -337,7 +354,11 @@ impl Scenario {
             "once" => Trajectory::Once(line),
             "back_and_forth" => Trajectory::BackAndForth(line),
             other => {
-                return Err(cx.err(t.kind.span().start, "trajectory.kind", format!("unknown kind `{other}`; use once or back_and_forth")));
+                return Err(cx.err(
+                    t.kind.span().start,
+                    "trajectory.kind",
+                    format!("unknown kind `{other}`; use once or back_and_forth"),
+                ));
             }
         };
         let wrench = match &f.wrench {
@@ -359,7 +380,11 @@ impl Scenario {
         let gains = |v: &Spanned<Vec<f64>>, name: &str| -> Result<Vec<f64>, SpecError> {
             let g = v.get_ref();
             if g.len() != dof {
-                return Err(cx.err(v.span().start, name, format!("needs {dof} gains (the robot has {dof} joints), got {}", g.len())));
+                return Err(cx.err(
+                    v.span().start,
+                    name,
+                    format!("needs {dof} gains (the robot has {dof} joints), got {}", g.len()),
+                ));
             }
             if g.iter().any(|x| !x.is_finite() || *x < 0.0) {
                 return Err(cx.err(v.span().start, name, "gains must be finite and not negative"));
@@ -397,12 +422,16 @@ impl Scenario {
         let h = f.hardware.as_ref();
         let hardware = HardwareSettings {
             substeps: match h.and_then(|h| h.substeps.as_ref()) {
-                Some(s) if !(1..=1000).contains(s.get_ref()) => return Err(cx.err(s.span().start, "hardware.substeps", "must be in 1..=1000")),
+                Some(s) if !(1..=1000).contains(s.get_ref()) => {
+                    return Err(cx.err(s.span().start, "hardware.substeps", "must be in 1..=1000"));
+                }
                 Some(s) => *s.get_ref(),
                 None => 10,
             },
             watchdog_periods: match h.and_then(|h| h.watchdog_periods.as_ref()) {
-                Some(s) if *s.get_ref() == 0 => return Err(cx.err(s.span().start, "hardware.watchdog_periods", "must be at least 1")),
+                Some(s) if *s.get_ref() == 0 => {
+                    return Err(cx.err(s.span().start, "hardware.watchdog_periods", "must be at least 1"));
+                }
                 Some(s) => *s.get_ref(),
                 None => 20,
             },
@@ -414,7 +443,13 @@ impl Scenario {
                 100_000.0,
             )?,
             noise_q_rad: cx.opt(&h.and_then(|h| h.noise_q_rad.clone()), "hardware.noise_q_rad", 0.0, 0.1, 0.0)?,
-            noise_qd_rad_s: cx.opt(&h.and_then(|h| h.noise_qd_rad_s.clone()), "hardware.noise_qd_rad_s", 0.0, 1.0, 0.0)?,
+            noise_qd_rad_s: cx.opt(
+                &h.and_then(|h| h.noise_qd_rad_s.clone()),
+                "hardware.noise_qd_rad_s",
+                0.0,
+                1.0,
+                0.0,
+            )?,
             transport_delay_periods: h.and_then(|h| h.transport_delay_periods).unwrap_or(0).min(100),
             fifo_priority: prio(&h.and_then(|h| h.fifo_priority.clone()), "hardware.fifo_priority", 70)?,
         };
@@ -463,7 +498,8 @@ fn peek_robot(text: &str, label: &str) -> Result<(String, usize), SpecError> {
         robot: Option<Spanned<String>>,
     }
     let cx = Cx { src: text, file: label };
-    let p: Peek = toml::from_str(text).map_err(|e| cx.err(e.span().map_or(0, |s| s.start), "(syntax)", e.message().to_string()))?;
+    let p: Peek = toml::from_str(text)
+        .map_err(|e| cx.err(e.span().map_or(0, |s| s.start), "(syntax)", e.message().to_string()))?;
     match p.robot {
         Some(r) => Ok((r.get_ref().clone(), r.span().start)),
         None => Err(cx.err(0, "robot", "missing field `robot` (the robot file, relative to this scenario)")),

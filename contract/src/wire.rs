@@ -408,8 +408,17 @@ impl Reject {
     /// Number of codes.
     pub const CODES: usize = 9;
     /// Names of the codes, for reports.
-    pub const CODE_NAMES: [&'static str; 9] =
-        ["bad_magic", "contract_version", "model_hash", "wrong_kind", "joint_count", "non_finite", "out_of_range", "unknown_code", "torque_rate"];
+    pub const CODE_NAMES: [&'static str; 9] = [
+        "bad_magic",
+        "contract_version",
+        "model_hash",
+        "wrong_kind",
+        "joint_count",
+        "non_finite",
+        "out_of_range",
+        "unknown_code",
+        "torque_rate",
+    ];
 }
 
 /// What a receiver expects of every header.

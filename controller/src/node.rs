@@ -146,7 +146,8 @@ struct Counters {
 
 /// Run the controller process.
 pub fn run(args: ControllerArgs) -> Result<ExitCode> {
-    let scenario = Scenario::load(&args.scenario).with_context(|| format!("loading scenario {}", args.scenario.display()))?;
+    let scenario =
+        Scenario::load(&args.scenario).with_context(|| format!("loading scenario {}", args.scenario.display()))?;
     let chain = scenario.robot.chain.clone();
     robot::dispatch(chain, Visit { args, scenario }).map_err(anyhow::Error::from)?
 }
@@ -529,7 +530,8 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
         });
         std::fs::create_dir_all(dir).ok();
         let path = dir.join("controller.json");
-        std::fs::write(&path, serde_json::to_string_pretty(&doc)?).with_context(|| format!("writing {}", path.display()))?;
+        std::fs::write(&path, serde_json::to_string_pretty(&doc)?)
+            .with_context(|| format!("writing {}", path.display()))?;
     }
     drop(granted);
     Ok(ExitCode::SUCCESS)
@@ -585,7 +587,6 @@ impl<const N: usize> LoopState<N> {
         });
         flags
     }
-
 }
 
 /// Formatting a rejection allocates; it happens once per run, for the first one only
@@ -594,4 +595,3 @@ impl<const N: usize> LoopState<N> {
 fn reject_text(r: &Reject) -> String {
     r.to_string()
 }
-

@@ -27,7 +27,9 @@ pub enum SetupError {
 
 /// The start configuration: position IK of the scenario's start point from its hint.
 pub fn start_configuration<const N: usize>(model: &Model<N>, scenario: &Scenario) -> Result<JVec<N>, SetupError> {
-    scenario.start_configuration(model).map_err(|residual_m| SetupError::Start { point: scenario.start_point, residual_m })
+    scenario
+        .start_configuration(model)
+        .map_err(|residual_m| SetupError::Start { point: scenario.start_point, residual_m })
 }
 
 /// Walk the scenario's trajectory (one period of a periodic one) through IK.

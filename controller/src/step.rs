@@ -12,7 +12,7 @@ use robot::dynamics::Wrench;
 use robot::dynamics::rnea::rnea_from_fk;
 use robot::ik::dls::Clik;
 use robot::kinematics::forward_kinematics;
-use robot::trajectory::{CartesianSample, Trajectory};
+use robot::trajectory::{CartesianSample, Line, Profile, Trajectory};
 use robot::{Data, JVec, Model};
 
 /// The state of the hardware as the controller sees it (validated, fresh).
@@ -87,34 +87,14 @@ pub struct Output<const N: usize> {
     pub limit_clamped: bool,
 }
 
-/// A joint-space quintic move (for the approach).
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct JointMove<const N: usize> {
-    from: JVec<N>,
-    to: JVec<N>,
-    t0: f64,
-    duration: f64,
-}
-
-impl<const N: usize> JointMove<N> {
-    fn sample(&self, t: f64) -> (JVec<N>, JVec<N>, JVec<N>, bool) {
-        let tau = ((t - self.t0) / self.duration).clamp(0.0, 1.0);
-        let t2 = tau * tau;
-        let t3 = t2 * tau;
-        let s = 10.0 * t3 - 15.0 * t3 * tau + 6.0 * t3 * t2;
-        let ds = (30.0 * t2 - 60.0 * t3 + 30.0 * t3 * tau) / self.duration;
-        let dds = (60.0 * tau - 180.0 * t2 + 120.0 * t3) / (self.duration * self.duration);
-        let d = self.to - self.from;
-        (self.from + d * s, d * ds, d * dds, tau >= 1.0)
-    }
-}
-
 /// What changes from tick to tick (plain data, so a step can be undone).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Dyn<const N: usize> {
     q_d: JVec<N>,
     phase: u32,
-    approach: Option<JointMove<N>>,
+    approach: Option<(Line, f64)>,
+    paused_at: Option<f64>,
+    last_ref: DVec3,
     t_run0: f64,
     t_last: Option<f64>,
     force_shift_m: f64,
@@ -128,7 +108,6 @@ pub struct Controller<const N: usize> {
     data: Data<N>,
     cfg: StepConfig<N>,
     traj: Trajectory,
-    q_start: JVec<N>,
     d: Dyn<N>,
 }
 
@@ -142,11 +121,12 @@ impl<const N: usize> Controller<N> {
             data,
             cfg,
             traj,
-            q_start,
             d: Dyn {
                 q_d: q_start,
                 phase: phase::WAITING,
                 approach: None,
+                paused_at: None,
+                last_ref: DVec3::ZERO,
                 t_run0: 0.0,
                 t_last: None,
                 force_shift_m: 0.0,
@@ -194,7 +174,11 @@ impl<const N: usize> Controller<N> {
         };
         self.d.t_last = Some(t_s);
         let Some(m) = measured else {
-            // Hardware lost: hold the last reference; re-approach when it comes back.
+            // Hardware lost: hold the last reference and pause the trajectory; continue
+            // from there when it comes back where it was, else approach again.
+            if self.d.phase == phase::RUNNING && self.d.paused_at.is_none() {
+                self.d.paused_at = Some(t_s - self.d.t_run0);
+            }
             if self.d.phase != phase::WAITING {
                 self.d.phase = phase::HOLDING;
             }
@@ -204,36 +188,63 @@ impl<const N: usize> Controller<N> {
         if m.safe_stop {
             self.d.phase = phase::HOLDING;
             self.d.needs_approach = true;
+            self.d.paused_at = None;
             self.d.q_d = m.q;
             let resume = self.cfg.auto_resume || std::mem::take(&mut self.d.resume_requested);
             return self.hold_output(Some(m), resume);
         }
         if self.d.needs_approach {
-            // (Re)attached: move in joint space from where the arm is to the start.
             self.d.needs_approach = false;
             self.d.q_d = m.q;
-            forward_kinematics(&self.model, &mut self.data, &m.q);
-            let p_now = self.data.tool.pos;
-            forward_kinematics(&self.model, &mut self.data, &self.q_start);
-            let dist = (self.data.tool.pos - p_now).length();
-            let max_dq = (self.q_start - m.q).amax();
-            let duration = (dist / self.cfg.approach_speed_m_s).max(max_dq / 0.5).max(0.5);
-            self.d.approach = Some(JointMove { from: m.q, to: self.q_start, t0: t_s, duration });
-            self.d.phase = phase::APPROACH;
-            self.d.force_shift_m = 0.0;
-        }
-        if let Some(mv) = self.d.approach {
-            let (q, qd, qdd, done) = mv.sample(t_s);
-            if done {
-                self.d.approach = None;
-                self.d.q_d = self.q_start;
+            let p_now = forward_kinematics(&self.model, &mut self.data, &m.q).pos;
+            let resume_at = self.d.paused_at.take();
+            let back_where_paused = (self.d.last_ref - p_now).length() < 5e-3;
+            self.d.force_shift_m = if resume_at.is_some() && back_where_paused { self.d.force_shift_m } else { 0.0 };
+            let target = self.traj.sample(0.0).p;
+            let dist = (target - p_now).length();
+            if let Some(tp) = resume_at.filter(|_| back_where_paused) {
+                // Back where it paused: continue the trajectory from there.
+                self.d.t_run0 = t_s - tp;
+                self.d.phase = phase::RUNNING;
+            } else if dist < 1e-4 {
                 self.d.t_run0 = t_s;
                 self.d.phase = phase::RUNNING;
             } else {
-                forward_kinematics(&self.model, &mut self.data, &q);
-                let ee_ref = self.data.tool.pos;
-                let tau_ff = rnea_from_fk(&self.model, &mut self.data, &qd, &qdd, &Wrench::ZERO, true);
-                return self.finish(m, q, qd, qdd, tau_ff, Wrench::ZERO, ee_ref, 0.0, false);
+                // A straight, minimum-jerk move of the end effector to the start.
+                let duration = (dist / self.cfg.approach_speed_m_s * 1.875).max(0.5);
+                let line = Line {
+                    start: p_now,
+                    direction: (target - p_now) / dist,
+                    length_m: dist,
+                    duration_s: duration,
+                    profile: Profile::Quintic,
+                };
+                self.d.approach = Some((line, t_s));
+                self.d.phase = phase::APPROACH;
+            }
+        }
+        if let Some((line, t0)) = self.d.approach {
+            let ta = t_s - t0;
+            if ta >= line.duration_s {
+                self.d.approach = None;
+                self.d.t_run0 = t_s;
+                self.d.phase = phase::RUNNING;
+            } else {
+                let target = line.sample(ta);
+                let step =
+                    self.cfg.clik.step(&self.model, &mut self.data, &mut self.d.q_d, &target, &DMat3::IDENTITY, dt);
+                let tau_ff = rnea_from_fk(&self.model, &mut self.data, &step.qd, &step.qdd, &Wrench::ZERO, true);
+                return self.finish(
+                    m,
+                    step.q,
+                    step.qd,
+                    step.qdd,
+                    tau_ff,
+                    Wrench::ZERO,
+                    target.p,
+                    0.0,
+                    step.limit_violation.is_some(),
+                );
             }
         }
         // Running: the trajectory through CLIK.
@@ -251,6 +262,7 @@ impl<const N: usize> Controller<N> {
                 .clamp(-self.cfg.force_shift_max_m, self.cfg.force_shift_max_m);
             target.p += dir * self.d.force_shift_m;
         }
+        self.d.last_ref = target.p;
         let step = self.cfg.clik.step(&self.model, &mut self.data, &mut self.d.q_d, &target, &DMat3::IDENTITY, dt);
         // `data` holds FK at step.q: reuse it for RNEA.
         let tau_ff = rnea_from_fk(&self.model, &mut self.data, &step.qd, &step.qdd, &wrench, true);
@@ -272,7 +284,8 @@ impl<const N: usize> Controller<N> {
         limit_clamped: bool,
     ) -> Output<N> {
         let tau_fb = (q_d - m.q).component_mul(&self.cfg.kp) + (qd_d - m.qd).component_mul(&self.cfg.kd);
-        let ee = if self.cfg.measure_ee { forward_kinematics(&self.model, &mut self.data, &m.q).pos } else { DVec3::ZERO };
+        let ee =
+            if self.cfg.measure_ee { forward_kinematics(&self.model, &mut self.data, &m.q).pos } else { DVec3::ZERO };
         Output {
             hold: false,
             resume: false,

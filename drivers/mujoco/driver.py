@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import gc
 import json
 import math
 import os
@@ -141,8 +142,9 @@ class Ranges:
         self.qdd_max, self.kp_max, self.kd_max, self.force_max = 1e4, 1e6, 1e5, 1e4
 
 
-def validate(c: CommandSample, expect_hash: int, n: int, r: Ranges) -> str | None:
-    """CommandSample::validate: None when valid, else the reason's code name."""
+def validate(c: CommandSample, raw: bytes, expect_hash: int, n: int, r: Ranges) -> str | None:
+    """CommandSample::validate: None when valid, else the reason's code name. `raw` are
+    the sample's bytes (the seven f64[12] arrays are read from them at once)."""
     h = c.header
     if h.magic != MAGIC:
         return "bad_magic"
@@ -156,18 +158,18 @@ def validate(c: CommandSample, expect_hash: int, n: int, r: Ranges) -> str | Non
         return "joint_count"
     if c.mode > MODE_POSITION or c.flags & ~(FLAG_RESUME | FLAG_FINAL):
         return "unknown_code"
-    a = {k: np.array(getattr(c, k)[:n]) for k in ("q_d", "qd_d", "qdd_d", "tau_ff", "tau_fb", "kp", "kd")}
-    w = np.array(c.wrench_ff[:])
-    if not all(np.isfinite(v).all() for v in a.values()) or not np.isfinite(w).all():
+    a = np.frombuffer(raw, dtype=np.float64, count=7 * MAX_JOINTS, offset=96).reshape(7, MAX_JOINTS)[:, :n]
+    w = np.frombuffer(raw, dtype=np.float64, count=6, offset=768)
+    if not (np.isfinite(a).all() and np.isfinite(w).all()):
         return "non_finite"
-    total = a["tau_ff"] + a["tau_fb"]
-    if ((a["q_d"] < r.q_lo) | (a["q_d"] > r.q_hi)).any() \
-            or (np.abs(a["qd_d"]) > r.qd_max).any() \
-            or (np.abs(a["qdd_d"]) > r.qdd_max).any() \
-            or (np.abs(a["tau_ff"]) > r.tau_max).any() \
-            or (np.abs(total) > r.tau_max).any() \
-            or ((a["kp"] < 0) | (a["kp"] > r.kp_max)).any() \
-            or ((a["kd"] < 0) | (a["kd"] > r.kd_max)).any() \
+    q_d, qd_d, qdd_d, tau_ff, tau_fb, kp, kd = a
+    if ((q_d < r.q_lo) | (q_d > r.q_hi)).any() \
+            or (np.abs(qd_d) > r.qd_max).any() \
+            or (np.abs(qdd_d) > r.qdd_max).any() \
+            or (np.abs(tau_ff) > r.tau_max).any() \
+            or (np.abs(tau_ff + tau_fb) > r.tau_max).any() \
+            or ((kp < 0) | (kp > r.kp_max)).any() \
+            or ((kd < 0) | (kd > r.kd_max)).any() \
             or (np.abs(w[:3]) > r.force_max).any():
         return "out_of_range"
     return None
@@ -199,6 +201,7 @@ class MujocoPlant:
         self.time_s = 0.0
         self.wrench = np.zeros(6)
         self.badqacc = 0
+        self.f6 = np.zeros(6)
         mujoco.mj_forward(m, self.d)
         self._measure_contact()
         q0 = self.d.qpos.copy()
@@ -245,24 +248,33 @@ class MujocoPlant:
         self.m.opt.timestep = dt
         self.saturated = False
         self.periods_since_accept += 1
-        for _ in range(self.substeps):
-            self._substep(dt)
+        left = self.substeps
+        while left > 0:
+            left -= self._substep(dt, left)
+        bad = self.d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+        if bad != self.badqacc or not np.isfinite(self.d.qpos).all():
+            # MuJoCo reset the state after a singular or infinite acceleration.
+            self.badqacc = bad
+            self.enter_safe_stop(False)
         self._measure_contact()
         self.time_s += period_s
         self.delay_head = (self.delay_head + 1) % len(self.delay)
         self.delay[self.delay_head] = (self.d.qpos.copy(), self.d.qvel.copy())
 
-    def _substep(self, dt: float):
+    def _substep(self, dt: float, left: int) -> int:
+        """Advance by one or more substeps of dt; returns how many."""
         d, t = self.d, self.target
         if t[0] == "hold":
             # Brakes: hold the joints, motion decays (as the simulator's plant).
-            d.qvel[:] *= math.exp(-dt / self.brake_tc)
-            d.qpos[:] += d.qvel * dt
-            d.time += dt
+            k = math.exp(-dt / self.brake_tc)
+            for _ in range(left):
+                d.qvel[:] *= k
+                d.qpos[:] += d.qvel * dt
+            d.time += dt * left
             self.tau_applied[:] = 0.0
             d.ctrl[:] = 0.0
             mujoco.mj_forward(self.m, d)
-            return
+            return left
         if t[0] == "torque":
             wanted_raw = t[1]
         else:
@@ -271,34 +283,35 @@ class MujocoPlant:
         lim = self.info.effort
         wanted = np.clip(wanted_raw, -lim, lim)
         max_step = self.info.torque_rate_limit * dt
-        step = np.clip(wanted - self.tau_applied, -max_step, max_step)
-        if (wanted != wanted_raw).any() or (step != wanted - self.tau_applied).any():
+        delta = wanted - self.tau_applied
+        step = np.clip(delta, -max_step, max_step)
+        if (wanted != wanted_raw).any() or (step != delta).any():
             self.saturated = True
         self.tau_applied += step
         d.ctrl[:] = self.tau_applied
+        if t[0] == "torque" and (step == delta).all():
+            # The torque reached its (constant) target: the remaining substeps are alike.
+            mujoco.mj_step(self.m, d, left)
+            return left
         mujoco.mj_step(self.m, d)
-        bad = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
-        if bad != self.badqacc or not np.isfinite(d.qpos).all():
-            # MuJoCo reset the state after a singular or infinite acceleration.
-            self.badqacc = bad
-            self.enter_safe_stop(False)
+        return 1
 
     def _measure_contact(self):
         """Force (and moment about the tool point) the end effector exerts on the
-        environment, base frame, from MuJoCo's contact solver."""
+        environment, base frame, from MuJoCo's contact solver (the contacts and forces
+        of the last substep)."""
         d, w = self.d, np.zeros(6)
-        f6 = np.zeros(6)
-        p_ee = d.site_xpos[self.ee_site]
-        for i in range(d.ncon):
-            c = d.contact[i]
-            if self.ee_geom not in (c.geom1, c.geom2) or c.efc_address < 0:
-                continue
-            mujoco.mj_contactForce(self.m, d, i, f6)
-            frame = c.frame.reshape(3, 3)  # rows: normal (geom1 -> geom2), tangents
-            on_geom2 = frame.T @ f6[:3]  # force geom1 exerts on geom2, world frame
-            exerted = -on_geom2 if c.geom2 == self.ee_geom else on_geom2
-            w[:3] += exerted
-            w[3:] += np.cross(c.pos - p_ee, exerted)
+        if d.ncon:
+            con = d.contact
+            g1, g2, adr = con.geom1, con.geom2, con.efc_address
+            p_ee = d.site_xpos[self.ee_site]
+            for i in np.flatnonzero(((g1 == self.ee_geom) | (g2 == self.ee_geom)) & (adr >= 0)):
+                mujoco.mj_contactForce(self.m, d, int(i), self.f6)
+                frame = con.frame[i].reshape(3, 3)  # rows: normal (geom1 -> geom2), tangents
+                on_geom2 = frame.T @ self.f6[:3]  # force geom1 exerts on geom2, world frame
+                exerted = -on_geom2 if g2[i] == self.ee_geom else on_geom2
+                w[:3] += exerted
+                w[3:] += np.cross(con.pos[i] - p_ee, exerted)
         self.wrench = w
 
     def measured(self):
@@ -512,6 +525,10 @@ def main(argv=None) -> int:
     rejected_since_state = False
     wait_timeout = iox2.Duration.from_nanos(period_ns * 3 // 2)
     st = StateSample()
+    # No collector pauses in the loop (reference counting frees the loop's temporaries).
+    gc.collect()
+    gc.freeze()
+    gc.disable()
 
     def reject(reason: str):
         nonlocal rejected, first_reject, rejected_since_state
@@ -537,9 +554,10 @@ def main(argv=None) -> int:
             s = commands.receive()
             if s is None:
                 break
-            c = CommandSample.from_buffer_copy(ctypes.string_at(s.payload_ptr, ctypes.sizeof(CommandSample)))
+            raw = ctypes.string_at(s.payload_ptr, ctypes.sizeof(CommandSample))
             s.delete()
-            why = validate(c, info.model_hash, n, ranges)
+            c = CommandSample.from_buffer_copy(raw)
+            why = validate(c, raw, info.model_hash, n, ranges)
             if why is None:
                 newest = c
             else:

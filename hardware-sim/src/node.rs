@@ -16,7 +16,9 @@ use clap::ValueEnum;
 use contract::names::Prefix;
 use contract::ports::{Ipc, drain, publish_in_place, wait_event};
 use contract::scenario::Scenario;
-use contract::wire::{self, CommandSample, Expect, Header, ProcessInfo, Ranges, Reject, command_flags, kind, mode, status};
+use contract::wire::{
+    self, CommandSample, Expect, Header, ProcessInfo, Ranges, Reject, command_flags, kind, mode, status,
+};
 use rtsys::clock::{Schedule, now_ns, wait_until_ns};
 use rtsys::setup::{RtGranted, RtRequest};
 use rtsys::signals;
@@ -70,7 +72,8 @@ pub struct HardwareArgs {
 
 /// Run the hardware-simulator process.
 pub fn run(args: HardwareArgs) -> Result<ExitCode> {
-    let scenario = Scenario::load(&args.scenario).with_context(|| format!("loading scenario {}", args.scenario.display()))?;
+    let scenario =
+        Scenario::load(&args.scenario).with_context(|| format!("loading scenario {}", args.scenario.display()))?;
     let chain = scenario.robot.chain.clone();
     robot::dispatch(chain, Visit { args, scenario }).map_err(anyhow::Error::from)?
 }
@@ -126,7 +129,12 @@ fn run_n<const N: usize>(args: HardwareArgs, scenario: Scenario, model: robot::M
     let req = if args.no_rt {
         RtRequest { core: args.cpu, ..Default::default() }
     } else {
-        RtRequest { core: args.cpu, fifo_priority: Some(scenario.hardware.fifo_priority), lock_memory: true, hold_dma_latency: false }
+        RtRequest {
+            core: args.cpu,
+            fifo_priority: Some(scenario.hardware.fifo_priority),
+            lock_memory: true,
+            hold_dma_latency: false,
+        }
     };
     let granted = rtsys::setup::apply(&req);
     println!(
@@ -318,7 +326,8 @@ fn run_n<const N: usize>(args: HardwareArgs, scenario: Scenario, model: robot::M
         });
         std::fs::create_dir_all(dir).ok();
         let path = dir.join("hardware.json");
-        std::fs::write(&path, serde_json::to_string_pretty(&doc)?).with_context(|| format!("writing {}", path.display()))?;
+        std::fs::write(&path, serde_json::to_string_pretty(&doc)?)
+            .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(ExitCode::SUCCESS)
 }

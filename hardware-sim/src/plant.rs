@@ -107,9 +107,13 @@ impl<const N: usize> Plant<N> {
         let target = match cmd.mode {
             mode::HOLD => Target::Hold,
             mode::TORQUE => Target::Torque { tau: v(&cmd.tau_ff) + v(&cmd.tau_fb) },
-            mode::IMPEDANCE => {
-                Target::Impedance { tau_ff: v(&cmd.tau_ff), kp: v(&cmd.kp), kd: v(&cmd.kd), q_d: v(&cmd.q_d), qd_d: v(&cmd.qd_d) }
-            }
+            mode::IMPEDANCE => Target::Impedance {
+                tau_ff: v(&cmd.tau_ff),
+                kp: v(&cmd.kp),
+                kd: v(&cmd.kd),
+                q_d: v(&cmd.q_d),
+                qd_d: v(&cmd.qd_d),
+            },
             // Position mode is served by the position-controlled driver, not this plant.
             other => return Err(Reject::UnknownCode(other)),
         };

@@ -513,7 +513,10 @@ impl Aggregator {
                 _ => self.flags.delivery_clock_anomalies += 1,
             }
         }
-        if s.status & status::CONTACT != 0 {
+        // The force the task asks for is exerted while the controller runs the trajectory;
+        // approach and hold phases are not part of the statistic.
+        let running = self.last_telemetry.is_some_and(|t| t.phase == phase::RUNNING);
+        if s.status & status::CONTACT != 0 && running {
             let w = &s.wrench;
             self.contact_force.push((w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt());
         }
@@ -659,7 +662,8 @@ impl Aggregator {
         &self.tracking
     }
 
-    /// Contact force magnitude `|wrench[0..3]|` over states flagged CONTACT (N).
+    /// Contact force magnitude `|wrench[0..3]|` over states flagged CONTACT while the
+    /// controller runs the trajectory (N).
     pub fn contact_force(&self) -> &Running {
         &self.contact_force
     }

@@ -1,9 +1,9 @@
 //! Forward kinematics, the geometric Jacobian and `Jdot qd`.
 
+use crate::JVec;
 use crate::data::Data;
 use crate::model::Model;
 use crate::spatial::Pose;
-use crate::JVec;
 use glam::DVec3;
 use nalgebra::Vector6;
 

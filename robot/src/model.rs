@@ -82,11 +82,7 @@ impl LinkInertia {
     pub fn axisymmetric(mass_kg: f64, com_m: DVec3, axis: DVec3, axial_kg_m2: f64, transverse_kg_m2: f64) -> Self {
         let a = axis.normalize();
         let aat = DMat3::from_cols(a * a.x, a * a.y, a * a.z);
-        LinkInertia {
-            mass_kg,
-            com_m,
-            inertia_kg_m2: (DMat3::IDENTITY - aat) * transverse_kg_m2 + aat * axial_kg_m2,
-        }
+        LinkInertia { mass_kg, com_m, inertia_kg_m2: (DMat3::IDENTITY - aat) * transverse_kg_m2 + aat * axial_kg_m2 }
     }
 }
 

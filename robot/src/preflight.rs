@@ -1,12 +1,12 @@
 //! Feasibility of a trajectory before anything moves: walk it through position IK
 //! and return the first violation, located in time by bisection.
 
+use crate::JVec;
 use crate::data::Data;
 use crate::ik::dls::{position_manipulability, solve_position};
 use crate::kinematics::forward_kinematics;
 use crate::model::Model;
 use crate::trajectory::Trajectory;
-use crate::JVec;
 use glam::DVec3;
 
 /// The first thing that makes a trajectory infeasible.
@@ -57,7 +57,9 @@ pub enum PreflightError {
         distance_m: f64,
     },
     /// The trajectory passes too close to a singularity.
-    #[error("the trajectory passes a singularity at t = {t_s:.3} s (manipulability {manipulability:.2e} below {threshold:.2e})")]
+    #[error(
+        "the trajectory passes a singularity at t = {t_s:.3} s (manipulability {manipulability:.2e} below {threshold:.2e})"
+    )]
     Singular {
         /// When (s).
         t_s: f64,

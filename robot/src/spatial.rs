@@ -67,10 +67,7 @@ impl Pose {
     pub fn mul_rot_z(&self, sin: f64, cos: f64) -> Pose {
         let x = self.rot.x_axis;
         let y = self.rot.y_axis;
-        Pose {
-            rot: DMat3::from_cols(x * cos + y * sin, y * cos - x * sin, self.rot.z_axis),
-            pos: self.pos,
-        }
+        Pose { rot: DMat3::from_cols(x * cos + y * sin, y * cos - x * sin, self.rot.z_axis), pos: self.pos }
     }
 
     /// The inverse transform.

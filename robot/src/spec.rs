@@ -143,7 +143,11 @@ impl Ctx<'_> {
 
     fn finite(&self, v: &Spanned<f64>, field: &str) -> Result<f64, SpecError> {
         let x = *v.get_ref();
-        if x.is_finite() { Ok(x) } else { Err(self.err(v.span().start, field, format!("must be a finite number, got {x}"))) }
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(self.err(v.span().start, field, format!("must be a finite number, got {x}")))
+        }
     }
 
     fn positive(&self, v: &Spanned<f64>, field: &str) -> Result<f64, SpecError> {
@@ -208,7 +212,14 @@ impl RobotSpec {
                         return Err(cx.err(l.span().start, f("link"), "a fixed row (no `joint`) cannot carry a link"));
                     }
                     pending = pending.mul(&Pose::dh(a, alpha, d, theta));
-                    dh.push(DhRow { frame: row.frame, a_m: a, alpha_rad: alpha, d_m: d, theta_rad: theta, joint: None });
+                    dh.push(DhRow {
+                        frame: row.frame,
+                        a_m: a,
+                        alpha_rad: alpha,
+                        d_m: d,
+                        theta_rad: theta,
+                        joint: None,
+                    });
                 }
                 Some(js) => {
                     let jstart = js.span().start;
@@ -226,7 +237,11 @@ impl RobotSpec {
                         return Err(cx.err(
                             at,
                             f("joint.lower_deg"),
-                            format!("lower limit {} deg is above the upper limit {} deg", lower.to_degrees(), upper.to_degrees()),
+                            format!(
+                                "lower limit {} deg is above the upper limit {} deg",
+                                lower.to_degrees(),
+                                upper.to_degrees()
+                            ),
                         ));
                     }
                     let velocity = cx.positive(&js.velocity_limit_rad_s, &f("joint.velocity_limit_rad_s"))?;
@@ -235,7 +250,11 @@ impl RobotSpec {
                         return Err(cx.err(jstart, f("joint.name"), format!("joint name `{}` is used twice", js.name)));
                     }
                     let Some(link) = row.link else {
-                        return Err(cx.err(row_start, f("link"), "a joint row needs a `link` (the body the joint moves)"));
+                        return Err(cx.err(
+                            row_start,
+                            f("link"),
+                            "a joint row needs a `link` (the body the joint moves)",
+                        ));
                     };
                     let placement = pending.mul(&Pose::rot_z(theta));
                     pending = Pose::dh(a, alpha, d, 0.0);
@@ -251,7 +270,12 @@ impl RobotSpec {
                     joints.push(Joint {
                         name: js.name,
                         placement,
-                        limit: JointLimit { lower_rad: lower, upper_rad: upper, velocity_rad_s: velocity, effort_nm: effort },
+                        limit: JointLimit {
+                            lower_rad: lower,
+                            upper_rad: upper,
+                            velocity_rad_s: velocity,
+                            effort_nm: effort,
+                        },
                     });
                 }
             }
@@ -288,7 +312,11 @@ fn build_link(cx: &Ctx, r: usize, ls: Spanned<LinkSpec>, seg: DVec3) -> Result<L
     let len = seg.length();
     let need_segment = |what: &str| {
         if len < 1e-9 {
-            Err(cx.err(start, format!("dh[{r}].link.{what}"), "the body has zero length (its joint and the next coincide)"))
+            Err(cx.err(
+                start,
+                format!("dh[{r}].link.{what}"),
+                "the body has zero length (its joint and the next coincide)",
+            ))
         } else {
             Ok(())
         }
@@ -329,7 +357,11 @@ fn build_link(cx: &Ctx, r: usize, ls: Spanned<LinkSpec>, seg: DVec3) -> Result<L
         return Ok(LinkInertia::axisymmetric(m, seg * 0.5, seg, ia, it));
     }
     let (Some(m), Some(com), Some(inertia)) = (ls.mass_kg, ls.com_m, ls.inertia_kg_m2) else {
-        return Err(cx.err(start, format!("dh[{r}].link"), "explicit mass properties need all of `mass_kg`, `com_m`, `inertia_kg_m2`"));
+        return Err(cx.err(
+            start,
+            format!("dh[{r}].link"),
+            "explicit mass properties need all of `mass_kg`, `com_m`, `inertia_kg_m2`",
+        ));
     };
     let mass = cx.positive(&m, &f("mass_kg"))?;
     let c = *com.get_ref();
@@ -348,7 +380,11 @@ fn build_link(cx: &Ctx, r: usize, ls: Spanned<LinkSpec>, seg: DVec3) -> Result<L
                 return Err(cx.err(at, f("inertia_kg_m2"), "must be finite"));
             }
             if (i[a][b] - i[b][a]).abs() > 1e-12 * (1.0 + i[a][b].abs()) {
-                return Err(cx.err(at, f("inertia_kg_m2"), format!("is not symmetric: [{a}][{b}] = {} but [{b}][{a}] = {}", i[a][b], i[b][a])));
+                return Err(cx.err(
+                    at,
+                    f("inertia_kg_m2"),
+                    format!("is not symmetric: [{a}][{b}] = {} but [{b}][{a}] = {}", i[a][b], i[b][a]),
+                ));
             }
         }
     }

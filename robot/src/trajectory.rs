@@ -160,7 +160,13 @@ mod tests {
     use super::*;
 
     fn line(profile: Profile) -> Line {
-        Line { start: DVec3::new(1.70711, 0.0, 1.90711), direction: -DVec3::Z, length_m: 0.707, duration_s: 10.0, profile }
+        Line {
+            start: DVec3::new(1.70711, 0.0, 1.90711),
+            direction: -DVec3::Z,
+            length_m: 0.707,
+            duration_s: 10.0,
+            profile,
+        }
     }
 
     #[test]
@@ -171,7 +177,8 @@ mod tests {
                 for k in 1..200 {
                     let t = k as f64 * 0.137;
                     // Skip the corners of non-smooth profiles.
-                    let near_corner = [0.0, 2.0, 8.0, 10.0, 20.0, 22.0, 28.0, 30.0].iter().any(|c| (t % 20.0 - c).abs() < 1e-3);
+                    let near_corner =
+                        [0.0, 2.0, 8.0, 10.0, 20.0, 22.0, 28.0, 30.0].iter().any(|c| (t % 20.0 - c).abs() < 1e-3);
                     if near_corner {
                         continue;
                     }

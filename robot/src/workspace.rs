@@ -40,7 +40,10 @@ impl ElbowWorkspace {
 
     fn planar(&self, q2: f64, q3: f64) -> Rz {
         let ik = &self.ik;
-        (ik.l2_m * q2.cos() + ik.l3_m * (q2 + q3).cos(), ik.shoulder_height_m + ik.l2_m * q2.sin() + ik.l3_m * (q2 + q3).sin())
+        (
+            ik.l2_m * q2.cos() + ik.l3_m * (q2 + q3).cos(),
+            ik.shoulder_height_m + ik.l2_m * q2.sin() + ik.l3_m * (q2 + q3).sin(),
+        )
     }
 
     /// Whether the point `(r, z)` of the section is reachable within the limits
@@ -65,7 +68,13 @@ impl ElbowWorkspace {
         let (a2, b2) = self.lim(1);
         let (a3, b3) = self.lim(2);
         let mid3 = 0.0f64.clamp(a3, b3);
-        [((a2, a3), (b2, a3)), ((b2, a3), (b2, b3)), ((b2, b3), (a2, b3)), ((a2, b3), (a2, a3)), ((a2, mid3), (b2, mid3))]
+        [
+            ((a2, a3), (b2, a3)),
+            ((b2, a3), (b2, b3)),
+            ((b2, b3), (a2, b3)),
+            ((a2, b3), (a2, a3)),
+            ((a2, mid3), (b2, mid3)),
+        ]
     }
 
     /// Distance (m) from `p` to the workspace; 0 inside.

@@ -3,17 +3,23 @@
 mod common;
 use common::*;
 use glam::{DMat3, DVec3};
+use robot::ik::IkError;
 use robot::ik::dls::{Clik, Damping, Task, dls_solve};
 use robot::ik::elbow::ElbowIk;
 use robot::ik::seed_method::seed_step;
-use robot::ik::IkError;
 use robot::kinematics::forward_kinematics;
 use robot::trajectory::{Line, Profile, Trajectory};
 use robot::workspace::ElbowWorkspace;
 use robot::{Data, JVec};
 
 fn seed_line() -> Line {
-    Line { start: DVec3::new(1.70711, 0.0, 1.90711), direction: -DVec3::Z, length_m: 0.707, duration_s: 10.0, profile: Profile::Constant }
+    Line {
+        start: DVec3::new(1.70711, 0.0, 1.90711),
+        direction: -DVec3::Z,
+        length_m: 0.707,
+        duration_s: 10.0,
+        profile: Profile::Constant,
+    }
 }
 
 #[test]
@@ -81,7 +87,10 @@ fn unreachable_point_reports_its_distance() {
         Err(IkError::Unreachable { distance_m, .. }) => assert!((distance_m - 1.0).abs() < 1e-9, "{distance_m}"),
         other => panic!("expected Unreachable, got {other:?}"),
     }
-    assert!(matches!(ik.solve(DVec3::new(f64::NAN, 0.0, 1.0), &JVec::zeros(), |_| 0.0), Err(IkError::Unreachable { .. })));
+    assert!(matches!(
+        ik.solve(DVec3::new(f64::NAN, 0.0, 1.0), &JVec::zeros(), |_| 0.0),
+        Err(IkError::Unreachable { .. })
+    ));
 }
 
 #[test]
@@ -96,7 +105,9 @@ fn workspace_distance_agrees_with_brute_force() {
         let rho = p.x.hypot(p.y);
         let brute = grid
             .iter()
-            .map(|&(r, z)| ((r - rho).powi(2) + (z - p.z).powi(2)).sqrt().min(((r + rho).powi(2) + (z - p.z).powi(2)).sqrt()))
+            .map(|&(r, z)| {
+                ((r - rho).powi(2) + (z - p.z).powi(2)).sqrt().min(((r + rho).powi(2) + (z - p.z).powi(2)).sqrt())
+            })
             .fold(f64::INFINITY, f64::min);
         let d = ws.distance(p);
         // The grid spacing bounds the brute-force error (about 3.5 mm here).

@@ -79,7 +79,13 @@ fn check_jacobian<const N: usize>(m: &Model<N>, seed: u64) {
             let w = rot_log(tp.rot * tm.rot.transpose()) / (2.0 * h);
             for r in 0..3 {
                 assert!((j[(r, i)] - v[r]).abs() < 1e-7, "linear J[{r},{i}] {} vs fd {}", j[(r, i)], v[r]);
-                assert!((j[(r + 3, i)] - w[r]).abs() < 1e-7, "angular J[{},{i}] {} vs fd {}", r + 3, j[(r + 3, i)], w[r]);
+                assert!(
+                    (j[(r + 3, i)] - w[r]).abs() < 1e-7,
+                    "angular J[{},{i}] {} vs fd {}",
+                    r + 3,
+                    j[(r + 3, i)],
+                    w[r]
+                );
             }
         }
         let _ = t0;

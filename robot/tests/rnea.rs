@@ -18,7 +18,10 @@ fn check_rnea_equals_crba_plus_bias<const N: usize>(m: &Model<N>, seed: u64) {
         let q = rng.vec::<N>(2.5);
         let qd = rng.vec::<N>(2.0);
         let qdd = rng.vec::<N>(3.0);
-        let w = Wrench { force: DVec3::new(rng.uniform(-20., 20.), rng.uniform(-20., 20.), rng.uniform(-20., 20.)), moment: DVec3::new(rng.uniform(-2., 2.), rng.uniform(-2., 2.), rng.uniform(-2., 2.)) };
+        let w = Wrench {
+            force: DVec3::new(rng.uniform(-20., 20.), rng.uniform(-20., 20.), rng.uniform(-20., 20.)),
+            moment: DVec3::new(rng.uniform(-2., 2.), rng.uniform(-2., 2.), rng.uniform(-2., 2.)),
+        };
         let tau = rnea(m, &mut d, &q, &qd, &qdd, &w);
         let mm = crba(m, &mut d, &q);
         let b = bias(m, &mut d, &q, &qd);

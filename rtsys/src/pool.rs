@@ -69,7 +69,11 @@ impl ThreadCounts {
     /// Counts since `earlier`.
     pub fn since(earlier: &ThreadCounts) -> Self {
         let n = Self::now();
-        ThreadCounts { system: n.system - earlier.system, pool: n.pool - earlier.pool, deallocs: n.deallocs - earlier.deallocs }
+        ThreadCounts {
+            system: n.system - earlier.system,
+            pool: n.pool - earlier.pool,
+            deallocs: n.deallocs - earlier.deallocs,
+        }
     }
 }
 

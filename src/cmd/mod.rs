@@ -4,6 +4,6 @@ pub mod bench;
 pub mod eval;
 pub mod export;
 pub mod plan;
+pub mod run;
 pub mod snake;
 pub mod workspace;
-pub mod run;

@@ -138,7 +138,8 @@ fn first_line(path: &Path, timeout: Duration) -> Option<String> {
 
 /// Run the launcher.
 pub fn run(args: Args) -> Result<ExitCode> {
-    let scenario = Scenario::load(&args.scenario).with_context(|| format!("loading scenario {}", args.scenario.display()))?;
+    let scenario =
+        Scenario::load(&args.scenario).with_context(|| format!("loading scenario {}", args.scenario.display()))?;
     // Fail fast, before anything starts: the same preflight the controller runs.
     if let Err(msg) = preflight(&scenario, args.ignore_joint_limits) {
         eprintln!("rtbot run: {msg}");
@@ -178,7 +179,13 @@ pub fn run(args: Args) -> Result<ExitCode> {
         run_dir.display()
     );
 
-    let mut mon_args = common(&["--clock".into(), clock.into(), "--view".into(), args.view.clone(), "--exit-code-from-verdict".into()]);
+    let mut mon_args = common(&[
+        "--clock".into(),
+        clock.into(),
+        "--view".into(),
+        args.view.clone(),
+        "--exit-code-from-verdict".into(),
+    ]);
     mon_args.extend(["--duration".into(), (duration + 30.0).to_string()]);
     if let Some(f) = args.max_miss_fraction {
         mon_args.extend(["--max-miss-fraction".into(), f.to_string()]);
@@ -264,15 +271,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     let report = run_dir.join("report.json");
     let text = std::fs::read_to_string(&report).with_context(|| format!("reading {}", report.display()))?;
-    let doc: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", report.display()))?;
+    let doc: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", report.display()))?;
     let verdict = doc["verdict"].as_str().unwrap_or("fail");
     println!("rtbot run: verdict {verdict}; report in {}", run_dir.display());
     let _ = (monitor.name, mon_status);
-    if verdict == "pass" {
-        Ok(ExitCode::SUCCESS)
-    } else {
-        Ok(ExitCode::from(3))
-    }
+    if verdict == "pass" { Ok(ExitCode::SUCCESS) } else { Ok(ExitCode::from(3)) }
 }
 
 fn preflight(scenario: &Scenario, ignore: bool) -> std::result::Result<(), String> {
@@ -285,4 +289,3 @@ fn preflight(scenario: &Scenario, ignore: bool) -> std::result::Result<(), Strin
     }
     robot::dispatch(scenario.robot.chain.clone(), V(scenario, ignore)).map_err(|e| e.to_string())?
 }
-

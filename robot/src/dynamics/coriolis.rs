@@ -35,7 +35,8 @@ pub fn mass_matrix_derivatives<const N: usize>(model: &Model<N>, data: &mut Data
             let mut djv = [DVec3::ZERO; N];
             let mut djw = [DVec3::ZERO; N];
             for j in 0..=b {
-                let (dz, dox) = if k < j { (zk.cross(z[j]), zk.cross(o[j] - o[k])) } else { (DVec3::ZERO, DVec3::ZERO) };
+                let (dz, dox) =
+                    if k < j { (zk.cross(z[j]), zk.cross(o[j] - o[k])) } else { (DVec3::ZERO, DVec3::ZERO) };
                 jv[j] = z[j].cross(c - o[j]);
                 djv[j] = dz.cross(c - o[j]) + z[j].cross(dc - dox);
                 djw[j] = dz;

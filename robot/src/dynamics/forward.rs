@@ -3,10 +3,10 @@
 use super::Wrench;
 use super::crba::crba_from_fk;
 use super::rnea::rnea_from_fk;
+use crate::JVec;
 use crate::data::Data;
 use crate::kinematics::forward_kinematics;
 use crate::model::Model;
-use crate::JVec;
 
 /// The mass matrix at this configuration is not positive definite (a massless chain).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]

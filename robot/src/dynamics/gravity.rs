@@ -1,9 +1,9 @@
 //! Gravity torques from the potential energy of the links.
 
+use crate::JVec;
 use crate::data::Data;
 use crate::kinematics::forward_kinematics;
 use crate::model::Model;
-use crate::JVec;
 use glam::DVec3;
 
 /// Potential energy `P(q) = -sum_k m_k g . c_k(q)` (J), `c_k` the COM of body `k`.

@@ -1,10 +1,10 @@
 //! Recursive Newton-Euler inverse dynamics (base-frame formulation).
 
 use super::Wrench;
+use crate::JVec;
 use crate::data::Data;
 use crate::kinematics::forward_kinematics;
 use crate::model::Model;
-use crate::JVec;
 use glam::DVec3;
 
 /// `tau = M(q) qdd + C(q, qd) qd + g(q) + J^T w` (N m), also left in `data.tau`.

@@ -7,12 +7,12 @@
 //! a zero angular velocity); for longer chains it may be the full pose.
 
 use super::LimitViolation;
+use crate::JVec;
 use crate::data::Data;
 use crate::kinematics::{forward_kinematics, jacobian_from_fk, jdot_qd_from_fk};
 use crate::model::Model;
 use crate::spatial::rot_log;
 use crate::trajectory::CartesianSample;
-use crate::JVec;
 use glam::{DMat3, DVec3};
 use nalgebra::{SMatrix, SVector};
 
@@ -294,4 +294,3 @@ pub fn position_manipulability<const N: usize>(data: &mut Data<N>) -> f64 {
         (l[(0, 0)] * l[(1, 1)] * l[(2, 2)]).abs()
     })
 }
-

@@ -7,10 +7,10 @@
 //! `q2 = atan2(h, r) - atan2(l3 sin q3, l2 + l3 cos q3)`.
 
 use super::{IkError, LimitViolation};
+use crate::JVec;
 use crate::data::Data;
 use crate::kinematics::forward_kinematics;
 use crate::model::Model;
-use crate::JVec;
 use glam::DVec3;
 
 /// Which of the (up to four) solutions.

@@ -4,10 +4,10 @@
 //! and a zero angular velocity at once, so the least-squares solution drifts off the
 //! line (about 0.27 m over the seed's 10 s move).
 
+use crate::JVec;
 use crate::data::Data;
 use crate::kinematics::jacobian;
 use crate::model::Model;
-use crate::JVec;
 use glam::DVec3;
 use nalgebra::Vector6;
 
