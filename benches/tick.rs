@@ -88,8 +88,7 @@ fn bench_sim(c: &mut Criterion, sc: &Scenario) {
     let mut cmd = CommandSample::default();
     let mut closed_loop = |plant: &mut Plant<3>, k: u64| {
         let (q, qd) = plant.measured();
-        let m =
-            Measured { q, qd, force: DVec3::new(plant.contact_force_n(), 0.0, 0.0), safe_stop: plant.in_safe_stop() };
+        let m = Measured { q, qd, force: DVec3::new(plant.contact_force_n(), 0.0, 0.0), safe_stop: false };
         let out = ctl.step(k as f64 * dt, Some(&m));
         cmd.mode = if out.hold { mode::HOLD } else { mode::TORQUE };
         cmd.flags = if out.resume { command_flags::RESUME } else { 0 };

@@ -31,6 +31,8 @@ enum Command {
     Controller(controller::ControllerArgs),
     /// The simulated hardware process (normally started by `run`).
     HardwareSim(hardware_sim::HardwareArgs),
+    /// A position-controlled arm (first-order servo) behind the contract: `run --hardware position`.
+    PositionDriver(hardware_sim::HardwareArgs),
     /// The monitor process (normally started by `run`).
     Monitor(monitor::MonitorArgs),
     /// Evaluate kinematics and dynamics for JSON lines on stdin.
@@ -59,6 +61,7 @@ fn main() -> Result<ExitCode> {
         Some(Command::Run(a)) => cmd::run::run(a),
         Some(Command::Controller(a)) => controller::run(a),
         Some(Command::HardwareSim(a)) => hardware_sim::run(a),
+        Some(Command::PositionDriver(a)) => hardware_sim::run_hardware(a, hardware_sim::PositionFactory),
         Some(Command::Monitor(a)) => monitor::run(a),
         Some(Command::Eval(a)) => cmd::eval::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Plan(a)) => cmd::plan::run(a).map(|()| ExitCode::SUCCESS),

@@ -73,6 +73,9 @@ pub mod status {
     pub const SATURATED: u32 = 16;
     /// The hardware has no valid command yet (just started).
     pub const WAITING: u32 = 32;
+    /// The hardware failed (a drive fault, a diverging simulation); it is in safe stop
+    /// and leaves it on `RESUME` only if it recovers.
+    pub const FAULT: u32 = 64;
 }
 
 /// `TelemetrySample::flags`.

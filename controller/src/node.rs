@@ -228,7 +228,9 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
     let info = process_info(&granted);
     let mut hist = Histograms::new()?;
     let mut counters = Counters::default();
-    let spin_ns = args.spin_us.unwrap_or(scenario.controller.spin_us) * 1000;
+    // Spin at most a quarter period: at 10 kHz a 100 us spin would be the whole period,
+    // the loop would never sleep, and the kernel's RT throttling would stall it.
+    let spin_ns = (args.spin_us.unwrap_or(scenario.controller.spin_us) * 1000).min(period_ns / 4);
     let deadline_ns = (scenario.controller.deadline_periods * period_ns as f64) as u64;
     let state_timeout_ns = scenario.controller.state_timeout_periods * period_ns;
     rtsys::setup::prefault_stack(256 * 1024);
@@ -311,6 +313,9 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
         let mut out: Output<N> = ctl.step(t_s, measured.as_ref());
         let compute_done = now_ns();
         let hw_safe_stop = measured.as_ref().is_some_and(|m| m.safe_stop);
+        // Position-controlled hardware announces it; it then gets position commands (the
+        // feed-forward torque is still computed and reported, not applied).
+        let hw_position = loop_state.newest.as_ref().is_some_and(|s| s.control_mode == mode::POSITION);
         let seq = {
             loop_state.seq_cmd += 1;
             loop_state.seq_cmd
@@ -320,7 +325,13 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
             c.header.model_hash = published_hash;
             c.header.sequence = seq;
             c.header.tick = tick;
-            c.mode = if out.hold { mode::HOLD } else { cmd_mode };
+            c.mode = if out.hold {
+                mode::HOLD
+            } else if hw_position {
+                mode::POSITION
+            } else {
+                cmd_mode
+            };
             c.flags = if out.resume { command_flags::RESUME } else { 0 };
             c.release_time_ns = release;
             c.deadline_ns = release + deadline_ns;

@@ -10,7 +10,9 @@
 //! on a command with `RESUME`. Every command is validated (header, model hash, NaN,
 //! ranges, torque rate) and a rejected one is counted and never applied.
 
+use crate::hardware::Hardware;
 use crate::plant::{Plant, PlantConfig};
+use crate::position::{PositionServo, ServoConfig};
 use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
 use contract::names::Prefix;
@@ -70,23 +72,60 @@ pub struct HardwareArgs {
     pub test_wrong_model_hash: bool,
 }
 
+/// Builds the hardware for a model; the runner does everything else.
+pub trait HardwareFactory {
+    /// Build it at the start configuration `q0` (rad).
+    fn build<const N: usize>(&self, model: robot::Model<N>, scenario: &Scenario, q0: robot::JVec<N>) -> impl Hardware<N>;
+}
+
+/// The built-in simulator.
+pub struct SimFactory;
+
+impl HardwareFactory for SimFactory {
+    fn build<const N: usize>(&self, model: robot::Model<N>, scenario: &Scenario, q0: robot::JVec<N>) -> impl Hardware<N> {
+        let cfg = PlantConfig { hw: scenario.hardware.clone(), wall: scenario.wall, brake_time_constant_s: 0.005 };
+        Plant::new(model, cfg, q0)
+    }
+}
+
+/// The position-controlled arm.
+pub struct PositionFactory;
+
+impl HardwareFactory for PositionFactory {
+    fn build<const N: usize>(&self, model: robot::Model<N>, scenario: &Scenario, q0: robot::JVec<N>) -> impl Hardware<N> {
+        let cfg = ServoConfig {
+            time_constant_s: 0.02,
+            accel_limit_rad_s2: 20.0,
+            substeps: scenario.hardware.substeps,
+            wall: scenario.wall,
+        };
+        PositionServo::new(model, cfg, q0)
+    }
+}
+
 /// Run the hardware-simulator process.
 pub fn run(args: HardwareArgs) -> Result<ExitCode> {
-    let scenario =
-        Scenario::load(&args.scenario).with_context(|| format!("loading scenario {}", args.scenario.display()))?;
-    let chain = scenario.robot.chain.clone();
-    robot::dispatch(chain, Visit { args, scenario }).map_err(anyhow::Error::from)?
+    run_hardware(args, SimFactory)
 }
 
-struct Visit {
+/// Run any hardware behind the contract's ports: load the scenario, build the
+/// hardware with `factory`, and serve it.
+pub fn run_hardware<F: HardwareFactory>(args: HardwareArgs, factory: F) -> Result<ExitCode> {
+    let scenario = Scenario::load(&args.scenario).with_context(|| format!("loading scenario {}", args.scenario.display()))?;
+    let chain = scenario.robot.chain.clone();
+    robot::dispatch(chain, Visit { args, scenario, factory }).map_err(anyhow::Error::from)?
+}
+
+struct Visit<F> {
     args: HardwareArgs,
     scenario: Scenario,
+    factory: F,
 }
 
-impl robot::DofVisitor for Visit {
+impl<F: HardwareFactory> robot::DofVisitor for Visit<F> {
     type Output = Result<ExitCode>;
     fn visit<const N: usize>(self, model: robot::Model<N>) -> Result<ExitCode> {
-        run_n::<N>(self.args, self.scenario, model)
+        run_n::<N, F>(self.args, self.scenario, model, self.factory)
     }
 }
 
@@ -100,7 +139,7 @@ struct Counters {
     first_reject: Option<String>,
 }
 
-fn run_n<const N: usize>(args: HardwareArgs, scenario: Scenario, model: robot::Model<N>) -> Result<ExitCode> {
+fn run_n<const N: usize, F: HardwareFactory>(args: HardwareArgs, scenario: Scenario, model: robot::Model<N>, factory: F) -> Result<ExitCode> {
     signals::install();
     let rate = args.rate.unwrap_or(scenario.rate_hz);
     if !(contract::scenario::MIN_RATE_HZ..=contract::scenario::MAX_RATE_HZ).contains(&rate) {
@@ -115,8 +154,16 @@ fn run_n<const N: usize>(args: HardwareArgs, scenario: Scenario, model: robot::M
     let q0 = scenario
         .start_configuration(&model)
         .map_err(|r| anyhow::anyhow!("the scenario's start point is not reachable (IK residual {r:.3e} m)"))?;
-    let cfg = PlantConfig { hw: scenario.hardware.clone(), wall: scenario.wall, brake_time_constant_s: 0.005 };
-    let mut plant = Plant::new(model, cfg, q0);
+    let mut plant = factory.build(model, &scenario, q0);
+    let hw_name = plant.name();
+    plant.configure().map_err(|e| anyhow::anyhow!(e))?;
+    plant.activate().map_err(|e| anyhow::anyhow!(e))?;
+    // Lifecycle owned here: waiting for the first command, safe stop, watchdog.
+    let mut waiting = true;
+    let mut safe_stop = false;
+    let mut watchdog_tripped = false;
+    let mut safe_stop_events = 0u64;
+    let mut fault: Option<String> = None;
 
     let ipc = Ipc::new(&prefix, "hardware")?;
     let commands = ipc.command_subscriber(16)?;
@@ -138,7 +185,7 @@ fn run_n<const N: usize>(args: HardwareArgs, scenario: Scenario, model: robot::M
     };
     let granted = rtsys::setup::apply(&req);
     println!(
-        "hardware-sim: {} joints, {rate} Hz, {} clock, prefix {}, {} substeps, watchdog {} periods, wall {}, {}",
+        "{hw_name}: {} joints, {rate} Hz, {} clock, prefix {}, {} substeps, watchdog {} periods, wall {}, {}",
         N,
         if args.clock == ClockMode::Controller { "controller" } else { "hardware" },
         prefix.as_str(),
@@ -177,7 +224,7 @@ fn run_n<const N: usize>(args: HardwareArgs, scenario: Scenario, model: robot::M
                 wait_event(&command_ready, Duration::from_nanos(period_ns * 3 / 2));
             }
             ClockMode::Hardware => {
-                wait_until_ns(sched.next_release_ns(), 50_000);
+                wait_until_ns(sched.next_release_ns(), 50_000.min(period_ns / 4));
             }
         }
         let now = now_ns();
@@ -196,7 +243,18 @@ fn run_n<const N: usize>(args: HardwareArgs, scenario: Scenario, model: robot::M
         });
         let mut fresh = false;
         if let Some(cmd) = newest {
-            match plant.accept(&cmd, period_s) {
+            let resume = cmd.flags & command_flags::RESUME != 0;
+            if safe_stop && resume {
+                // Leave the safe stop only on request, and only out of a fault if the
+                // hardware recovers.
+                if fault.is_none() || plant.recover().is_ok() {
+                    safe_stop = false;
+                    watchdog_tripped = false;
+                    fault = None;
+                }
+            }
+            let result = if safe_stop { Ok(()) } else { plant.write(&cmd, period_s) };
+            match result {
                 Ok(()) => {
                     fresh = true;
                     c.commands += 1;
@@ -204,6 +262,9 @@ fn run_n<const N: usize>(args: HardwareArgs, scenario: Scenario, model: robot::M
                     last_cmd_pub = cmd.header.publish_time_ns;
                     last_cmd_tick = cmd.header.tick;
                     last_cmd = Some(cmd);
+                    if !safe_stop {
+                        waiting = false;
+                    }
                 }
                 Err(r) => {
                     c.rejected += 1;
@@ -216,10 +277,13 @@ fn run_n<const N: usize>(args: HardwareArgs, scenario: Scenario, model: robot::M
             }
         }
         // Watchdog: no fresh command for too long while active puts the arm in safe stop.
-        let active = !plant.waiting() && !plant.in_safe_stop();
+        let active = !waiting && !safe_stop;
         let final_hold = last_cmd.is_some_and(|c| c.flags & command_flags::FINAL != 0 && c.mode == mode::HOLD);
         if active && !final_hold && last_cmd_recv > 0 && now.saturating_sub(last_cmd_recv) > watchdog_ns {
-            plant.enter_safe_stop(true);
+            safe_stop = true;
+            watchdog_tripped = true;
+            safe_stop_events += 1;
+            plant.hold();
         }
         let target = match args.clock {
             ClockMode::Controller if fresh => {
@@ -229,7 +293,7 @@ fn run_n<const N: usize>(args: HardwareArgs, scenario: Scenario, model: robot::M
             ClockMode::Controller => continue,
             ClockMode::Hardware => sched.next_release_ns(),
         };
-        if !fresh && !plant.waiting() && !plant.in_safe_stop() {
+        if !fresh && !waiting && !safe_stop {
             c.missed += 1;
         }
         let mut steps = (target.saturating_sub(sim_clock)) / period_ns;
@@ -239,7 +303,18 @@ fn run_n<const N: usize>(args: HardwareArgs, scenario: Scenario, model: robot::M
             steps = 100;
         }
         for _ in 0..steps {
-            plant.step(period_s);
+            if let Err(e) = plant.step(period_s) {
+                // The hardware failed: safe stop, flagged, until it recovers on a resume.
+                if fault.is_none() {
+                    eprintln!("{hw_name}: {e}; safe stop");
+                }
+                fault = Some(e.to_string());
+                if !safe_stop {
+                    safe_stop = true;
+                    safe_stop_events += 1;
+                }
+                plant.hold();
+            }
         }
         sim_clock += steps * period_ns;
         c.periods += steps;
@@ -247,66 +322,67 @@ fn run_n<const N: usize>(args: HardwareArgs, scenario: Scenario, model: robot::M
         if args.clock == ClockMode::Hardware {
             sched.advance(now_ns());
         }
-        let (q, qd) = plant.measured();
-        let ee = plant.ee_position();
+        let reading = plant.read();
         let mut st = 0;
-        if plant.in_safe_stop() {
+        if safe_stop {
             st |= status::SAFE_STOP;
         }
-        if plant.watchdog_tripped() {
+        if watchdog_tripped {
             st |= status::WATCHDOG;
         }
-        if plant.contact_force_n() > 0.0 {
+        if reading.contact {
             st |= status::CONTACT;
         }
-        if plant.saturated() {
+        if reading.saturated {
             st |= status::SATURATED;
         }
-        if plant.waiting() {
+        if waiting {
             st |= status::WAITING;
+        }
+        if fault.is_some() {
+            st |= status::FAULT;
         }
         if std::mem::take(&mut rejected_since_state) {
             st |= status::COMMAND_REJECTED;
         }
         seq += 1;
-        let tau = *plant.tau_applied();
-        let force = plant.contact_force_n();
-        let hw_time = (plant.time_s() * 1e9) as u64;
-        let safe_stops = plant.safe_stop_events;
+        let hw_time = (reading.time_s * 1e9) as u64;
+        let control_mode = plant.control_mode();
         let _ = publish_in_place(&states, |s| {
             s.header = Header::new(kind::STATE, &expect, sender);
             s.header.model_hash = published_hash;
             s.header.sequence = seq;
             s.header.tick = last_cmd_tick;
             s.status = st;
-            s.control_mode = mode::TORQUE;
+            s.control_mode = control_mode;
             s.hardware_time_ns = hw_time;
             s.command_sequence = last_cmd.map_or(0, |c| c.header.sequence);
             s.command_publish_ns = last_cmd_pub;
             s.command_receive_ns = last_cmd_recv;
             s.rejected_commands = c.rejected;
-            s.safe_stop_events = safe_stops;
+            s.safe_stop_events = safe_stop_events;
             s.missed_commands = c.missed;
             for i in 0..N {
-                s.q[i] = q[i];
-                s.qd[i] = qd[i];
-                s.tau_applied[i] = tau[i];
+                s.q[i] = reading.q[i];
+                s.qd[i] = reading.qd[i];
+                s.tau_applied[i] = reading.tau_applied[i];
             }
-            s.wrench = [force, 0.0, 0.0, 0.0, 0.0, 0.0];
-            s.ee_position = ee.to_array();
+            s.wrench = reading.wrench;
+            s.ee_position = reading.ee_position.to_array();
             s.process = info;
             s.header.publish_time_ns = now_ns();
         });
         let _ = state_ready.notify();
     }
+    plant.deactivate();
     println!(
-        "hardware-sim: {} periods, {} commands applied, {} rejected{}, {} periods without a fresh command, {} safe stops",
+        "{hw_name}: {} periods, {} commands applied, {} rejected{}, {} periods without a fresh command, {} safe stops",
         c.periods,
         c.commands,
         c.rejected,
         c.first_reject.as_ref().map(|r| format!(" (first: {r})")).unwrap_or_default(),
         c.missed,
-        plant.safe_stop_events
+        safe_stop_events
     );
     if let Some(dir) = &args.run_dir {
         let rejected: serde_json::Map<String, serde_json::Value> = Reject::CODE_NAMES
@@ -320,12 +396,13 @@ fn run_n<const N: usize>(args: HardwareArgs, scenario: Scenario, model: robot::M
             "rejected_commands": c.rejected,
             "rejected_by_reason": rejected,
             "missed_periods": c.missed,
-            "safe_stop_events": plant.safe_stop_events,
+            "safe_stop_events": safe_stop_events,
+            "hardware": hw_name,
             "process": {"pid": info.pid, "core": info.core, "policy": if info.sched_policy == 1 { "SCHED_FIFO" } else { "SCHED_OTHER" },
                         "priority": info.sched_priority, "memory_locked": info.memory_locked == 1, "granted": granted.to_string()},
         });
         std::fs::create_dir_all(dir).ok();
-        let path = dir.join("hardware.json");
+        let path = dir.join(format!("{hw_name}.json"));
         std::fs::write(&path, serde_json::to_string_pretty(&doc)?)
             .with_context(|| format!("writing {}", path.display()))?;
     }

@@ -10,7 +10,7 @@
 //! constant of 5 ms.
 
 use contract::scenario::{HardwareSettings, Wall};
-use contract::wire::{CommandSample, Reject, command_flags, mode};
+use contract::wire::{CommandSample, Reject, mode};
 use glam::DVec3;
 use robot::dynamics::Wrench;
 use robot::dynamics::forward::forward_dynamics;
@@ -50,17 +50,13 @@ pub struct Plant<const N: usize> {
     target: Target<N>,
     last_total: Option<JVec<N>>,
     periods_since_accept: u64,
-    safe_stop: bool,
-    watchdog_tripped: bool,
-    waiting: bool,
+    failed: bool,
     saturated: bool,
     contact_force_n: f64,
     time_s: f64,
     rng: u64,
     delay: Vec<(JVec<N>, JVec<N>)>,
     delay_head: usize,
-    /// Safe stops entered.
-    pub safe_stop_events: u64,
 }
 
 impl<const N: usize> Plant<N> {
@@ -78,43 +74,28 @@ impl<const N: usize> Plant<N> {
             target: Target::Hold,
             last_total: None,
             periods_since_accept: 0,
-            safe_stop: false,
-            watchdog_tripped: false,
-            waiting: true,
+            failed: false,
             saturated: false,
             contact_force_n: 0.0,
             time_s: 0.0,
             rng: 0x853c_49e6_748f_ea9b,
             delay: vec![(q0, JVec::zeros()); delay_len],
             delay_head: 0,
-            safe_stop_events: 0,
         }
     }
 
     /// Take a validated command (header and ranges already checked by the caller).
-    /// Rejects a torque jump beyond the rate limit. A command with `RESUME` leaves a
-    /// safe stop; without it, a plant in safe stop stays there.
+    /// Rejects a torque jump beyond the rate limit (not checked for the first command
+    /// after a hold).
     pub fn accept(&mut self, cmd: &CommandSample, period_s: f64) -> Result<(), Reject> {
-        if self.safe_stop {
-            if cmd.flags & command_flags::RESUME == 0 {
-                return Ok(());
-            }
-            self.safe_stop = false;
-            self.watchdog_tripped = false;
-            self.last_total = None;
-        }
         let v = |a: &[f64]| JVec::<N>::from_fn(|i, _| a[i]);
         let target = match cmd.mode {
             mode::HOLD => Target::Hold,
             mode::TORQUE => Target::Torque { tau: v(&cmd.tau_ff) + v(&cmd.tau_fb) },
-            mode::IMPEDANCE => Target::Impedance {
-                tau_ff: v(&cmd.tau_ff),
-                kp: v(&cmd.kp),
-                kd: v(&cmd.kd),
-                q_d: v(&cmd.q_d),
-                qd_d: v(&cmd.qd_d),
-            },
-            // Position mode is served by the position-controlled driver, not this plant.
+            mode::IMPEDANCE => {
+                Target::Impedance { tau_ff: v(&cmd.tau_ff), kp: v(&cmd.kp), kd: v(&cmd.kd), q_d: v(&cmd.q_d), qd_d: v(&cmd.qd_d) }
+            }
+            // Position commands are for position-controlled hardware.
             other => return Err(Reject::UnknownCode(other)),
         };
         if let Target::Torque { tau } = target
@@ -133,18 +114,12 @@ impl<const N: usize> Plant<N> {
             _ => None,
         };
         self.periods_since_accept = 0;
-        self.waiting = false;
         self.target = target;
         Ok(())
     }
 
-    /// Brakes on, flagged, until a command with `RESUME`.
-    pub fn enter_safe_stop(&mut self, by_watchdog: bool) {
-        if !self.safe_stop {
-            self.safe_stop = true;
-            self.safe_stop_events += 1;
-        }
-        self.watchdog_tripped |= by_watchdog;
+    /// Brakes on until the next accepted command.
+    pub fn brake(&mut self) {
         self.target = Target::Hold;
         self.last_total = None;
     }
@@ -215,7 +190,10 @@ impl<const N: usize> Plant<N> {
                         self.qd += qdd * dt;
                         self.q += self.qd * dt;
                     }
-                    Err(_) => self.enter_safe_stop(false),
+                    Err(_) => {
+                        self.failed = true;
+                        self.brake();
+                    }
                 }
             }
         }
@@ -268,21 +246,13 @@ impl<const N: usize> Plant<N> {
     pub fn ee_position(&mut self) -> DVec3 {
         forward_kinematics(&self.model, &mut self.data, &self.q).pos
     }
-    /// In safe stop.
-    pub fn in_safe_stop(&self) -> bool {
-        self.safe_stop
-    }
-    /// The safe stop came from the watchdog.
-    pub fn watchdog_tripped(&self) -> bool {
-        self.watchdog_tripped
-    }
-    /// No command yet.
-    pub fn waiting(&self) -> bool {
-        self.waiting
-    }
     /// A torque was limited in the last period.
     pub fn saturated(&self) -> bool {
         self.saturated
+    }
+    /// The dynamics failed (singular mass matrix) since the last check.
+    pub fn take_failure(&mut self) -> bool {
+        std::mem::take(&mut self.failed)
     }
     /// Simulated time (s).
     pub fn time_s(&self) -> f64 {
@@ -291,5 +261,41 @@ impl<const N: usize> Plant<N> {
     /// The model.
     pub fn model(&self) -> &Model<N> {
         &self.model
+    }
+}
+
+impl<const N: usize> crate::hardware::Hardware<N> for Plant<N> {
+    fn name(&self) -> &'static str {
+        "hardware-sim"
+    }
+    fn control_mode(&self) -> u32 {
+        mode::TORQUE
+    }
+    fn write(&mut self, cmd: &CommandSample, period_s: f64) -> Result<(), Reject> {
+        self.accept(cmd, period_s)
+    }
+    fn hold(&mut self) {
+        self.brake();
+    }
+    fn step(&mut self, period_s: f64) -> Result<(), crate::hardware::HardwareError> {
+        Plant::step(self, period_s);
+        if self.take_failure() {
+            return Err(crate::hardware::HardwareError { hardware: "hardware-sim", message: "the mass matrix became singular".into() });
+        }
+        Ok(())
+    }
+    fn read(&mut self) -> crate::hardware::Reading<N> {
+        let (q, qd) = self.measured();
+        let f = self.contact_force_n;
+        crate::hardware::Reading {
+            q,
+            qd,
+            tau_applied: self.tau_applied,
+            wrench: [f, 0.0, 0.0, 0.0, 0.0, 0.0],
+            ee_position: self.ee_position(),
+            contact: f > 0.0,
+            saturated: self.saturated,
+            time_s: self.time_s,
+        }
     }
 }

@@ -20,6 +20,10 @@ use std::time::{Duration, Instant};
 pub enum HardwareKind {
     /// The built-in simulator (`rtbot hardware-sim`).
     Sim,
+    /// The position-controlled arm (`rtbot position-driver`).
+    Position,
+    /// MuJoCo, in Python (`drivers/mujoco/driver.py`; needs `pip install -r drivers/mujoco/requirements.txt`).
+    Mujoco,
 }
 
 /// Options of `rtbot run`.
@@ -94,7 +98,12 @@ struct Proc {
 
 fn spawn(name: &'static str, exe: &Path, args: &[String], log: PathBuf, inherit: bool) -> Result<Proc> {
     let mut cmd = Command::new(exe);
-    cmd.arg(name).args(args).stdin(Stdio::null());
+    cmd.arg(name);
+    spawn_cmd(name, cmd, args, log, inherit)
+}
+
+fn spawn_cmd(name: &'static str, mut cmd: Command, args: &[String], log: PathBuf, inherit: bool) -> Result<Proc> {
+    cmd.args(args).stdin(Stdio::null());
     if inherit {
         cmd.stdout(Stdio::inherit()).stderr(Stdio::inherit());
     } else {
@@ -202,7 +211,17 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if args.ignore_joint_limits {
         hw_args.push("--ignore-joint-limits".into());
     }
-    let mut hardware = spawn("hardware-sim", &exe, &hw_args, run_dir.join("hardware.log"), false)?;
+    let mut hardware = match args.hardware {
+        HardwareKind::Sim => spawn("hardware-sim", &exe, &hw_args, run_dir.join("hardware.log"), false)?,
+        HardwareKind::Position => spawn("position-driver", &exe, &hw_args, run_dir.join("hardware.log"), false)?,
+        HardwareKind::Mujoco => {
+            let script = mujoco_driver()?;
+            let python = std::env::var_os("RTBOT_PYTHON").unwrap_or_else(|| "python3".into());
+            let mut cmd = Command::new(&python);
+            cmd.arg(&script).env("RTBOT_BIN", &exe);
+            spawn_cmd("mujoco-driver", cmd, &hw_args, run_dir.join("hardware.log"), false)?
+        }
+    };
     if let Some(l) = first_line(&hardware.log, Duration::from_secs(5)) {
         println!("{l}");
     }
@@ -277,6 +296,18 @@ pub fn run(args: Args) -> Result<ExitCode> {
     println!("rtbot run: verdict {verdict}; report in {}", run_dir.display());
     let _ = (monitor.name, mon_status);
     if verdict == "pass" { Ok(ExitCode::SUCCESS) } else { Ok(ExitCode::from(3)) }
+}
+
+/// The MuJoCo driver script: `drivers/mujoco/driver.py` under the current folder, else
+/// under the source tree this binary was built from.
+fn mujoco_driver() -> Result<PathBuf> {
+    let rel = Path::new("drivers/mujoco/driver.py");
+    for p in [rel.to_path_buf(), Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)] {
+        if p.is_file() {
+            return Ok(p);
+        }
+    }
+    anyhow::bail!("drivers/mujoco/driver.py not found (run from the repository)")
 }
 
 fn preflight(scenario: &Scenario, ignore: bool) -> std::result::Result<(), String> {

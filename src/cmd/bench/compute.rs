@@ -68,8 +68,7 @@ fn arm_closed_loop(scenario: &Scenario, ticks: u64) -> Result<(Histogram<u64>, H
     let mut bar = Progress::new(format!("compute: arm tick + sim step ({ticks} ticks)"));
     for k in 0..ticks {
         let (q, qd) = plant.measured();
-        let m =
-            Measured { q, qd, force: DVec3::new(plant.contact_force_n(), 0.0, 0.0), safe_stop: plant.in_safe_stop() };
+        let m = Measured { q, qd, force: DVec3::new(plant.contact_force_n(), 0.0, 0.0), safe_stop: false };
         let t_s = k as f64 * dt;
         let t0 = now_ns();
         let out = ctl.step(black_box(t_s), Some(black_box(&m)));
