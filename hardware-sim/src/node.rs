@@ -75,14 +75,24 @@ pub struct HardwareArgs {
 /// Builds the hardware for a model; the runner does everything else.
 pub trait HardwareFactory {
     /// Build it at the start configuration `q0` (rad).
-    fn build<const N: usize>(&self, model: robot::Model<N>, scenario: &Scenario, q0: robot::JVec<N>) -> impl Hardware<N>;
+    fn build<const N: usize>(
+        &self,
+        model: robot::Model<N>,
+        scenario: &Scenario,
+        q0: robot::JVec<N>,
+    ) -> impl Hardware<N>;
 }
 
 /// The built-in simulator.
 pub struct SimFactory;
 
 impl HardwareFactory for SimFactory {
-    fn build<const N: usize>(&self, model: robot::Model<N>, scenario: &Scenario, q0: robot::JVec<N>) -> impl Hardware<N> {
+    fn build<const N: usize>(
+        &self,
+        model: robot::Model<N>,
+        scenario: &Scenario,
+        q0: robot::JVec<N>,
+    ) -> impl Hardware<N> {
         let cfg = PlantConfig { hw: scenario.hardware.clone(), wall: scenario.wall, brake_time_constant_s: 0.005 };
         Plant::new(model, cfg, q0)
     }
@@ -92,7 +102,12 @@ impl HardwareFactory for SimFactory {
 pub struct PositionFactory;
 
 impl HardwareFactory for PositionFactory {
-    fn build<const N: usize>(&self, model: robot::Model<N>, scenario: &Scenario, q0: robot::JVec<N>) -> impl Hardware<N> {
+    fn build<const N: usize>(
+        &self,
+        model: robot::Model<N>,
+        scenario: &Scenario,
+        q0: robot::JVec<N>,
+    ) -> impl Hardware<N> {
         let cfg = ServoConfig {
             time_constant_s: 0.02,
             accel_limit_rad_s2: 20.0,
@@ -111,7 +126,8 @@ pub fn run(args: HardwareArgs) -> Result<ExitCode> {
 /// Run any hardware behind the contract's ports: load the scenario, build the
 /// hardware with `factory`, and serve it.
 pub fn run_hardware<F: HardwareFactory>(args: HardwareArgs, factory: F) -> Result<ExitCode> {
-    let scenario = Scenario::load(&args.scenario).with_context(|| format!("loading scenario {}", args.scenario.display()))?;
+    let scenario =
+        Scenario::load(&args.scenario).with_context(|| format!("loading scenario {}", args.scenario.display()))?;
     let chain = scenario.robot.chain.clone();
     robot::dispatch(chain, Visit { args, scenario, factory }).map_err(anyhow::Error::from)?
 }
@@ -139,7 +155,12 @@ struct Counters {
     first_reject: Option<String>,
 }
 
-fn run_n<const N: usize, F: HardwareFactory>(args: HardwareArgs, scenario: Scenario, model: robot::Model<N>, factory: F) -> Result<ExitCode> {
+fn run_n<const N: usize, F: HardwareFactory>(
+    args: HardwareArgs,
+    scenario: Scenario,
+    model: robot::Model<N>,
+    factory: F,
+) -> Result<ExitCode> {
     signals::install();
     let rate = args.rate.unwrap_or(scenario.rate_hz);
     if !(contract::scenario::MIN_RATE_HZ..=contract::scenario::MAX_RATE_HZ).contains(&rate) {

@@ -92,9 +92,13 @@ impl<const N: usize> Plant<N> {
         let target = match cmd.mode {
             mode::HOLD => Target::Hold,
             mode::TORQUE => Target::Torque { tau: v(&cmd.tau_ff) + v(&cmd.tau_fb) },
-            mode::IMPEDANCE => {
-                Target::Impedance { tau_ff: v(&cmd.tau_ff), kp: v(&cmd.kp), kd: v(&cmd.kd), q_d: v(&cmd.q_d), qd_d: v(&cmd.qd_d) }
-            }
+            mode::IMPEDANCE => Target::Impedance {
+                tau_ff: v(&cmd.tau_ff),
+                kp: v(&cmd.kp),
+                kd: v(&cmd.kd),
+                q_d: v(&cmd.q_d),
+                qd_d: v(&cmd.qd_d),
+            },
             // Position commands are for position-controlled hardware.
             other => return Err(Reject::UnknownCode(other)),
         };
@@ -280,7 +284,10 @@ impl<const N: usize> crate::hardware::Hardware<N> for Plant<N> {
     fn step(&mut self, period_s: f64) -> Result<(), crate::hardware::HardwareError> {
         Plant::step(self, period_s);
         if self.take_failure() {
-            return Err(crate::hardware::HardwareError { hardware: "hardware-sim", message: "the mass matrix became singular".into() });
+            return Err(crate::hardware::HardwareError {
+                hardware: "hardware-sim",
+                message: "the mass matrix became singular".into(),
+            });
         }
         Ok(())
     }

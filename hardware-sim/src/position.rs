@@ -114,7 +114,9 @@ impl<const N: usize> Hardware<N> for PositionServo<N> {
         for _ in 0..n {
             self.since_cmd_s += dt;
             for i in 0..N {
-                let target = if self.holding { 0.0 } else {
+                let target = if self.holding {
+                    0.0
+                } else {
                     let qd_ref = self.qd_d[i];
                     qd_ref + (self.q_d[i] + qd_ref * self.since_cmd_s - self.q[i]) / self.cfg.time_constant_s
                 };

@@ -51,8 +51,8 @@ pub struct MonitorArgs {
     #[arg(long, value_enum, default_value_t = ViewMode::Auto)]
     pub view: ViewMode,
     /// The verdict passes iff deadline_misses <= F * ticks (and ticks > 0). The default
-    /// 0.001 tolerates the multi-ms stalls a shared VM has in every configuration; 0 is
-    /// the hard check.
+    /// 0.005 tolerates the multi-ms stalls a shared VM has in every configuration (its
+    /// own cyclictest floor misses a period 0.1-0.2 % of the time); 0 is the hard check.
     #[arg(long, default_value_t = DEFAULT_MAX_MISS_FRACTION, value_parser = parse_fraction)]
     pub max_miss_fraction: f64,
     /// Exit with code 3 when the verdict fails.

@@ -42,14 +42,15 @@ use std::fmt::Write as _;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// Default of `--max-miss-fraction`: 0.1 % of the ticks may miss their deadline.
+/// Default of `--max-miss-fraction`: 0.5 % of the ticks may miss their deadline.
 ///
 /// Not 0 because this class of machine (a shared 2-vCPU VM, no PREEMPT_RT) stalls
-/// for several milliseconds now and then in every configuration, cyclictest included;
-/// a zero-tolerance verdict would fail every run for reasons outside the stack. One
-/// miss per thousand ticks still fails a loop that misses systematically (a slow tick,
-/// a wrong priority, a busy-spinning peer). Pass 0 for a hard real-time check.
-pub const DEFAULT_MAX_MISS_FRACTION: f64 = 0.001;
+/// for several milliseconds now and then in every configuration, cyclictest included:
+/// measured here, cyclictest alone wakes later than one 1 ms period for 0.1-0.2 % of
+/// its cycles. A zero-tolerance verdict would fail every run for reasons outside the
+/// stack; one miss per two hundred ticks still fails a loop that misses systematically
+/// (a slow tick, a wrong priority, a busy-spinning peer). Pass 0 for a hard check.
+pub const DEFAULT_MAX_MISS_FRACTION: f64 = 0.005;
 
 /// Pass or fail against the deadline.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]

@@ -68,10 +68,54 @@ pub fn spawn(sub: &str, args: &[&str]) -> Proc {
 }
 
 pub fn hardware(prefix: &str, extra: &[&str]) -> Proc {
+    hardware_of(Kind::Sim, prefix, extra)
+}
+
+/// The hardware sides the contract suite runs against.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// `rtbot hardware-sim`.
+    Sim,
+    /// `rtbot position-driver`.
+    Position,
+    /// `drivers/mujoco/driver.py` (Python).
+    Mujoco,
+}
+
+/// The Python for the MuJoCo driver (`$RTBOT_PYTHON` or `python3`), if it has the packages.
+pub fn mujoco_python() -> Option<String> {
+    let py = std::env::var("RTBOT_PYTHON").unwrap_or_else(|_| "python3".into());
+    let ok = Command::new(&py)
+        .args(["-c", "import mujoco, iceoryx2"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    ok.then_some(py)
+}
+
+pub fn hardware_of(kind: Kind, prefix: &str, extra: &[&str]) -> Proc {
     let sc = scenario();
     let mut a = vec!["--scenario", &sc, "--prefix", prefix, "--no-rt"];
     a.extend_from_slice(extra);
-    spawn("hardware-sim", &a)
+    match kind {
+        Kind::Sim => spawn("hardware-sim", &a),
+        Kind::Position => spawn("position-driver", &a),
+        Kind::Mujoco => {
+            let py = mujoco_python().expect("mujoco is installed");
+            let child = Command::new(py)
+                .arg(root().join("drivers/mujoco/driver.py"))
+                .args(&a)
+                .env("RTBOT_BIN", exe())
+                .current_dir(root())
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                .stderr(Stdio::inherit())
+                .spawn()
+                .expect("start the MuJoCo driver");
+            Proc(child)
+        }
+    }
 }
 
 pub fn controller(prefix: &str, duration: &str, extra: &[&str]) -> Proc {

@@ -1,0 +1,152 @@
+//! The contract tests every hardware side must pass (docs/drivers.md): run against the
+//! built-in simulator, the position-controlled driver and the MuJoCo driver (skipped,
+//! with a message, when its Python packages are not installed).
+
+mod common;
+use common::*;
+use contract::names::Prefix;
+use contract::ports::{Ipc, publish_in_place};
+use contract::scenario::Scenario;
+use contract::wire::{CommandSample, Expect, Header, kind, mode, phase, status};
+use std::time::Duration;
+
+fn expect() -> Expect {
+    let sc = Scenario::load(std::path::Path::new(&scenario())).unwrap();
+    Expect::for_model(&sc.robot.chain.into_model::<3>().unwrap())
+}
+
+fn available(k: Kind) -> bool {
+    if k == Kind::Mujoco && mujoco_python().is_none() {
+        println!("skipped: mujoco not installed (pip install -r drivers/mujoco/requirements.txt, or set RTBOT_PYTHON)");
+        return false;
+    }
+    true
+}
+
+/// Files of this run's services in iceoryx2's folders (the service names are hashed,
+/// so: files of nodes whose process is gone, and shared memory of live-node-less services).
+fn leftover_files(p: &str) -> usize {
+    // The node names carry the prefix; their details files live under /tmp/iceoryx2/nodes.
+    let mut n = 0;
+    if let Ok(rd) = std::fs::read_dir("/tmp/iceoryx2/nodes") {
+        for e in rd.flatten() {
+            if let Ok(files) = std::fs::read_dir(e.path()) {
+                for f in files.flatten() {
+                    if let Ok(t) = std::fs::read(f.path())
+                        && String::from_utf8_lossy(&t).contains(&format!("rtbot-{p}-"))
+                    {
+                        n += 1;
+                    }
+                }
+            }
+        }
+    }
+    n
+}
+
+fn start_in_any_order_track_and_shut_down_cleanly(k: Kind) {
+    if !available(k) {
+        return;
+    }
+    let p = prefix(&format!("order-{k:?}"));
+    let mut w = Watch::new(&p);
+    // Controller first, hardware second.
+    let mut ctl = controller(&p, "4", &[]);
+    std::thread::sleep(Duration::from_millis(300));
+    let mut hw = hardware_of(k, &p, &[]);
+    assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == phase::RUNNING), "{k:?}: never ran");
+    let st = ctl.wait_exit(Duration::from_secs(30));
+    assert!(st.is_some_and(|s| s.success()));
+    w.pump(Duration::from_millis(100));
+    // Continuous sequences from the hardware side.
+    let seqs: Vec<u64> = w.state_log.iter().map(|(_, s)| s.header.sequence).collect();
+    assert!(seqs.len() > 500, "{k:?}: {} states", seqs.len());
+    assert!(seqs.windows(2).all(|p| p[1] == p[0] + 1), "{k:?}: state sequence gap");
+    // It announced its control mode and tracked the line while running.
+    let last = w.state_log.last().unwrap().1;
+    let expected_mode = if k == Kind::Position { mode::POSITION } else { mode::TORQUE };
+    assert_eq!(last.control_mode, expected_mode);
+    let run: Vec<f64> =
+        w.telemetry_log.iter().filter(|(_, t)| t.phase == phase::RUNNING).map(|(_, t)| t.tracking_error_m).collect();
+    let rms = (run.iter().map(|e| e * e).sum::<f64>() / run.len() as f64).sqrt();
+    assert!(rms < 2e-3, "{k:?}: tracking rms {rms} m");
+    // Clean shutdown: SIGINT, exit 0, no files of this run's nodes left.
+    hw.signal(libc::SIGINT);
+    let st = hw.wait_exit(Duration::from_secs(10));
+    assert!(st.is_some_and(|s| s.success()), "{k:?}: hardware exit {st:?}");
+    drop(w);
+    std::thread::sleep(Duration::from_millis(200));
+    assert_eq!(leftover_files(&p), 0, "{k:?}: iceoryx2 files of this run were left behind");
+}
+
+fn watchdog_safe_stop_and_recovery(k: Kind) {
+    if !available(k) {
+        return;
+    }
+    let p = prefix(&format!("wd-{k:?}"));
+    let mut w = Watch::new(&p);
+    let _hw = hardware_of(k, &p, &[]);
+    let mut ctl = controller(&p, "60", &[]);
+    assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == phase::RUNNING));
+    ctl.signal(libc::SIGKILL);
+    let _ = ctl.wait_exit(Duration::from_secs(5));
+    assert!(w.until_state(Duration::from_secs(5), |s| s.status & status::SAFE_STOP != 0), "{k:?}: no safe stop");
+    let _ctl2 = controller(&p, "60", &[]);
+    assert!(w.until_state(Duration::from_secs(10), |s| s.status & status::SAFE_STOP == 0), "{k:?}: no recovery");
+    assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == phase::RUNNING), "{k:?}: not running again");
+}
+
+fn refuses_bad_peers_and_bad_commands(k: Kind) {
+    if !available(k) {
+        return;
+    }
+    // A controller computing with another model: every command refused.
+    let p = prefix(&format!("peer-{k:?}"));
+    let mut w = Watch::new(&p);
+    let _hw = hardware_of(k, &p, &[]);
+    let _ctl = controller(&p, "60", &["--test-wrong-model-hash"]);
+    assert!(w.until_state(Duration::from_secs(20), |s| s.rejected_commands > 20), "{k:?}: wrong model accepted");
+    assert!(w.state_log.iter().all(|(_, s)| s.command_sequence == 0));
+    drop(_ctl);
+    // NaN and out-of-limit commands: refused and counted, never applied.
+    let ex = expect();
+    let ipc = Ipc::new(&Prefix::new(&p).unwrap(), "rogue").unwrap();
+    let publisher = ipc.command_publisher().unwrap();
+    let before = w.state_log.last().unwrap().1.rejected_commands;
+    for k2 in 1..=6u64 {
+        publish_in_place(&publisher, |c: &mut CommandSample| {
+            c.header = Header::new(kind::COMMAND, &ex, 7);
+            c.header.sequence = k2;
+            c.mode = if k == Kind::Position { mode::POSITION } else { mode::TORQUE };
+            if k2 % 2 == 0 {
+                c.q_d[1] = f64::NAN;
+            } else {
+                c.q_d[2] = -3.0; // far beyond joint 3's -60 deg
+                c.tau_ff[1] = 1e6;
+            }
+        })
+        .unwrap();
+        std::thread::sleep(Duration::from_millis(30));
+    }
+    assert!(
+        w.until_state(Duration::from_secs(10), |s| s.rejected_commands >= before + 6),
+        "{k:?}: bad commands not counted"
+    );
+    assert!(w.state_log.iter().rev().take(5).all(|(_, s)| s.command_sequence == 0 && s.status & status::WAITING != 0));
+}
+
+macro_rules! suite {
+    ($($name:ident: $kind:expr),*) => {$(
+        mod $name {
+            use super::*;
+            #[test]
+            fn start_in_any_order_track_and_shut_down_cleanly() { super::start_in_any_order_track_and_shut_down_cleanly($kind) }
+            #[test]
+            fn watchdog_safe_stop_and_recovery() { super::watchdog_safe_stop_and_recovery($kind) }
+            #[test]
+            fn refuses_bad_peers_and_bad_commands() { super::refuses_bad_peers_and_bad_commands($kind) }
+        }
+    )*};
+}
+
+suite!(sim: Kind::Sim, position: Kind::Position, mujoco: Kind::Mujoco);
