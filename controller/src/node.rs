@@ -232,7 +232,8 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
     // the loop would never sleep, and the kernel's RT throttling would stall it.
     let spin_ns = (args.spin_us.unwrap_or(scenario.controller.spin_us) * 1000).min(period_ns / 4);
     let deadline_ns = (scenario.controller.deadline_periods * period_ns as f64) as u64;
-    let state_timeout_ns = scenario.controller.state_timeout_periods * period_ns;
+    // A time, like the hardware's watchdog: periods of the scenario's own rate.
+    let state_timeout_ns = scenario.controller.state_timeout_periods * (1e9 / scenario.rate_hz).round() as u64;
     rtsys::setup::prefault_stack(256 * 1024);
     rtsys::pool::arm();
 

@@ -16,7 +16,7 @@ use crate::position::{PositionServo, ServoConfig};
 use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
 use contract::names::Prefix;
-use contract::ports::{Ipc, drain, publish_in_place, wait_event};
+use contract::ports::{Ipc, drain, publish_in_place, take_events, wait_event};
 use contract::scenario::Scenario;
 use contract::wire::{
     self, CommandSample, Expect, Header, ProcessInfo, Ranges, Reject, command_flags, kind, mode, status,
@@ -61,6 +61,10 @@ pub struct HardwareArgs {
     /// Do not ask for SCHED_FIFO or mlockall.
     #[arg(long)]
     pub no_rt: bool,
+    /// Controller clock: poll for the command this long before it is due (us), instead
+    /// of sleeping on the event; 0 always waits on the event. Capped at a quarter period.
+    #[arg(long, default_value_t = 100)]
+    pub poll_us: u64,
     /// Write hardware.json (counters) into this folder at the end.
     #[arg(long)]
     pub run_dir: Option<PathBuf>,
@@ -220,7 +224,10 @@ fn run_n<const N: usize, F: HardwareFactory>(
     rtsys::pool::arm();
 
     let mut c = Counters::default();
-    let watchdog_ns = scenario.hardware.watchdog_periods * period_ns;
+    // The watchdog is a time: `watchdog_periods` periods of the scenario's own rate (20 ms
+    // for 20 periods at 1 kHz), also when `--rate` runs the loop faster.
+    let watchdog_ns = scenario.hardware.watchdog_periods * (1e9 / scenario.rate_hz).round() as u64;
+    let poll_ns = (args.poll_us * 1000).min(period_ns / 4);
     let start = now_ns();
     let end = args.duration.map(|d| start + (d * 1e9) as u64);
     let mut last_cmd_recv = 0u64;
@@ -241,9 +248,28 @@ fn run_n<const N: usize, F: HardwareFactory>(
             break;
         }
         match args.clock {
-            ClockMode::Controller => {
-                wait_event(&command_ready, Duration::from_nanos(period_ns * 3 / 2));
-            }
+            ClockMode::Controller => match last_cmd.filter(|_| poll_ns > 0) {
+                // The next command is due at the next release: sleep until shortly before
+                // it, then poll the subscriber (about 1 us from publish to receipt instead
+                // of an event wake-up of 10-90 us), falling back to the event after half a
+                // period.
+                Some(last) => {
+                    let due = last.release_time_ns.saturating_add(period_ns);
+                    let now = now_ns();
+                    if now + poll_ns < due {
+                        rtsys::clock::sleep_until_ns(due - poll_ns);
+                    }
+                    let give_up = due + period_ns / 2;
+                    while !commands.has_samples().unwrap_or(true) && now_ns() < give_up {}
+                    if !commands.has_samples().unwrap_or(true) {
+                        wait_event(&command_ready, Duration::from_nanos(period_ns));
+                    }
+                    take_events(&command_ready);
+                }
+                None => {
+                    wait_event(&command_ready, Duration::from_nanos(period_ns * 3 / 2));
+                }
+            },
             ClockMode::Hardware => {
                 wait_until_ns(sched.next_release_ns(), 50_000.min(period_ns / 4));
             }

@@ -144,10 +144,19 @@ fn tracking_error_over_running_ticks_only() {
 #[test]
 fn contact_force_over_states_in_contact_only() {
     let mut a = aggregator();
-    a.on_state(&contact_state(1, [3.0, 4.0, 0.0])).unwrap(); // 5 N
-    a.on_state(&contact_state(2, [6.0, 0.0, 8.0])).unwrap(); // 10 N
-    a.on_state(&contact_state(3, [0.0, 0.0, 12.5])).unwrap(); // 12.5 N
-    let mut free = state(4);
+    // Only while the controller runs the trajectory: before, contact does not count.
+    let mut approach = telemetry(1);
+    approach.phase = phase::APPROACH;
+    a.on_telemetry(&approach).unwrap();
+    a.on_state(&contact_state(1, [50.0, 0.0, 0.0])).unwrap();
+    assert_eq!(a.contact_force().n, 0);
+    let mut running = telemetry(2);
+    running.phase = phase::RUNNING;
+    a.on_telemetry(&running).unwrap();
+    a.on_state(&contact_state(2, [3.0, 4.0, 0.0])).unwrap(); // 5 N
+    a.on_state(&contact_state(3, [6.0, 0.0, 8.0])).unwrap(); // 10 N
+    a.on_state(&contact_state(4, [0.0, 0.0, 12.5])).unwrap(); // 12.5 N
+    let mut free = state(5);
     free.wrench[0] = 100.0;
     a.on_state(&free).unwrap();
     let f = a.contact_force();
@@ -156,7 +165,7 @@ fn contact_force_over_states_in_contact_only() {
     let var = ((5.0f64 - mean).powi(2) + (10.0 - mean).powi(2) + (12.5 - mean).powi(2)) / 3.0;
     assert!((f.mean() - mean).abs() < 1e-12);
     assert!((f.std() - var.sqrt()).abs() < 1e-12);
-    assert_eq!(a.flags().contact_states, 3);
+    assert_eq!(a.flags().contact_states, 4);
 }
 
 #[test]
