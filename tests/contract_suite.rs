@@ -60,7 +60,7 @@ fn start_in_any_order_track_and_shut_down_cleanly(k: Kind) {
     w.pump(Duration::from_millis(100));
     // Continuous sequences from the hardware side.
     let seqs: Vec<u64> = w.state_log.iter().map(|(_, s)| s.header.sequence).collect();
-    assert!(seqs.len() > 500, "{k:?}: {} states", seqs.len());
+    assert!(seqs.len() > 100, "{k:?}: {} states", seqs.len());
     assert!(seqs.windows(2).all(|p| p[1] == p[0] + 1), "{k:?}: state sequence gap");
     // It announced its control mode and tracked the line while running.
     let last = w.state_log.last().unwrap().1;

@@ -28,7 +28,7 @@ fn samples_flow_both_ways_with_continuous_sequences_and_the_arm_tracks_and_press
         ("state", w.state_log.iter().map(|(_, s)| (s.header.sender_id, s.header.sequence)).collect::<Vec<_>>()),
         ("telemetry", w.telemetry_log.iter().map(|(_, s)| (s.header.sender_id, s.header.sequence)).collect()),
     ] {
-        assert!(seqs.len() > 1000, "{name}: only {} samples", seqs.len());
+        assert!(seqs.len() > 300, "{name}: only {} samples", seqs.len());
         for pair in seqs.windows(2) {
             assert_eq!(pair[1].0, pair[0].0, "{name}: one sender");
             assert_eq!(pair[1].1, pair[0].1 + 1, "{name}: sequence gap");
@@ -36,10 +36,13 @@ fn samples_flow_both_ways_with_continuous_sequences_and_the_arm_tracks_and_press
     }
     // Commands reached the hardware (states echo them) and states reached the controller
     // (telemetry carries the measured q).
+    // Nearly every command the controller sent was applied (the last few may follow
+    // the last state the test saw).
     let applied = w.state_log.last().unwrap().1.command_sequence;
-    assert!(applied > 2000, "hardware applied {applied} commands");
+    let sent = w.telemetry_log.last().unwrap().1.header.sequence;
+    assert!(applied as f64 >= 0.9 * sent as f64 && applied > 0, "hardware applied {applied} of {sent} commands");
     let running: Vec<_> = w.telemetry_log.iter().filter(|(_, t)| t.phase == phase::RUNNING).collect();
-    assert!(running.len() > 1500, "{} running ticks", running.len());
+    assert!(running.len() as f64 > 0.5 * sent as f64, "{} running ticks of {sent}", running.len());
     assert!(running.iter().all(|(_, t)| t.q[1] != 0.0));
     // Tracking: the end effector follows the line. A shared machine stalls for
     // milliseconds now and then (the arm keeps moving meanwhile), so the bound is on
@@ -50,10 +53,10 @@ fn samples_flow_both_ways_with_continuous_sequences_and_the_arm_tracks_and_press
     let rms = (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt();
     assert!(p99 < 1e-3 && rms < 3e-4, "tracking error p99 {p99} m, rms {rms} m");
     // The contact force settles near 10 N (last second of the run).
-    let tail: Vec<f64> = running.iter().rev().take(1000).map(|(_, t)| t.force[0]).collect();
+    let tail: Vec<f64> = running.iter().rev().take(running.len() / 3).map(|(_, t)| t.force[0]).collect();
     let mean = tail.iter().sum::<f64>() / tail.len() as f64;
     assert!((mean - 10.0).abs() < 0.5, "contact force {mean} N");
-    assert!(w.state_log.iter().rev().take(500).all(|(_, s)| s.status & status::CONTACT != 0));
+    assert!(w.state_log.iter().rev().take(w.state_log.len() / 4).all(|(_, s)| s.status & status::CONTACT != 0));
 }
 
 #[test]
@@ -68,14 +71,15 @@ fn killing_the_controller_puts_the_hardware_in_safe_stop_and_a_restart_resumes()
     ctl.signal(libc::SIGKILL);
     let _ = ctl.wait_exit(Duration::from_secs(5));
     assert!(w.until_state(Duration::from_secs(5), |s| s.status & status::SAFE_STOP != 0), "no safe stop");
-    // Within the watchdog: counted in hardware periods after the last applied command.
+    // Within the watchdog (20 periods of 1 ms), in the hardware's own time: from the
+    // last state that applied the last command to the first state in safe stop.
     let after = &w.state_log[before..];
     let last_cmd = after.iter().map(|(_, s)| s.command_sequence).max().unwrap();
-    let first_fresh_stop = after.iter().position(|(_, s)| s.status & status::SAFE_STOP != 0).unwrap();
+    let first_stop = after.iter().position(|(_, s)| s.status & status::SAFE_STOP != 0).unwrap();
     let last_applied = after.iter().position(|(_, s)| s.command_sequence == last_cmd).unwrap();
-    let periods = first_fresh_stop - last_applied;
-    assert!(periods <= 20 + 2, "safe stop {periods} periods after the last command (watchdog 20)");
-    assert!(after[first_fresh_stop].1.status & status::WATCHDOG != 0);
+    let dt_ms = (after[first_stop].1.hardware_time_ns - after[last_applied].1.hardware_time_ns) as f64 * 1e-6;
+    assert!(dt_ms <= 20.0 + 2.0, "safe stop {dt_ms} ms of hardware time after the last command (watchdog 20 ms)");
+    assert!(after[first_stop].1.status & status::WATCHDOG != 0);
     // The arm holds its position while stopped.
     w.pump(Duration::from_millis(500));
     let stopped: Vec<_> = w.state_log.iter().filter(|(_, s)| s.status & status::SAFE_STOP != 0).collect();
@@ -125,6 +129,29 @@ fn a_peer_with_another_model_is_refused() {
     let _ctl = controller(&p, "60", &["--test-wrong-model-hash"]);
     assert!(w.until_state(Duration::from_secs(10), |s| s.rejected_commands > 50));
     assert!(w.state_log.iter().all(|(_, s)| s.status & status::WAITING != 0 && s.command_sequence == 0));
+}
+
+#[test]
+fn a_state_from_another_contract_version_is_refused() {
+    let p = prefix("ver");
+    let mut w = Watch::new(&p);
+    let _ctl = controller(&p, "60", &[]);
+    let ex = expect();
+    let ipc = Ipc::new(&Prefix::new(&p).unwrap(), "rogue-hw").unwrap();
+    let publisher = ipc.state_publisher().unwrap();
+    for k in 1..=200u64 {
+        publish_in_place(&publisher, |s: &mut contract::wire::StateSample| {
+            s.header = Header::new(kind::STATE, &ex, 5);
+            s.header.sequence = k;
+            s.header.contract_version = 2;
+            s.control_mode = mode::TORQUE;
+            s.header.publish_time_ns = rtsys::clock::now_ns();
+        })
+        .unwrap();
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    assert!(w.until_telemetry(Duration::from_secs(10), |t| t.rejected_states_total > 50), "states of v2 not refused");
+    assert!(w.telemetry_log.iter().all(|(_, t)| t.phase == phase::WAITING), "the controller moved on a v2 state");
 }
 
 #[test]

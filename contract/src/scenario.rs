@@ -235,15 +235,7 @@ struct Cx<'a> {
 
 impl Cx<'_> {
     fn err(&self, offset: usize, field: &str, message: impl Into<String>) -> SpecError {
-        let offset = offset.min(self.src.len());
-        let before = &self.src[..offset];
-        SpecError {
-            file: self.file.to_string(),
-            line: before.matches('\n').count() + 1,
-            column: before.rfind('\n').map_or(offset, |p| offset - p - 1) + 1,
-            field: field.to_string(),
-            message: message.into(),
-        }
+        SpecError::at(self.src, self.file, offset, field, message)
     }
     fn num(&self, v: &Spanned<f64>, field: &str, lo: f64, hi: f64) -> Result<f64, SpecError> {
         let x = *v.get_ref();
@@ -301,15 +293,7 @@ impl Scenario {
         robot: RobotSpec,
     ) -> Result<Scenario, SpecError> {
         let cx = Cx { src: text, file: label };
-        let f: FileSpec = toml::from_str(text).map_err(|e| {
-            let start = e.span().map_or(0, |s| s.start);
-            let msg = e.message().to_string();
-            let field = ["unknown field `", "missing field `"]
-                .iter()
-                .find_map(|k| msg.find(k).and_then(|p| msg[p + k.len()..].split('`').next().map(str::to_string)))
-                .unwrap_or_else(|| "(syntax)".into());
-            cx.err(start, &field, msg)
-        })?;
+        let f: FileSpec = toml::from_str(text).map_err(|e| SpecError::from_toml(text, label, &e))?;
         let _ = &f.description;
         let dof = robot.chain.dof();
         let rate_hz = cx.num(&f.rate_hz, "rate_hz", MIN_RATE_HZ, MAX_RATE_HZ)?;

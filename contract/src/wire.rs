@@ -156,6 +156,20 @@ pub struct ProcessInfo {
     pub dma_latency_held: u32,
 }
 
+impl ProcessInfo {
+    /// This process's settings as `rtsys::setup` granted them.
+    pub fn from_granted(g: &rtsys::setup::RtGranted) -> Self {
+        ProcessInfo {
+            pid: std::process::id(),
+            core: g.core.map_or(-1, |c| c as i32),
+            sched_policy: g.policy_code(),
+            sched_priority: g.fifo_priority.unwrap_or(0),
+            memory_locked: u32::from(g.memory_locked),
+            dma_latency_held: u32::from(g.dma_latency.is_some()),
+        }
+    }
+}
+
 /// Controller to hardware, once per tick.
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]

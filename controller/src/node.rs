@@ -32,7 +32,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use robot::JVec;
 use rtsys::clock::{Schedule, now_ns, wait_until_ns};
-use rtsys::setup::{RtGranted, RtRequest};
+use rtsys::setup::RtRequest;
 use rtsys::signals;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -136,7 +136,7 @@ struct Counters {
     rejected_by_code: [u64; Reject::CODES],
     stale_ticks: u64,
     limit_clamped_ticks: u64,
-    first_reject: Option<String>,
+    first_reject: Option<Reject>,
     running_ticks: u64,
     tracking_max_m: f64,
     tracking_sq_sum: f64,
@@ -174,7 +174,11 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
     let period_ns = (1e9 / rate).round() as u64;
     let prefix = Prefix::new(&args.prefix)?;
     let mut expect = Expect::for_model(&model);
-    let ranges = Ranges::from_model(&model, 0.2, 3.0);
+    let ranges = if args.ignore_joint_limits {
+        Ranges::from_model(&model.without_position_limits(), 0.2, 3.0)
+    } else {
+        Ranges::from_model(&model, 0.2, 3.0)
+    };
 
     // Preflight before anything moves.
     let prepared = match prepare(model, &scenario, args.ignore_joint_limits) {
@@ -207,16 +211,7 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
     let published_hash = if args.test_wrong_model_hash { expect.model_hash ^ 0xdead_beef } else { expect.model_hash };
 
     // Real-time set-up, then say plainly what we got.
-    let req = if args.no_rt {
-        RtRequest { core: args.cpu, ..Default::default() }
-    } else {
-        RtRequest {
-            core: args.cpu,
-            fifo_priority: Some(scenario.controller.fifo_priority),
-            lock_memory: true,
-            hold_dma_latency: true,
-        }
-    };
+    let req = RtRequest::for_process(args.cpu, args.no_rt, scenario.controller.fifo_priority, true);
     let granted = rtsys::setup::apply(&req);
     println!(
         "controller: {} joints, {rate} Hz, {} clock, prefix {}, {}",
@@ -225,7 +220,7 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
         prefix.as_str(),
         granted
     );
-    let info = process_info(&granted);
+    let info = ProcessInfo::from_granted(&granted);
     let mut hist = Histograms::new()?;
     let mut counters = Counters::default();
     // Spin at most a quarter period: at 10 kHz a 100 us spin would be the whole period,
@@ -293,7 +288,11 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
             loop_state.take_newest(&ports.state, &expect, &ranges, &mut counters) | std::mem::take(&mut pending_flags);
         let state_tick = loop_state.newest.as_ref().map_or(0, |s| s.header.tick);
         let (measured, state_pub, state_seq) = match &loop_state.newest {
-            Some(s) if wake.saturating_sub(s.header.publish_time_ns) <= state_timeout_ns => {
+            // Fresh: published at most `state_timeout` ago, and not from the future.
+            Some(s)
+                if wake.saturating_sub(s.header.publish_time_ns) <= state_timeout_ns
+                    && s.header.publish_time_ns <= wake.saturating_add(period_ns) =>
+            {
                 let m = Measured {
                     q: JVec::<N>::from_fn(|i, _| s.q[i]),
                     qd: JVec::<N>::from_fn(|i, _| s.qd[i]),
@@ -321,6 +320,7 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
             loop_state.seq_cmd += 1;
             loop_state.seq_cmd
         };
+        let mut stamped = now_ns();
         let _ = publish_in_place(&ports.command, |c| {
             c.header = Header::new(kind::COMMAND, &expect, sender);
             c.header.model_hash = published_hash;
@@ -343,15 +343,18 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
                 c.qd_d[i] = out.qd_d[i];
                 c.qdd_d[i] = out.qdd_d[i];
                 c.tau_ff[i] = out.tau_ff[i];
-                c.tau_fb[i] = out.tau_fb[i];
+                c.tau_fb[i] = if hw_position { 0.0 } else { out.tau_fb[i] };
                 c.kp[i] = kp[i];
                 c.kd[i] = kd[i];
             }
             c.wrench_ff = out.wrench.to_array();
-            c.header.publish_time_ns = now_ns();
+            let t = now_ns();
+            c.header.publish_time_ns = t;
+            stamped = t;
         });
         let _ = ports.command_ready.notify();
-        let published = now_ns();
+        // The command's publish time (as the contract defines it) decides the deadline.
+        let published = stamped;
         // After the command is out: the measured end-effector position, and the tracking
         // error against the reference of the instant the state was measured at (a state
         // answering tick k shows the arm at the release of tick k + 1).
@@ -359,8 +362,9 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
         if let Some(m) = &measured {
             out.ee = ctl.end_effector(&m.q);
             out.tracking_error_m = 0.0;
-            let (t_at, r_at) = ref_ring[((state_tick + 1) % REF_RING as u64) as usize];
-            if !out.hold && t_at == state_tick + 1 {
+            let at = state_tick.wrapping_add(1);
+            let (t_at, r_at) = ref_ring[(at % REF_RING as u64) as usize];
+            if !out.hold && t_at == at {
                 out.tracking_error_m = (r_at - out.ee).length();
             }
         }
@@ -549,17 +553,6 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
     Ok(ExitCode::SUCCESS)
 }
 
-fn process_info(g: &RtGranted) -> ProcessInfo {
-    ProcessInfo {
-        pid: std::process::id(),
-        core: g.core.map_or(-1, |c| c as i32),
-        sched_policy: g.policy_code(),
-        sched_priority: g.fifo_priority.unwrap_or(0),
-        memory_locked: u32::from(g.memory_locked),
-        dma_latency_held: u32::from(g.dma_latency.is_some()),
-    }
-}
-
 struct LoopState<const N: usize> {
     seq_cmd: u64,
     seq_tel: u64,
@@ -592,18 +585,11 @@ impl<const N: usize> LoopState<N> {
                 counters.rejected_states += 1;
                 counters.rejected_by_code[r.code()] += 1;
                 if counters.first_reject.is_none() {
-                    counters.first_reject = Some(reject_text(&r));
+                    counters.first_reject = Some(r);
                 }
                 flags |= telemetry_flags::STATE_REJECTED;
             }
         });
         flags
     }
-}
-
-/// Formatting a rejection allocates; it happens once per run, for the first one only
-/// (the text is needed for the end-of-run summary).
-#[cold]
-fn reject_text(r: &Reject) -> String {
-    r.to_string()
 }

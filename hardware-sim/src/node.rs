@@ -22,7 +22,7 @@ use contract::wire::{
     self, CommandSample, Expect, Header, ProcessInfo, Ranges, Reject, command_flags, kind, mode, status,
 };
 use rtsys::clock::{Schedule, now_ns, wait_until_ns};
-use rtsys::setup::{RtGranted, RtRequest};
+use rtsys::setup::RtRequest;
 use rtsys::signals;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -156,7 +156,7 @@ struct Counters {
     rejected: u64,
     rejected_by_code: [u64; Reject::CODES],
     missed: u64,
-    first_reject: Option<String>,
+    first_reject: Option<Reject>,
 }
 
 fn run_n<const N: usize, F: HardwareFactory>(
@@ -198,16 +198,7 @@ fn run_n<const N: usize, F: HardwareFactory>(
     let sender = wire::new_sender_id();
     let published_hash = if args.test_wrong_model_hash { expect.model_hash ^ 0xdead_beef } else { expect.model_hash };
 
-    let req = if args.no_rt {
-        RtRequest { core: args.cpu, ..Default::default() }
-    } else {
-        RtRequest {
-            core: args.cpu,
-            fifo_priority: Some(scenario.hardware.fifo_priority),
-            lock_memory: true,
-            hold_dma_latency: false,
-        }
-    };
+    let req = RtRequest::for_process(args.cpu, args.no_rt, scenario.hardware.fifo_priority, false);
     let granted = rtsys::setup::apply(&req);
     println!(
         "{hw_name}: {} joints, {rate} Hz, {} clock, prefix {}, {} substeps, watchdog {} periods, wall {}, {}",
@@ -219,7 +210,7 @@ fn run_n<const N: usize, F: HardwareFactory>(
         if scenario.wall.enabled { format!("at x = {} m", scenario.wall.x_m) } else { "off".into() },
         granted
     );
-    let info = process_info(&granted);
+    let info = ProcessInfo::from_granted(&granted);
     rtsys::setup::prefault_stack(256 * 1024);
     rtsys::pool::arm();
 
@@ -234,6 +225,7 @@ fn run_n<const N: usize, F: HardwareFactory>(
     let mut last_cmd: Option<CommandSample> = None;
     let mut last_cmd_pub = 0u64;
     let mut last_cmd_tick = 0u64;
+    let mut last_applied_seq = 0u64;
     let mut last_step = start;
     // Physics time, in the CLOCK_MONOTONIC domain of the releases: it follows the
     // controller's releases (controller clock) or this process's own (hardware clock),
@@ -254,12 +246,12 @@ fn run_n<const N: usize, F: HardwareFactory>(
                 // of an event wake-up of 10-90 us), falling back to the event after half a
                 // period.
                 Some(last) => {
-                    let due = last.release_time_ns.saturating_add(period_ns);
+                    let due = last.release_time_ns.saturating_add(period_ns).min(now_ns().saturating_add(period_ns));
                     let now = now_ns();
                     if now + poll_ns < due {
                         rtsys::clock::sleep_until_ns(due - poll_ns);
                     }
-                    let give_up = due + period_ns / 2;
+                    let give_up = due.saturating_add(period_ns / 2);
                     while !commands.has_samples().unwrap_or(true) && now_ns() < give_up {}
                     if !commands.has_samples().unwrap_or(true) {
                         wait_event(&command_ready, Duration::from_nanos(period_ns));
@@ -277,14 +269,28 @@ fn run_n<const N: usize, F: HardwareFactory>(
         let now = now_ns();
         // Newest valid command; every invalid one is counted and dropped.
         let mut newest: Option<CommandSample> = None;
-        drain(&commands, |cmd| match cmd.validate(&expect, &ranges) {
-            Ok(()) => newest = Some(*cmd),
-            Err(r) => {
-                c.rejected += 1;
-                c.rejected_by_code[r.code()] += 1;
-                rejected_since_state = true;
-                if c.first_reject.is_none() {
-                    c.first_reject = Some(r.to_string());
+        let release_ok = |r: u64| r + 1_000_000_000 >= now && r <= now.saturating_add(2 * period_ns);
+        drain(&commands, |cmd| {
+            match cmd.validate(&expect, &ranges).and_then(|()| {
+                if release_ok(cmd.release_time_ns) {
+                    Ok(())
+                } else {
+                    Err(Reject::OutOfRange {
+                        field: "release_time_ns",
+                        index: 0,
+                        value: cmd.release_time_ns as f64,
+                        limit: now as f64,
+                    })
+                }
+            }) {
+                Ok(()) => newest = Some(*cmd),
+                Err(r) => {
+                    c.rejected += 1;
+                    c.rejected_by_code[r.code()] += 1;
+                    rejected_since_state = true;
+                    if c.first_reject.is_none() {
+                        c.first_reject = Some(r);
+                    }
                 }
             }
         });
@@ -300,16 +306,19 @@ fn run_n<const N: usize, F: HardwareFactory>(
                     fault = None;
                 }
             }
-            let result = if safe_stop { Ok(()) } else { plant.write(&cmd, period_s) };
+            // In safe stop without RESUME nothing is applied; the command still shows the
+            // controller is alive (and carries the next release time).
+            let result = if safe_stop { Ok(false) } else { plant.write(&cmd, period_s).map(|()| true) };
             match result {
-                Ok(()) => {
+                Ok(applied) => {
                     fresh = true;
-                    c.commands += 1;
                     last_cmd_recv = now;
-                    last_cmd_pub = cmd.header.publish_time_ns;
-                    last_cmd_tick = cmd.header.tick;
                     last_cmd = Some(cmd);
-                    if !safe_stop {
+                    if applied {
+                        c.commands += 1;
+                        last_cmd_pub = cmd.header.publish_time_ns;
+                        last_cmd_tick = cmd.header.tick;
+                        last_applied_seq = cmd.header.sequence;
                         waiting = false;
                     }
                 }
@@ -318,7 +327,7 @@ fn run_n<const N: usize, F: HardwareFactory>(
                     c.rejected_by_code[r.code()] += 1;
                     rejected_since_state = true;
                     if c.first_reject.is_none() {
-                        c.first_reject = Some(r.to_string());
+                        c.first_reject = Some(r);
                     }
                 }
             }
@@ -333,21 +342,22 @@ fn run_n<const N: usize, F: HardwareFactory>(
             plant.hold();
         }
         let target = match args.clock {
-            ClockMode::Controller if fresh => {
-                last_cmd.map_or(now, |c| c.release_time_ns.saturating_add(period_ns)).max(sim_clock)
-            }
+            ClockMode::Controller if fresh => last_cmd
+                .map_or(now, |c| c.release_time_ns.saturating_add(period_ns))
+                .min(now.saturating_add(period_ns))
+                .max(sim_clock),
             ClockMode::Controller if now.saturating_sub(last_step) >= period_ns * 3 / 2 => now,
             ClockMode::Controller => continue,
             ClockMode::Hardware => sched.next_release_ns(),
         };
-        if !fresh && !waiting && !safe_stop {
-            c.missed += 1;
-        }
         let mut steps = (target.saturating_sub(sim_clock)) / period_ns;
         if steps > 100 {
             // A long gap (start-up, a stall): do not replay it, jump.
             sim_clock = target - 100 * period_ns;
             steps = 100;
+        }
+        if !fresh && !waiting && !safe_stop {
+            c.missed += steps.max(1);
         }
         for _ in 0..steps {
             if let Err(e) = plant.step(period_s) {
@@ -403,7 +413,7 @@ fn run_n<const N: usize, F: HardwareFactory>(
             s.status = st;
             s.control_mode = control_mode;
             s.hardware_time_ns = hw_time;
-            s.command_sequence = last_cmd.map_or(0, |c| c.header.sequence);
+            s.command_sequence = last_applied_seq;
             s.command_publish_ns = last_cmd_pub;
             s.command_receive_ns = last_cmd_recv;
             s.rejected_commands = c.rejected;
@@ -449,20 +459,9 @@ fn run_n<const N: usize, F: HardwareFactory>(
                         "priority": info.sched_priority, "memory_locked": info.memory_locked == 1, "granted": granted.to_string()},
         });
         std::fs::create_dir_all(dir).ok();
-        let path = dir.join(format!("{hw_name}.json"));
+        let path = dir.join("hardware.json");
         std::fs::write(&path, serde_json::to_string_pretty(&doc)?)
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(ExitCode::SUCCESS)
-}
-
-fn process_info(g: &RtGranted) -> ProcessInfo {
-    ProcessInfo {
-        pid: std::process::id(),
-        core: g.core.map_or(-1, |c| c as i32),
-        sched_policy: g.policy_code(),
-        sched_priority: g.fifo_priority.unwrap_or(0),
-        memory_locked: u32::from(g.memory_locked),
-        dma_latency_held: u32::from(g.dma_latency.is_some()),
-    }
 }

@@ -459,6 +459,15 @@ impl Aggregator {
         let t = s.header.publish_time_ns;
         self.first_telemetry_ns = Some(self.first_telemetry_ns.map_or(t, |f| f.min(t)));
         self.last_telemetry_ns = Some(self.last_telemetry_ns.map_or(t, |l| l.max(t)));
+        if s.flags & telemetry_flags::FINAL != 0 {
+            // The controller's closing sample: no tick of its own, no timings.
+            self.ticks.update(sender, s.header.sequence.saturating_sub(1));
+            self.ctrl_deadline_misses.update(sender, s.deadline_misses_total);
+            self.ctrl_overruns.update(sender, s.overruns_total);
+            self.controller_process = Some(s.process);
+            self.last_telemetry = Some(*s);
+            return Ok(());
+        }
         self.ticks.update(sender, s.header.sequence);
         self.record(LatencyKind::Wake, s.wake_latency_ns);
         self.record(LatencyKind::Compute, s.compute_ns);

@@ -5,11 +5,12 @@
 use contract::wire::{CommandSample, Expect, MAX_JOINTS, Ranges, Reject, StateSample, TelemetrySample};
 use robot::{Chain, DofVisitor, Model};
 
-/// Position margin beyond the model's joint limits that the monitor still accepts (rad).
-/// Generous on purpose: the monitor observes; it must not discard a real but unusual state.
-pub const POSITION_MARGIN_RAD: f64 = 0.1;
-/// Speeds up to this multiple of the model's velocity limits are accepted.
-pub const SPEED_FACTOR: f64 = 2.0;
+/// Position margin beyond the model's joint limits that the monitor still accepts (rad):
+/// twice what the controller and the hardware accept (0.2 rad), because the monitor
+/// observes and must not discard a state the loop itself used.
+pub const POSITION_MARGIN_RAD: f64 = 0.4;
+/// Speeds up to this multiple of the model's velocity limits are accepted (the loop: 3).
+pub const SPEED_FACTOR: f64 = 6.0;
 
 /// Checks a received sample against the contract (header, finiteness, ranges).
 ///

@@ -28,6 +28,25 @@ pub struct SpecError {
     pub message: String,
 }
 
+impl SpecError {
+    /// An error at byte `offset` of the text `src` (labelled `file`), with the line and
+    /// column computed from the offset.
+    pub fn at(src: &str, file: &str, offset: usize, field: impl Into<String>, message: impl Into<String>) -> SpecError {
+        let offset = offset.min(src.len());
+        let before = &src[..offset];
+        let line = before.matches('\n').count() + 1;
+        let column = before.rfind('\n').map_or(offset, |p| offset - p - 1) + 1;
+        SpecError { file: file.to_string(), line, column, field: field.into(), message: message.into() }
+    }
+
+    /// A TOML syntax or type error, located, with the field name toml's message gives.
+    pub fn from_toml(src: &str, file: &str, e: &toml::de::Error) -> SpecError {
+        let start = e.span().map_or(0, |s| s.start);
+        let msg = e.message().to_string();
+        SpecError::at(src, file, start, field_from_toml_message(&msg), msg)
+    }
+}
+
 /// A parsed and validated robot description.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RobotSpec {
@@ -134,11 +153,7 @@ struct Ctx<'a> {
 
 impl Ctx<'_> {
     fn err(&self, offset: usize, field: impl Into<String>, message: impl Into<String>) -> SpecError {
-        let offset = offset.min(self.src.len());
-        let before = &self.src[..offset];
-        let line = before.matches('\n').count() + 1;
-        let column = before.rfind('\n').map_or(offset, |p| offset - p - 1) + 1;
-        SpecError { file: self.file.to_string(), line, column, field: field.into(), message: message.into() }
+        SpecError::at(self.src, self.file, offset, field, message)
     }
 
     fn finite(&self, v: &Spanned<f64>, field: &str) -> Result<f64, SpecError> {
@@ -170,12 +185,7 @@ impl RobotSpec {
     /// Parse and validate a robot file. `file` labels the text in error messages.
     pub fn parse(src: &str, file: &str) -> Result<RobotSpec, SpecError> {
         let cx = Ctx { src, file };
-        let spec: FileSpec = toml::from_str(src).map_err(|e| {
-            let start = e.span().map_or(0, |s| s.start);
-            let msg = e.message().to_string();
-            let field = field_from_toml_message(&msg);
-            cx.err(start, field, msg)
-        })?;
+        let spec: FileSpec = toml::from_str(src).map_err(|e| SpecError::from_toml(src, file, &e))?;
         let _ = &spec.description;
         let gravity = match &spec.gravity_m_s2 {
             Some(g) => {

@@ -17,6 +17,18 @@ pub struct RtRequest {
     pub hold_dma_latency: bool,
 }
 
+impl RtRequest {
+    /// Pinning to `core` and, unless `no_rt`, SCHED_FIFO at `priority` with locked
+    /// memory (and cpu_dma_latency held when `hold_dma_latency`).
+    pub fn for_process(core: Option<usize>, no_rt: bool, priority: i32, hold_dma_latency: bool) -> Self {
+        if no_rt {
+            RtRequest { core, ..Default::default() }
+        } else {
+            RtRequest { core, fifo_priority: Some(priority), lock_memory: true, hold_dma_latency }
+        }
+    }
+}
+
 /// What the process got.
 #[derive(Debug, Default)]
 pub struct RtGranted {

@@ -199,6 +199,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if let Some(f) = args.max_miss_fraction {
         mon_args.extend(["--max-miss-fraction".into(), f.to_string()]);
     }
+    if args.ignore_joint_limits {
+        mon_args.push("--ignore-joint-limits".into());
+    }
     let mut monitor = spawn("monitor", &exe, &mon_args, run_dir.join("monitor.log"), true)?;
 
     let mut hw_args = common(&["--clock".into(), clock.into()]);
