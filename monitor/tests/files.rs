@@ -24,9 +24,6 @@ fn fed() -> Aggregator {
         if seq == 250 {
             t.flags |= telemetry_flags::DEADLINE_MISS;
         }
-        if seq == 500 {
-            t.flags |= telemetry_flags::FINAL;
-        }
         a.on_telemetry(&t).unwrap();
         let mut s = contact_state(seq, [10.0 + (seq % 3) as f64 * 0.1, 0.0, 0.0]);
         s.command_sequence = seq;
@@ -35,6 +32,11 @@ fn fed() -> Aggregator {
         a.on_state(&s).unwrap();
         a.on_command(&command(seq)).unwrap();
     }
+    // The controller's closing sample: no tick of its own.
+    let mut fin = telemetry(501);
+    fin.flags = telemetry_flags::FINAL;
+    fin.deadline_misses_total = 1;
+    a.on_telemetry(&fin).unwrap();
     a
 }
 
