@@ -35,6 +35,8 @@ enum Command {
     PositionDriver(hardware_sim::HardwareArgs),
     /// The monitor process (normally started by `run`).
     Monitor(monitor::MonitorArgs),
+    /// Send a request to a running controller: resume, hold or stop.
+    Operator(cmd::operator::Args),
     /// Evaluate kinematics and dynamics for JSON lines on stdin.
     Eval(cmd::eval::Args),
     /// Compute a scenario offline: preflight, IK, inverse dynamics, CSV and figures.
@@ -63,6 +65,7 @@ fn main() -> Result<ExitCode> {
         Some(Command::HardwareSim(a)) => hardware_sim::run(a),
         Some(Command::PositionDriver(a)) => hardware_sim::run_hardware(a, hardware_sim::PositionFactory),
         Some(Command::Monitor(a)) => monitor::run(a),
+        Some(Command::Operator(a)) => cmd::operator::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Eval(a)) => cmd::eval::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Plan(a)) => cmd::plan::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Workspace(a)) => cmd::workspace::run(a).map(|()| ExitCode::SUCCESS),

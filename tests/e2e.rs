@@ -199,3 +199,32 @@ fn runs_with_different_prefixes_do_not_interfere() {
     assert_eq!(senders_a.len(), 1);
     assert!(wb.state_log.iter().all(|(_, s)| !senders_a.contains(&s.header.sender_id)));
 }
+
+#[test]
+fn an_operator_holds_resumes_and_stops_the_run() {
+    let p = prefix("op");
+    let mut w = Watch::new(&p);
+    let _hw = hardware(&p, &[]);
+    let mut ctl = controller(&p, "60", &[]);
+    assert!(w.until_telemetry(Duration::from_secs(20), |t| t.phase == phase::RUNNING));
+    let op = |req: &str| {
+        let sc = scenario();
+        let st = std::process::Command::new(exe())
+            .args(["operator", req, "--prefix", &p, "--scenario", &sc])
+            .current_dir(root())
+            .status()
+            .unwrap();
+        assert!(st.success(), "operator {req}: {st}");
+    };
+    op("hold");
+    assert!(w.until_telemetry(Duration::from_secs(5), |t| t.phase == phase::HOLDING), "no hold");
+    let held = w.telemetry_log.last().unwrap().1.t_s;
+    w.pump(Duration::from_millis(300));
+    assert!(w.telemetry_log.iter().rev().take(100).all(|(_, t)| t.phase == phase::HOLDING));
+    op("resume");
+    assert!(w.until_telemetry(Duration::from_secs(5), |t| t.phase == phase::RUNNING), "no resume");
+    let _ = held;
+    op("stop");
+    let st = ctl.wait_exit(Duration::from_secs(10));
+    assert!(st.is_some_and(|s| s.success()), "the controller did not stop: {st:?}");
+}

@@ -75,7 +75,7 @@ pub struct HardwareSettings {
     pub noise_q_rad: f64,
     /// Standard deviation of velocity noise (rad/s).
     pub noise_qd_rad_s: f64,
-    /// Delay of measurements and commands, in periods.
+    /// Delay of the measured q and qd, in periods (0 to 100).
     pub transport_delay_periods: u32,
     /// SCHED_FIFO priority.
     pub fifo_priority: i32,
@@ -214,7 +214,7 @@ struct HwSpec {
     #[serde(default)]
     noise_qd_rad_s: Option<Spanned<f64>>,
     #[serde(default)]
-    transport_delay_periods: Option<u32>,
+    transport_delay_periods: Option<Spanned<u32>>,
     #[serde(default)]
     fifo_priority: Option<Spanned<i32>>,
 }
@@ -434,7 +434,13 @@ impl Scenario {
                 1.0,
                 0.0,
             )?,
-            transport_delay_periods: h.and_then(|h| h.transport_delay_periods).unwrap_or(0).min(100),
+            transport_delay_periods: match h.and_then(|h| h.transport_delay_periods.as_ref()) {
+                Some(d) if *d.get_ref() > 100 => {
+                    return Err(cx.err(d.span().start, "hardware.transport_delay_periods", "must be in 0..=100"));
+                }
+                Some(d) => *d.get_ref(),
+                None => 0,
+            },
             fifo_priority: prio(&h.and_then(|h| h.fifo_priority.clone()), "hardware.fifo_priority", 70)?,
         };
         let wall = match &f.wall {

@@ -277,6 +277,7 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
             if o.header.check(kind::OPERATOR, &expect).is_ok() {
                 match o.request {
                     operator_request::RESUME => ctl.request_resume(),
+                    operator_request::HOLD => ctl.request_hold(),
                     operator_request::STOP => stop_requested_by_operator = true,
                     _ => {}
                 }

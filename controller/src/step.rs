@@ -100,6 +100,7 @@ struct Dyn<const N: usize> {
     force_shift_m: f64,
     needs_approach: bool,
     resume_requested: bool,
+    operator_hold: bool,
 }
 
 /// The controller's algorithm state. Build once; `step` never allocates.
@@ -132,6 +133,7 @@ impl<const N: usize> Controller<N> {
                 force_shift_m: 0.0,
                 needs_approach: true,
                 resume_requested: false,
+                operator_hold: false,
             },
         }
     }
@@ -155,9 +157,17 @@ impl<const N: usize> Controller<N> {
         &self.model
     }
 
-    /// An operator asks to leave the hardware's safe stop (used when `auto_resume` is off).
+    /// An operator asks to go on: leave an operator hold, and ask the hardware to leave
+    /// its safe stop (needed when `auto_resume` is off).
     pub fn request_resume(&mut self) {
         self.d.resume_requested = true;
+        self.d.operator_hold = false;
+    }
+
+    /// An operator asks to hold: the trajectory pauses and the hardware holds until
+    /// [`Controller::request_resume`].
+    pub fn request_hold(&mut self) {
+        self.d.operator_hold = true;
     }
 
     /// Current phase (`contract::wire::phase`).
@@ -192,6 +202,15 @@ impl<const N: usize> Controller<N> {
             self.d.q_d = m.q;
             let resume = self.cfg.auto_resume || std::mem::take(&mut self.d.resume_requested);
             return self.hold_output(Some(m), resume);
+        }
+        if self.d.operator_hold {
+            if self.d.phase == phase::RUNNING && self.d.paused_at.is_none() {
+                self.d.paused_at = Some(t_s - self.d.t_run0);
+            }
+            self.d.phase = phase::HOLDING;
+            self.d.needs_approach = true;
+            self.d.q_d = m.q;
+            return self.hold_output(Some(m), false);
         }
         if self.d.needs_approach {
             self.d.needs_approach = false;

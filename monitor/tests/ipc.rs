@@ -33,11 +33,14 @@ fn monitor_reports_a_run_published_over_iceoryx2() {
     let sp = ipc.state_publisher().unwrap();
     let cp = ipc.command_publisher().unwrap();
     std::thread::sleep(Duration::from_millis(1500));
+    // n ticks, then the controller's closing FINAL sample (which has no tick of its own).
     let n = 300u64;
-    for seq in 1..=n {
+    for seq in 1..=n + 1 {
         let mut t = telemetry(seq);
-        if seq == n {
-            t.flags |= telemetry_flags::FINAL;
+        if seq == n + 1 {
+            t.flags = telemetry_flags::FINAL;
+            publish_in_place(&tp, |p| *p = t).unwrap();
+            break;
         }
         let mut s = contact_state(seq, [10.0, 0.0, 0.0]);
         s.command_sequence = seq;
@@ -64,7 +67,7 @@ fn monitor_reports_a_run_published_over_iceoryx2() {
     let t = &v["streams"]["telemetry"];
     let accounted =
         t["accepted"].as_u64().unwrap() + t["missed"].as_u64().unwrap() + t["missed_before_attach"].as_u64().unwrap();
-    assert_eq!(accounted, n, "every telemetry sample is received or counted as missed: {t}");
+    assert_eq!(accounted, n + 1, "every telemetry sample is received or counted as missed: {t}");
     assert_eq!(v["safety"]["rejected_samples"], 1);
     let st = &v["streams"]["state"];
     assert_eq!(st["senders"], 2, "the stray publisher is a sender of its own: {st}");

@@ -120,9 +120,10 @@ fn pop() -> Option<*mut u8> {
             return None;
         }
         let i = idx - 1;
-        // SAFETY: a block in the list is free; its first 4 bytes hold the next link. A
-        // stale read is harmless because the CAS below fails when the tag moved on.
-        let next = unsafe { (block_ptr(i) as *const u32).read_volatile() } as u64;
+        // SAFETY: a block in the list is free; its first 4 bytes hold the next link, read
+        // atomically (a stale read races with the block's next owner, so it must be an
+        // atomic access); the CAS below fails when the tag moved on.
+        let next = unsafe { &*(block_ptr(i) as *const std::sync::atomic::AtomicU32) }.load(Ordering::Relaxed) as u64;
         let tag = (head >> 32).wrapping_add(1);
         match HEAD.compare_exchange_weak(head, (tag << 32) | next, Ordering::AcqRel, Ordering::Acquire) {
             Ok(_) => return Some(block_ptr(i)),
@@ -135,7 +136,8 @@ fn push(i: usize) {
     let mut head = HEAD.load(Ordering::Acquire);
     loop {
         // SAFETY: the caller owns block i until the CAS publishes it.
-        unsafe { (block_ptr(i) as *mut u32).write_volatile((head & 0xffff_ffff) as u32) };
+        unsafe { &*(block_ptr(i) as *const std::sync::atomic::AtomicU32) }
+            .store((head & 0xffff_ffff) as u32, Ordering::Relaxed);
         let tag = (head >> 32).wrapping_add(1);
         match HEAD.compare_exchange_weak(head, (tag << 32) | (i as u64 + 1), Ordering::AcqRel, Ordering::Acquire) {
             Ok(_) => return,

@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod eval;
 pub mod export;
+pub mod operator;
 pub mod plan;
 pub mod run;
 pub mod snake;
