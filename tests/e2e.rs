@@ -23,6 +23,11 @@ fn samples_flow_both_ways_with_continuous_sequences_and_the_arm_tracks_and_press
     let st = ctl.wait_exit(Duration::from_secs(30));
     w.pump(Duration::from_millis(200));
     assert!(st.is_some_and(|s| s.success()), "controller exit {st:?}");
+    // A normal end is a hold, not a fault: the FINAL command is accepted and the
+    // watchdog does not trip afterwards.
+    let last = w.state_log.last().unwrap().1;
+    assert_eq!(last.rejected_commands, 0, "commands were rejected");
+    assert_eq!(last.safe_stop_events, 0, "the end of the run tripped the watchdog");
     // Sequences: +1 per sample, no gaps, one sender each.
     for (name, seqs) in [
         ("state", w.state_log.iter().map(|(_, s)| (s.header.sender_id, s.header.sequence)).collect::<Vec<_>>()),

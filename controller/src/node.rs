@@ -468,7 +468,10 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
         c.header.tick = sched.next_tick();
         c.mode = mode::HOLD;
         c.flags = command_flags::FINAL;
-        c.header.publish_time_ns = now_ns();
+        let t = now_ns();
+        c.release_time_ns = t;
+        c.deadline_ns = t + deadline_ns;
+        c.header.publish_time_ns = t;
     });
     let _ = ports.command_ready.notify();
     loop_state.seq_tel += 1;
