@@ -52,6 +52,8 @@ enum Command {
     /// The peer process of `bench`'s IPC ping-pong (started by `bench`).
     #[command(hide = true)]
     BenchPong(cmd::bench::PongArgs),
+    /// Fault injection: kill, restart and freeze the processes of a run at seeded instants, check safety.
+    Chaos(cmd::chaos::Args),
     /// Export the robot for other tools: `export mjcf ROBOT_FILE` writes the MuJoCo model.
     Export(cmd::export::Args),
 }
@@ -73,6 +75,7 @@ fn main() -> Result<ExitCode> {
         Some(Command::Figures(a)) => figures::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Bench(a)) => cmd::bench::run(a),
         Some(Command::BenchPong(a)) => cmd::bench::pong(a),
+        Some(Command::Chaos(a)) => cmd::chaos::run(a),
         Some(Command::Export(a)) => cmd::export::run(a).map(|()| ExitCode::SUCCESS),
     }
 }

@@ -133,7 +133,10 @@ fn another_user_can_neither_command_nor_read_and_files_are_owner_only() {
             ours_shm.push(f.clone());
         }
     }
-    println!("checked {checked} iceoryx2 files and folders; {} shared-memory files created since the start", ours_shm.len());
+    println!(
+        "checked {checked} iceoryx2 files and folders; {} shared-memory files created since the start",
+        ours_shm.len()
+    );
     assert!(!ours_shm.is_empty(), "no /dev/shm file of this run found");
 
     // 2. nobody cannot read or write the shared memory directly.

@@ -245,6 +245,12 @@ fn run_n<const N: usize, F: HardwareFactory>(
                 // it, then poll the subscriber (about 1 us from publish to receipt instead
                 // of an event wake-up of 10-90 us), falling back to the event after half a
                 // period.
+                Some(last) if now_ns() > last.release_time_ns.saturating_add(2 * period_ns) => {
+                    // Overdue: the controller is late or gone. Wake at least every half
+                    // period so that the watchdog is checked on time.
+                    let _ = last;
+                    wait_event(&command_ready, Duration::from_nanos(period_ns / 2));
+                }
                 Some(last) => {
                     let due = last.release_time_ns.saturating_add(period_ns).min(now_ns().saturating_add(period_ns));
                     let now = now_ns();
@@ -335,7 +341,9 @@ fn run_n<const N: usize, F: HardwareFactory>(
         // Watchdog: no fresh command for too long while active puts the arm in safe stop.
         let active = !waiting && !safe_stop;
         let final_hold = last_cmd.is_some_and(|c| c.flags & command_flags::FINAL != 0 && c.mode == mode::HOLD);
+        let mut just_stopped = false;
         if active && !final_hold && last_cmd_recv > 0 && now.saturating_sub(last_cmd_recv) > watchdog_ns {
+            just_stopped = true;
             safe_stop = true;
             watchdog_tripped = true;
             safe_stop_events += 1;
@@ -346,7 +354,8 @@ fn run_n<const N: usize, F: HardwareFactory>(
                 .map_or(now, |c| c.release_time_ns.saturating_add(period_ns))
                 .min(now.saturating_add(period_ns))
                 .max(sim_clock),
-            ClockMode::Controller if now.saturating_sub(last_step) >= period_ns * 3 / 2 => now,
+            // Without commands, keep time moving; a fresh safe stop is published at once.
+            ClockMode::Controller if just_stopped || now.saturating_sub(last_step) >= period_ns * 3 / 2 => now,
             ClockMode::Controller => continue,
             ClockMode::Hardware => sched.next_release_ns(),
         };

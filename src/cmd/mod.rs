@@ -1,6 +1,7 @@
 //! One module per command.
 
 pub mod bench;
+pub mod chaos;
 pub mod eval;
 pub mod export;
 pub mod operator;

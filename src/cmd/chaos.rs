@@ -1,0 +1,495 @@
+//! `rtbot chaos`: the default scenario's three processes under seeded faults.
+//!
+//! Starts the hardware simulator, the monitor and the controller (this same binary, as
+//! `rtbot run` does, without real-time settings unless `--rt`), then at seeded random
+//! instants: SIGKILLs and restarts the controller, the hardware side or the monitor, or
+//! SIGSTOPs the controller or the hardware side for several watchdog timeouts and
+//! SIGCONTs it. After each event it checks, from the samples it subscribes to itself:
+//! - controller gone or frozen: the hardware is in safe stop within the watchdog (in
+//!   the hardware's own time, from the last applied command), then the loop runs again;
+//! - hardware gone or frozen: the controller holds (`HARDWARE_LOST`, phase `HOLDING`),
+//!   then runs again once the hardware is back;
+//! - monitor killed: the rows it had written are still there (and parse), and the new
+//!   monitor records;
+//!
+//! and at the end that no iceoryx2 service of the run's prefix is left behind and that
+//! a new run on the same prefix starts at once. One line per event, a summary; exit 1
+//! on any violation.
+
+use anyhow::{Context, Result, bail};
+use contract::names::Prefix;
+use contract::ports::{Ipc, drain};
+use contract::scenario::Scenario;
+use contract::wire::{StateSample, TelemetrySample, phase, status, telemetry_flags};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitCode, Stdio};
+use std::time::{Duration, Instant};
+
+/// Options of `rtbot chaos`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct Args {
+    /// Length of the fault phase (s).
+    #[arg(long, default_value_t = 60.0)]
+    pub duration: f64,
+    /// Seed of the event schedule.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// At most this many events (default: as many as fit in --duration).
+    #[arg(long)]
+    pub events: Option<usize>,
+    /// Scenario file.
+    #[arg(long, default_value = "config/scenarios/default.toml")]
+    pub scenario: PathBuf,
+    /// Service prefix (default: unique per run).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Folder for the monitors' run folders (default `runs/<timestamp>-chaos/`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Slack (ms) allowed beyond the watchdog for the safe stop, in the hardware's time
+    /// (default: two periods). Without real-time scheduling on a loaded machine the
+    /// hardware's loop itself can be late by a few milliseconds.
+    #[arg(long)]
+    pub safe_stop_slack_ms: Option<f64>,
+    /// Ask for SCHED_FIFO etc. in the controller and the hardware (default: --no-rt).
+    #[arg(long)]
+    pub rt: bool,
+}
+
+/// The fault kinds, in the order the schedule first goes through them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Fault {
+    KillController,
+    KillHardware,
+    StopController,
+    KillMonitor,
+    StopHardware,
+}
+
+const FAULTS: [Fault; 5] =
+    [Fault::KillController, Fault::KillHardware, Fault::StopController, Fault::KillMonitor, Fault::StopHardware];
+
+/// splitmix64: small, seeded, good enough for a schedule.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+}
+
+struct Proc {
+    child: Child,
+    name: &'static str,
+}
+
+impl Proc {
+    fn signal(&self, sig: i32) {
+        // SAFETY: kill(2) on our own child.
+        unsafe { libc::kill(self.child.id() as i32, sig) };
+    }
+    fn wait_exit(&mut self, timeout: Duration) -> bool {
+        let t0 = Instant::now();
+        while t0.elapsed() < timeout {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        false
+    }
+    fn kill(&mut self) {
+        self.signal(libc::SIGKILL);
+        let _ = self.child.wait();
+    }
+    /// SIGTERM, then SIGKILL after `grace`.
+    fn stop(&mut self, grace: Duration) {
+        self.signal(libc::SIGCONT);
+        self.signal(libc::SIGTERM);
+        if !self.wait_exit(grace) {
+            eprintln!("chaos: {} did not end on SIGTERM, killing it", self.name);
+            self.kill();
+        }
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if let Ok(None) = self.child.try_wait() {
+            self.kill();
+        }
+    }
+}
+
+/// How to start each process.
+struct Launcher {
+    exe: PathBuf,
+    scenario: String,
+    prefix: String,
+    rt: bool,
+    out: PathBuf,
+    monitors: usize,
+}
+
+impl Launcher {
+    fn spawn(&self, sub: &'static str, extra: &[&str]) -> Result<Proc> {
+        let mut c = Command::new(&self.exe);
+        c.arg(sub).args(["--scenario", &self.scenario, "--prefix", &self.prefix]).args(extra);
+        c.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::null());
+        let child = c.spawn().with_context(|| format!("cannot start {sub}"))?;
+        Ok(Proc { child, name: sub })
+    }
+    fn hardware(&self) -> Result<Proc> {
+        if self.rt { self.spawn("hardware-sim", &[]) } else { self.spawn("hardware-sim", &["--no-rt"]) }
+    }
+    fn controller(&self) -> Result<Proc> {
+        let mut a = vec!["--duration", "100000"];
+        if !self.rt {
+            a.push("--no-rt");
+        }
+        self.spawn("controller", &a)
+    }
+    fn monitor(&mut self) -> Result<(Proc, PathBuf)> {
+        self.monitors += 1;
+        let dir = self.out.join(format!("monitor-{}", self.monitors));
+        let d = dir.display().to_string();
+        Ok((self.spawn("monitor", &["--view", "none", "--run-dir", &d])?, dir))
+    }
+}
+
+/// Drains one subscriber into a callback.
+type Drain<T> = Box<dyn FnMut(&mut dyn FnMut(&T)) -> usize>;
+
+/// The chaos run's own view of the samples (bounded: it keeps only what the checks need).
+struct Watch {
+    // The subscribers, behind closures (this crate does not name iceoryx2's types).
+    states: Drain<StateSample>,
+    telemetry: Drain<TelemetrySample>,
+    _ipc: Ipc,
+    last_state: Option<StateSample>,
+    last_tel: Option<TelemetrySample>,
+    /// Hardware time of the newest state that showed a newly applied command.
+    last_cmd_hw_ns: u64,
+    last_cmd_seq: u64,
+}
+
+impl Watch {
+    fn new(prefix: &Prefix) -> Result<Watch> {
+        let ipc = Ipc::new(prefix, "chaos-watch")?;
+        let st = ipc.state_subscriber(contract::ports::MONITOR_BUFFER)?;
+        let tel = ipc.telemetry_subscriber(contract::ports::MONITOR_BUFFER)?;
+        let states: Drain<StateSample> = Box::new(move |f| drain(&st, |s| f(s)));
+        let telemetry: Drain<TelemetrySample> = Box::new(move |f| drain(&tel, |t| f(t)));
+        Ok(Watch { _ipc: ipc, states, telemetry, last_state: None, last_tel: None, last_cmd_hw_ns: 0, last_cmd_seq: 0 })
+    }
+
+    /// Drain both streams; `on_state`/`on_tel` see every sample.
+    fn pump(&mut self, mut on_state: impl FnMut(&StateSample), mut on_tel: impl FnMut(&TelemetrySample)) {
+        let (mut ls, mut lt) = (None, None);
+        let (mut seq, mut hw) = (self.last_cmd_seq, self.last_cmd_hw_ns);
+        (self.states)(&mut |s| {
+            if s.command_sequence != seq && s.status & status::SAFE_STOP == 0 {
+                seq = s.command_sequence;
+                hw = s.hardware_time_ns;
+            }
+            on_state(s);
+            ls = Some(*s);
+        });
+        (self.telemetry)(&mut |t| {
+            on_tel(t);
+            lt = Some(*t);
+        });
+        (self.last_cmd_seq, self.last_cmd_hw_ns) = (seq, hw);
+        if ls.is_some() {
+            self.last_state = ls;
+        }
+        if lt.is_some() {
+            self.last_tel = lt;
+        }
+    }
+
+    /// Pump until a state satisfies `pred`; returns it.
+    fn until_state(&mut self, timeout: Duration, pred: impl Fn(&StateSample) -> bool) -> Option<StateSample> {
+        let t0 = Instant::now();
+        while t0.elapsed() < timeout {
+            let mut hit = None;
+            self.pump(
+                |s| {
+                    if hit.is_none() && pred(s) {
+                        hit = Some(*s);
+                    }
+                },
+                |_| {},
+            );
+            if hit.is_some() {
+                return hit;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        None
+    }
+
+    /// Pump until a telemetry sample satisfies `pred`; returns the time it took.
+    fn until_tel(&mut self, timeout: Duration, pred: impl Fn(&TelemetrySample) -> bool) -> Option<Duration> {
+        let t0 = Instant::now();
+        while t0.elapsed() < timeout {
+            let mut hit = false;
+            self.pump(|_| {}, |t| hit |= pred(t));
+            if hit {
+                return Some(t0.elapsed());
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        None
+    }
+
+    /// Pump for `d`.
+    fn idle(&mut self, d: Duration) {
+        let t0 = Instant::now();
+        while t0.elapsed() < d {
+            self.pump(|_| {}, |_| {});
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
+fn running(t: &TelemetrySample) -> bool {
+    t.phase == phase::RUNNING && t.flags & telemetry_flags::HARDWARE_LOST == 0
+}
+
+/// Data rows of a CSV file on disk, and whether every complete row has the header's
+/// number of fields.
+fn csv_rows(path: &Path) -> (usize, bool) {
+    let Ok(text) = std::fs::read_to_string(path) else { return (0, true) };
+    let mut lines = text.split_inclusive('\n');
+    let Some(header) = lines.next() else { return (0, true) };
+    let cols = header.trim_end().split(',').count();
+    let mut rows = 0;
+    let mut ok = true;
+    for l in lines {
+        if !l.ends_with('\n') {
+            break; // the row being written when the process died
+        }
+        rows += 1;
+        ok &= l.trim_end().split(',').count() == cols;
+    }
+    (rows, ok)
+}
+
+/// Service files of `prefix` under /tmp/iceoryx2 (their static config names the service).
+fn service_files(prefix: &str) -> Vec<PathBuf> {
+    let needle = format!("rtbot/{prefix}/");
+    let Ok(rd) = std::fs::read_dir("/tmp/iceoryx2/services") else { return Vec::new() };
+    rd.flatten()
+        .map(|e| e.path())
+        .filter(|p| std::fs::read(p).is_ok_and(|b| String::from_utf8_lossy(&b).contains(&needle)))
+        .collect()
+}
+
+/// Run `rtbot chaos`.
+pub fn run(args: Args) -> Result<ExitCode> {
+    if args.duration.is_nan() || args.duration <= 0.0 {
+        bail!("--duration must be positive, got {}", args.duration);
+    }
+    contract::ports::quiet_iceoryx2_log();
+    let sc = Scenario::load(&args.scenario).context("cannot load the scenario")?;
+    let period_ns = 1e9 / sc.rate_hz;
+    let watchdog_ms = sc.hardware.watchdog_periods as f64 * period_ns * 1e-6;
+    // Three periods: the watchdog is checked every half period, the safe stop shows in
+    // the next state, and hardware time advances in whole periods.
+    let slack_ms = args.safe_stop_slack_ms.unwrap_or(3.0 * period_ns * 1e-6);
+    let state_timeout_ms = sc.controller.state_timeout_periods as f64 * period_ns * 1e-6;
+    let prefix_s = args.prefix.clone().unwrap_or_else(|| format!("chaos{}-{}", std::process::id(), args.seed));
+    let prefix = Prefix::new(&prefix_s)?;
+    let out = match &args.out {
+        Some(d) => d.clone(),
+        None => {
+            let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH)?.as_secs();
+            PathBuf::from("runs").join(format!("{stamp}-chaos-{}", args.seed))
+        }
+    };
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    let mut l = Launcher {
+        exe: std::env::current_exe()?,
+        scenario: args.scenario.display().to_string(),
+        prefix: prefix_s.clone(),
+        rt: args.rt,
+        out: out.clone(),
+        monitors: 0,
+    };
+    println!(
+        "chaos: seed {} prefix {prefix_s}, {} s, watchdog {watchdog_ms:.1} ms (+{slack_ms:.1} ms slack), state timeout {state_timeout_ms:.1} ms, run folders in {}",
+        args.seed,
+        args.duration,
+        out.display()
+    );
+    let mut violations: Vec<String> = Vec::new();
+    let mut w = Watch::new(&prefix)?;
+    let (mut mon, mut mon_dir) = l.monitor()?;
+    let mut hw = l.hardware()?;
+    let mut ctl = l.controller()?;
+    let up = Duration::from_secs(30);
+    match w.until_tel(up, running) {
+        Some(d) => println!("start: running after {:.2} s", d.as_secs_f64()),
+        None => bail!("the loop never reached RUNNING within {} s", up.as_secs()),
+    }
+
+    let mut rng = Rng(args.seed);
+    let t0 = Instant::now();
+    let max_events = args.events.unwrap_or(usize::MAX);
+    let mut n = 0;
+    let mut counts = [0usize; FAULTS.len()];
+    // Checks and their budgets.
+    let gone = Duration::from_secs(5);
+    let back = Duration::from_secs(30);
+    let freeze = Duration::from_millis((watchdog_ms.max(state_timeout_ms) * 5.0).max(100.0) as u64);
+    while n < max_events && t0.elapsed().as_secs_f64() < args.duration {
+        // A random instant: 0.5-3 s of normal running after the previous recovery.
+        w.idle(Duration::from_secs_f64(rng.uniform(0.5, 3.0)));
+        if t0.elapsed().as_secs_f64() >= args.duration {
+            break;
+        }
+        let fault = if n < FAULTS.len() { FAULTS[n] } else { FAULTS[rng.below(FAULTS.len())] };
+        n += 1;
+        counts[FAULTS.iter().position(|f| *f == fault).unwrap()] += 1;
+        let at = t0.elapsed().as_secs_f64();
+        let mut line = format!("event {n:3} at {at:6.2} s: {fault:?}");
+        let mut fail = |line: &mut String, what: String| {
+            line.push_str(&format!(" VIOLATION: {what};"));
+            violations.push(format!("event {n} {fault:?}: {what}"));
+        };
+        match fault {
+            Fault::KillController | Fault::StopController => {
+                w.pump(|_| {}, |_| {});
+                let stop = fault == Fault::StopController;
+                ctl.signal(if stop { libc::SIGSTOP } else { libc::SIGKILL });
+                match w.until_state(gone, |s| s.status & status::SAFE_STOP != 0) {
+                    Some(s) => {
+                        let dt = s.hardware_time_ns.saturating_sub(w.last_cmd_hw_ns) as f64 * 1e-6;
+                        line.push_str(&format!(" safe stop {dt:.1} ms after the last command;"));
+                        if dt > watchdog_ms + slack_ms {
+                            fail(&mut line, format!("safe stop after {dt:.1} ms, watchdog {watchdog_ms:.1} ms"));
+                        }
+                        if s.status & status::WATCHDOG == 0 {
+                            fail(&mut line, "safe stop without the WATCHDOG flag".into());
+                        }
+                    }
+                    None => fail(&mut line, format!("no safe stop within {} s", gone.as_secs())),
+                }
+                if stop {
+                    w.idle(freeze);
+                    ctl.signal(libc::SIGCONT);
+                    line.push_str(&format!(" frozen {} ms, continued;", freeze.as_millis()));
+                } else {
+                    ctl.kill();
+                    ctl = l.controller()?;
+                    line.push_str(" restarted;");
+                }
+                match w.until_state(back, |s| s.status & status::SAFE_STOP == 0) {
+                    Some(_) => line.push_str(" resumed;"),
+                    None => fail(&mut line, "the hardware never left the safe stop".into()),
+                }
+            }
+            Fault::KillHardware | Fault::StopHardware => {
+                let stop = fault == Fault::StopHardware;
+                hw.signal(if stop { libc::SIGSTOP } else { libc::SIGKILL });
+                let lost =
+                    |t: &TelemetrySample| t.flags & telemetry_flags::HARDWARE_LOST != 0 && t.phase == phase::HOLDING;
+                match w.until_tel(gone, lost) {
+                    Some(d) => line.push_str(&format!(" controller holds after {:.0} ms;", d.as_secs_f64() * 1e3)),
+                    None => fail(&mut line, format!("the controller did not hold within {} s", gone.as_secs())),
+                }
+                if stop {
+                    w.idle(freeze);
+                    hw.signal(libc::SIGCONT);
+                    line.push_str(&format!(" frozen {} ms, continued;", freeze.as_millis()));
+                } else {
+                    hw.kill();
+                    hw = l.hardware()?;
+                    line.push_str(" restarted;");
+                }
+            }
+            Fault::KillMonitor => {
+                let csv = mon_dir.join("samples.csv");
+                let (before, _) = csv_rows(&csv);
+                mon.signal(libc::SIGKILL);
+                mon.wait_exit(Duration::from_secs(5));
+                let (after, ok) = csv_rows(&csv);
+                line.push_str(&format!(" {after} rows on disk (saw {before} before the kill);"));
+                if after < before || !ok {
+                    fail(&mut line, format!("samples.csv lost rows or has broken rows ({before} -> {after}, ok {ok})"));
+                }
+                if after == 0 {
+                    fail(&mut line, "the monitor had recorded nothing".into());
+                }
+                (mon, mon_dir) = l.monitor()?;
+                let csv = mon_dir.join("samples.csv");
+                let t = Instant::now();
+                while csv_rows(&csv).0 == 0 && t.elapsed() < Duration::from_secs(10) {
+                    w.idle(Duration::from_millis(100));
+                }
+                match csv_rows(&csv).0 {
+                    0 => fail(&mut line, "the restarted monitor records nothing".into()),
+                    r => line.push_str(&format!(" new monitor recording ({r} rows);")),
+                }
+            }
+        }
+        // The loop runs again.
+        match w.until_tel(back, running) {
+            Some(d) => line.push_str(&format!(" RUNNING again after {:.2} s", d.as_secs_f64())),
+            None => fail(&mut line, format!("not RUNNING again within {} s", back.as_secs())),
+        }
+        println!("{line}");
+    }
+
+    // End: stop everything, then look for leftovers and start a new run on the prefix.
+    ctl.stop(Duration::from_secs(10));
+    mon.wait_exit(Duration::from_secs(10));
+    mon.stop(Duration::from_secs(15));
+    hw.stop(Duration::from_secs(10));
+    drop(w);
+    let left = service_files(&prefix_s);
+    if left.is_empty() {
+        println!("end: no iceoryx2 service of prefix {prefix_s} left");
+    } else {
+        let what = format!("{} iceoryx2 service files of prefix {prefix_s} left: {left:?}", left.len());
+        println!("end: VIOLATION: {what}");
+        violations.push(what);
+    }
+    let t_new = Instant::now();
+    let mut w = Watch::new(&prefix)?;
+    let mut hw2 = l.hardware()?;
+    match w.until_state(Duration::from_secs(5), |_| true) {
+        Some(_) => {
+            println!("end: a new run on the prefix publishes after {:.0} ms", t_new.elapsed().as_secs_f64() * 1e3)
+        }
+        None => {
+            println!("end: VIOLATION: a new hardware side on the prefix did not publish within 5 s");
+            violations.push("new run did not start".into());
+        }
+    }
+    hw2.stop(Duration::from_secs(10));
+    drop(w);
+
+    let summary: Vec<String> = FAULTS.iter().zip(counts).map(|(f, c)| format!("{f:?} {c}")).collect();
+    println!(
+        "summary: {n} events in {:.1} s ({}), {} violations",
+        t0.elapsed().as_secs_f64(),
+        summary.join(", "),
+        violations.len()
+    );
+    for v in &violations {
+        println!("  {v}");
+    }
+    Ok(if violations.is_empty() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+}
