@@ -47,7 +47,7 @@ pub struct Args {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Slack (ms) allowed beyond the watchdog for the safe stop, in the hardware's time
-    /// (default: two periods). Without real-time scheduling on a loaded machine the
+    /// (default: three periods). Without real-time scheduling on a loaded machine the
     /// hardware's loop itself can be late by a few milliseconds.
     #[arg(long)]
     pub safe_stop_slack_ms: Option<f64>,
