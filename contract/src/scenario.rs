@@ -258,6 +258,36 @@ impl Cx<'_> {
     }
 }
 
+/// Who owns the clock of a run (the same choice for every process of it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ClockMode {
+    /// The controller releases ticks on its own schedule; the hardware steps when a
+    /// command arrives.
+    Controller,
+    /// The hardware runs its own period; the controller answers each state.
+    Hardware,
+}
+
+impl ClockMode {
+    /// The name used on command lines and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            ClockMode::Controller => "controller",
+            ClockMode::Hardware => "hardware",
+        }
+    }
+}
+
+/// A tick rate outside [`MIN_RATE_HZ`]..=[`MAX_RATE_HZ`].
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("--rate {0} Hz is outside 100..=10000 Hz")]
+pub struct RateOutOfRange(pub f64);
+
+/// Check a tick rate (Hz) given on a command line.
+pub fn check_rate(rate_hz: f64) -> Result<f64, RateOutOfRange> {
+    if (MIN_RATE_HZ..=MAX_RATE_HZ).contains(&rate_hz) { Ok(rate_hz) } else { Err(RateOutOfRange(rate_hz)) }
+}
+
 /// The highest tick rate the stack accepts (Hz).
 pub const MAX_RATE_HZ: f64 = 10_000.0;
 /// The lowest tick rate the stack accepts (Hz).

@@ -424,6 +424,11 @@ impl Reject {
     }
     /// Number of codes.
     pub const CODES: usize = 9;
+
+    /// `(reason name, count)` for per-code counters, for reports.
+    pub fn by_reason(counts: &[u64; Reject::CODES]) -> impl Iterator<Item = (&'static str, u64)> + '_ {
+        Reject::CODE_NAMES.iter().copied().zip(counts.iter().copied())
+    }
     /// Names of the codes, for reports.
     pub const CODE_NAMES: [&'static str; 9] = [
         "bad_magic",

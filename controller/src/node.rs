@@ -16,8 +16,7 @@
 
 use crate::setup::{SetupError, prepare};
 use crate::step::{Measured, Output};
-use anyhow::{Context, Result, bail};
-use clap::ValueEnum;
+use anyhow::{Context, Result};
 use contract::names::Prefix;
 use contract::ports::{Ipc, Svc, drain, publish_in_place, wait_event};
 use contract::scenario::{ControlMode, Scenario};
@@ -38,14 +37,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-/// Who owns the clock.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum ClockMode {
-    /// The controller releases ticks on its own schedule.
-    Controller,
-    /// The controller answers each state the hardware publishes.
-    Hardware,
-}
+pub use contract::scenario::ClockMode;
 
 /// Options of the controller process.
 #[derive(clap::Args, Clone, Debug)]
@@ -167,9 +159,7 @@ impl robot::DofVisitor for Visit {
 fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot::Model<N>) -> Result<ExitCode> {
     signals::install();
     let rate = args.rate.unwrap_or(scenario.rate_hz);
-    if !(contract::scenario::MIN_RATE_HZ..=contract::scenario::MAX_RATE_HZ).contains(&rate) {
-        bail!("--rate {rate} Hz is outside 100..=10000 Hz");
-    }
+    contract::scenario::check_rate(rate)?;
     let duration = args.duration.unwrap_or(scenario.duration_s);
     let period_ns = (1e9 / rate).round() as u64;
     let prefix = Prefix::new(&args.prefix)?;
@@ -216,7 +206,7 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
     println!(
         "controller: {} joints, {rate} Hz, {} clock, prefix {}, {}",
         N,
-        if args.clock == ClockMode::Controller { "controller" } else { "hardware" },
+        args.clock.name(),
         prefix.as_str(),
         granted
     );
@@ -516,14 +506,11 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
         hist.compute.value_at_quantile(0.5) as f64 / 1e3,
     );
     if let Some(dir) = &args.run_dir {
-        let rejected: serde_json::Map<String, serde_json::Value> = Reject::CODE_NAMES
-            .iter()
-            .zip(counters.rejected_by_code.iter())
-            .map(|(n, c)| (n.to_string(), serde_json::json!(c)))
-            .collect();
+        let rejected: serde_json::Map<String, serde_json::Value> =
+            Reject::by_reason(&counters.rejected_by_code).map(|(n, c)| (n.to_string(), serde_json::json!(c))).collect();
         let doc = serde_json::json!({
             "rate_hz": rate,
-            "clock": if args.clock == ClockMode::Controller { "controller" } else { "hardware" },
+            "clock": args.clock.name(),
             "ticks": counters.ticks,
             "deadline_misses": counters.deadline_misses,
             "overruns": sched.overruns(),

@@ -13,8 +13,7 @@
 use crate::hardware::Hardware;
 use crate::plant::{Plant, PlantConfig};
 use crate::position::{PositionServo, ServoConfig};
-use anyhow::{Context, Result, bail};
-use clap::ValueEnum;
+use anyhow::{Context, Result};
 use contract::names::Prefix;
 use contract::ports::{Ipc, drain, publish_in_place, take_events, wait_event};
 use contract::scenario::Scenario;
@@ -28,14 +27,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-/// Who owns the clock.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum ClockMode {
-    /// Step when the controller's command arrives.
-    Controller,
-    /// Step on the simulator's own schedule.
-    Hardware,
-}
+pub use contract::scenario::ClockMode;
 
 /// Options of the hardware-simulator process.
 #[derive(clap::Args, Clone, Debug)]
@@ -167,9 +159,7 @@ fn run_n<const N: usize, F: HardwareFactory>(
 ) -> Result<ExitCode> {
     signals::install();
     let rate = args.rate.unwrap_or(scenario.rate_hz);
-    if !(contract::scenario::MIN_RATE_HZ..=contract::scenario::MAX_RATE_HZ).contains(&rate) {
-        bail!("--rate {rate} Hz is outside 100..=10000 Hz");
-    }
+    contract::scenario::check_rate(rate)?;
     let period_ns = (1e9 / rate).round() as u64;
     let period_s = period_ns as f64 * 1e-9;
     let prefix = Prefix::new(&args.prefix)?;
@@ -203,7 +193,7 @@ fn run_n<const N: usize, F: HardwareFactory>(
     println!(
         "{hw_name}: {} joints, {rate} Hz, {} clock, prefix {}, {} substeps, watchdog {} periods, wall {}, {}",
         N,
-        if args.clock == ClockMode::Controller { "controller" } else { "hardware" },
+        args.clock.name(),
         prefix.as_str(),
         scenario.hardware.substeps,
         scenario.hardware.watchdog_periods,
@@ -451,11 +441,8 @@ fn run_n<const N: usize, F: HardwareFactory>(
         safe_stop_events
     );
     if let Some(dir) = &args.run_dir {
-        let rejected: serde_json::Map<String, serde_json::Value> = Reject::CODE_NAMES
-            .iter()
-            .zip(c.rejected_by_code.iter())
-            .map(|(n, v)| (n.to_string(), serde_json::json!(v)))
-            .collect();
+        let rejected: serde_json::Map<String, serde_json::Value> =
+            Reject::by_reason(&c.rejected_by_code).map(|(n, c)| (n.to_string(), serde_json::json!(c))).collect();
         let doc = serde_json::json!({
             "periods": c.periods,
             "commands_applied": c.commands,
