@@ -23,6 +23,7 @@ pub mod kinematics;
 pub mod locomotion;
 pub mod model;
 pub mod preflight;
+pub mod query;
 pub mod spatial;
 pub mod spec;
 pub mod trajectory;
