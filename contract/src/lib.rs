@@ -5,10 +5,12 @@
 //! - [`names`]: service names under a run prefix.
 //! - [`scenario`]: the scenario file every process reads.
 //! - [`ports`]: the iceoryx2 node, services and ports with the contract's settings.
+//! - [`senders`]: per-publisher accounting; a publisher of bad samples gets ignored.
 //!
 //! `docs/contract.md` describes the same contract for implementers in other languages.
 
 pub mod names;
 pub mod ports;
 pub mod scenario;
+pub mod senders;
 pub mod wire;

@@ -208,6 +208,101 @@ impl Ipc {
     }
 }
 
+/// A publisher of a service and the node that owns it, for reports.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PublisherNode {
+    /// The iceoryx2 `UniquePublisherId` value (the origin of its samples).
+    pub origin: u128,
+    /// The owning node's name (`rtbot-<prefix>-<role>` for the stack's own processes).
+    pub node_name: Option<String>,
+    /// The owning process's id.
+    pub pid: Option<i32>,
+}
+
+impl std::fmt::Display for PublisherNode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match (&self.node_name, self.pid) {
+            (Some(n), Some(p)) => write!(f, "node `{n}` (pid {p}, publisher {:032x})", self.origin),
+            (Some(n), None) => write!(f, "node `{n}` (publisher {:032x})", self.origin),
+            (None, Some(p)) => write!(f, "an unnamed node (pid {p}, publisher {:032x})", self.origin),
+            (None, None) => write!(f, "publisher {:032x} (node unknown: gone)", self.origin),
+        }
+    }
+}
+
+impl Ipc {
+    /// The publishers connected to `service` now, with their nodes' names and pids.
+    /// Allocates and reads iceoryx2's node files: call it off the control loop.
+    pub fn publisher_nodes<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        service: &str,
+    ) -> Result<Vec<PublisherNode>, PortError> {
+        use iceoryx2::node::NodeView;
+        use iceoryx2::service::port_factory::PortFactory as _;
+        let factory = self.pubsub::<T>(service, 1)?;
+        let mut pubs = Vec::new();
+        factory.dynamic_config().list_publishers(|d| {
+            pubs.push((d.publisher_id.value(), d.node_id.value()));
+            CallbackProgression::Continue
+        });
+        let mut nodes = Vec::new();
+        let _ = Node::<Svc>::list(self.node.config(), |state| {
+            let (id, details) = match &state {
+                NodeState::Alive(v) => (v.id().value(), v.details().clone()),
+                NodeState::Dead(v) => (v.id().value(), v.details().clone()),
+                _ => return CallbackProgression::Continue,
+            };
+            if let Some(d) = details {
+                nodes.push((id, d.name().as_str().to_string(), d.process_id().value()));
+            }
+            CallbackProgression::Continue
+        });
+        Ok(pubs
+            .into_iter()
+            .map(|(origin, node)| {
+                let n = nodes.iter().find(|(id, ..)| *id == node);
+                PublisherNode { origin, node_name: n.map(|n| n.1.clone()), pid: n.map(|n| n.2) }
+            })
+            .collect())
+    }
+
+    /// Reports of the publishers in `ledger` that sent at least one bad sample, named
+    /// where they are still connected to `service`. Off the control loop.
+    pub fn bad_sender_reports<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        service: &str,
+        ledger: &crate::senders::SenderLedger,
+    ) -> Vec<crate::senders::SenderReport> {
+        let nodes = self.publisher_nodes::<T>(service).unwrap_or_default();
+        ledger
+            .records()
+            .filter(|r| r.rejected + r.ignored > 0)
+            .map(|r| {
+                let n = nodes.iter().find(|p| p.origin == r.origin);
+                crate::senders::SenderReport::new(
+                    service,
+                    r,
+                    ledger.ignore_after(),
+                    n.and_then(|n| n.node_name.clone()),
+                    n.and_then(|n| n.pid),
+                )
+            })
+            .collect()
+    }
+
+    /// [`Ipc::publisher_nodes`] for one origin; `None` fields when it is gone.
+    pub fn describe_publisher<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        service: &str,
+        origin: u128,
+    ) -> PublisherNode {
+        self.publisher_nodes::<T>(service)
+            .ok()
+            .and_then(|v| v.into_iter().find(|p| p.origin == origin))
+            .unwrap_or(PublisherNode { origin, node_name: None, pid: None })
+    }
+}
+
 /// Loan a sample, zero it in place, let `fill` write it, and send it: the payload is
 /// written directly in shared memory. Returns the number of subscribers reached.
 #[inline]
@@ -245,6 +340,19 @@ pub fn wait_event(listener: &Listener<Svc>, timeout: Duration) -> bool {
     let mut got = false;
     let _ = listener.timed_wait(|_| got = true, timeout);
     got
+}
+
+/// Drain a subscriber like [`drain`], also passing each sample's origin: the value of
+/// the iceoryx2 `UniquePublisherId` of its publisher (written by iceoryx2, not by the
+/// payload, so a peer cannot pose as another). Allocation-free.
+#[inline]
+pub fn drain_from<T: Debug + ZeroCopySend + Copy>(sub: &Subscriber<Svc, T, ()>, mut f: impl FnMut(u128, &T)) -> usize {
+    let mut n = 0;
+    while let Ok(Some(s)) = sub.receive() {
+        f(s.origin().value(), s.payload());
+        n += 1;
+    }
+    n
 }
 
 /// Drain pending events without waiting.

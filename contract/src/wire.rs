@@ -405,6 +405,13 @@ pub enum Reject {
         /// The allowed jump (N m).
         limit_nm: f64,
     },
+    /// The publisher sent too many bad samples in a row and is ignored from now on
+    /// (see [`crate::senders`]); its samples are not even validated.
+    #[error("publisher ignored after {bad_in_a_row} bad samples in a row")]
+    IgnoredSender {
+        /// The run of bad samples that got it ignored.
+        bad_in_a_row: u32,
+    },
 }
 
 impl Reject {
@@ -420,17 +427,18 @@ impl Reject {
             Reject::OutOfRange { .. } => 6,
             Reject::UnknownCode(_) => 7,
             Reject::TorqueRate { .. } => 8,
+            Reject::IgnoredSender { .. } => 9,
         }
     }
     /// Number of codes.
-    pub const CODES: usize = 9;
+    pub const CODES: usize = 10;
 
     /// `(reason name, count)` for per-code counters, for reports.
     pub fn by_reason(counts: &[u64; Reject::CODES]) -> impl Iterator<Item = (&'static str, u64)> + '_ {
         Reject::CODE_NAMES.iter().copied().zip(counts.iter().copied())
     }
     /// Names of the codes, for reports.
-    pub const CODE_NAMES: [&'static str; 9] = [
+    pub const CODE_NAMES: [&'static str; Reject::CODES] = [
         "bad_magic",
         "contract_version",
         "model_hash",
@@ -440,6 +448,7 @@ impl Reject {
         "out_of_range",
         "unknown_code",
         "torque_rate",
+        "ignored_sender",
     ];
 }
 

@@ -18,8 +18,9 @@ use crate::setup::{SetupError, prepare};
 use crate::step::{Measured, Output};
 use anyhow::{Context, Result};
 use contract::names::Prefix;
-use contract::ports::{Ipc, Svc, drain, publish_in_place, wait_event};
+use contract::ports::{Ipc, Svc, drain_from, publish_in_place, wait_event};
 use contract::scenario::{ControlMode, Scenario};
+use contract::senders::SenderLedger;
 use contract::wire::{
     self, CommandSample, Expect, Header, OperatorSample, ProcessInfo, Ranges, Reject, SequenceTracker, StateSample,
     TelemetrySample, command_flags, kind, mode, operator_request, status, telemetry_flags,
@@ -125,6 +126,7 @@ struct Counters {
     ticks: u64,
     deadline_misses: u64,
     rejected_states: u64,
+    rejected_operator: u64,
     rejected_by_code: [u64; Reject::CODES],
     stale_ticks: u64,
     limit_clamped_ticks: u64,
@@ -228,6 +230,8 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
         newest: None,
         tracker: SequenceTracker::default(),
         last_delivery_ns: 0,
+        state_senders: SenderLedger::default(),
+        operator_senders: SenderLedger::default(),
     };
     let start_ns = now_ns() + 2 * period_ns;
     let end_ns = start_ns + (duration * 1e9) as u64;
@@ -263,13 +267,24 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
         }
         let tick = sched.next_tick();
         // Operator requests (rare; no allocation).
-        drain(&ports.operator, |o| {
-            if o.header.check(kind::OPERATOR, &expect).is_ok() {
+        let op_senders = &mut loop_state.operator_senders;
+        drain_from(&ports.operator, |origin, o| {
+            let verdict = op_senders.judge(origin, || {
+                o.header.check(kind::OPERATOR, &expect)?;
                 match o.request {
+                    operator_request::RESUME | operator_request::HOLD | operator_request::STOP => Ok(()),
+                    other => Err(Reject::UnknownCode(other)),
+                }
+            });
+            match verdict {
+                Ok(()) => match o.request {
                     operator_request::RESUME => ctl.request_resume(),
                     operator_request::HOLD => ctl.request_hold(),
-                    operator_request::STOP => stop_requested_by_operator = true,
-                    _ => {}
+                    _ => stop_requested_by_operator = true,
+                },
+                Err(r) => {
+                    counters.rejected_operator += 1;
+                    counters.rejected_by_code[r.code()] += 1;
                 }
             }
         });
@@ -505,6 +520,12 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
         hist.wake.max() as f64 / 1e3,
         hist.compute.value_at_quantile(0.5) as f64 / 1e3,
     );
+    // Named off the loop: the publishers of bad states or operator requests still connected.
+    let mut bad_senders = ipc.bad_sender_reports::<StateSample>(&prefix.state(), &loop_state.state_senders);
+    bad_senders.extend(ipc.bad_sender_reports::<OperatorSample>(&prefix.operator(), &loop_state.operator_senders));
+    for b in &bad_senders {
+        println!("controller: bad samples from {}", b.line());
+    }
     if let Some(dir) = &args.run_dir {
         let rejected: serde_json::Map<String, serde_json::Value> =
             Reject::by_reason(&counters.rejected_by_code).map(|(n, c)| (n.to_string(), serde_json::json!(c))).collect();
@@ -517,6 +538,8 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
             "stale_state_ticks": counters.stale_ticks,
             "rejected_states": counters.rejected_states,
             "rejected_states_by_reason": rejected,
+            "rejected_operator_requests": counters.rejected_operator,
+            "bad_senders": bad_senders,
             "limit_clamped_ticks": counters.limit_clamped_ticks,
             "latency": {
                 "wake": summary(&hist.wake),
@@ -550,6 +573,9 @@ struct LoopState<const N: usize> {
     newest: Option<StateSample>,
     tracker: SequenceTracker,
     last_delivery_ns: u64,
+    /// Publishers of states and of operator requests; a run of bad samples gets one ignored.
+    state_senders: SenderLedger,
+    operator_senders: SenderLedger,
 }
 
 impl<const N: usize> LoopState<N> {
@@ -564,7 +590,8 @@ impl<const N: usize> LoopState<N> {
         counters: &mut Counters,
     ) -> u32 {
         let mut flags = 0;
-        drain(sub, |s| match s.validate(expect, ranges) {
+        let senders = &mut self.state_senders;
+        drain_from(sub, |origin, s| match senders.judge(origin, || s.validate(expect, ranges)) {
             Ok(()) => {
                 self.tracker.observe(&s.header);
                 if s.command_sequence > 0 && s.command_receive_ns >= s.command_publish_ns {

@@ -3,8 +3,9 @@
 //! system allocator. This test binary's global allocator is the counting pool.
 
 use contract::names::Prefix;
-use contract::ports::{Ipc, drain, publish_in_place};
+use contract::ports::{Ipc, drain_from, publish_in_place};
 use contract::scenario::Scenario;
+use contract::senders::SenderLedger;
 use contract::wire::{CommandSample, Expect, Header, Ranges, StateSample, TelemetrySample, kind, mode};
 use controller::setup::prepare;
 use controller::step::Measured;
@@ -63,6 +64,8 @@ fn ipc_tick_never_calls_the_system_allocator() {
     let notifier = ipc.notifier(&prefix.command_event()).unwrap();
     let listener = ipc.listener(&prefix.command_event()).unwrap();
     pool::arm();
+    let mut state_senders = SenderLedger::default();
+    let mut command_senders = SenderLedger::default();
     let q0 = p.q_start;
     let mut q = [q0[0], q0[1], q0[2]];
     let mut one_tick = |k: u64| {
@@ -77,8 +80,8 @@ fn ipc_tick_never_calls_the_system_allocator() {
         .unwrap();
         // The controller's tick.
         let mut newest: Option<StateSample> = None;
-        drain(&state_sub, |s| {
-            if s.validate(&expect, &ranges).is_ok() {
+        drain_from(&state_sub, |origin, s| {
+            if state_senders.judge(origin, || s.validate(&expect, &ranges)).is_ok() {
                 newest = Some(*s);
             }
         });
@@ -108,7 +111,11 @@ fn ipc_tick_never_calls_the_system_allocator() {
         .unwrap();
         // The hardware's side again: take the command and the event.
         let mut got: Option<CommandSample> = None;
-        drain(&cmd_sub, |c| got = Some(*c));
+        drain_from(&cmd_sub, |origin, c| {
+            if command_senders.judge(origin, || Ok(())).is_ok() {
+                got = Some(*c);
+            }
+        });
         let _ = listener.try_wait(|_| {});
         let c = got.expect("a command");
         q = [c.q_d[0], c.q_d[1], c.q_d[2]];
@@ -126,4 +133,5 @@ fn ipc_tick_never_calls_the_system_allocator() {
     // serves them and gets them back within the tick.
     assert!(c.pool <= 3 * 5000, "{c:?}");
     assert_eq!(c.pool, c.deallocs, "every pool block came back: {c:?}");
+    assert_eq!(state_senders.records().map(|r| r.accepted).sum::<u64>(), 5200, "every state judged and accepted");
 }

@@ -15,8 +15,9 @@ use crate::plant::{Plant, PlantConfig};
 use crate::position::{PositionServo, ServoConfig};
 use anyhow::{Context, Result};
 use contract::names::Prefix;
-use contract::ports::{Ipc, drain, publish_in_place, take_events, wait_event};
+use contract::ports::{Ipc, drain_from, publish_in_place, take_events, wait_event};
 use contract::scenario::Scenario;
+use contract::senders::SenderLedger;
 use contract::wire::{
     self, CommandSample, Expect, Header, ProcessInfo, Ranges, Reject, command_flags, kind, mode, status,
 };
@@ -224,6 +225,7 @@ fn run_n<const N: usize, F: HardwareFactory>(
     let mut seq = 0u64;
     let mut sched = Schedule::new(start + period_ns, period_ns);
     let mut rejected_since_state = false;
+    let mut senders = SenderLedger::default();
 
     loop {
         if signals::stop_requested() || end.is_some_and(|e| now_ns() >= e) {
@@ -266,8 +268,10 @@ fn run_n<const N: usize, F: HardwareFactory>(
         // Newest valid command; every invalid one is counted and dropped.
         let mut newest: Option<CommandSample> = None;
         let release_ok = |r: u64| r + 1_000_000_000 >= now && r <= now.saturating_add(2 * period_ns);
-        drain(&commands, |cmd| {
-            match cmd.validate(&expect, &ranges).and_then(|()| {
+        drain_from(&commands, |origin, cmd| {
+            // A publisher of too many bad commands in a row is ignored (`contract::senders`).
+            let verdict = senders.judge(origin, || {
+                cmd.validate(&expect, &ranges)?;
                 if release_ok(cmd.release_time_ns) {
                     Ok(())
                 } else {
@@ -278,7 +282,8 @@ fn run_n<const N: usize, F: HardwareFactory>(
                         limit: now as f64,
                     })
                 }
-            }) {
+            });
+            match verdict {
                 Ok(()) => newest = Some(*cmd),
                 Err(r) => {
                     c.rejected += 1;
@@ -440,6 +445,11 @@ fn run_n<const N: usize, F: HardwareFactory>(
         c.missed,
         safe_stop_events
     );
+    // Named off the loop: the publishers of bad commands that are still connected.
+    let bad_senders = ipc.bad_sender_reports::<CommandSample>(&prefix.command(), &senders);
+    for b in &bad_senders {
+        println!("{hw_name}: bad commands from {}", b.line());
+    }
     if let Some(dir) = &args.run_dir {
         let rejected: serde_json::Map<String, serde_json::Value> =
             Reject::by_reason(&c.rejected_by_code).map(|(n, c)| (n.to_string(), serde_json::json!(c))).collect();
@@ -450,6 +460,7 @@ fn run_n<const N: usize, F: HardwareFactory>(
             "rejected_by_reason": rejected,
             "missed_periods": c.missed,
             "safe_stop_events": safe_stop_events,
+            "bad_senders": bad_senders,
             "hardware": hw_name,
             "process": {"pid": info.pid, "core": info.core, "policy": if info.sched_policy == 1 { "SCHED_FIFO" } else { "SCHED_OTHER" },
                         "priority": info.sched_priority, "memory_locked": info.memory_locked == 1, "granted": granted.to_string()},

@@ -407,6 +407,12 @@ impl Aggregator {
         }
     }
 
+    /// Count a sample dropped unread because its publisher is ignored
+    /// ([`contract::senders`]): rejected with [`Reject::IgnoredSender`].
+    pub fn ignored(&mut self, stream: StreamKind, h: &Header, bad_in_a_row: u32) -> Reject {
+        self.reject(stream, h, Reject::IgnoredSender { bad_in_a_row })
+    }
+
     fn reject(&mut self, stream: StreamKind, h: &Header, r: Reject) -> Reject {
         self.stream_mut(stream).counts.rejected += 1;
         let code = r.code().min(Reject::CODES - 1);

@@ -9,6 +9,7 @@
 //! - [`check`]: validation against the scenario's robot, for any joint count.
 //! - [`report`]: `report.json` (keys documented there), `report.md`, `.hgrm` files.
 //! - [`hdr`]: HdrHistogram interval logs (`.hlog`) and percentile distributions.
+//! - [`peers`]: who sends bad samples, named; a run of them gets a publisher ignored.
 //! - [`record`]: `samples.csv` and `states.csv`.
 //! - [`view`]: the live terminal view (ratatui) and the one-line status.
 //! - [`node`]: the process: [`MonitorArgs`] and [`run`].
@@ -22,6 +23,7 @@ pub mod check;
 mod error;
 pub mod hdr;
 pub mod node;
+pub mod peers;
 pub mod record;
 pub mod report;
 pub mod view;

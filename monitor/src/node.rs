@@ -1,16 +1,17 @@
 //! The monitor process: subscribe, aggregate, record, show, report.
 
-use crate::aggregate::{Aggregator, LatencyKind};
+use crate::aggregate::{Aggregator, LatencyKind, StreamKind};
 use crate::check::checker_for_chain;
 use crate::hdr::IntervalLog;
+use crate::peers::Peers;
 use crate::record::CsvRecorder;
 use crate::report::{self, DEFAULT_MAX_MISS_FRACTION, MachineInfo, Report, RunMeta, Verdict, create_new};
 use crate::view::{LiveInfo, Tui, ViewMode, status_line};
 use anyhow::{Context, Result, bail};
 use contract::names::Prefix;
-use contract::ports::{Ipc, MONITOR_BUFFER, drain};
+use contract::ports::{Ipc, MONITOR_BUFFER, drain_from};
 use contract::scenario::Scenario;
-use contract::wire::ProcessInfo;
+use contract::wire::{ProcessInfo, Reject};
 use rtsys::clock::now_ns;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -276,26 +277,37 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
     let poll = Duration::from_millis(args.poll_ms);
     let deadline_ns = args.duration.map(|d| start_ns.saturating_add((d * 1e9) as u64));
 
-    let drain_all = |agg: &mut Aggregator, files: &mut Files| {
+    let mut peers = Peers::default();
+    let drain_all = |agg: &mut Aggregator, files: &mut Files, peers: &mut Peers| {
         let mut err = None;
-        drain(&telemetry, |s| {
-            if agg.on_telemetry(s).is_ok()
+        drain_from(&telemetry, |origin, s| {
+            let r = peers.judge(&ipc, StreamKind::Telemetry, origin, || agg.on_telemetry(s));
+            if let Err(Reject::IgnoredSender { bad_in_a_row }) = r {
+                agg.ignored(StreamKind::Telemetry, &s.header, bad_in_a_row);
+            } else if r.is_ok()
                 && let Some((p, r)) = &mut files.samples
                 && let Err(e) = r.telemetry(s)
             {
                 err = Some(format!("cannot write {}: {e}", p.display()));
             }
         });
-        drain(&states, |s| {
-            if agg.on_state(s).is_ok()
+        drain_from(&states, |origin, s| {
+            let r = peers.judge(&ipc, StreamKind::State, origin, || agg.on_state(s));
+            if let Err(Reject::IgnoredSender { bad_in_a_row }) = r {
+                agg.ignored(StreamKind::State, &s.header, bad_in_a_row);
+            } else if r.is_ok()
                 && let Some((p, r)) = &mut files.states
                 && let Err(e) = r.state(s, agg.t0_ns().unwrap_or(s.header.publish_time_ns))
             {
                 err = Some(format!("cannot write {}: {e}", p.display()));
             }
         });
-        drain(&commands, |s| {
-            let _ = agg.on_command(s);
+        drain_from(&commands, |origin, s| {
+            if let Err(Reject::IgnoredSender { bad_in_a_row }) =
+                peers.judge(&ipc, StreamKind::Command, origin, || agg.on_command(s))
+            {
+                agg.ignored(StreamKind::Command, &s.header, bad_in_a_row);
+            }
         });
         if let Some(e) = err {
             files.failed(e);
@@ -303,7 +315,7 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
     };
 
     loop {
-        drain_all(&mut agg, &mut files);
+        drain_all(&mut agg, &mut files, &mut peers);
         let now = now_ns();
         if now >= interval_start + sec {
             let dt = (now - interval_start) as f64 * 1e-9;
@@ -346,7 +358,7 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
         }
         std::thread::sleep(poll);
     }
-    drain_all(&mut agg, &mut files);
+    drain_all(&mut agg, &mut files, &mut peers);
     let end = now_ns();
     files.end_interval(
         &mut agg,
@@ -386,7 +398,8 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
         monitor_elapsed_s: (end - start_ns) as f64 * 1e-9,
         max_miss_fraction: args.max_miss_fraction,
     };
-    let rep = Report::build(&agg, &meta);
+    let mut rep = Report::build(&agg, &meta);
+    rep.safety.bad_senders = peers.reports(&ipc);
     report::write_report(&run_dir, &rep, &agg)
         .with_context(|| format!("cannot write the report into {}", run_dir.display()))?;
     let mut out = std::io::stdout().lock();

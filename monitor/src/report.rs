@@ -16,7 +16,7 @@
 //! | `latency.{wake,compute,command_delivery,round_trip,state_age}` | object | `{count, p50_ns, p90_ns, p99_ns, p999_ns, p9999_ns, max_ns}` |
 //! | `tracking` | object | `ee_error_max_m`, `ee_error_rms_m` over ticks in phase RUNNING, `samples` |
 //! | `contact_force` | object | `mean_n`, `std_n` (population) of `|f|` over states flagged CONTACT while the controller is running, `samples` |
-//! | `safety` | object | `safe_stop_events`, `rejected_commands` (by the hardware), `rejected_samples` (by the monitor), `monitor_missed` (sequence gaps), `missed_before_attach`, `rejected_states` (by the controller), `stale_states`, `missed_commands`, `rejected_by_reason` |
+//! | `safety` | object | `safe_stop_events`, `rejected_commands` (by the hardware), `rejected_samples` (by the monitor), `monitor_missed` (sequence gaps), `missed_before_attach`, `rejected_states` (by the controller), `stale_states`, `missed_commands`, `rejected_by_reason`, `bad_senders` (`[{service, publisher_id, node, pid, accepted, rejected, ignored, is_ignored, first_reject}]`: every publisher that sent the monitor a bad sample, named) |
 //! | `machine` | object | `cpu`, `cores`, `kernel`, and `controller` / `hardware` / `monitor`: `{pid, core, policy, priority, memory_locked, dma_latency_held}` or `null` if never heard from |
 //! | `deadline_miss_ticks` | array | the first 1000 misses: `{tick, t_s, time_s, publish_after_release_ns}` |
 //! | `deadline_miss_ticks_truncated` | bool | more misses happened than listed |
@@ -174,6 +174,10 @@ pub struct SafetyReport {
     pub missed_commands: u64,
     /// The monitor's rejects per reason.
     pub rejected_by_reason: BTreeMap<&'static str, u64>,
+    /// Every publisher that sent the monitor a bad sample, named (see
+    /// [`crate::peers`]); filled in by the monitor process, empty from
+    /// [`Report::build`].
+    pub bad_senders: Vec<contract::senders::SenderReport>,
 }
 
 /// A process's real-time settings.
@@ -376,6 +380,7 @@ impl Report {
                 stale_states: agg.controller_stale_states(),
                 missed_commands: agg.hardware_missed_commands(),
                 rejected_by_reason: by_reason,
+                bad_senders: Vec::new(),
             },
             machine: MachineReport {
                 cpu: meta.machine.cpu.clone(),
@@ -518,6 +523,12 @@ impl Report {
         for (k, v) in &s.rejected_by_reason {
             if *v > 0 {
                 let _ = writeln!(m, "| monitor rejects: {k} | {v} |");
+            }
+        }
+        if !s.bad_senders.is_empty() {
+            let _ = writeln!(m, "\n### Publishers of bad samples\n");
+            for b in &s.bad_senders {
+                let _ = writeln!(m, "- {}", b.line());
             }
         }
         let mc = &self.machine;

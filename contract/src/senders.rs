@@ -1,0 +1,240 @@
+//! Per-publisher accounting of received samples: who sent what, and who is ignored.
+//!
+//! Every receiver validates every sample ([`crate::wire`]). On top of that, a
+//! [`SenderLedger`] remembers, per iceoryx2 publisher (its `UniquePublisherId`, which a
+//! peer cannot forge: iceoryx2 writes it, not the payload), how many samples were
+//! accepted and rejected. A publisher that sends [`IGNORE_AFTER`] bad samples in a row
+//! is ignored from then on: its samples are counted as [`Reject::IgnoredSender`] and not
+//! even validated, so a broken or hostile peer can neither be trusted by accident (one
+//! sample that happens to pass) nor cost validation time. A restarted peer is a new
+//! publisher and starts with a clean record. The ledger is a fixed array: no
+//! allocation, fit for the control loop. Names (node, pid) are looked up off the loop
+//! with [`crate::ports::Ipc::publisher_nodes`].
+
+use crate::wire::Reject;
+
+/// Bad samples in a row after which a publisher is ignored.
+pub const IGNORE_AFTER: u32 = 16;
+
+/// Publishers a ledger tracks at once; the least recently seen one makes room.
+pub const SENDER_SLOTS: usize = 8;
+
+/// What one publisher sent.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SenderRecord {
+    /// iceoryx2's `UniquePublisherId` value.
+    pub origin: u128,
+    /// Samples that passed validation.
+    pub accepted: u64,
+    /// Samples that failed validation (before the publisher was ignored).
+    pub rejected: u64,
+    /// Samples dropped unread because the publisher is ignored.
+    pub ignored: u64,
+    /// The current run of bad samples.
+    pub bad_in_a_row: u32,
+    /// Why its first bad sample was rejected.
+    pub first_reject: Option<Reject>,
+    last_seen: u64,
+}
+
+impl SenderRecord {
+    /// Whether its samples are dropped unread.
+    pub fn is_ignored(&self, ignore_after: u32) -> bool {
+        self.bad_in_a_row >= ignore_after
+    }
+}
+
+/// Fixed-size per-publisher accounting; see the module docs.
+#[derive(Clone, Debug)]
+pub struct SenderLedger {
+    slots: [Option<SenderRecord>; SENDER_SLOTS],
+    clock: u64,
+    ignore_after: u32,
+}
+
+impl Default for SenderLedger {
+    fn default() -> Self {
+        SenderLedger::new(IGNORE_AFTER)
+    }
+}
+
+impl SenderLedger {
+    /// A ledger that ignores a publisher after `ignore_after` bad samples in a row
+    /// (at least 1).
+    pub fn new(ignore_after: u32) -> Self {
+        SenderLedger { slots: [None; SENDER_SLOTS], clock: 0, ignore_after: ignore_after.max(1) }
+    }
+
+    /// Judge one sample of `origin`: run `check` (the validation) unless the publisher
+    /// is ignored, and record the outcome. Returns what the receiver must do: use the
+    /// sample on `Ok`, drop it and count the reason on `Err`.
+    pub fn judge(&mut self, origin: u128, check: impl FnOnce() -> Result<(), Reject>) -> Result<(), Reject> {
+        let ignore_after = self.ignore_after;
+        let r = self.slot(origin);
+        if r.is_ignored(ignore_after) {
+            r.ignored += 1;
+            return Err(Reject::IgnoredSender { bad_in_a_row: r.bad_in_a_row });
+        }
+        match check() {
+            Ok(()) => {
+                r.accepted += 1;
+                r.bad_in_a_row = 0;
+                Ok(())
+            }
+            Err(e) => {
+                r.rejected += 1;
+                r.bad_in_a_row += 1;
+                r.first_reject.get_or_insert(e);
+                Err(e)
+            }
+        }
+    }
+
+    /// Whether `origin` is ignored now.
+    pub fn is_ignored(&self, origin: u128) -> bool {
+        self.get(origin).is_some_and(|r| r.is_ignored(self.ignore_after))
+    }
+
+    /// The record of `origin`, if tracked.
+    pub fn get(&self, origin: u128) -> Option<&SenderRecord> {
+        self.slots.iter().flatten().find(|r| r.origin == origin)
+    }
+
+    /// The tracked publishers, in no particular order.
+    pub fn records(&self) -> impl Iterator<Item = &SenderRecord> {
+        self.slots.iter().flatten()
+    }
+
+    /// The threshold of bad samples in a row.
+    pub fn ignore_after(&self) -> u32 {
+        self.ignore_after
+    }
+
+    fn slot(&mut self, origin: u128) -> &mut SenderRecord {
+        self.clock += 1;
+        let now = self.clock;
+        let i = match self.slots.iter().position(|s| s.is_some_and(|r| r.origin == origin)) {
+            Some(i) => i,
+            None => {
+                // A free slot, or the least recently seen publisher's.
+                let i = self.slots.iter().position(Option::is_none).unwrap_or_else(|| {
+                    let last_seen = |i: &usize| self.slots[*i].map_or(0, |r| r.last_seen);
+                    (0..SENDER_SLOTS).min_by_key(last_seen).unwrap_or(0)
+                });
+                self.slots[i] = Some(SenderRecord { origin, ..Default::default() });
+                i
+            }
+        };
+        let r = self.slots[i].get_or_insert_with(Default::default);
+        r.last_seen = now;
+        r
+    }
+}
+
+/// One publisher's record with its node, for `controller.json`, `hardware.json` and
+/// the monitor's report.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct SenderReport {
+    /// The service its samples came on.
+    pub service: String,
+    /// The iceoryx2 publisher id, 32 hex digits.
+    pub publisher_id: String,
+    /// The node's name, when the publisher could still be looked up.
+    pub node: Option<String>,
+    /// The node's process id, likewise.
+    pub pid: Option<i32>,
+    /// Samples that passed validation.
+    pub accepted: u64,
+    /// Samples that failed validation.
+    pub rejected: u64,
+    /// Samples dropped unread while it was ignored.
+    pub ignored: u64,
+    /// Whether it is ignored (it sent [`IGNORE_AFTER`] bad samples in a row).
+    pub is_ignored: bool,
+    /// Why its first bad sample was rejected.
+    pub first_reject: Option<String>,
+}
+
+impl SenderReport {
+    /// From a record, the service name and the looked-up node.
+    pub fn new(service: &str, r: &SenderRecord, ignore_after: u32, node: Option<String>, pid: Option<i32>) -> Self {
+        SenderReport {
+            service: service.to_string(),
+            publisher_id: format!("{:032x}", r.origin),
+            node,
+            pid,
+            accepted: r.accepted,
+            rejected: r.rejected,
+            ignored: r.ignored,
+            is_ignored: r.is_ignored(ignore_after),
+            first_reject: r.first_reject.map(|e| e.to_string()),
+        }
+    }
+
+    /// One line for a terminal: who, what, and the first reason.
+    pub fn line(&self) -> String {
+        let who = match (&self.node, self.pid) {
+            (Some(n), Some(p)) => format!("node `{n}` (pid {p})"),
+            (Some(n), None) => format!("node `{n}`"),
+            _ => "a publisher that is gone".to_string(),
+        };
+        format!(
+            "{who} on `{}`: {} accepted, {} rejected, {} ignored{}{}",
+            self.service,
+            self.accepted,
+            self.rejected,
+            self.ignored,
+            if self.is_ignored { " - IGNORED" } else { "" },
+            self.first_reject.as_ref().map(|r| format!(" (first: {r})")).unwrap_or_default()
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BAD: Reject = Reject::NonFinite { field: "q_d", index: 1 };
+
+    #[test]
+    fn a_publisher_is_ignored_after_a_run_of_bad_samples_and_others_are_not() {
+        let mut l = SenderLedger::new(3);
+        for _ in 0..2 {
+            assert_eq!(l.judge(7, || Err(BAD)), Err(BAD));
+        }
+        // A good sample ends the run.
+        assert_eq!(l.judge(7, || Ok(())), Ok(()));
+        for _ in 0..3 {
+            assert_eq!(l.judge(7, || Err(BAD)), Err(BAD));
+        }
+        assert!(l.is_ignored(7));
+        // Ignored: not validated any more, even a sample that would pass.
+        let mut validated = false;
+        let r = l.judge(7, || {
+            validated = true;
+            Ok(())
+        });
+        assert_eq!(r, Err(Reject::IgnoredSender { bad_in_a_row: 3 }));
+        assert!(!validated);
+        // Another publisher is judged on its own.
+        assert_eq!(l.judge(8, || Ok(())), Ok(()));
+        let rec = *l.get(7).unwrap();
+        assert_eq!((rec.accepted, rec.rejected, rec.ignored, rec.first_reject), (1, 5, 1, Some(BAD)));
+        assert_eq!(l.get(8).unwrap().accepted, 1);
+    }
+
+    #[test]
+    fn the_least_recently_seen_publisher_makes_room_and_an_active_ignored_one_stays() {
+        let mut l = SenderLedger::new(1);
+        assert!(l.judge(1, || Err(BAD)).is_err());
+        for origin in 2..=SENDER_SLOTS as u128 {
+            l.judge(origin, || Ok(())).unwrap();
+        }
+        // The rogue keeps sending, so it is the most recently seen.
+        assert!(l.judge(1, || Ok(())).is_err());
+        l.judge(100, || Ok(())).unwrap();
+        assert!(l.is_ignored(1), "an active ignored publisher must not be evicted");
+        assert!(l.get(2).is_none(), "the least recently seen one makes room");
+        assert_eq!(l.records().count(), SENDER_SLOTS);
+    }
+}

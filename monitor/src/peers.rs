@@ -1,0 +1,108 @@
+//! Who sends bad samples: a [`SenderLedger`] per stream, and each bad publisher named
+//! (node, pid) at its first bad sample, while it is still connected.
+//!
+//! The monitor is not real-time, so it can afford the lookup (it reads iceoryx2's node
+//! files) at once; the controller and the hardware side only count in their loops and
+//! name at exit. A publisher that sends [`contract::senders::IGNORE_AFTER`] bad samples
+//! in a row is ignored here too: its samples no longer reach the statistics.
+
+use crate::aggregate::StreamKind;
+use contract::ports::{Ipc, PublisherNode};
+use contract::senders::{SenderLedger, SenderReport};
+use contract::wire::{CommandSample, Reject, StateSample, TelemetrySample};
+use std::collections::HashMap;
+
+/// Publishers named so far, at most this many (bounded memory).
+const NAMES_KEEP: usize = 256;
+
+/// Per-stream ledgers and the names of bad publishers.
+#[derive(Default)]
+pub struct Peers {
+    ledgers: [SenderLedger; 3],
+    names: HashMap<u128, PublisherNode>,
+}
+
+fn index(s: StreamKind) -> usize {
+    match s {
+        StreamKind::Telemetry => 0,
+        StreamKind::State => 1,
+        StreamKind::Command => 2,
+    }
+}
+
+fn service(ipc: &Ipc, s: StreamKind) -> String {
+    match s {
+        StreamKind::Telemetry => ipc.prefix.telemetry(),
+        StreamKind::State => ipc.prefix.state(),
+        StreamKind::Command => ipc.prefix.command(),
+    }
+}
+
+impl Peers {
+    /// Judge one sample of `origin` on `stream` with `check` (the aggregator's fold,
+    /// which validates). On a publisher's first bad sample, and when it becomes
+    /// ignored, print one line naming it.
+    pub fn judge(
+        &mut self,
+        ipc: &Ipc,
+        stream: StreamKind,
+        origin: u128,
+        check: impl FnOnce() -> Result<(), Reject>,
+    ) -> Result<(), Reject> {
+        let ledger = &mut self.ledgers[index(stream)];
+        let r = ledger.judge(origin, check);
+        let Err(e) = r else { return r };
+        let rec = ledger.get(origin).copied().unwrap_or_default();
+        let first = rec.rejected == 1 && rec.ignored == 0;
+        let now_ignored = rec.ignored == 0 && rec.bad_in_a_row == ledger.ignore_after();
+        if first || now_ignored {
+            let who = self.name(ipc, stream, origin);
+            if first {
+                println!("monitor: bad {} sample from {who}: {e}", stream.name());
+            } else {
+                println!(
+                    "monitor: {who} sent {} bad {} samples in a row; ignoring it from now on",
+                    rec.bad_in_a_row,
+                    stream.name()
+                );
+            }
+        }
+        r
+    }
+
+    /// The node behind `origin`, looked up once (while it is connected).
+    fn name(&mut self, ipc: &Ipc, stream: StreamKind, origin: u128) -> PublisherNode {
+        if let Some(n) = self.names.get(&origin).filter(|n| n.node_name.is_some()) {
+            return n.clone();
+        }
+        let svc = service(ipc, stream);
+        let n = match stream {
+            StreamKind::Telemetry => ipc.describe_publisher::<TelemetrySample>(&svc, origin),
+            StreamKind::State => ipc.describe_publisher::<StateSample>(&svc, origin),
+            StreamKind::Command => ipc.describe_publisher::<CommandSample>(&svc, origin),
+        };
+        if self.names.len() < NAMES_KEEP {
+            self.names.insert(origin, n.clone());
+        }
+        n
+    }
+
+    /// Reports of every publisher that sent a bad sample, on all streams.
+    pub fn reports(&self, ipc: &Ipc) -> Vec<SenderReport> {
+        let mut out = Vec::new();
+        for s in [StreamKind::Telemetry, StreamKind::State, StreamKind::Command] {
+            let ledger = &self.ledgers[index(s)];
+            for r in ledger.records().filter(|r| r.rejected + r.ignored > 0) {
+                let n = self.names.get(&r.origin);
+                out.push(SenderReport::new(
+                    &service(ipc, s),
+                    r,
+                    ledger.ignore_after(),
+                    n.and_then(|n| n.node_name.clone()),
+                    n.and_then(|n| n.pid),
+                ));
+            }
+        }
+        out
+    }
+}
