@@ -1,6 +1,8 @@
-//! A short chaos run: one event of each kind of fault the controller and the hardware
-//! side can suffer (kill the controller, kill the hardware, freeze the controller),
-//! checked by `rtbot chaos` itself from the samples; it exits 0 only without violations.
+//! A short chaos run: kill the controller, kill the hardware, freeze the controller,
+//! kill the monitor, checked by `rtbot chaos` itself from the samples and the files
+//! (the killed monitor's rows, at most its last second missing, its partial report,
+//! no iceoryx2 file of any of the run's processes left); it exits 0 only without
+//! violations.
 //! The safe stop may come up to 20 ms after the watchdog (in the hardware's time): the
 //! test runs without real-time scheduling beside other tests on a shared machine, where
 //! the hardware's own loop wakes late by a few ms (e2e.rs checks the 2 ms bound alone).
@@ -22,7 +24,7 @@ fn a_short_chaos_run_has_no_violation() {
             "--duration",
             "20",
             "--events",
-            "3",
+            "4",
             "--seed",
             "7",
             "--safe-stop-slack-ms",
@@ -42,7 +44,10 @@ fn a_short_chaos_run_has_no_violation() {
     println!("{text}");
     let _ = std::fs::remove_dir_all(&out);
     assert!(r.status.success(), "chaos exit {:?}:\n{text}\n{}", r.status, String::from_utf8_lossy(&r.stderr));
-    assert_eq!(text.lines().filter(|l| l.starts_with("event")).count(), 3, "{text}");
-    assert!(text.contains("summary: 3 events"), "{text}");
+    assert_eq!(text.lines().filter(|l| l.starts_with("event")).count(), 4, "{text}");
+    assert!(text.contains("summary: 4 events"), "{text}");
+    let kill_monitor = text.lines().find(|l| l.contains("KillMonitor")).expect("a monitor kill");
+    assert!(kill_monitor.contains("partial report") && kill_monitor.contains("s of states not on disk"), "{text}");
+    assert!(text.contains("no /dev/shm or node file of the run's"), "{text}");
     assert!(text.contains("a new run on the prefix publishes"), "{text}");
 }

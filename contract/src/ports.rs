@@ -208,6 +208,13 @@ impl Ipc {
     }
 }
 
+/// The process that made an iceoryx2 0.10 id (of a node, a service or a port): the ids
+/// are `UniqueSystemId`s, four u32 (seconds, nanoseconds, pid, counter) read as one
+/// little-endian u128. Known even after the process is gone.
+pub fn pid_of_iceoryx2_id(id: u128) -> u32 {
+    (id >> 64) as u32
+}
+
 /// A publisher of a service and the node that owns it, for reports.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct PublisherNode {
@@ -224,7 +231,7 @@ impl std::fmt::Display for PublisherNode {
         match (&self.node_name, self.pid) {
             (Some(n), Some(p)) => write!(f, "node `{n}` (pid {p}, publisher {:032x})", self.origin),
             (Some(n), None) => write!(f, "node `{n}` (publisher {:032x})", self.origin),
-            (None, Some(p)) => write!(f, "an unnamed node (pid {p}, publisher {:032x})", self.origin),
+            (None, Some(p)) => write!(f, "a node that is gone (pid {p}, publisher {:032x})", self.origin),
             (None, None) => write!(f, "publisher {:032x} (node unknown: gone)", self.origin),
         }
     }
@@ -284,13 +291,14 @@ impl Ipc {
                     r,
                     ledger.ignore_after(),
                     n.and_then(|n| n.node_name.clone()),
-                    n.and_then(|n| n.pid),
+                    Some(n.and_then(|n| n.pid).unwrap_or(pid_of_iceoryx2_id(r.origin) as i32)),
                 )
             })
             .collect()
     }
 
-    /// [`Ipc::publisher_nodes`] for one origin; `None` fields when it is gone.
+    /// [`Ipc::publisher_nodes`] for one origin; when it is gone, no name and the pid
+    /// from the id ([`pid_of_iceoryx2_id`]).
     pub fn describe_publisher<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         service: &str,
@@ -299,7 +307,7 @@ impl Ipc {
         self.publisher_nodes::<T>(service)
             .ok()
             .and_then(|v| v.into_iter().find(|p| p.origin == origin))
-            .unwrap_or(PublisherNode { origin, node_name: None, pid: None })
+            .unwrap_or(PublisherNode { origin, node_name: None, pid: Some(pid_of_iceoryx2_id(origin) as i32) })
     }
 }
 

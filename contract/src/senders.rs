@@ -141,7 +141,7 @@ pub struct SenderReport {
     pub publisher_id: String,
     /// The node's name, when the publisher could still be looked up.
     pub node: Option<String>,
-    /// The node's process id, likewise.
+    /// The node's process id (from the publisher's id when the node is gone).
     pub pid: Option<i32>,
     /// Samples that passed validation.
     pub accepted: u64,
@@ -176,7 +176,8 @@ impl SenderReport {
         let who = match (&self.node, self.pid) {
             (Some(n), Some(p)) => format!("node `{n}` (pid {p})"),
             (Some(n), None) => format!("node `{n}`"),
-            _ => "a publisher that is gone".to_string(),
+            (None, Some(p)) => format!("a publisher that is gone (pid {p})"),
+            (None, None) => "a publisher that is gone".to_string(),
         };
         format!(
             "{who} on `{}`: {} accepted, {} rejected, {} ignored{}{}",

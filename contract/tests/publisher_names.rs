@@ -28,8 +28,10 @@ fn the_origin_of_a_sample_names_its_node_and_pid() {
     assert_eq!(who.node_name.as_deref(), Some(name.as_str()));
     assert_eq!(who.pid, Some(std::process::id() as i32));
     assert!(who.to_string().contains(&name), "{who}");
-    // A publisher that is gone cannot be named, and says so.
+    assert_eq!(contract::ports::pid_of_iceoryx2_id(origin), std::process::id(), "the id carries the pid");
+    // A publisher that is gone has no name any more; its id still gives the pid.
     drop(publisher);
     let gone = receiver.describe_publisher::<CommandSample>(&prefix.command(), origin);
-    assert_eq!((gone.node_name, gone.pid), (None, None));
+    assert_eq!((gone.node_name.as_deref(), gone.pid), (None, Some(std::process::id() as i32)));
+    assert!(gone.to_string().contains("gone"), "{gone}");
 }

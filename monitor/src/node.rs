@@ -121,6 +121,40 @@ fn timestamp() -> String {
     }
 }
 
+/// Rows of `samples.csv` / `states.csv` reach the file at least this often (ns).
+const CSV_FLUSH_NS: u64 = 250_000_000;
+
+/// The report's context: the run's settings, the machine, why it stopped.
+fn run_meta(
+    args: &MonitorArgs,
+    scenario: &Scenario,
+    machine: &MachineInfo,
+    monitor_process: ProcessInfo,
+    stop_reason: String,
+    elapsed_ns: u64,
+) -> RunMeta {
+    RunMeta {
+        rate_hz: args.rate,
+        scenario_rate_hz: scenario.rate_hz,
+        scenario_name: scenario.name.clone(),
+        scenario_path: args.scenario.display().to_string(),
+        prefix: args.prefix.clone(),
+        clock: args.clock.clone(),
+        machine: machine.clone(),
+        monitor_process,
+        stop_reason: Some(stop_reason),
+        monitor_elapsed_s: elapsed_ns as f64 * 1e-9,
+        max_miss_fraction: args.max_miss_fraction,
+    }
+}
+
+fn stop_reason_text(stop_reason: &str, files: &Files) -> String {
+    match &files.write_error {
+        Some(e) => format!("{stop_reason} (recording failed: {e})"),
+        None => stop_reason.to_string(),
+    }
+}
+
 /// Create a new `<root>/<YYYYmmdd-HHMMSS>-run/` (with `-2`, `-3`, ... if taken).
 pub fn new_run_dir(root: &Path) -> Result<PathBuf> {
     std::fs::create_dir_all(root).with_context(|| format!("cannot create {}", root.display()))?;
@@ -269,6 +303,10 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
     let sec = 1_000_000_000u64;
     let mut interval_start = start_ns;
     let mut next_draw = start_ns;
+    let mut next_flush = start_ns + CSV_FLUSH_NS;
+    let mut partial_failed = false;
+    let (cpu, cores, kernel) = rtsys::setup::machine_description();
+    let machine = MachineInfo { cpu, cores, kernel };
     let mut last_ticks = 0u64;
     let mut live =
         LiveInfo { run_dir: run_dir.display().to_string(), prefix: args.prefix.clone(), ..Default::default() };
@@ -317,9 +355,30 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
     loop {
         drain_all(&mut agg, &mut files, &mut peers);
         let now = now_ns();
+        if now >= next_flush {
+            // At most a quarter second of rows only in memory.
+            files.flush_csv();
+            next_flush = now + CSV_FLUSH_NS;
+        }
         if now >= interval_start + sec {
             let dt = (now - interval_start) as f64 * 1e-9;
             files.end_interval(&mut agg, Duration::from_nanos(interval_start - start_ns), Duration::from_secs_f64(dt));
+            // The report so far, for a crash of the monitor or of the machine.
+            let t = (now - start_ns) as f64 * 1e-9;
+            let why = format!(
+                "partial report written by the running monitor {t:.1} s after it started; report.json replaces it when the monitor finishes, so without a report.json the monitor (or the machine) stopped before the end; the recorded files hold the data up to about this point"
+            );
+            let meta = run_meta(&args, &scenario, &machine, monitor_process, why.clone(), now - start_ns);
+            let mut rep = Report::build(&agg, &meta);
+            rep.incomplete = true;
+            rep.incomplete_reason = Some(why);
+            rep.safety.bad_senders = peers.reports(&ipc);
+            if let Err(e) = report::write_partial_report(&run_dir, &rep)
+                && !partial_failed
+            {
+                partial_failed = true;
+                eprintln!("monitor: cannot write the partial report ({e}); recording goes on");
+            }
             interval_start = now;
             let ticks = agg.ticks();
             live.tick_rate_hz = ticks.saturating_sub(last_ticks) as f64 / dt;
@@ -381,27 +440,13 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
         eprintln!("monitor: {e}");
     }
 
-    let (cpu, cores, kernel) = rtsys::setup::machine_description();
-    let meta = RunMeta {
-        rate_hz: args.rate,
-        scenario_rate_hz: scenario.rate_hz,
-        scenario_name: scenario.name.clone(),
-        scenario_path: args.scenario.display().to_string(),
-        prefix: args.prefix.clone(),
-        clock: args.clock.clone(),
-        machine: MachineInfo { cpu, cores, kernel },
-        monitor_process,
-        stop_reason: Some(match &files.write_error {
-            Some(e) => format!("{stop_reason} (recording failed: {e})"),
-            None => stop_reason.clone(),
-        }),
-        monitor_elapsed_s: (end - start_ns) as f64 * 1e-9,
-        max_miss_fraction: args.max_miss_fraction,
-    };
+    let meta =
+        run_meta(&args, &scenario, &machine, monitor_process, stop_reason_text(&stop_reason, &files), end - start_ns);
     let mut rep = Report::build(&agg, &meta);
     rep.safety.bad_senders = peers.reports(&ipc);
     report::write_report(&run_dir, &rep, &agg)
         .with_context(|| format!("cannot write the report into {}", run_dir.display()))?;
+    let _ = std::fs::remove_file(report::partial_report_path(&run_dir));
     let mut out = std::io::stdout().lock();
     let _ = writeln!(
         out,

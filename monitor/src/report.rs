@@ -2,6 +2,11 @@
 //!
 //! # `report.json`
 //!
+//! While it runs, the monitor also keeps `report.partial.json` (the same keys, the
+//! report so far, `incomplete: true`) up to date once a second; it removes it after
+//! writing `report.json`. A folder with a partial report and no `report.json` is a run
+//! whose monitor was killed or whose machine stopped.
+//!
 //! Every key below is always present (numbers are 0 when nothing was measured; the
 //! `samples`/`count` fields tell). Times are ns unless the key says otherwise.
 //!
@@ -22,7 +27,7 @@
 //! | `deadline_miss_ticks_truncated` | bool | more misses happened than listed |
 //! | `deadline_misses_seen` | integer | misses flagged in telemetry the monitor received |
 //! | `max_miss_fraction`, `verdict_rule` | number, string | the verdict's rule |
-//! | `incomplete`, `incomplete_reason` | bool, string or null | the run ended without the controller's FINAL telemetry, and why |
+//! | `incomplete`, `incomplete_reason` | bool, string or null | the run ended without the controller's FINAL telemetry, and why (always `true` in `report.partial.json`, with the time it was written) |
 //! | `scenario` | object | `name`, `path` |
 //! | `prefix`, `clock` | string, string or null | the run prefix; the clock mode (as given to the monitor) |
 //! | `streams.{telemetry,state,command}` | object | `{received, accepted, rejected, missed, missed_before_attach, out_of_order, senders}` |
@@ -562,6 +567,23 @@ impl Report {
 /// `report.json` in `dir`.
 pub fn report_path(dir: &Path) -> PathBuf {
     dir.join("report.json")
+}
+
+/// Path of the partial report the running monitor keeps up to date.
+pub fn partial_report_path(dir: &Path) -> PathBuf {
+    dir.join("report.partial.json")
+}
+
+/// Write `report.partial.json`: the report so far, marked incomplete with `reason`.
+/// Replaced atomically (written beside it, then renamed), so a crash at any instant
+/// leaves either the previous or the new version, both valid JSON. The final
+/// [`write_report`] does not touch it; the monitor removes it after the final report.
+pub fn write_partial_report(dir: &Path, report: &Report) -> Result<(), MonitorError> {
+    let json = serde_json::to_string_pretty(report)?;
+    let p = partial_report_path(dir);
+    let tmp = dir.join("report.partial.json.tmp");
+    std::fs::write(&tmp, json.as_bytes()).map_err(|e| MonitorError::io(&tmp, e))?;
+    std::fs::rename(&tmp, &p).map_err(|e| MonitorError::io(&p, e))
 }
 
 /// Refuse a run folder that already holds a report.

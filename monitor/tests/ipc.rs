@@ -76,6 +76,14 @@ fn monitor_reports_a_run_published_over_iceoryx2() {
         + st["missed_before_attach"].as_u64().unwrap();
     assert_eq!(accounted, n, "the stray sample does not disturb the hardware's continuity: {st}");
     assert_eq!(v["safety"]["rejected_by_reason"]["non_finite"], 1);
+    // The bad sample's publisher is named; one bad sample does not get it ignored.
+    let bad = v["safety"]["bad_senders"].as_array().unwrap();
+    assert_eq!(bad.len(), 1, "{bad:?}");
+    assert_eq!(bad[0]["node"], format!("rtbot-{prefix_name}-fake-peers"));
+    assert_eq!((bad[0]["rejected"].as_u64(), bad[0]["is_ignored"].as_bool()), (Some(1), Some(false)));
+    assert!(bad[0]["service"].as_str().unwrap().ends_with("/state"));
+    // The partial report of the running monitor is gone once the final one is written.
+    assert!(!run_dir.join("report.partial.json").exists());
     let rows = std::fs::read_to_string(run_dir.join("samples.csv")).unwrap().lines().count() as u64 - 1;
     assert_eq!(rows, t["accepted"].as_u64().unwrap());
     for k in ["wake", "compute", "command_delivery", "round_trip", "state_age"] {

@@ -9,10 +9,12 @@
 //!   the hardware's own time, from the last applied command), then the loop runs again;
 //! - hardware gone or frozen: the controller holds (`HARDWARE_LOST`, phase `HOLDING`),
 //!   then runs again once the hardware is back;
-//! - monitor killed: the rows it had written are still there (and parse), and the new
-//!   monitor records;
+//! - monitor killed: the rows it had written are still there (and parse), at most the
+//!   last second of states is missing from its `states.csv`, its `report.partial.json`
+//!   is valid and says incomplete, and the new monitor records;
 //!
-//! and at the end that no iceoryx2 service of the run's prefix is left behind and that
+//! and at the end that no iceoryx2 service of the run's prefix, and no shared-memory or
+//! node file made by any of the run's processes (killed ones included), is left behind, and that
 //! a new run on the same prefix starts at once. One line per event, a summary; exit 1
 //! on any violation.
 
@@ -139,6 +141,8 @@ struct Launcher {
     rt: bool,
     out: PathBuf,
     monitors: usize,
+    /// Every process started (and this one): their iceoryx2 ids carry these pids.
+    pids: std::cell::RefCell<Vec<u32>>,
 }
 
 impl Launcher {
@@ -147,6 +151,7 @@ impl Launcher {
         c.arg(sub).args(["--scenario", &self.scenario, "--prefix", &self.prefix]).args(extra);
         c.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::null());
         let child = c.spawn().with_context(|| format!("cannot start {sub}"))?;
+        self.pids.borrow_mut().push(child.id());
         Ok(Proc { child, name: sub })
     }
     fn hardware(&self) -> Result<Proc> {
@@ -286,6 +291,37 @@ fn csv_rows(path: &Path) -> (usize, bool) {
     (rows, ok)
 }
 
+/// The last complete row of a CSV file, split into fields.
+fn csv_last_row(path: &Path) -> Option<Vec<String>> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let complete = &text[..text.rfind('\n')?];
+    let last = complete.rsplit('\n').next()?;
+    (complete.contains('\n')).then(|| last.split(',').map(str::to_string).collect())
+}
+
+/// Files under /dev/shm and node folders under /tmp/iceoryx2/nodes whose iceoryx2 ids
+/// were made by one of `pids`: what the run's processes left behind.
+fn iceoryx2_leftovers(pids: &[u32]) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for dir in ["/dev/shm", "/tmp/iceoryx2/nodes"] {
+        let Ok(rd) = std::fs::read_dir(dir) else { continue };
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            // /dev/shm: iox2_<hash>_<id>[_<id>].<kind>; nodes: <id>.
+            let stem = name.split('.').next().unwrap_or("");
+            let ids = stem.strip_prefix("iox2_").map_or(stem, |r| r.split_once('_').map_or("", |(_, ids)| ids));
+            if ids
+                .split('_')
+                .filter_map(|t| t.parse::<u128>().ok())
+                .any(|id| pids.contains(&contract::ports::pid_of_iceoryx2_id(id)))
+            {
+                out.push(e.path());
+            }
+        }
+    }
+    out
+}
+
 /// Service files of `prefix` under /tmp/iceoryx2 (their static config names the service).
 fn service_files(prefix: &str) -> Vec<PathBuf> {
     let needle = format!("rtbot/{prefix}/");
@@ -326,6 +362,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         rt: args.rt,
         out: out.clone(),
         monitors: 0,
+        pids: std::cell::RefCell::new(vec![std::process::id()]),
     };
     println!(
         "chaos: seed {} prefix {prefix_s}, {} s, watchdog {watchdog_ms:.1} ms (+{slack_ms:.1} ms slack), state timeout {state_timeout_ms:.1} ms, run folders in {}",
@@ -422,6 +459,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
             Fault::KillMonitor => {
                 let csv = mon_dir.join("samples.csv");
                 let (before, _) = csv_rows(&csv);
+                // The newest state published before the kill (the monitor subscribes to
+                // the same stream).
+                w.pump(|_| {}, |_| {});
+                let newest_ns = w.last_state.map_or(0, |s| s.header.publish_time_ns);
                 mon.signal(libc::SIGKILL);
                 mon.wait_exit(Duration::from_secs(5));
                 let (after, ok) = csv_rows(&csv);
@@ -431,6 +472,29 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 }
                 if after == 0 {
                     fail(&mut line, "the monitor had recorded nothing".into());
+                }
+                // At most the last second is lost: the newest state on disk is at most
+                // 1 s older than the newest one published before the kill.
+                let on_disk_ns = csv_last_row(&mon_dir.join("states.csv"))
+                    .and_then(|r| r.get(1).and_then(|v| v.parse::<u64>().ok()))
+                    .unwrap_or(0);
+                let lost_s = newest_ns.saturating_sub(on_disk_ns) as f64 * 1e-9;
+                line.push_str(&format!(" last {lost_s:.2} s of states not on disk;"));
+                if lost_s > 1.0 {
+                    fail(&mut line, format!("the killed monitor lost the last {lost_s:.2} s of states (bound 1 s)"));
+                }
+                // The report so far is there, valid, and says it is incomplete.
+                let partial = std::fs::read_to_string(mon_dir.join("report.partial.json"))
+                    .ok()
+                    .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+                match partial {
+                    Some(v) if v["incomplete"] == true && v["incomplete_reason"].is_string() => {
+                        line.push_str(&format!(" partial report ({} ticks, incomplete);", v["ticks"]))
+                    }
+                    Some(v) => {
+                        fail(&mut line, format!("the partial report does not say incomplete: {}", v["incomplete"]))
+                    }
+                    None => fail(&mut line, "no valid report.partial.json in the killed monitor's folder".into()),
                 }
                 (mon, mon_dir) = l.monitor()?;
                 let csv = mon_dir.join("samples.csv");
@@ -463,6 +527,17 @@ pub fn run(args: Args) -> Result<ExitCode> {
         println!("end: no iceoryx2 service of prefix {prefix_s} left");
     } else {
         let what = format!("{} iceoryx2 service files of prefix {prefix_s} left: {left:?}", left.len());
+        println!("end: VIOLATION: {what}");
+        violations.push(what);
+    }
+    // Shared memory and node files of every process the run started, killed ones too
+    // (iceoryx2 removes a dead node's resources when the next node is created).
+    let pids = l.pids.borrow().clone();
+    let left = iceoryx2_leftovers(&pids);
+    if left.is_empty() {
+        println!("end: no /dev/shm or node file of the run's {} processes left", pids.len());
+    } else {
+        let what = format!("{} iceoryx2 files of the run's processes left: {left:?}", left.len());
         println!("end: VIOLATION: {what}");
         violations.push(what);
     }
