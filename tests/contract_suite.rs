@@ -7,6 +7,7 @@ use common::*;
 use contract::names::Prefix;
 use contract::ports::{Ipc, publish_in_place};
 use contract::scenario::Scenario;
+use contract::senders::IGNORE_AFTER;
 use contract::wire::{CommandSample, Expect, Header, kind, mode, phase, status};
 use std::time::Duration;
 
@@ -133,6 +134,49 @@ fn refuses_bad_peers_and_bad_commands(k: Kind) {
         "{k:?}: bad commands not counted"
     );
     assert!(w.state_log.iter().rev().take(5).all(|(_, s)| s.command_sequence == 0 && s.status & status::WAITING != 0));
+
+    // A publisher that keeps sending bad commands is ignored: after IGNORE_AFTER bad ones
+    // in a row, even a valid command of it is dropped (counted); another publisher's
+    // valid command is applied.
+    let cmd_mode = if k == Kind::Position { mode::POSITION } else { mode::TORQUE };
+    let valid = |c: &mut CommandSample, sender: u64, seq: u64| {
+        c.header = Header::new(kind::COMMAND, &ex, sender);
+        c.header.sequence = seq;
+        c.mode = cmd_mode;
+        c.release_time_ns = rtsys::clock::now_ns();
+        c.deadline_ns = c.release_time_ns + 1_000_000;
+        c.header.publish_time_ns = c.release_time_ns;
+    };
+    for k2 in 7..=IGNORE_AFTER as u64 + 2 {
+        publish_in_place(&publisher, |c: &mut CommandSample| {
+            valid(c, 7, k2);
+            c.q_d[0] = f64::NAN;
+        })
+        .unwrap();
+        w.pump(Duration::from_millis(10));
+    }
+    let before = w.state_log.last().unwrap().1.rejected_commands;
+    publish_in_place(&publisher, |c: &mut CommandSample| valid(c, 7, 100)).unwrap();
+    assert!(
+        w.until_state(Duration::from_secs(10), |s| s.rejected_commands > before),
+        "{k:?}: the ignored publisher's valid command was not counted"
+    );
+    w.pump(Duration::from_millis(100));
+    assert!(
+        w.state_log.iter().all(|(_, s)| s.command_sequence == 0),
+        "{k:?}: a command of a publisher that kept sending bad ones was applied"
+    );
+    let other = Ipc::new(&Prefix::new(&p).unwrap(), "operator-console").unwrap();
+    let other_pub = other.command_publisher().unwrap();
+    let mut applied = false;
+    for seq in 1..=20u64 {
+        publish_in_place(&other_pub, |c: &mut CommandSample| valid(c, 8, seq)).unwrap();
+        if w.until_state(Duration::from_millis(100), |s| s.command_sequence != 0) {
+            applied = true;
+            break;
+        }
+    }
+    assert!(applied, "{k:?}: another publisher's valid command was not applied");
 }
 
 macro_rules! suite {

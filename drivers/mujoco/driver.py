@@ -14,7 +14,10 @@ Behaviour, as the Rust simulator (hardware-sim/src/{plant.rs,node.rs}):
 - Every substep the torque moves toward its target by at most
   torque_rate_limit * dt and is clamped to the effort limit (SATURATED when either acts).
 - Validation of every command (header, model hash, NaN, ranges, torque rate);
-  a rejected command is counted by reason and never applied.
+  a rejected command is counted by reason and never applied. A publisher that sends
+  IGNORE_AFTER bad commands in a row is ignored from then on (counted as
+  ignored_sender, not even validated) and listed in hardware.json (`bad_senders`),
+  as by contract::senders.
 - Command watchdog: no fresh valid command for watchdog_periods periods while active
   puts the arm in safe stop (SAFE_STOP | WATCHDOG); it is left only on a command with
   RESUME. A HOLD command with FINAL holds without tripping it.
@@ -60,7 +63,53 @@ MODE_HOLD, MODE_TORQUE, MODE_IMPEDANCE, MODE_POSITION = 0, 1, 2, 3
 FLAG_RESUME, FLAG_FINAL = 1, 2
 ST_SAFE_STOP, ST_CONTACT, ST_WATCHDOG, ST_REJECTED, ST_SATURATED, ST_WAITING = 1, 2, 4, 8, 16, 32
 REJECT_NAMES = ["bad_magic", "contract_version", "model_hash", "wrong_kind", "joint_count",
-                "non_finite", "out_of_range", "unknown_code", "torque_rate"]
+                "non_finite", "out_of_range", "unknown_code", "torque_rate", "ignored_sender"]
+IGNORE_AFTER = 16  # contract::senders::IGNORE_AFTER
+SENDER_SLOTS = 8  # contract::senders::SENDER_SLOTS
+
+class SenderLedger:
+    """contract::senders::SenderLedger: per-publisher records keyed by the sample's
+    origin (iceoryx2's UniquePublisherId value); a publisher is ignored after
+    IGNORE_AFTER bad samples in a row. At most SENDER_SLOTS records; the least recently
+    seen makes room."""
+
+    def __init__(self) -> None:
+        # origin -> [accepted, rejected, ignored, bad_in_a_row, first_reject, last_seen]
+        self.records: dict[int, list] = {}
+        self.clock = 0
+
+    def judge(self, origin: int, check) -> str | None:
+        """None to use the sample, else the reason (the check is skipped when ignored)."""
+        self.clock += 1
+        r = self.records.get(origin)
+        if r is None:
+            if len(self.records) >= SENDER_SLOTS:
+                del self.records[min(self.records, key=lambda o: self.records[o][5])]
+            r = [0, 0, 0, 0, None, 0]
+            self.records[origin] = r
+        r[5] = self.clock
+        if r[3] >= IGNORE_AFTER:
+            r[2] += 1
+            return "ignored_sender"
+        why = check()
+        if why is None:
+            r[0] += 1
+            r[3] = 0
+        else:
+            r[1] += 1
+            r[3] += 1
+            if r[4] is None:
+                r[4] = why
+        return why
+
+    def report(self, service: str) -> list[dict]:
+        """hardware.json's `bad_senders` (the node name is not looked up here; the pid
+        comes from the iceoryx2 id, whose bits 64-95 are the maker's pid)."""
+        return [{"service": service, "publisher_id": f"{o:032x}", "node": None, "pid": (o >> 64) & 0xFFFFFFFF,
+                 "accepted": r[0], "rejected": r[1], "ignored": r[2], "is_ignored": r[3] >= IGNORE_AFTER,
+                 "first_reject": r[4]}
+                for o, r in self.records.items() if r[1] + r[2] > 0]
+
 
 u16, u32, i32, u64, f64 = ctypes.c_uint16, ctypes.c_uint32, ctypes.c_int32, ctypes.c_uint64, ctypes.c_double
 F12 = f64 * MAX_JOINTS
@@ -523,6 +572,7 @@ def main(argv=None) -> int:
     seq = 0
     next_release = start + period_ns
     rejected_since_state = False
+    senders = SenderLedger()
     wait_timeout = iox2.Duration.from_nanos(period_ns * 3 // 2)
     st = StateSample()
     # No collector pauses in the loop (reference counting frees the loop's temporaries).
@@ -554,10 +604,11 @@ def main(argv=None) -> int:
             s = commands.receive()
             if s is None:
                 break
+            origin = s.header.publisher_id.value
             raw = ctypes.string_at(s.payload_ptr, ctypes.sizeof(CommandSample))
             s.delete()
             c = CommandSample.from_buffer_copy(raw)
-            why = validate(c, raw, info.model_hash, n, ranges)
+            why = senders.judge(origin, lambda: validate(c, raw, info.model_hash, n, ranges))
             if why is None:
                 newest = c
             else:
@@ -659,6 +710,7 @@ def main(argv=None) -> int:
             "rejected_by_reason": rejected_by,
             "missed_periods": missed,
             "safe_stop_events": plant.safe_stop_events,
+            "bad_senders": senders.report(f"rtbot/{pre}/command"),
             "process": {"pid": pinfo.pid, "core": pinfo.core,
                         "policy": "SCHED_FIFO" if pinfo.sched_policy == 1 else "SCHED_OTHER",
                         "priority": pinfo.sched_priority, "memory_locked": pinfo.memory_locked == 1,
