@@ -128,7 +128,7 @@ fn a_peer_sending_bad_samples_is_named_and_ignored_and_the_run_goes_on() {
     assert!(rep["tracking"]["ee_error_max_m"].as_f64().unwrap() < 2e-3, "{}", rep["tracking"]);
     let out = std::fs::read_to_string(dir.join("monitor.out")).unwrap();
     assert!(out.contains(&format!("bad command sample from node `{node}` (pid {pid}")), "{out}");
-    assert!(out.contains("ignoring it from now on"), "{out}");
+    assert!(out.contains("bad command samples in a row; ignoring it"), "{out}");
     // No safe stop at any time: the rogue never got between the controller and the arm.
     assert!(w.state_log.iter().all(|(_, s)| s.status & status::SAFE_STOP == 0));
     drop(rogue);

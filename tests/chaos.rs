@@ -22,7 +22,7 @@ fn a_short_chaos_run_has_no_violation() {
         .args([
             "chaos",
             "--duration",
-            "20",
+            "40",
             "--events",
             "4",
             "--seed",

@@ -215,6 +215,12 @@ pub fn pid_of_iceoryx2_id(id: u128) -> u32 {
     (id >> 64) as u32
 }
 
+/// When an iceoryx2 0.10 id was made: whole seconds of CLOCK_MONOTONIC (the low u32 of
+/// the `UniqueSystemId`).
+pub fn seconds_of_iceoryx2_id(id: u128) -> u32 {
+    id as u32
+}
+
 /// A publisher of a service and the node that owns it, for reports.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct PublisherNode {

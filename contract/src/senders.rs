@@ -4,10 +4,15 @@
 //! [`SenderLedger`] remembers, per iceoryx2 publisher (its `UniquePublisherId`, which a
 //! peer cannot forge: iceoryx2 writes it, not the payload), how many samples were
 //! accepted and rejected. A publisher that sends [`IGNORE_AFTER`] bad samples in a row
-//! is ignored from then on: its samples are counted as [`Reject::IgnoredSender`] and not
-//! even validated, so a broken or hostile peer can neither be trusted by accident (one
-//! sample that happens to pass) nor cost validation time. A restarted peer is a new
-//! publisher and starts with a clean record. The ledger is a fixed array: no
+//! is ignored for [`IGNORE_FOR_NS`]: its samples are counted as
+//! [`Reject::IgnoredSender`] and not even validated, so a broken or hostile peer can
+//! neither be trusted by accident (one sample that happens to pass) nor cost validation
+//! time. After that its next sample is validated again: a good one readmits it, a bad
+//! one ignores it for another period. So a genuine peer that sent a burst of bad
+//! samples (a torque beyond the limit for 16 ms, say; the hardware's watchdog has put
+//! the arm in safe stop by then anyway) is heard again a second later, while a peer
+//! that keeps sending bad samples stays ignored. A restarted peer is a new publisher
+//! and starts with a clean record. The ledger is a fixed array: no
 //! allocation, fit for the control loop. Names (node, pid) are looked up off the loop
 //! with [`crate::ports::Ipc::publisher_nodes`].
 
@@ -15,6 +20,9 @@ use crate::wire::Reject;
 
 /// Bad samples in a row after which a publisher is ignored.
 pub const IGNORE_AFTER: u32 = 16;
+
+/// How long a publisher stays ignored before its samples are validated again (ns).
+pub const IGNORE_FOR_NS: u64 = 1_000_000_000;
 
 /// Publishers a ledger tracks at once; the least recently seen one makes room.
 pub const SENDER_SLOTS: usize = 8;
@@ -34,11 +42,16 @@ pub struct SenderRecord {
     pub bad_in_a_row: u32,
     /// Why its first bad sample was rejected.
     pub first_reject: Option<Reject>,
+    /// Times it became ignored after having been heard.
+    pub times_ignored: u32,
+    /// When its latest bad sample at or past the threshold came (ns, the caller's clock).
+    ignored_at_ns: u64,
     last_seen: u64,
 }
 
 impl SenderRecord {
-    /// Whether its samples are dropped unread.
+    /// Whether its latest samples were bad enough to ignore it (its samples are dropped
+    /// unread until [`IGNORE_FOR_NS`] after the last bad one).
     pub fn is_ignored(&self, ignore_after: u32) -> bool {
         self.bad_in_a_row >= ignore_after
     }
@@ -65,13 +78,18 @@ impl SenderLedger {
         SenderLedger { slots: [None; SENDER_SLOTS], clock: 0, ignore_after: ignore_after.max(1) }
     }
 
-    /// Judge one sample of `origin`: run `check` (the validation) unless the publisher
-    /// is ignored, and record the outcome. Returns what the receiver must do: use the
-    /// sample on `Ok`, drop it and count the reason on `Err`.
-    pub fn judge(&mut self, origin: u128, check: impl FnOnce() -> Result<(), Reject>) -> Result<(), Reject> {
+    /// Judge one sample of `origin` received at `now_ns`: run `check` (the validation)
+    /// unless the publisher is ignored, and record the outcome. Returns what the
+    /// receiver must do: use the sample on `Ok`, drop it and count the reason on `Err`.
+    pub fn judge(
+        &mut self,
+        origin: u128,
+        now_ns: u64,
+        check: impl FnOnce() -> Result<(), Reject>,
+    ) -> Result<(), Reject> {
         let ignore_after = self.ignore_after;
         let r = self.slot(origin);
-        if r.is_ignored(ignore_after) {
+        if r.is_ignored(ignore_after) && now_ns < r.ignored_at_ns.saturating_add(IGNORE_FOR_NS) {
             r.ignored += 1;
             return Err(Reject::IgnoredSender { bad_in_a_row: r.bad_in_a_row });
         }
@@ -83,8 +101,14 @@ impl SenderLedger {
             }
             Err(e) => {
                 r.rejected += 1;
-                r.bad_in_a_row += 1;
+                r.bad_in_a_row = r.bad_in_a_row.saturating_add(1);
                 r.first_reject.get_or_insert(e);
+                if r.bad_in_a_row == ignore_after {
+                    r.times_ignored += 1;
+                }
+                if r.bad_in_a_row >= ignore_after {
+                    r.ignored_at_ns = now_ns;
+                }
                 Err(e)
             }
         }
@@ -149,8 +173,10 @@ pub struct SenderReport {
     pub rejected: u64,
     /// Samples dropped unread while it was ignored.
     pub ignored: u64,
-    /// Whether it is ignored (it sent [`IGNORE_AFTER`] bad samples in a row).
+    /// Whether it is ignored (its latest [`IGNORE_AFTER`] or more samples were bad).
     pub is_ignored: bool,
+    /// Times it became ignored after having been heard.
+    pub times_ignored: u32,
     /// Why its first bad sample was rejected.
     pub first_reject: Option<String>,
 }
@@ -167,6 +193,7 @@ impl SenderReport {
             rejected: r.rejected,
             ignored: r.ignored,
             is_ignored: r.is_ignored(ignore_after),
+            times_ignored: r.times_ignored,
             first_reject: r.first_reject.map(|e| e.to_string()),
         }
     }
@@ -201,39 +228,58 @@ mod tests {
     fn a_publisher_is_ignored_after_a_run_of_bad_samples_and_others_are_not() {
         let mut l = SenderLedger::new(3);
         for _ in 0..2 {
-            assert_eq!(l.judge(7, || Err(BAD)), Err(BAD));
+            assert_eq!(l.judge(7, 0, || Err(BAD)), Err(BAD));
         }
         // A good sample ends the run.
-        assert_eq!(l.judge(7, || Ok(())), Ok(()));
+        assert_eq!(l.judge(7, 0, || Ok(())), Ok(()));
         for _ in 0..3 {
-            assert_eq!(l.judge(7, || Err(BAD)), Err(BAD));
+            assert_eq!(l.judge(7, 10, || Err(BAD)), Err(BAD));
         }
         assert!(l.is_ignored(7));
         // Ignored: not validated any more, even a sample that would pass.
         let mut validated = false;
-        let r = l.judge(7, || {
+        let r = l.judge(7, 20, || {
             validated = true;
             Ok(())
         });
         assert_eq!(r, Err(Reject::IgnoredSender { bad_in_a_row: 3 }));
         assert!(!validated);
         // Another publisher is judged on its own.
-        assert_eq!(l.judge(8, || Ok(())), Ok(()));
+        assert_eq!(l.judge(8, 20, || Ok(())), Ok(()));
         let rec = *l.get(7).unwrap();
         assert_eq!((rec.accepted, rec.rejected, rec.ignored, rec.first_reject), (1, 5, 1, Some(BAD)));
-        assert_eq!(l.get(8).unwrap().accepted, 1);
+        assert_eq!((rec.times_ignored, l.get(8).unwrap().accepted), (1, 1));
+    }
+
+    #[test]
+    fn an_ignored_publisher_is_validated_again_after_the_ignore_period() {
+        let mut l = SenderLedger::new(2);
+        let t0 = 5_000;
+        for _ in 0..2 {
+            assert!(l.judge(1, t0, || Err(BAD)).is_err());
+        }
+        let end = t0 + IGNORE_FOR_NS;
+        assert!(matches!(l.judge(1, end - 1, || Ok(())), Err(Reject::IgnoredSender { .. })));
+        // Still bad when heard again: ignored for another period from now.
+        assert_eq!(l.judge(1, end, || Err(BAD)), Err(BAD));
+        assert!(matches!(l.judge(1, end + IGNORE_FOR_NS - 1, || Ok(())), Err(Reject::IgnoredSender { .. })));
+        // Good when heard again: readmitted.
+        assert_eq!(l.judge(1, end + IGNORE_FOR_NS, || Ok(())), Ok(()));
+        assert!(!l.is_ignored(1));
+        let r = *l.get(1).unwrap();
+        assert_eq!((r.accepted, r.rejected, r.ignored, r.times_ignored), (1, 3, 2, 1));
     }
 
     #[test]
     fn the_least_recently_seen_publisher_makes_room_and_an_active_ignored_one_stays() {
         let mut l = SenderLedger::new(1);
-        assert!(l.judge(1, || Err(BAD)).is_err());
+        assert!(l.judge(1, 0, || Err(BAD)).is_err());
         for origin in 2..=SENDER_SLOTS as u128 {
-            l.judge(origin, || Ok(())).unwrap();
+            l.judge(origin, 0, || Ok(())).unwrap();
         }
         // The rogue keeps sending, so it is the most recently seen.
-        assert!(l.judge(1, || Ok(())).is_err());
-        l.judge(100, || Ok(())).unwrap();
+        assert!(l.judge(1, 0, || Ok(())).is_err());
+        l.judge(100, 0, || Ok(())).unwrap();
         assert!(l.is_ignored(1), "an active ignored publisher must not be evicted");
         assert!(l.get(2).is_none(), "the least recently seen one makes room");
         assert_eq!(l.records().count(), SENDER_SLOTS);

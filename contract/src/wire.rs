@@ -405,7 +405,7 @@ pub enum Reject {
         /// The allowed jump (N m).
         limit_nm: f64,
     },
-    /// The publisher sent too many bad samples in a row and is ignored from now on
+    /// The publisher sent too many bad samples in a row and is ignored for a while
     /// (see [`crate::senders`]); its samples are not even validated.
     #[error("publisher ignored after {bad_in_a_row} bad samples in a row")]
     IgnoredSender {

@@ -29,6 +29,9 @@ fn the_origin_of_a_sample_names_its_node_and_pid() {
     assert_eq!(who.pid, Some(std::process::id() as i32));
     assert!(who.to_string().contains(&name), "{who}");
     assert_eq!(contract::ports::pid_of_iceoryx2_id(origin), std::process::id(), "the id carries the pid");
+    let made_s = contract::ports::seconds_of_iceoryx2_id(origin) as u64;
+    let now_s = rtsys::clock::now_ns() / 1_000_000_000;
+    assert!(made_s <= now_s && made_s + 60 >= now_s, "made at {made_s} s, now {now_s} s (CLOCK_MONOTONIC)");
     // A publisher that is gone has no name any more; its id still gives the pid.
     drop(publisher);
     let gone = receiver.describe_publisher::<CommandSample>(&prefix.command(), origin);

@@ -251,7 +251,7 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
                     // and undo it, so that the real step finds its code and data in the
                     // caches (this VM flushes L1 on every exit), then spin to the release.
                     rtsys::clock::sleep_until_ns(release - spin_ns);
-                    pending_flags |= loop_state.take_newest(&ports.state, &expect, &ranges, &mut counters);
+                    pending_flags |= loop_state.take_newest(&ports.state, &expect, &ranges, &mut counters, now_ns());
                     ctl.warm_up((release.saturating_sub(start_ns)) as f64 * 1e-9, last_measured.as_ref());
                 }
                 (release, wait_until_ns(release, spin_ns))
@@ -269,7 +269,7 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
         // Operator requests (rare; no allocation).
         let op_senders = &mut loop_state.operator_senders;
         drain_from(&ports.operator, |origin, o| {
-            let verdict = op_senders.judge(origin, || {
+            let verdict = op_senders.judge(origin, wake, || {
                 o.header.check(kind::OPERATOR, &expect)?;
                 match o.request {
                     operator_request::RESUME | operator_request::HOLD | operator_request::STOP => Ok(()),
@@ -282,16 +282,13 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
                     operator_request::HOLD => ctl.request_hold(),
                     _ => stop_requested_by_operator = true,
                 },
-                Err(r) => {
-                    counters.rejected_operator += 1;
-                    counters.rejected_by_code[r.code()] += 1;
-                }
+                Err(_) => counters.rejected_operator += 1,
             }
         });
         let t_s = (wake.saturating_sub(start_ns)) as f64 * 1e-9;
         // Newest valid state.
-        let state_flags =
-            loop_state.take_newest(&ports.state, &expect, &ranges, &mut counters) | std::mem::take(&mut pending_flags);
+        let state_flags = loop_state.take_newest(&ports.state, &expect, &ranges, &mut counters, wake)
+            | std::mem::take(&mut pending_flags);
         let state_tick = loop_state.newest.as_ref().map_or(0, |s| s.header.tick);
         let (measured, state_pub, state_seq) = match &loop_state.newest {
             // Fresh: published at most `state_timeout` ago, and not from the future.
@@ -588,10 +585,11 @@ impl<const N: usize> LoopState<N> {
         expect: &Expect,
         ranges: &Ranges<N>,
         counters: &mut Counters,
+        now_ns: u64,
     ) -> u32 {
         let mut flags = 0;
         let senders = &mut self.state_senders;
-        drain_from(sub, |origin, s| match senders.judge(origin, || s.validate(expect, ranges)) {
+        drain_from(sub, |origin, s| match senders.judge(origin, now_ns, || s.validate(expect, ranges)) {
             Ok(()) => {
                 self.tracker.observe(&s.header);
                 if s.command_sequence > 0 && s.command_receive_ns >= s.command_publish_ns {

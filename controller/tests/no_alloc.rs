@@ -81,7 +81,7 @@ fn ipc_tick_never_calls_the_system_allocator() {
         // The controller's tick.
         let mut newest: Option<StateSample> = None;
         drain_from(&state_sub, |origin, s| {
-            if state_senders.judge(origin, || s.validate(&expect, &ranges)).is_ok() {
+            if state_senders.judge(origin, k, || s.validate(&expect, &ranges)).is_ok() {
                 newest = Some(*s);
             }
         });
@@ -112,7 +112,7 @@ fn ipc_tick_never_calls_the_system_allocator() {
         // The hardware's side again: take the command and the event.
         let mut got: Option<CommandSample> = None;
         drain_from(&cmd_sub, |origin, c| {
-            if command_senders.judge(origin, || Ok(())).is_ok() {
+            if command_senders.judge(origin, k, || Ok(())).is_ok() {
                 got = Some(*c);
             }
         });

@@ -15,9 +15,13 @@ Behaviour, as the Rust simulator (hardware-sim/src/{plant.rs,node.rs}):
   torque_rate_limit * dt and is clamped to the effort limit (SATURATED when either acts).
 - Validation of every command (header, model hash, NaN, ranges, torque rate);
   a rejected command is counted by reason and never applied. A publisher that sends
-  IGNORE_AFTER bad commands in a row is ignored from then on (counted as
-  ignored_sender, not even validated) and listed in hardware.json (`bad_senders`),
-  as by contract::senders.
+  IGNORE_AFTER bad commands in a row is ignored (counted as ignored_sender, not even
+  validated) until IGNORE_FOR_NS after its latest bad one, and listed in
+  hardware.json (`bad_senders`), as by contract::senders. Its origin is read from the
+  sample's iceoryx2 header, which lives in the publisher's own segment (the Python
+  binding has no connection-side origin as Rust's `Sample::origin()`), so a hostile
+  publisher could write another's id there: the ledger is a defence against broken
+  peers here, not against forgery; access control keeps hostile ones out.
 - Command watchdog: no fresh valid command for watchdog_periods periods while active
   puts the arm in safe stop (SAFE_STOP | WATCHDOG); it is left only on a command with
   RESUME. A HOLD command with FINAL holds without tripping it.
@@ -65,30 +69,33 @@ ST_SAFE_STOP, ST_CONTACT, ST_WATCHDOG, ST_REJECTED, ST_SATURATED, ST_WAITING = 1
 REJECT_NAMES = ["bad_magic", "contract_version", "model_hash", "wrong_kind", "joint_count",
                 "non_finite", "out_of_range", "unknown_code", "torque_rate", "ignored_sender"]
 IGNORE_AFTER = 16  # contract::senders::IGNORE_AFTER
+IGNORE_FOR_NS = 1_000_000_000  # contract::senders::IGNORE_FOR_NS
 SENDER_SLOTS = 8  # contract::senders::SENDER_SLOTS
 
 class SenderLedger:
     """contract::senders::SenderLedger: per-publisher records keyed by the sample's
     origin (iceoryx2's UniquePublisherId value); a publisher is ignored after
-    IGNORE_AFTER bad samples in a row. At most SENDER_SLOTS records; the least recently
+    IGNORE_AFTER bad samples in a row, for IGNORE_FOR_NS after its latest bad one; then
+    its next sample is validated again. At most SENDER_SLOTS records; the least recently
     seen makes room."""
 
     def __init__(self) -> None:
-        # origin -> [accepted, rejected, ignored, bad_in_a_row, first_reject, last_seen]
+        # origin -> [accepted, rejected, ignored, bad_in_a_row, first_reject, last_seen,
+        #            ignored_at_ns, times_ignored]
         self.records: dict[int, list] = {}
         self.clock = 0
 
-    def judge(self, origin: int, check) -> str | None:
+    def judge(self, origin: int, now: int, check) -> str | None:
         """None to use the sample, else the reason (the check is skipped when ignored)."""
         self.clock += 1
         r = self.records.get(origin)
         if r is None:
             if len(self.records) >= SENDER_SLOTS:
                 del self.records[min(self.records, key=lambda o: self.records[o][5])]
-            r = [0, 0, 0, 0, None, 0]
+            r = [0, 0, 0, 0, None, 0, 0, 0]
             self.records[origin] = r
         r[5] = self.clock
-        if r[3] >= IGNORE_AFTER:
+        if r[3] >= IGNORE_AFTER and now < r[6] + IGNORE_FOR_NS:
             r[2] += 1
             return "ignored_sender"
         why = check()
@@ -100,6 +107,10 @@ class SenderLedger:
             r[3] += 1
             if r[4] is None:
                 r[4] = why
+            if r[3] == IGNORE_AFTER:
+                r[7] += 1
+            if r[3] >= IGNORE_AFTER:
+                r[6] = now
         return why
 
     def report(self, service: str) -> list[dict]:
@@ -107,7 +118,7 @@ class SenderLedger:
         comes from the iceoryx2 id, whose bits 64-95 are the maker's pid)."""
         return [{"service": service, "publisher_id": f"{o:032x}", "node": None, "pid": (o >> 64) & 0xFFFFFFFF,
                  "accepted": r[0], "rejected": r[1], "ignored": r[2], "is_ignored": r[3] >= IGNORE_AFTER,
-                 "first_reject": r[4]}
+                 "times_ignored": r[7], "first_reject": r[4]}
                 for o, r in self.records.items() if r[1] + r[2] > 0]
 
 
@@ -608,7 +619,7 @@ def main(argv=None) -> int:
             raw = ctypes.string_at(s.payload_ptr, ctypes.sizeof(CommandSample))
             s.delete()
             c = CommandSample.from_buffer_copy(raw)
-            why = senders.judge(origin, lambda: validate(c, raw, info.model_hash, n, ranges))
+            why = senders.judge(origin, now, lambda: validate(c, raw, info.model_hash, n, ranges))
             if why is None:
                 newest = c
             else:

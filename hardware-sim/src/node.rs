@@ -270,7 +270,7 @@ fn run_n<const N: usize, F: HardwareFactory>(
         let release_ok = |r: u64| r + 1_000_000_000 >= now && r <= now.saturating_add(2 * period_ns);
         drain_from(&commands, |origin, cmd| {
             // A publisher of too many bad commands in a row is ignored (`contract::senders`).
-            let verdict = senders.judge(origin, || {
+            let verdict = senders.judge(origin, now, || {
                 cmd.validate(&expect, &ranges)?;
                 if release_ok(cmd.release_time_ns) {
                     Ok(())

@@ -410,6 +410,7 @@ impl Aggregator {
     /// Count a sample dropped unread because its publisher is ignored
     /// ([`contract::senders`]): rejected with [`Reject::IgnoredSender`].
     pub fn ignored(&mut self, stream: StreamKind, h: &Header, bad_in_a_row: u32) -> Reject {
+        self.stream_mut(stream).counts.received += 1;
         self.reject(stream, h, Reject::IgnoredSender { bad_in_a_row })
     }
 

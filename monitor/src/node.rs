@@ -304,7 +304,6 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
     let mut interval_start = start_ns;
     let mut next_draw = start_ns;
     let mut next_flush = start_ns + CSV_FLUSH_NS;
-    let mut partial_failed = false;
     let (cpu, cores, kernel) = rtsys::setup::machine_description();
     let machine = MachineInfo { cpu, cores, kernel };
     let mut last_ticks = 0u64;
@@ -318,8 +317,9 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
     let mut peers = Peers::default();
     let drain_all = |agg: &mut Aggregator, files: &mut Files, peers: &mut Peers| {
         let mut err = None;
+        let now = now_ns();
         drain_from(&telemetry, |origin, s| {
-            let r = peers.judge(&ipc, StreamKind::Telemetry, origin, || agg.on_telemetry(s));
+            let r = peers.judge(&ipc, StreamKind::Telemetry, origin, now, || agg.on_telemetry(s));
             if let Err(Reject::IgnoredSender { bad_in_a_row }) = r {
                 agg.ignored(StreamKind::Telemetry, &s.header, bad_in_a_row);
             } else if r.is_ok()
@@ -330,7 +330,7 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
             }
         });
         drain_from(&states, |origin, s| {
-            let r = peers.judge(&ipc, StreamKind::State, origin, || agg.on_state(s));
+            let r = peers.judge(&ipc, StreamKind::State, origin, now, || agg.on_state(s));
             if let Err(Reject::IgnoredSender { bad_in_a_row }) = r {
                 agg.ignored(StreamKind::State, &s.header, bad_in_a_row);
             } else if r.is_ok()
@@ -342,7 +342,7 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
         });
         drain_from(&commands, |origin, s| {
             if let Err(Reject::IgnoredSender { bad_in_a_row }) =
-                peers.judge(&ipc, StreamKind::Command, origin, || agg.on_command(s))
+                peers.judge(&ipc, StreamKind::Command, origin, now, || agg.on_command(s))
             {
                 agg.ignored(StreamKind::Command, &s.header, bad_in_a_row);
             }
@@ -351,6 +351,27 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
             files.failed(e);
         }
     };
+    // The report so far, at start-up and then every second, for a crash of the monitor
+    // or of the machine.
+    let mut partial_failed = false;
+    let mut write_partial = |agg: &Aggregator, peers: &Peers, now: u64| {
+        let t = (now - start_ns) as f64 * 1e-9;
+        let why = format!(
+            "partial report written by the running monitor {t:.1} s after it started (the verdict is of the ticks so far); report.json replaces it when the monitor finishes, so without a report.json the monitor (or the machine) stopped before the end; the recorded files hold the data up to about this point"
+        );
+        let meta = run_meta(&args, &scenario, &machine, monitor_process, why.clone(), now - start_ns);
+        let mut rep = Report::build(agg, &meta);
+        rep.incomplete = true;
+        rep.incomplete_reason = Some(why);
+        rep.safety.bad_senders = peers.reports(&ipc);
+        if let Err(e) = report::write_partial_report(&run_dir, &rep)
+            && !partial_failed
+        {
+            partial_failed = true;
+            eprintln!("monitor: cannot write the partial report ({e}); recording goes on");
+        }
+    };
+    write_partial(&agg, &peers, now_ns());
 
     loop {
         drain_all(&mut agg, &mut files, &mut peers);
@@ -363,22 +384,7 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
         if now >= interval_start + sec {
             let dt = (now - interval_start) as f64 * 1e-9;
             files.end_interval(&mut agg, Duration::from_nanos(interval_start - start_ns), Duration::from_secs_f64(dt));
-            // The report so far, for a crash of the monitor or of the machine.
-            let t = (now - start_ns) as f64 * 1e-9;
-            let why = format!(
-                "partial report written by the running monitor {t:.1} s after it started; report.json replaces it when the monitor finishes, so without a report.json the monitor (or the machine) stopped before the end; the recorded files hold the data up to about this point"
-            );
-            let meta = run_meta(&args, &scenario, &machine, monitor_process, why.clone(), now - start_ns);
-            let mut rep = Report::build(&agg, &meta);
-            rep.incomplete = true;
-            rep.incomplete_reason = Some(why);
-            rep.safety.bad_senders = peers.reports(&ipc);
-            if let Err(e) = report::write_partial_report(&run_dir, &rep)
-                && !partial_failed
-            {
-                partial_failed = true;
-                eprintln!("monitor: cannot write the partial report ({e}); recording goes on");
-            }
+            write_partial(&agg, &peers, now);
             interval_start = now;
             let ticks = agg.ticks();
             live.tick_rate_hz = ticks.saturating_sub(last_ticks) as f64 / dt;

@@ -15,11 +15,16 @@ use std::collections::HashMap;
 /// Publishers named so far, at most this many (bounded memory).
 const NAMES_KEEP: usize = 256;
 
+/// Name lookups (and lines about bad publishers) per second, at most.
+const LOOKUPS_PER_S: u32 = 8;
+
 /// Per-stream ledgers and the names of bad publishers.
 #[derive(Default)]
 pub struct Peers {
     ledgers: [SenderLedger; 3],
     names: HashMap<u128, PublisherNode>,
+    window_start_ns: u64,
+    lookups_in_window: u32,
 }
 
 fn index(s: StreamKind) -> usize {
@@ -47,27 +52,39 @@ impl Peers {
         ipc: &Ipc,
         stream: StreamKind,
         origin: u128,
+        now_ns: u64,
         check: impl FnOnce() -> Result<(), Reject>,
     ) -> Result<(), Reject> {
         let ledger = &mut self.ledgers[index(stream)];
-        let r = ledger.judge(origin, check);
+        let r = ledger.judge(origin, now_ns, check);
         let Err(e) = r else { return r };
         let rec = ledger.get(origin).copied().unwrap_or_default();
         let first = rec.rejected == 1 && rec.ignored == 0;
-        let now_ignored = rec.ignored == 0 && rec.bad_in_a_row == ledger.ignore_after();
-        if first || now_ignored {
+        let now_ignored = rec.bad_in_a_row == ledger.ignore_after();
+        if (first || now_ignored) && self.may_look_up(now_ns) {
             let who = self.name(ipc, stream, origin);
             if first {
                 println!("monitor: bad {} sample from {who}: {e}", stream.name());
             } else {
                 println!(
-                    "monitor: {who} sent {} bad {} samples in a row; ignoring it from now on",
+                    "monitor: {who} sent {} bad {} samples in a row; ignoring it (for 1 s at a time while it keeps sending bad ones)",
                     rec.bad_in_a_row,
                     stream.name()
                 );
             }
         }
         r
+    }
+
+    /// At most [`LOOKUPS_PER_S`] name lookups (and lines) per second, so that a peer
+    /// that keeps making new publishers can neither flood the output nor slow the drain.
+    fn may_look_up(&mut self, now_ns: u64) -> bool {
+        if now_ns >= self.window_start_ns.saturating_add(1_000_000_000) {
+            self.window_start_ns = now_ns;
+            self.lookups_in_window = 0;
+        }
+        self.lookups_in_window += 1;
+        self.lookups_in_window <= LOOKUPS_PER_S
     }
 
     /// The node behind `origin`, looked up once (while it is connected).

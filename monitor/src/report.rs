@@ -582,7 +582,9 @@ pub fn write_partial_report(dir: &Path, report: &Report) -> Result<(), MonitorEr
     let json = serde_json::to_string_pretty(report)?;
     let p = partial_report_path(dir);
     let tmp = dir.join("report.partial.json.tmp");
-    std::fs::write(&tmp, json.as_bytes()).map_err(|e| MonitorError::io(&tmp, e))?;
+    let mut f = std::fs::File::create(&tmp).map_err(|e| MonitorError::io(&tmp, e))?;
+    // On disk before the rename, so that a machine crash leaves a complete file.
+    f.write_all(json.as_bytes()).and_then(|()| f.sync_all()).map_err(|e| MonitorError::io(&tmp, e))?;
     std::fs::rename(&tmp, &p).map_err(|e| MonitorError::io(&p, e))
 }
 

@@ -33,6 +33,12 @@ fn monitor_reports_a_run_published_over_iceoryx2() {
     let sp = ipc.state_publisher().unwrap();
     let cp = ipc.command_publisher().unwrap();
     std::thread::sleep(Duration::from_millis(1500));
+    // While it runs, the report so far is on disk, valid, and says it is incomplete.
+    let partial: Value =
+        serde_json::from_str(&std::fs::read_to_string(run_dir.join("report.partial.json")).unwrap()).unwrap();
+    assert_eq!(partial["incomplete"], true);
+    assert!(partial["incomplete_reason"].as_str().unwrap().contains("partial report"), "{partial}");
+    assert!(!run_dir.join("report.json").exists());
     // n ticks, then the controller's closing FINAL sample (which has no tick of its own).
     let n = 300u64;
     for seq in 1..=n + 1 {

@@ -299,22 +299,24 @@ fn csv_last_row(path: &Path) -> Option<Vec<String>> {
     (complete.contains('\n')).then(|| last.split(',').map(str::to_string).collect())
 }
 
-/// Files under /dev/shm and node folders under /tmp/iceoryx2/nodes whose iceoryx2 ids
-/// were made by one of `pids`: what the run's processes left behind.
-fn iceoryx2_leftovers(pids: &[u32]) -> Vec<PathBuf> {
+/// Files under /dev/shm, /tmp/iceoryx2 and /tmp/iceoryx2/nodes whose iceoryx2 ids were
+/// made by one of `pids` at or after `since_s` (CLOCK_MONOTONIC seconds, so that a
+/// stale file of an earlier process with a reused pid is not blamed): what the run's
+/// processes left behind.
+fn iceoryx2_leftovers(pids: &[u32], since_s: u64) -> Vec<PathBuf> {
     let mut out = Vec::new();
-    for dir in ["/dev/shm", "/tmp/iceoryx2/nodes"] {
+    for dir in ["/dev/shm", "/tmp/iceoryx2", "/tmp/iceoryx2/nodes"] {
         let Ok(rd) = std::fs::read_dir(dir) else { continue };
         for e in rd.flatten() {
             let name = e.file_name().to_string_lossy().to_string();
-            // /dev/shm: iox2_<hash>_<id>[_<id>].<kind>; nodes: <id>.
+            // iox2_<hash>_<id>[_<id>].<kind>, iox2_<id>.<kind>, or a node folder <id>. A
+            // 40-digit hex hash never parses as a decimal u128 (39 digits at most).
             let stem = name.split('.').next().unwrap_or("");
-            let ids = stem.strip_prefix("iox2_").map_or(stem, |r| r.split_once('_').map_or("", |(_, ids)| ids));
-            if ids
-                .split('_')
-                .filter_map(|t| t.parse::<u128>().ok())
-                .any(|id| pids.contains(&contract::ports::pid_of_iceoryx2_id(id)))
-            {
+            let ours = |id: u128| {
+                pids.contains(&contract::ports::pid_of_iceoryx2_id(id))
+                    && contract::ports::seconds_of_iceoryx2_id(id) as u64 >= since_s
+            };
+            if stem.trim_start_matches("iox2_").split('_').filter_map(|t| t.parse::<u128>().ok()).any(ours) {
                 out.push(e.path());
             }
         }
@@ -371,6 +373,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         out.display()
     );
     let mut violations: Vec<String> = Vec::new();
+    let started_s = rtsys::clock::now_ns() / 1_000_000_000;
     let mut w = Watch::new(&prefix)?;
     let (mut mon, mut mon_dir) = l.monitor()?;
     let mut hw = l.hardware()?;
@@ -533,7 +536,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     // Shared memory and node files of every process the run started, killed ones too
     // (iceoryx2 removes a dead node's resources when the next node is created).
     let pids = l.pids.borrow().clone();
-    let left = iceoryx2_leftovers(&pids);
+    let left = iceoryx2_leftovers(&pids, started_s);
     if left.is_empty() {
         println!("end: no /dev/shm or node file of the run's {} processes left", pids.len());
     } else {
