@@ -267,7 +267,13 @@ fn run_n<const N: usize, F: HardwareFactory>(
         let now = now_ns();
         // Newest valid command; every invalid one is counted and dropped.
         let mut newest: Option<CommandSample> = None;
-        let release_ok = |r: u64| r + 1_000_000_000 >= now && r <= now.saturating_add(2 * period_ns);
+        // A release more than two periods ahead of `now` is read against the clock once
+        // more: this loop may have been preempted between taking `now` and draining (a
+        // 1-hour soak had 4 such false rejects without this).
+        let release_ok = |r: u64| {
+            r.saturating_add(1_000_000_000) >= now
+                && (r <= now.saturating_add(2 * period_ns) || r <= now_ns().saturating_add(2 * period_ns))
+        };
         drain_from(&commands, |origin, cmd| {
             // A publisher of too many bad commands in a row is ignored (`contract::senders`).
             let verdict = senders.judge(origin, now, || {
