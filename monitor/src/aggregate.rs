@@ -265,6 +265,16 @@ impl Running {
     }
 }
 
+/// An empty vector whose capacity `n` is allocated and written once, so that filling it
+/// later does not grow the resident memory (a soak run then shows no growth after the
+/// first seconds; without this the first 1000 misses took ten minutes to fill it).
+fn reserved_and_touched(n: usize) -> Vec<DeadlineMiss> {
+    let mut v = Vec::with_capacity(n);
+    v.resize(n, DeadlineMiss { tick: 0, t_s: 0.0, time_s: 0.0, publish_after_release_ns: 0 });
+    v.clear();
+    v
+}
+
 /// A tick whose command was published after its deadline.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct DeadlineMiss {
@@ -369,7 +379,7 @@ impl Aggregator {
             rejected_by_code: [0; Reject::CODES],
             reject_notes: Vec::new(),
             deadline_misses_seen: 0,
-            deadline_miss_ticks: Vec::new(),
+            deadline_miss_ticks: reserved_and_touched(DEADLINE_MISS_KEEP),
             ticks: PeerTotal::default(),
             ctrl_deadline_misses: PeerTotal::default(),
             ctrl_overruns: PeerTotal::default(),
