@@ -42,7 +42,8 @@ T0=$(date +%s)
 NEXT=0
 while kill -0 $LAUNCHER 2>/dev/null; do
   NOW=$(( $(date +%s) - T0 ))
-  if (( NOW >= NEXT )); then
+  # No sample at or after the end: the processes are shutting down by then.
+  if (( NOW >= NEXT && NOW < SECONDS_TOTAL )); then
     for pid in $(pgrep -P $LAUNCHER || true); do
       role=$(role_of "$pid")
       case $role in controller | hardware-sim | position-driver | monitor) ;; *) continue ;; esac

@@ -602,7 +602,12 @@ def main(argv=None) -> int:
     while True:
         if STOP or (end is not None and now_ns() >= end):
             break
-        if args.clock == "controller":
+        if args.clock == "controller" and last_cmd is not None \
+                and now_ns() > last_cmd.release_time_ns + 2 * period_ns:
+            # Overdue: check the watchdog every half period with a precise sleep (the
+            # listener's timeout is a socket timeout, rounded up to kernel ticks).
+            wait_until_ns(now_ns() + period_ns // 2)
+        elif args.clock == "controller":
             try:
                 command_ready.timed_wait(wait_timeout)
             except Exception:  # noqa: BLE001 - interrupted wait: go on

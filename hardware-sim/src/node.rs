@@ -238,10 +238,14 @@ fn run_n<const N: usize, F: HardwareFactory>(
                 // of an event wake-up of 10-90 us), falling back to the event after half a
                 // period.
                 Some(last) if now_ns() > last.release_time_ns.saturating_add(2 * period_ns) => {
-                    // Overdue: the controller is late or gone. Wake at least every half
-                    // period so that the watchdog is checked on time.
+                    // Overdue: the controller is late or gone. Check every half period so
+                    // that the watchdog trips on time. A high-resolution sleep, not the
+                    // listener's timed wait: its timeout is a socket timeout, rounded up
+                    // to kernel ticks (a 0.5 ms wait took 8 ms here, and a chaos run saw
+                    // safe stops 25-26 ms after the last command instead of 20-22).
                     let _ = last;
-                    wait_event(&command_ready, Duration::from_nanos(period_ns / 2));
+                    rtsys::clock::sleep_until_ns(now_ns().saturating_add(period_ns / 2));
+                    take_events(&command_ready);
                 }
                 Some(last) => {
                     let due = last.release_time_ns.saturating_add(period_ns).min(now_ns().saturating_add(period_ns));

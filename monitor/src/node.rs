@@ -354,6 +354,7 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
     // The report so far, at start-up and then every second, for a crash of the monitor
     // or of the machine.
     let mut partial_failed = false;
+    let mut partial_buf: Vec<u8> = Vec::with_capacity(1 << 20);
     let mut write_partial = |agg: &Aggregator, peers: &Peers, now: u64| {
         let t = (now - start_ns) as f64 * 1e-9;
         let why = format!(
@@ -364,7 +365,7 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
         rep.incomplete = true;
         rep.incomplete_reason = Some(why);
         rep.safety.bad_senders = peers.reports(&ipc);
-        if let Err(e) = report::write_partial_report(&run_dir, &rep)
+        if let Err(e) = report::write_partial_report(&run_dir, &rep, &mut partial_buf)
             && !partial_failed
         {
             partial_failed = true;

@@ -578,13 +578,19 @@ pub fn partial_report_path(dir: &Path) -> PathBuf {
 /// Replaced atomically (written beside it, then renamed), so a crash at any instant
 /// leaves either the previous or the new version, both valid JSON. The final
 /// [`write_report`] does not touch it; the monitor removes it after the final report.
-pub fn write_partial_report(dir: &Path, report: &Report) -> Result<(), MonitorError> {
-    let json = serde_json::to_string_pretty(report)?;
+///
+/// `buf` is the caller's, kept from call to call: the report is serialized into it
+/// without a new allocation once it has grown to the report's size (a fresh string of
+/// 100 kB or more every second made the monitor's resident memory creep up in steps in
+/// a 1-hour soak, through the allocator's adaptive mmap threshold).
+pub fn write_partial_report(dir: &Path, report: &Report, buf: &mut Vec<u8>) -> Result<(), MonitorError> {
+    buf.clear();
+    serde_json::to_writer_pretty(&mut *buf, report)?;
     let p = partial_report_path(dir);
     let tmp = dir.join("report.partial.json.tmp");
     let mut f = std::fs::File::create(&tmp).map_err(|e| MonitorError::io(&tmp, e))?;
     // On disk before the rename, so that a machine crash leaves a complete file.
-    f.write_all(json.as_bytes()).and_then(|()| f.sync_all()).map_err(|e| MonitorError::io(&tmp, e))?;
+    f.write_all(buf).and_then(|()| f.sync_all()).map_err(|e| MonitorError::io(&tmp, e))?;
     std::fs::rename(&tmp, &p).map_err(|e| MonitorError::io(&p, e))
 }
 
