@@ -152,6 +152,15 @@ struct Counters {
     first_reject: Option<Reject>,
 }
 
+impl Counters {
+    /// Count a rejected command by reason, keeping the first reason.
+    fn reject(&mut self, r: Reject) {
+        self.rejected += 1;
+        self.rejected_by_code[r.code()] += 1;
+        self.first_reject.get_or_insert(r);
+    }
+}
+
 fn run_n<const N: usize, F: HardwareFactory>(
     args: HardwareArgs,
     scenario: Scenario,
@@ -296,12 +305,8 @@ fn run_n<const N: usize, F: HardwareFactory>(
             match verdict {
                 Ok(()) => newest = Some(*cmd),
                 Err(r) => {
-                    c.rejected += 1;
-                    c.rejected_by_code[r.code()] += 1;
+                    c.reject(r);
                     rejected_since_state = true;
-                    if c.first_reject.is_none() {
-                        c.first_reject = Some(r);
-                    }
                 }
             }
         });
@@ -334,12 +339,8 @@ fn run_n<const N: usize, F: HardwareFactory>(
                     }
                 }
                 Err(r) => {
-                    c.rejected += 1;
-                    c.rejected_by_code[r.code()] += 1;
+                    c.reject(r);
                     rejected_since_state = true;
-                    if c.first_reject.is_none() {
-                        c.first_reject = Some(r);
-                    }
                 }
             }
         }
