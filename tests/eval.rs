@@ -22,7 +22,11 @@ fn eval_raw(robot: Option<&str>, input: &str) -> Output {
     }
     let mut child =
         cmd.stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("start rtbot");
-    child.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
+    // A process that refuses its robot file exits without reading stdin; the
+    // write then fails with a broken pipe, which is not this helper's business.
+    if let Err(e) = child.stdin.take().unwrap().write_all(input.as_bytes()) {
+        assert_eq!(e.kind(), std::io::ErrorKind::BrokenPipe, "writing rtbot's stdin: {e}");
+    }
     child.wait_with_output().unwrap()
 }
 
@@ -203,7 +207,9 @@ fn broken_robot_file_exits_nonzero_with_its_location() {
     assert_ne!(broken, arm);
     let path = format!("{}/eval_broken_arm.toml", env!("CARGO_TARGET_TMPDIR"));
     std::fs::write(&path, broken).unwrap();
-    let out = eval_raw(Some(&path), "{\"q\":[0,0,0]}\n");
+    // More input than a pipe holds: rtbot must refuse the file without
+    // reading it, so this also covers the broken pipe on the writer's side.
+    let out = eval_raw(Some(&path), &"{\"q\":[0,0,0]}\n".repeat(20_000));
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains(&format!("{path}:{line}:")), "stderr: {stderr}");
