@@ -100,7 +100,7 @@ fn another_user_can_neither_command_nor_read_and_files_are_owner_only() {
     let started = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs() as i64 - 1;
     let mut w = Watch::new(&p);
     let _hw = hardware(&p, &[]);
-    assert!(w.until_state(Duration::from_secs(10), |_| true), "the hardware side never published");
+    assert!(w.until_state(Duration::from_secs(30), |_| true), "the hardware side never published");
 
     // 1. Files: every file of this prefix's services is owner-only; directories give no
     //    access to others and no write access to the group.
@@ -144,12 +144,12 @@ fn another_user_can_neither_command_nor_read_and_files_are_owner_only() {
         let f = f.display().to_string();
         let (code, _) = run_with_timeout(
             nobody_command(&wrap, "sh", &["-c", &format!("cat '{f}' >/dev/null")]),
-            Duration::from_secs(10),
+            Duration::from_secs(30),
         );
         assert_ne!(code, Some(0), "nobody could read {f}");
         let (code, _) = run_with_timeout(
             nobody_command(&wrap, "sh", &["-c", &format!("printf x >> '{f}'")]),
-            Duration::from_secs(10),
+            Duration::from_secs(30),
         );
         assert_ne!(code, Some(0), "nobody could write {f}");
     }

@@ -21,8 +21,10 @@ fn a_short_chaos_run_has_no_violation() {
     let r = Command::new(exe())
         .args([
             "chaos",
+            // `--events 4` ends it; the duration only caps it (a restart after a safe
+            // stop approaches the line again, which can take over 10 s).
             "--duration",
-            "40",
+            "600",
             "--events",
             "4",
             "--seed",

@@ -49,12 +49,13 @@ fn start_in_any_order_track_and_shut_down_cleanly(k: Kind) {
     if !available(k) {
         return;
     }
-    let p = prefix(&format!("order-{k:?}"));
+    // The subject is the start order and the tracking, not the watchdog (200 ms here).
+    let (p, sc) = (prefix(&format!("order-{k:?}")), tolerant_scenario());
     let mut w = Watch::new(&p);
-    // Controller first, hardware second.
-    let mut ctl = controller(&p, "4", &[]);
-    std::thread::sleep(Duration::from_millis(300));
-    let mut hw = hardware_of(k, &p, &[]);
+    // Controller first (its first telemetry shows it is up), hardware second.
+    let mut ctl = controller_in(&sc, &p, "4", &[]);
+    assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == phase::WAITING), "{k:?}: no controller");
+    let mut hw = hardware_in(&sc, k, &p, &[]);
     assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == phase::RUNNING), "{k:?}: never ran");
     let st = ctl.wait_exit(Duration::from_secs(30));
     assert!(st.is_some_and(|s| s.success()));
@@ -73,7 +74,7 @@ fn start_in_any_order_track_and_shut_down_cleanly(k: Kind) {
     assert!(rms < 2e-3, "{k:?}: tracking rms {rms} m");
     // Clean shutdown: SIGINT, exit 0, no files of this run's nodes left.
     hw.signal(libc::SIGINT);
-    let st = hw.wait_exit(Duration::from_secs(10));
+    let st = hw.wait_exit(Duration::from_secs(30));
     assert!(st.is_some_and(|s| s.success()), "{k:?}: hardware exit {st:?}");
     drop(w);
     std::thread::sleep(Duration::from_millis(200));
@@ -93,7 +94,7 @@ fn watchdog_safe_stop_and_recovery(k: Kind) {
     let _ = ctl.wait_exit(Duration::from_secs(5));
     assert!(w.until_state(Duration::from_secs(5), |s| s.status & status::SAFE_STOP != 0), "{k:?}: no safe stop");
     let _ctl2 = controller(&p, "60", &[]);
-    assert!(w.until_state(Duration::from_secs(10), |s| s.status & status::SAFE_STOP == 0), "{k:?}: no recovery");
+    assert!(w.until_state(Duration::from_secs(30), |s| s.status & status::SAFE_STOP == 0), "{k:?}: no recovery");
     assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == phase::RUNNING), "{k:?}: not running again");
 }
 
@@ -130,7 +131,7 @@ fn refuses_bad_peers_and_bad_commands(k: Kind) {
         std::thread::sleep(Duration::from_millis(30));
     }
     assert!(
-        w.until_state(Duration::from_secs(10), |s| s.rejected_commands >= before + 6),
+        w.until_state(Duration::from_secs(30), |s| s.rejected_commands >= before + 6),
         "{k:?}: bad commands not counted"
     );
     assert!(w.state_log.iter().rev().take(5).all(|(_, s)| s.command_sequence == 0 && s.status & status::WAITING != 0));
@@ -158,7 +159,7 @@ fn refuses_bad_peers_and_bad_commands(k: Kind) {
     let before = w.state_log.last().unwrap().1.rejected_commands;
     publish_in_place(&publisher, |c: &mut CommandSample| valid(c, 7, 100)).unwrap();
     assert!(
-        w.until_state(Duration::from_secs(10), |s| s.rejected_commands > before),
+        w.until_state(Duration::from_secs(30), |s| s.rejected_commands > before),
         "{k:?}: the ignored publisher's valid command was not counted"
     );
     w.pump(Duration::from_millis(100));

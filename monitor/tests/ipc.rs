@@ -32,10 +32,15 @@ fn monitor_reports_a_run_published_over_iceoryx2() {
     let tp = ipc.telemetry_publisher().unwrap();
     let sp = ipc.state_publisher().unwrap();
     let cp = ipc.command_publisher().unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
+    // The monitor writes its partial report once its subscribers exist; it is replaced
+    // by rename, so whenever it is there it is whole.
+    let partial_path = run_dir.join("report.partial.json");
+    let t0 = std::time::Instant::now();
+    while !partial_path.exists() && t0.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
     // While it runs, the report so far is on disk, valid, and says it is incomplete.
-    let partial: Value =
-        serde_json::from_str(&std::fs::read_to_string(run_dir.join("report.partial.json")).unwrap()).unwrap();
+    let partial: Value = serde_json::from_str(&std::fs::read_to_string(&partial_path).unwrap()).unwrap();
     assert_eq!(partial["incomplete"], true);
     assert!(partial["incomplete_reason"].as_str().unwrap().contains("partial report"), "{partial}");
     assert!(!run_dir.join("report.json").exists());

@@ -22,6 +22,38 @@ pub fn scenario() -> String {
     root().join("config/scenarios/default.toml").display().to_string()
 }
 
+/// The default scenario with a 200 ms watchdog and state timeout (200 periods, not 20),
+/// for tests whose subject is not the watchdog: this shared VM stalls a process for
+/// more than 20 ms now and then, and a debug build at SCHED_OTHER under a parallel
+/// `cargo test` more so. Written once per test process next to the build's temp files.
+pub fn tolerant_scenario() -> String {
+    static PATH: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    PATH.get_or_init(|| {
+        let text = std::fs::read_to_string(scenario()).expect("read the default scenario");
+        let robot = root().join("config/robots/arm.toml");
+        let mut changed = 0;
+        let out: Vec<String> = text
+            .lines()
+            .map(|l| {
+                let key = l.split('=').next().unwrap_or("").trim();
+                match key {
+                    "robot" => format!("robot = {:?}", robot.display().to_string()),
+                    "watchdog_periods" | "state_timeout_periods" => {
+                        changed += 1;
+                        format!("{key} = 200")
+                    }
+                    _ => l.to_string(),
+                }
+            })
+            .collect();
+        assert_eq!(changed, 2, "the default scenario no longer names both timeouts");
+        let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("tolerant-{}.toml", std::process::id()));
+        std::fs::write(&path, out.join("\n") + "\n").expect("write the tolerant scenario");
+        path.display().to_string()
+    })
+    .clone()
+}
+
 /// A unique prefix per test and process.
 pub fn prefix(tag: &str) -> String {
     format!("t{}-{tag}", std::process::id())
@@ -31,8 +63,14 @@ pub fn prefix(tag: &str) -> String {
 pub struct Proc(pub Child);
 
 impl Drop for Proc {
+    /// SIGTERM, up to 2 s to end cleanly (and remove its iceoryx2 node), then SIGKILL.
     fn drop(&mut self) {
-        let _ = self.0.kill();
+        if let Ok(None) = self.0.try_wait() {
+            self.signal(libc::SIGTERM);
+            if self.wait_exit(Duration::from_secs(2)).is_none() {
+                let _ = self.0.kill();
+            }
+        }
         let _ = self.0.wait();
     }
 }
@@ -95,8 +133,12 @@ pub fn mujoco_python() -> Option<String> {
 }
 
 pub fn hardware_of(kind: Kind, prefix: &str, extra: &[&str]) -> Proc {
-    let sc = scenario();
-    let mut a = vec!["--scenario", &sc, "--prefix", prefix, "--no-rt"];
+    hardware_in(&scenario(), kind, prefix, extra)
+}
+
+/// A hardware side of `kind` on scenario file `sc`.
+pub fn hardware_in(sc: &str, kind: Kind, prefix: &str, extra: &[&str]) -> Proc {
+    let mut a = vec!["--scenario", sc, "--prefix", prefix, "--no-rt"];
     a.extend_from_slice(extra);
     match kind {
         Kind::Sim => spawn("hardware-sim", &a),
@@ -119,8 +161,12 @@ pub fn hardware_of(kind: Kind, prefix: &str, extra: &[&str]) -> Proc {
 }
 
 pub fn controller(prefix: &str, duration: &str, extra: &[&str]) -> Proc {
-    let sc = scenario();
-    let mut a = vec!["--scenario", &sc, "--prefix", prefix, "--no-rt", "--duration", duration];
+    controller_in(&scenario(), prefix, duration, extra)
+}
+
+/// A controller on scenario file `sc`.
+pub fn controller_in(sc: &str, prefix: &str, duration: &str, extra: &[&str]) -> Proc {
+    let mut a = vec!["--scenario", sc, "--prefix", prefix, "--no-rt", "--duration", duration];
     a.extend_from_slice(extra);
     spawn("controller", &a)
 }
