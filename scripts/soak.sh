@@ -10,7 +10,9 @@
 #   SOAK_SECONDS=60 scripts/soak.sh      # a short proof run
 #
 # Environment: RTBOT_BIN (default target/release/rtbot, built when missing),
-# SOAK_OUT (run folder, default runs/<timestamp>-soak), SOAK_NO_RT=1 (pass --no-rt).
+# SOAK_OUT (run folder, default runs/<timestamp>-soak), SOAK_NO_RT=1 (pass --no-rt),
+# SOAK_ARGS (more options for `rtbot run`, e.g. "--rate 10000", which fills the
+# monitor's bounded lists in a minute instead of ten).
 # Exit code: the run's (0 pass, 3 deadline verdict failed, ...), or 4 when the RSS or
 # the fd count of a process grew after the warm-up.
 set -euo pipefail
@@ -27,11 +29,12 @@ fi
 [[ -e $OUT ]] && { echo "soak: $OUT exists; never overwriting a run" >&2; exit 1; }
 RT=()
 [[ ${SOAK_NO_RT:-0} == 1 ]] && RT=(--no-rt)
+read -r -a EXTRA <<< "${SOAK_ARGS:-}"
 
 CSV=$(mktemp /tmp/rtbot-soak-XXXXXX.csv)
 echo "t_s,process,pid,rss_kb,fds" > "$CSV"
 
-"$BIN" run --duration "$SECONDS_TOTAL" --view line --no-figures --out "$OUT" "${RT[@]}" > >(tee "$CSV.log") 2>&1 &
+"$BIN" run --duration "$SECONDS_TOTAL" --view line --no-figures --out "$OUT" "${RT[@]}" "${EXTRA[@]}" > >(tee "$CSV.log") 2>&1 &
 LAUNCHER=$!
 trap 'kill -INT $LAUNCHER 2>/dev/null || true' INT TERM
 

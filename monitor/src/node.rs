@@ -73,6 +73,13 @@ pub struct MonitorArgs {
     /// Sleep between drains (ms, 1..=100).
     #[arg(long, default_value_t = 10)]
     pub poll_ms: u64,
+    /// Do not lock the monitor's memory. By default it calls mlockall (current and
+    /// future pages) before it subscribes, so that every page it maps is resident from
+    /// the start: its drain loop takes no page faults on the peers' shared memory, and
+    /// its resident size stays flat in a soak instead of creeping up as histogram
+    /// buckets and sample slots are first touched. A refusal is reported, not fatal.
+    #[arg(long)]
+    pub no_lock_memory: bool,
 }
 
 impl Default for MonitorArgs {
@@ -91,6 +98,7 @@ impl Default for MonitorArgs {
             ignore_joint_limits: false,
             no_samples: false,
             poll_ms: 10,
+            no_lock_memory: false,
         }
     }
 }
@@ -278,15 +286,21 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
     let view = args.view.resolve();
     println!("monitor: run folder {}", run_dir.display());
 
-    let mut monitor_process = ProcessInfo { pid: std::process::id(), core: -1, ..Default::default() };
-    if let Some(core) = args.cpu {
-        let g = rtsys::setup::apply(&rtsys::setup::RtRequest { core: Some(core), ..Default::default() });
-        if let Some(c) = g.core {
-            monitor_process.core = c as i32;
-        }
-        if !g.refused.is_empty() {
-            eprintln!("monitor: {}", g.refused.join("; "));
-        }
+    // Pinning and locked memory, never real-time priority. Before the subscribers, so
+    // that the shared memory they map is resident at once.
+    let g = rtsys::setup::apply(&rtsys::setup::RtRequest {
+        core: args.cpu,
+        lock_memory: !args.no_lock_memory,
+        ..Default::default()
+    });
+    let monitor_process = ProcessInfo {
+        pid: std::process::id(),
+        core: g.core.map_or(-1, |c| c as i32),
+        memory_locked: u32::from(g.memory_locked),
+        ..Default::default()
+    };
+    if !g.refused.is_empty() {
+        eprintln!("monitor: {}", g.refused.join("; "));
     }
     rtsys::signals::install();
 
@@ -354,7 +368,13 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
     // The report so far, at start-up and then every second, for a crash of the monitor
     // or of the machine.
     let mut partial_failed = false;
-    let mut partial_buf: Vec<u8> = Vec::with_capacity(1 << 20);
+    let mut partial_buf: Vec<u8> = Vec::new();
+    {
+        let meta = run_meta(&args, &scenario, &machine, monitor_process, String::new(), 0);
+        if let Err(e) = report::prewarm_partial_report(Report::build(&agg, &meta), &mut partial_buf) {
+            eprintln!("monitor: cannot size the partial report's buffer ({e}); recording goes on");
+        }
+    }
     let mut write_partial = |agg: &Aggregator, peers: &Peers, now: u64| {
         let t = (now - start_ns) as f64 * 1e-9;
         let why = format!(

@@ -36,10 +36,10 @@
 //! | `monitor_elapsed_s`, `observed_rate_hz`, `contract_version`, `model_hash`, `joints` | | context |
 
 use crate::MonitorError;
-use crate::aggregate::DEADLINE_MISS_KEEP;
 use crate::aggregate::{
     Aggregator, DeadlineMiss, FlagCounts, LatencyKind, LatencySummary, RejectNote, StreamCounts, StreamKind,
 };
+use crate::aggregate::{DEADLINE_MISS_KEEP, REJECT_NOTES_KEEP};
 use contract::wire::{ProcessInfo, Reject};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -592,6 +592,43 @@ pub fn write_partial_report(dir: &Path, report: &Report, buf: &mut Vec<u8>) -> R
     // On disk before the rename, so that a machine crash leaves a complete file.
     f.write_all(buf).and_then(|()| f.sync_all()).map_err(|e| MonitorError::io(&tmp, e))?;
     std::fs::rename(&tmp, &p).map_err(|e| MonitorError::io(&p, e))
+}
+
+/// Serialize `report` with each of its bounded lists at its bound, into `buf`, and
+/// write nothing: run once at start-up, it makes `buf` and the allocator's heap reach
+/// the size the partial report needs at worst, so that the lists filling up during a
+/// long run (the deadline-miss list takes about 10 minutes at 1 kHz on this machine)
+/// does not show as growth of the monitor's resident memory. Returns the worst-case
+/// size (bytes).
+pub fn prewarm_partial_report(mut report: Report, buf: &mut Vec<u8>) -> Result<usize, MonitorError> {
+    // The widest values each field can print.
+    let miss = DeadlineMiss { tick: u64::MAX, t_s: -f64::MAX, time_s: -f64::MAX, publish_after_release_ns: u64::MAX };
+    report.deadline_miss_ticks = vec![miss; DEADLINE_MISS_KEEP];
+    let note =
+        RejectNote { stream: "telemetry", reason: "ignored_sender", message: "x".repeat(240), sequence: u64::MAX };
+    report.rejected_examples = vec![note; REJECT_NOTES_KEEP];
+    let sender = contract::senders::SenderReport {
+        service: "x".repeat(120),
+        publisher_id: "f".repeat(32),
+        node: Some("x".repeat(120)),
+        pid: Some(i32::MAX),
+        accepted: u64::MAX,
+        rejected: u64::MAX,
+        ignored: u64::MAX,
+        is_ignored: true,
+        times_ignored: u32::MAX,
+        first_reject: Some("x".repeat(240)),
+    };
+    report.safety.bad_senders = vec![sender; 3 * contract::senders::SENDER_SLOTS];
+    buf.clear();
+    serde_json::to_writer_pretty(&mut *buf, &report)?;
+    let worst = buf.len();
+    // Twice that: room for what the lists do not bound (strings of the run's metadata).
+    buf.reserve(worst);
+    buf.resize(2 * worst, 0);
+    std::hint::black_box(&mut *buf);
+    buf.clear();
+    Ok(worst)
 }
 
 /// Refuse a run folder that already holds a report.

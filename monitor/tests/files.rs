@@ -8,9 +8,10 @@ use contract::wire::telemetry_flags;
 use hdrhistogram::serialization::Deserializer;
 use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
 use monitor::aggregate::latency_histogram;
+use monitor::aggregate::{DEADLINE_MISS_KEEP, DeadlineMiss};
 use monitor::hdr::{IntervalLog, parse_percentile_distribution, write_percentile_distribution};
 use monitor::record::{CsvRecorder, samples_header, states_header};
-use monitor::report::{ensure_no_report, write_report};
+use monitor::report::{ensure_no_report, prewarm_partial_report, write_partial_report, write_report};
 use monitor::{Aggregator, LatencyKind, MonitorError, Report, RunMeta};
 use serde_json::Value;
 use std::time::{Duration, SystemTime};
@@ -128,6 +129,30 @@ fn report_json_has_every_required_key_with_its_type() {
         assert!(md.contains(&format!("| {} |", k.name())), "{}", k.name());
     }
     assert!(md.contains("FAIL"));
+}
+
+#[test]
+fn the_prewarmed_buffer_holds_a_partial_report_with_its_lists_full() {
+    let a = fed();
+    let mut buf = Vec::new();
+    let worst = prewarm_partial_report(Report::build(&a, &meta()), &mut buf).unwrap();
+    let (cap, ptr) = (buf.capacity(), buf.as_ptr());
+    assert!(buf.is_empty() && cap >= 2 * worst, "capacity {cap} for a worst case of {worst} bytes");
+    // An hour-long run's report: the miss list full, with realistic values.
+    let mut r = Report::build(&a, &meta());
+    let miss = DeadlineMiss {
+        tick: 3_599_123,
+        t_s: 3599.123456789,
+        time_s: 3601.987654321,
+        publish_after_release_ns: 164_000_123,
+    };
+    r.deadline_miss_ticks = vec![miss; DEADLINE_MISS_KEEP];
+    let dir = tempfile::tempdir().unwrap();
+    write_partial_report(dir.path(), &r, &mut buf).unwrap();
+    assert!(buf.len() <= worst, "{} bytes written, worst case {worst}", buf.len());
+    assert_eq!((buf.capacity(), buf.as_ptr()), (cap, ptr), "the buffer was reallocated");
+    let back: Value = serde_json::from_slice(&std::fs::read(dir.path().join("report.partial.json")).unwrap()).unwrap();
+    assert_eq!(back["deadline_miss_ticks"].as_array().unwrap().len(), DEADLINE_MISS_KEEP);
 }
 
 #[test]

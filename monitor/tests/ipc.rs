@@ -93,6 +93,14 @@ fn monitor_reports_a_run_published_over_iceoryx2() {
     assert_eq!(bad[0]["node"], format!("rtbot-{prefix_name}-fake-peers"));
     assert_eq!((bad[0]["rejected"].as_u64(), bad[0]["is_ignored"].as_bool()), (Some(1), Some(false)));
     assert!(bad[0]["service"].as_str().unwrap().ends_with("/state"));
+    // The monitor locked its memory (it may only fail for lack of privilege).
+    let locked = v["machine"]["monitor"]["memory_locked"].as_bool();
+    // SAFETY: geteuid has no preconditions.
+    if unsafe { libc::geteuid() } == 0 {
+        assert_eq!(locked, Some(true), "{}", v["machine"]);
+    } else {
+        assert!(locked.is_some(), "{}", v["machine"]);
+    }
     // The partial report of the running monitor is gone once the final one is written.
     assert!(!run_dir.join("report.partial.json").exists());
     let rows = std::fs::read_to_string(run_dir.join("samples.csv")).unwrap().lines().count() as u64 - 1;

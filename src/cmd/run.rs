@@ -59,7 +59,7 @@ pub struct Args {
     /// Largest fraction of ticks that may miss their deadline for the run to pass.
     #[arg(long)]
     pub max_miss_fraction: Option<f64>,
-    /// Do not ask for SCHED_FIFO, mlockall or cpu_dma_latency.
+    /// Do not ask for SCHED_FIFO, mlockall or cpu_dma_latency (nor the monitor's mlockall).
     #[arg(long)]
     pub no_rt: bool,
     /// Cores for the controller and the hardware side (default: the last two cores).
@@ -201,6 +201,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     if args.ignore_joint_limits {
         mon_args.push("--ignore-joint-limits".into());
+    }
+    if args.no_rt {
+        mon_args.push("--no-lock-memory".into());
     }
     let mut monitor = spawn("monitor", &exe, &mon_args, run_dir.join("monitor.log"), true)?;
 
