@@ -113,6 +113,19 @@ pub fn apply(req: &RtRequest) -> RtGranted {
     g
 }
 
+/// Whether `mlockall(MCL_CURRENT | MCL_FUTURE)` can hold for everything a process maps
+/// later: as root (CAP_IPC_LOCK) or with an unlimited `RLIMIT_MEMLOCK`. With a finite
+/// limit the lock may succeed at start-up and then make a later `mmap` (a peer's shared
+/// memory) fail, so a process that maps memory after locking should not lock then.
+pub fn can_lock_all_future_memory() -> bool {
+    let mut lim = libc::rlimit { rlim_cur: 0, rlim_max: 0 };
+    // SAFETY: geteuid has no preconditions; getrlimit writes into `lim`.
+    unsafe {
+        libc::geteuid() == 0
+            || (libc::getrlimit(libc::RLIMIT_MEMLOCK, &mut lim) == 0 && lim.rlim_cur == libc::RLIM_INFINITY)
+    }
+}
+
 /// Pre-fault `bytes` of stack so that the hot path never page-faults on it.
 pub fn prefault_stack(bytes: usize) {
     fn touch(n: usize) {
