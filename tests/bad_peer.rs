@@ -78,6 +78,7 @@ fn a_peer_sending_bad_samples_is_named_and_ignored_and_the_run_goes_on() {
     let commands = rogue.command_publisher().unwrap();
     let states = rogue.state_publisher().unwrap();
     let sent = 2 * IGNORE_AFTER as u64 + 8;
+    let burst_from = w.state_log.len();
     for k in 1..=sent {
         publish_in_place(&commands, |c: &mut CommandSample| {
             c.header = Header::new(kind::COMMAND, &ex, 0x0bad);
@@ -100,6 +101,21 @@ fn a_peer_sending_bad_samples_is_named_and_ignored_and_the_run_goes_on() {
     let applied_after =
         w.state_log.iter().rev().find(|(_, s)| s.header.sender_id != 0x0bad).unwrap().1.command_sequence;
     assert!(applied_after > applied_before, "the controller's commands stopped being applied");
+    // And they kept being applied all through the burst: no gap of 100 ms (half this
+    // scenario's watchdog; a VM stall is rarely that long) of hardware time between two
+    // new commands.
+    let mut last_change: Option<(u64, u64)> = None;
+    let mut worst_gap_ns = 0;
+    for (_, s) in w.state_log[burst_from..].iter().filter(|(_, s)| s.header.sender_id != 0x0bad) {
+        match last_change {
+            Some((seq, t)) if seq == s.command_sequence => worst_gap_ns = worst_gap_ns.max(s.hardware_time_ns - t),
+            _ => last_change = Some((s.command_sequence, s.hardware_time_ns)),
+        }
+    }
+    assert!(
+        last_change.is_some() && worst_gap_ns < 100_000_000,
+        "no new command for {worst_gap_ns} ns during the burst"
+    );
 
     // The rogue stays connected while the others write their reports.
     assert!(ctl.wait_exit(Duration::from_secs(60)).is_some_and(|s| s.success()), "controller did not end cleanly");
@@ -138,6 +154,9 @@ fn a_peer_sending_bad_samples_is_named_and_ignored_and_the_run_goes_on() {
     let listed = rep["safety"]["bad_senders"].as_array().unwrap();
     assert!(listed.iter().all(|b| b["node"] == node.as_str()), "{listed:?}");
     assert_eq!(rep["safety"]["safe_stop_events"].as_u64(), Some(0));
+    // A monitor of its own process locks its memory where that is safe.
+    let can_lock = rtsys::setup::can_lock_all_future_memory();
+    assert_eq!(rep["machine"]["monitor"]["memory_locked"].as_bool(), Some(can_lock), "{}", rep["machine"]);
     // The arm kept tracking (rms: one VM stall may still cost a few mm at its worst).
     assert!(rep["tracking"]["ee_error_rms_m"].as_f64().unwrap() < 1e-3, "{}", rep["tracking"]);
     let out = std::fs::read_to_string(dir.join("monitor.out")).unwrap();

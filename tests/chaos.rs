@@ -5,7 +5,8 @@
 //! violations.
 //! The safe stop may come up to 20 ms after the watchdog (in the hardware's time): the
 //! test runs without real-time scheduling beside other tests on a shared machine, where
-//! the hardware's own loop wakes late by a few ms (e2e.rs checks the 2 ms bound alone).
+//! the hardware's own loop wakes late by a few ms (e2e.rs checks a controller kill alone;
+//! the 2 ms precision is for release builds at SCHED_FIFO: chaos runs and soaks).
 
 mod common;
 use common::*;

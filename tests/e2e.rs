@@ -1,4 +1,5 @@
-//! End-to-end: the real processes, short runs, behaviour asserted (never timing).
+//! End-to-end: the real processes, short runs, behaviour asserted (never the machine's
+//! latency; the watchdog's delay is bounded loosely, in the hardware's own clock).
 
 mod common;
 use common::*;
@@ -86,7 +87,12 @@ fn killing_the_controller_puts_the_hardware_in_safe_stop_and_a_restart_resumes()
     // The last command may have been applied before `before` (the kill follows the
     // test's last look at once), so it is looked up in the whole log.
     let log = &w.state_log;
-    let first_stop = before + log[before..].iter().position(|(_, s)| s.status & status::SAFE_STOP != 0).unwrap();
+    // The kill's safe stop: the first state after `before` that enters one (a VM stall
+    // may have caused an earlier one, already left).
+    let stopped_at = |i: usize| log[i].1.status & status::SAFE_STOP != 0;
+    let first_stop = (before.max(1)..log.len())
+        .find(|&i| stopped_at(i) && !stopped_at(i - 1))
+        .expect("no state entered a safe stop");
     let last_cmd = log[..first_stop].iter().map(|(_, s)| s.command_sequence).max().unwrap();
     let last_applied = log.iter().position(|(_, s)| s.command_sequence == last_cmd).unwrap();
     let (t_stop, t_last) = (log[first_stop].1.hardware_time_ns, log[last_applied].1.hardware_time_ns);

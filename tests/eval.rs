@@ -22,12 +22,18 @@ fn eval_raw(robot: Option<&str>, input: &str) -> Output {
     }
     let mut child =
         cmd.stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("start rtbot");
-    // A process that refuses its robot file exits without reading stdin; the
-    // write then fails with a broken pipe, which is not this helper's business.
-    if let Err(e) = child.stdin.take().unwrap().write_all(input.as_bytes()) {
-        assert_eq!(e.kind(), std::io::ErrorKind::BrokenPipe, "writing rtbot's stdin: {e}");
-    }
-    child.wait_with_output().unwrap()
+    // Written from a thread while the output is read, so that neither side can block on
+    // a full pipe. A process that refuses its robot file exits without reading stdin;
+    // the write then fails with a broken pipe, which is not this helper's business.
+    let mut stdin = child.stdin.take().unwrap();
+    let input = input.to_owned();
+    let writer = std::thread::spawn(move || match stdin.write_all(input.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e),
+        _ => Ok(()),
+    });
+    let out = child.wait_with_output().unwrap();
+    writer.join().unwrap().expect("writing rtbot's stdin");
+    out
 }
 
 /// Run and parse every stdout line; the command must succeed.

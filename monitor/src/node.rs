@@ -77,9 +77,9 @@ pub struct MonitorArgs {
     /// future pages) before it subscribes, so that every page it maps is resident from
     /// the start: its drain loop takes no page faults on the peers' shared memory, and
     /// its resident size stays flat in a soak instead of creeping up as histogram
-    /// buckets and sample slots are first touched. Only as root or with an unlimited
-    /// RLIMIT_MEMLOCK (a finite limit could make a later mapping fail); otherwise, or on
-    /// a refusal, it says so and runs unlocked.
+    /// buckets and sample slots are first touched. Only with CAP_IPC_LOCK (root) or an
+    /// unlimited RLIMIT_MEMLOCK (a finite limit could make a later mapping fail);
+    /// otherwise, or on a refusal, it says so and runs unlocked.
     #[arg(long)]
     pub no_lock_memory: bool,
 }
@@ -290,13 +290,11 @@ pub fn run(args: MonitorArgs) -> Result<ExitCode> {
 
     // Pinning and locked memory, never real-time priority. Before the subscribers, so
     // that the shared memory they map is resident at once.
-    let lock = !args.no_lock_memory && rtsys::setup::can_lock_all_future_memory();
-    if !args.no_lock_memory && !lock {
-        eprintln!(
-            "monitor: memory not locked: RLIMIT_MEMLOCK is finite and this is not root (a lock could make mapping a peer's shared memory fail later); --no-lock-memory silences this"
-        );
-    }
-    let g = rtsys::setup::apply(&rtsys::setup::RtRequest { core: args.cpu, lock_memory: lock, ..Default::default() });
+    let g = rtsys::setup::apply(&rtsys::setup::RtRequest {
+        core: args.cpu,
+        lock_memory: !args.no_lock_memory,
+        ..Default::default()
+    });
     let monitor_process = ProcessInfo {
         pid: std::process::id(),
         core: g.core.map_or(-1, |c| c as i32),

@@ -601,29 +601,32 @@ pub fn write_partial_report(dir: &Path, report: &Report, buf: &mut Vec<u8>) -> R
 /// does not show as growth of the monitor's resident memory. Returns the worst-case
 /// size (bytes).
 pub fn prewarm_partial_report(mut report: Report, buf: &mut Vec<u8>) -> Result<usize, MonitorError> {
-    // The widest values each field can print.
-    let miss = DeadlineMiss { tick: u64::MAX, t_s: -f64::MAX, time_s: -f64::MAX, publish_after_release_ns: u64::MAX };
+    // The widest values each field can print: 24 characters for an f64, 20 for a u64,
+    // and for text a control character, which JSON escapes to 6 bytes (a peer chooses
+    // its node name, up to iceoryx2's 128 bytes).
+    let (wide_f64, text) = (-2.2250738585072014e-308, |n: usize| "\u{1}".repeat(n));
+    let miss = DeadlineMiss { tick: u64::MAX, t_s: wide_f64, time_s: wide_f64, publish_after_release_ns: u64::MAX };
     report.deadline_miss_ticks = vec![miss; DEADLINE_MISS_KEEP];
-    let note =
-        RejectNote { stream: "telemetry", reason: "ignored_sender", message: "x".repeat(240), sequence: u64::MAX };
+    let note = RejectNote { stream: "telemetry", reason: "ignored_sender", message: text(256), sequence: u64::MAX };
     report.rejected_examples = vec![note; REJECT_NOTES_KEEP];
     let sender = contract::senders::SenderReport {
-        service: "x".repeat(120),
+        service: text(128),
         publisher_id: "f".repeat(32),
-        node: Some("x".repeat(120)),
-        pid: Some(i32::MAX),
+        node: Some(text(128)),
+        pid: Some(i32::MIN),
         accepted: u64::MAX,
         rejected: u64::MAX,
         ignored: u64::MAX,
         is_ignored: true,
         times_ignored: u32::MAX,
-        first_reject: Some("x".repeat(240)),
+        first_reject: Some(text(256)),
     };
     report.safety.bad_senders = vec![sender; 3 * contract::senders::SENDER_SLOTS];
     buf.clear();
     serde_json::to_writer_pretty(&mut *buf, &report)?;
     let worst = buf.len();
-    // Twice that: room for what the lists do not bound (strings of the run's metadata).
+    // Twice that: room for what is at its narrowest here (the counters, the run's
+    // metadata and the peers' process entries).
     buf.reserve(worst);
     buf.resize(2 * worst, 0);
     std::hint::black_box(&mut *buf);

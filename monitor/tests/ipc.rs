@@ -23,6 +23,8 @@ fn monitor_reports_a_run_published_over_iceoryx2() {
         run_dir: Some(run_dir.clone()),
         duration: Some(60.0), // a safety net; the FINAL telemetry ends the run
         view: ViewMode::None,
+        // In a thread of this test binary: a lock would hold for the whole binary.
+        no_lock_memory: true,
         ..Default::default()
     };
     let monitor = std::thread::spawn(move || monitor::run(args));
@@ -93,14 +95,8 @@ fn monitor_reports_a_run_published_over_iceoryx2() {
     assert_eq!(bad[0]["node"], format!("rtbot-{prefix_name}-fake-peers"));
     assert_eq!((bad[0]["rejected"].as_u64(), bad[0]["is_ignored"].as_bool()), (Some(1), Some(false)));
     assert!(bad[0]["service"].as_str().unwrap().ends_with("/state"));
-    // The monitor locked its memory (it may only fail for lack of privilege).
-    let locked = v["machine"]["monitor"]["memory_locked"].as_bool();
-    // SAFETY: geteuid has no preconditions.
-    if unsafe { libc::geteuid() } == 0 {
-        assert_eq!(locked, Some(true), "{}", v["machine"]);
-    } else {
-        assert!(locked.is_some(), "{}", v["machine"]);
-    }
+    // Asked not to lock its memory, it did not (tests/bad_peer.rs checks the lock).
+    assert_eq!(v["machine"]["monitor"]["memory_locked"], false, "{}", v["machine"]);
     // The partial report of the running monitor is gone once the final one is written.
     assert!(!run_dir.join("report.partial.json").exists());
     let rows = std::fs::read_to_string(run_dir.join("samples.csv")).unwrap().lines().count() as u64 - 1;

@@ -11,7 +11,8 @@ pub struct RtRequest {
     pub core: Option<usize>,
     /// SCHED_FIFO priority (1..=99); `None` keeps SCHED_OTHER.
     pub fifo_priority: Option<i32>,
-    /// Lock current and future memory.
+    /// Lock current and future memory (tried only where it can hold: see
+    /// [`can_lock_all_future_memory`]).
     pub lock_memory: bool,
     /// Keep the CPU out of deep idle states while the process runs.
     pub hold_dma_latency: bool,
@@ -81,7 +82,11 @@ pub fn apply(req: &RtRequest) -> RtGranted {
             None => g.refused.push(format!("core {core} does not exist")),
         }
     }
-    if req.lock_memory {
+    if req.lock_memory && !can_lock_all_future_memory() {
+        g.refused.push(
+            "mlockall: not tried, RLIMIT_MEMLOCK is finite and the process lacks CAP_IPC_LOCK (a later mapping of a peer's shared memory could fail)".into(),
+        );
+    } else if req.lock_memory {
         // SAFETY: plain syscall.
         let r = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
         if r == 0 {
@@ -114,16 +119,26 @@ pub fn apply(req: &RtRequest) -> RtGranted {
 }
 
 /// Whether `mlockall(MCL_CURRENT | MCL_FUTURE)` can hold for everything a process maps
-/// later: as root (CAP_IPC_LOCK) or with an unlimited `RLIMIT_MEMLOCK`. With a finite
-/// limit the lock may succeed at start-up and then make a later `mmap` (a peer's shared
+/// later: with `CAP_IPC_LOCK` in its effective capabilities (root normally has it, a
+/// container's root may not) or with an unlimited `RLIMIT_MEMLOCK`. Under a finite limit
+/// the lock may succeed at start-up and then make a later `mmap` (a peer's shared
 /// memory) fail, so a process that maps memory after locking should not lock then.
 pub fn can_lock_all_future_memory() -> bool {
     let mut lim = libc::rlimit { rlim_cur: 0, rlim_max: 0 };
-    // SAFETY: geteuid has no preconditions; getrlimit writes into `lim`.
-    unsafe {
-        libc::geteuid() == 0
-            || (libc::getrlimit(libc::RLIMIT_MEMLOCK, &mut lim) == 0 && lim.rlim_cur == libc::RLIM_INFINITY)
-    }
+    // SAFETY: getrlimit writes into `lim`.
+    let unlimited =
+        unsafe { libc::getrlimit(libc::RLIMIT_MEMLOCK, &mut lim) == 0 && lim.rlim_cur == libc::RLIM_INFINITY };
+    unlimited || std::fs::read_to_string("/proc/self/status").is_ok_and(|s| has_cap_ipc_lock(&s))
+}
+
+/// Whether a `/proc/<pid>/status` text lists `CAP_IPC_LOCK` (bit 14) in `CapEff`.
+pub fn has_cap_ipc_lock(status: &str) -> bool {
+    const CAP_IPC_LOCK: u32 = 14;
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("CapEff:"))
+        .and_then(|hex| u64::from_str_radix(hex.trim(), 16).ok())
+        .is_some_and(|caps| caps & (1 << CAP_IPC_LOCK) != 0)
 }
 
 /// Pre-fault `bytes` of stack so that the hot path never page-faults on it.
@@ -152,4 +167,27 @@ pub fn machine_description() -> (String, usize, String) {
     let kernel =
         std::fs::read_to_string("/proc/sys/kernel/osrelease").map(|s| s.trim().to_string()).unwrap_or_default();
     (cpu, cores, kernel)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::has_cap_ipc_lock;
+
+    fn status(cap_eff: &str) -> String {
+        format!(
+            "Name:\tmonitor\nCapInh:\t0000000000000000\nCapPrm:\t000001ffffffffff\nCapEff:\t{cap_eff}\nCapBnd:\t000001ffffffffff\n"
+        )
+    }
+
+    #[test]
+    fn cap_ipc_lock_is_bit_14_of_the_effective_set() {
+        assert!(has_cap_ipc_lock(&status("000001ffffffffff")));
+        assert!(has_cap_ipc_lock(&status("0000000000004000")));
+        assert!(!has_cap_ipc_lock(&status("0000000000003fff")));
+        assert!(!has_cap_ipc_lock(&status("ffffffffffffbfff")));
+        assert!(!has_cap_ipc_lock(&status("0000000000000000")));
+        // Only CapEff counts (CapPrm above has the bit), and a missing or garbled line is no.
+        assert!(!has_cap_ipc_lock("CapPrm:\t000001ffffffffff\n"));
+        assert!(!has_cap_ipc_lock(&status("not hex")));
+    }
 }

@@ -168,7 +168,11 @@ impl Launcher {
         self.monitors += 1;
         let dir = self.out.join(format!("monitor-{}", self.monitors));
         let d = dir.display().to_string();
-        Ok((self.spawn("monitor", &["--view", "none", "--run-dir", &d])?, dir))
+        let mut a = vec!["--view", "none", "--run-dir", &d];
+        if !self.rt {
+            a.push("--no-lock-memory");
+        }
+        Ok((self.spawn("monitor", &a)?, dir))
     }
 }
 
