@@ -3,9 +3,9 @@
 //! percentile distribution (`.hgrm`, the classic table the online HdrHistogram plotter
 //! loads), both as the Java reference implementation writes them.
 
-use hdrhistogram::Histogram;
-use hdrhistogram::serialization::V2DeflateSerializer;
 use hdrhistogram::serialization::interval_log::IntervalLogWriterBuilder;
+use hdrhistogram::serialization::{Serializer, V2SerializeError, V2Serializer};
+use hdrhistogram::{Counter, Histogram};
 use std::io::{self, Write};
 use std::time::{Duration, SystemTime};
 
@@ -71,10 +71,76 @@ pub fn parse_percentile_distribution(text: &str) -> Option<Vec<PercentileLine>> 
     Some(out)
 }
 
+/// The V2 compressed histogram encoding (cookie, length, zlib stream of the V2 bytes),
+/// as hdrhistogram's `V2DeflateSerializer` writes it, but with its buffers and zlib
+/// compressor kept from one histogram to the next: that one makes a new compressor (a
+/// state of about 300 kB) for every histogram, five times a second in the monitor.
+pub struct KeptDeflateSerializer {
+    v2: V2Serializer,
+    plain: Vec<u8>,
+    packed: Vec<u8>,
+    zlib: flate2::Compress,
+}
+
+/// Why a histogram could not be encoded.
+#[derive(Debug, thiserror::Error)]
+pub enum KeptDeflateError {
+    /// The V2 encoding failed.
+    #[error("V2 encoding: {0:?}")]
+    V2(V2SerializeError),
+    /// The zlib stream failed.
+    #[error("zlib: {0}")]
+    Zlib(#[from] flate2::CompressError),
+    /// The zlib stream did not end (it cannot, with room for the whole input and more).
+    #[error("zlib stream did not end")]
+    Unfinished,
+    /// Writing the encoded histogram.
+    #[error("write: {0}")]
+    Io(#[from] io::Error),
+}
+
+impl Default for KeptDeflateSerializer {
+    fn default() -> Self {
+        KeptDeflateSerializer {
+            v2: V2Serializer::new(),
+            plain: Vec::new(),
+            packed: Vec::new(),
+            zlib: flate2::Compress::new(flate2::Compression::default(), true),
+        }
+    }
+}
+
+/// `V2_COMPRESSED_COOKIE` of the HdrHistogram V2 format (word size 8).
+const V2_COMPRESSED_COOKIE: u32 = 0x1c84_9304 | 0x10;
+
+impl Serializer for KeptDeflateSerializer {
+    type SerializeError = KeptDeflateError;
+
+    fn serialize<T: Counter, W: Write>(&mut self, h: &Histogram<T>, writer: &mut W) -> Result<usize, KeptDeflateError> {
+        self.plain.clear();
+        self.v2.serialize(h, &mut self.plain).map_err(KeptDeflateError::V2)?;
+        self.packed.clear();
+        self.packed.extend_from_slice(&V2_COMPRESSED_COOKIE.to_be_bytes());
+        self.packed.extend_from_slice(&[0; 4]);
+        // Deflate never grows its input by more than 5 bytes per 16 kB block plus the
+        // zlib header and trailer; with this much room one call ends the stream.
+        self.packed.reserve(self.plain.len() + self.plain.len() / 1000 + 64);
+        self.zlib.reset();
+        let status = self.zlib.compress_vec(&self.plain, &mut self.packed, flate2::FlushCompress::Finish)?;
+        if status != flate2::Status::StreamEnd {
+            return Err(KeptDeflateError::Unfinished);
+        }
+        let len = (self.packed.len() - 8) as u32;
+        self.packed[4..8].copy_from_slice(&len.to_be_bytes());
+        writer.write_all(&self.packed)?;
+        Ok(self.packed.len())
+    }
+}
+
 /// An interval log being written: one histogram per interval, appended as it ends.
 pub struct IntervalLog<W: Write> {
     out: W,
-    serializer: V2DeflateSerializer,
+    serializer: KeptDeflateSerializer,
     started: bool,
     start: SystemTime,
     comment: String,
@@ -85,7 +151,13 @@ impl<W: Write> IntervalLog<W> {
     /// comment line describing the histogram. Nothing is written until the first
     /// interval (or [`IntervalLog::begin`]).
     pub fn new(out: W, start: SystemTime, comment: &str) -> Self {
-        IntervalLog { out, serializer: V2DeflateSerializer::new(), started: false, start, comment: comment.to_string() }
+        IntervalLog {
+            out,
+            serializer: KeptDeflateSerializer::default(),
+            started: false,
+            start,
+            comment: comment.to_string(),
+        }
     }
 
     /// Write the header: comments, StartTime, BaseTime and the legend line. Values and

@@ -309,3 +309,29 @@ fn live_view_renders_and_status_line_summarises() {
     let line = monitor::view::status_line(&a, &live);
     assert!(line.contains("misses 1") && line.contains("1000 Hz"), "{line}");
 }
+
+#[test]
+fn the_kept_compressor_writes_what_hdrhistogram_writes_and_reads_back() {
+    use hdrhistogram::serialization::{Serializer, V2DeflateSerializer};
+    use monitor::hdr::KeptDeflateSerializer;
+    let mut kept = KeptDeflateSerializer::default();
+    let mut x = 0x9e37_79b9_7f4a_7c15u64;
+    for n in [0usize, 1, 10, 1000, 100_000] {
+        let mut h = latency_histogram().unwrap();
+        for _ in 0..n {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            // Spread over 1 ns .. 10 s, as wake-ups with stalls are.
+            h.record(1 + (x % 10_000_000_000) >> (x % 23)).unwrap();
+        }
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        // Twice through the kept one: its state is reset between histograms.
+        kept.serialize(&h, &mut Vec::new()).unwrap();
+        kept.serialize(&h, &mut a).unwrap();
+        V2DeflateSerializer::new().serialize(&h, &mut b).unwrap();
+        assert_eq!(a, b, "{n} values: the encodings differ");
+        let back: hdrhistogram::Histogram<u64> = Deserializer::new().deserialize(&mut a.as_slice()).unwrap();
+        assert_eq!(back, h, "{n} values: the round trip changed the histogram");
+    }
+}
