@@ -76,8 +76,8 @@ pub struct MonitorArgs {
     /// Do not lock the monitor's memory. By default it calls mlockall (current and
     /// future pages) before it subscribes, so that every page it maps is resident from
     /// the start: its drain loop takes no page faults on the peers' shared memory, and
-    /// its resident size stays flat in a soak instead of creeping up as histogram
-    /// buckets and sample slots are first touched. Only with CAP_IPC_LOCK (root) or an
+    /// its resident size does not creep up in a soak as histogram buckets and sample
+    /// slots are first touched (docs/reliability.md has what remains). Only with CAP_IPC_LOCK (root) or an
     /// unlimited RLIMIT_MEMLOCK (a finite limit could make a later mapping fail);
     /// otherwise, or on a refusal, it says so and runs unlocked.
     #[arg(long)]

@@ -595,10 +595,10 @@ pub fn write_partial_report(dir: &Path, report: &Report, buf: &mut Vec<u8>) -> R
 }
 
 /// Serialize `report` with each of its bounded lists at its bound, into `buf`, and
-/// write nothing: run once at start-up, it makes `buf` and the allocator's heap reach
-/// the size the partial report needs at worst, so that the lists filling up during a
-/// long run (the deadline-miss list takes about 10 minutes at 1 kHz on this machine)
-/// does not show as growth of the monitor's resident memory. Returns the worst-case
+/// write nothing: run once at start-up, it makes `buf` reach the size the partial
+/// report needs at worst, so that its serialization never reallocates while the lists
+/// fill up during a long run (the deadline-miss list takes about 10 minutes at 1 kHz on
+/// this machine). Returns the worst-case
 /// size (bytes).
 pub fn prewarm_partial_report(mut report: Report, buf: &mut Vec<u8>) -> Result<usize, MonitorError> {
     // The widest values each field can print: 24 characters for an f64, 20 for a u64,
