@@ -13,10 +13,11 @@
 use contract::names::Prefix;
 use contract::ports::{Ipc, drain, publish_in_place};
 use contract::scenario::Scenario;
-use contract::wire::{CommandSample, Expect, Header, command_flags, kind, mode};
+use contract::wire::{Expect, Header, kind, mode};
 use controller::step::{Controller, Measured};
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::{DMat3, DVec3};
+use hardware::JointCommand;
 use hardware_sim::plant::{Plant, PlantConfig};
 use robot::{Data, JVec};
 use std::hint::black_box;
@@ -85,17 +86,16 @@ fn bench_sim(c: &mut Criterion, sc: &Scenario) {
     let cfg = PlantConfig { hw: sc.hardware.clone(), wall: sc.wall, brake_time_constant_s: 0.005 };
     let mut plant = Plant::new(ctl.model().clone(), cfg, q0);
     let dt = 1e-3;
-    let mut cmd = CommandSample::default();
     let mut closed_loop = |plant: &mut Plant<3>, k: u64| {
         let (q, qd) = plant.measured();
         let m = Measured { q, qd, force: DVec3::new(plant.contact_force_n(), 0.0, 0.0), safe_stop: false };
         let out = ctl.step(k as f64 * dt, Some(&m));
-        cmd.mode = if out.hold { mode::HOLD } else { mode::TORQUE };
-        cmd.flags = if out.resume { command_flags::RESUME } else { 0 };
-        for i in 0..3 {
-            cmd.tau_ff[i] = out.tau_ff[i];
-            cmd.tau_fb[i] = out.tau_fb[i];
-        }
+        let mut cmd = if out.hold {
+            JointCommand::hold()
+        } else {
+            JointCommand::torque(out.q_d, out.qd_d, out.tau_ff, out.tau_fb)
+        };
+        cmd.resume = out.resume;
         let _ = plant.accept(&cmd, dt);
     };
     for k in 0..2000 {

@@ -6,7 +6,8 @@
 //! binaries having been built.
 
 use anyhow::Result;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
+use hardware_sim::registry::{self, Launch};
 use std::process::ExitCode;
 
 mod cmd;
@@ -29,10 +30,6 @@ enum Command {
     Run(cmd::run::Args),
     /// The controller process (normally started by `run`).
     Controller(controller::ControllerArgs),
-    /// The simulated hardware process (normally started by `run`).
-    HardwareSim(hardware_sim::HardwareArgs),
-    /// A position-controlled arm (first-order servo) behind the contract: `run --hardware position`.
-    PositionDriver(hardware_sim::HardwareArgs),
     /// The monitor process (normally started by `run`).
     Monitor(monitor::MonitorArgs),
     /// Send a request to a running controller: resume, hold or stop.
@@ -58,14 +55,29 @@ enum Command {
     Export(cmd::export::Args),
 }
 
+/// The command line: the commands above, plus one subcommand per in-process hardware
+/// kind of the registry (`rtbot hardware-sim`, `rtbot position-driver`).
+fn command_line() -> clap::Command {
+    registry::KINDS.iter().fold(Cli::command(), |cmd, k| match k.launch {
+        Launch::Subcommand { name, .. } => cmd
+            .subcommand(<hardware::HardwareArgs as clap::Args>::augment_args(clap::Command::new(name).about(k.about))),
+        Launch::Python { .. } => cmd,
+    })
+}
+
 fn main() -> Result<ExitCode> {
-    let cli = Cli::parse();
+    let matches = command_line().get_matches();
+    if let Some((name, sub)) = matches.subcommand()
+        && let Some(kind) = registry::by_subcommand(name)
+        && let Launch::Subcommand { run, .. } = kind.launch
+    {
+        return run(hardware::HardwareArgs::from_arg_matches(sub).unwrap_or_else(|e| e.exit()));
+    }
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     match cli.command {
         None => cmd::run::run(cmd::run::Args::default()),
         Some(Command::Run(a)) => cmd::run::run(a),
         Some(Command::Controller(a)) => controller::run(a),
-        Some(Command::HardwareSim(a)) => hardware_sim::run(a),
-        Some(Command::PositionDriver(a)) => hardware_sim::run_hardware(a, hardware_sim::PositionFactory),
         Some(Command::Monitor(a)) => monitor::run(a),
         Some(Command::Operator(a)) => cmd::operator::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Eval(a)) => cmd::eval::run(a).map(|()| ExitCode::SUCCESS),

@@ -6,7 +6,7 @@
 //! `tau_ff = RNEA(q_d, qd_d, qdd_d) + J^T w`, and a PD term on the measured state
 //! `tau_fb = Kp (q_d - q) + Kd (qd_d - qd)`.
 
-use contract::wire::phase;
+use contract::wire::{StateSample, phase, status};
 use glam::{DMat3, DVec3};
 use robot::dynamics::Wrench;
 use robot::dynamics::rnea::rnea_from_fk;
@@ -26,6 +26,18 @@ pub struct Measured<const N: usize> {
     pub force: DVec3,
     /// The hardware is in safe stop.
     pub safe_stop: bool,
+}
+
+impl<const N: usize> From<&StateSample> for Measured<N> {
+    /// The measurement a (validated) state sample carries.
+    fn from(s: &StateSample) -> Self {
+        Measured {
+            q: JVec::<N>::from_fn(|i, _| s.q[i]),
+            qd: JVec::<N>::from_fn(|i, _| s.qd[i]),
+            force: DVec3::new(s.wrench[0], s.wrench[1], s.wrench[2]),
+            safe_stop: s.status & status::SAFE_STOP != 0,
+        }
+    }
 }
 
 /// Fixed settings of the step.

@@ -1,15 +1,18 @@
-//! The simulated hardware.
+//! The simulated hardware sides, behind the one hardware boundary (`hardware` crate):
 //!
-//! [`hardware`] is the interface every hardware side implements; [`plant`] is the
-//! simulator's pure physics (`Plant::step`) and [`position`] a position-controlled arm;
-//! [`node`] is the generic process around any of them:
-//! iceoryx2 ports, the clock (its own or the controller's), the command watchdog, and
-//! the validation of every command before it is applied.
+//! - [`plant`]: the simulated torque-controlled arm (`Plant::step`, pure) and its factory;
+//! - [`position`]: a position-controlled arm (first-order servo) and its factory;
+//! - [`registry`]: every hardware kind the launcher, the command line and the tests know.
 
-pub mod hardware;
-pub mod node;
 pub mod plant;
 pub mod position;
+pub mod registry;
 
-pub use hardware::{Hardware, HardwareError, Reading};
-pub use node::{HardwareArgs, HardwareFactory, PositionFactory, SimFactory, run, run_hardware};
+pub use hardware::{Hardware, HardwareArgs, HardwareError, HardwareFactory, Reading, run_hardware};
+pub use plant::SimFactory;
+pub use position::PositionFactory;
+
+/// Run the simulator process (`rtbot hardware-sim`).
+pub fn run(args: HardwareArgs) -> anyhow::Result<std::process::ExitCode> {
+    run_hardware(args, SimFactory)
+}

@@ -9,9 +9,11 @@
 //! Brakes (hold and safe stop): the joints are held, any motion decays with a time
 //! constant of 5 ms.
 
+use contract::scenario::Scenario;
 use contract::scenario::{HardwareSettings, Wall};
-use contract::wire::{CommandSample, Reject, mode};
+use contract::wire::{Reject, mode};
 use glam::DVec3;
+use hardware::{CommandMode, Hardware, HardwareError, HardwareFactory, Interface, JointCommand, Reading};
 use robot::dynamics::Wrench;
 use robot::dynamics::forward::forward_dynamics;
 use robot::kinematics::{forward_kinematics, jacobian_from_fk};
@@ -84,23 +86,17 @@ impl<const N: usize> Plant<N> {
         }
     }
 
-    /// Take a validated command (header and ranges already checked by the caller).
-    /// Rejects a torque jump beyond the rate limit (not checked for the first command
-    /// after a hold).
-    pub fn accept(&mut self, cmd: &CommandSample, period_s: f64) -> Result<(), Reject> {
-        let v = |a: &[f64]| JVec::<N>::from_fn(|i, _| a[i]);
+    /// Take a validated command. Rejects a torque jump beyond the rate limit (not
+    /// checked for the first command after a hold) and position commands (they are for
+    /// position-controlled hardware).
+    pub fn accept(&mut self, cmd: &JointCommand<N>, period_s: f64) -> Result<(), Reject> {
         let target = match cmd.mode {
-            mode::HOLD => Target::Hold,
-            mode::TORQUE => Target::Torque { tau: v(&cmd.tau_ff) + v(&cmd.tau_fb) },
-            mode::IMPEDANCE => Target::Impedance {
-                tau_ff: v(&cmd.tau_ff),
-                kp: v(&cmd.kp),
-                kd: v(&cmd.kd),
-                q_d: v(&cmd.q_d),
-                qd_d: v(&cmd.qd_d),
-            },
-            // Position commands are for position-controlled hardware.
-            other => return Err(Reject::UnknownCode(other)),
+            CommandMode::Hold => Target::Hold,
+            CommandMode::Torque => Target::Torque { tau: cmd.total_torque() },
+            CommandMode::Impedance => {
+                Target::Impedance { tau_ff: cmd.tau_ff, kp: cmd.kp, kd: cmd.kd, q_d: cmd.q_d, qd_d: cmd.qd_d }
+            }
+            CommandMode::Position => return Err(Reject::UnknownCode(mode::POSITION)),
         };
         if let Target::Torque { tau } = target
             && let Some(prev) = self.last_total
@@ -268,33 +264,30 @@ impl<const N: usize> Plant<N> {
     }
 }
 
-impl<const N: usize> crate::hardware::Hardware<N> for Plant<N> {
+impl<const N: usize> Hardware<N> for Plant<N> {
     fn name(&self) -> &'static str {
         "hardware-sim"
     }
-    fn control_mode(&self) -> u32 {
-        mode::TORQUE
+    fn interface(&self) -> Interface {
+        Interface::Torque
     }
-    fn write(&mut self, cmd: &CommandSample, period_s: f64) -> Result<(), Reject> {
+    fn write(&mut self, cmd: &JointCommand<N>, period_s: f64) -> Result<(), Reject> {
         self.accept(cmd, period_s)
     }
     fn hold(&mut self) {
         self.brake();
     }
-    fn step(&mut self, period_s: f64) -> Result<(), crate::hardware::HardwareError> {
+    fn step(&mut self, period_s: f64) -> Result<(), HardwareError> {
         Plant::step(self, period_s);
         if self.take_failure() {
-            return Err(crate::hardware::HardwareError {
-                hardware: "hardware-sim",
-                message: "the mass matrix became singular".into(),
-            });
+            return Err(HardwareError { hardware: "hardware-sim", message: "the mass matrix became singular".into() });
         }
         Ok(())
     }
-    fn read(&mut self) -> crate::hardware::Reading<N> {
+    fn read(&mut self) -> Reading<N> {
         let (q, qd) = self.measured();
         let f = self.contact_force_n;
-        crate::hardware::Reading {
+        Reading {
             q,
             qd,
             tau_applied: self.tau_applied,
@@ -304,5 +297,15 @@ impl<const N: usize> crate::hardware::Hardware<N> for Plant<N> {
             saturated: self.saturated,
             time_s: self.time_s,
         }
+    }
+}
+
+/// Builds the simulator (`--hardware sim`).
+pub struct SimFactory;
+
+impl HardwareFactory for SimFactory {
+    fn build<const N: usize>(&self, model: Model<N>, scenario: &Scenario, q0: JVec<N>) -> impl Hardware<N> {
+        let cfg = PlantConfig { hw: scenario.hardware.clone(), wall: scenario.wall, brake_time_constant_s: 0.005 };
+        Plant::new(model, cfg, q0)
     }
 }

@@ -9,10 +9,11 @@
 //! what the drive needs for that motion (`RNEA(q, qd, qdd) + J^T w`). The wall: the
 //! kinematic arm may press into it; the contact force is `k d` with `d` the penetration.
 
-use crate::hardware::{Hardware, HardwareError, Reading};
+use contract::scenario::Scenario;
 use contract::scenario::Wall;
-use contract::wire::{CommandSample, Reject, mode};
+use contract::wire::Reject;
 use glam::DVec3;
+use hardware::{CommandMode, Hardware, HardwareError, HardwareFactory, Interface, JointCommand, Reading};
 use robot::dynamics::Wrench;
 use robot::dynamics::rnea::rnea;
 use robot::kinematics::forward_kinematics;
@@ -82,23 +83,23 @@ impl<const N: usize> Hardware<N> for PositionServo<N> {
     fn name(&self) -> &'static str {
         "position-driver"
     }
-    fn control_mode(&self) -> u32 {
-        mode::POSITION
+    fn interface(&self) -> Interface {
+        Interface::Position
     }
-    fn write(&mut self, cmd: &CommandSample, _period_s: f64) -> Result<(), Reject> {
+    fn write(&mut self, cmd: &JointCommand<N>, _period_s: f64) -> Result<(), Reject> {
         match cmd.mode {
-            mode::HOLD => {
+            CommandMode::Hold => {
                 self.hold();
                 Ok(())
             }
-            mode::POSITION => {
-                self.q_d = JVec::<N>::from_fn(|i, _| cmd.q_d[i]);
-                self.qd_d = JVec::<N>::from_fn(|i, _| cmd.qd_d[i]);
+            CommandMode::Position => {
+                self.q_d = cmd.q_d;
+                self.qd_d = cmd.qd_d;
                 self.since_cmd_s = 0.0;
                 self.holding = false;
                 Ok(())
             }
-            other => Err(Reject::UnknownCode(other)),
+            other => Err(Reject::UnknownCode(other.wire())),
         }
     }
     fn hold(&mut self) {
@@ -160,5 +161,20 @@ impl<const N: usize> Hardware<N> for PositionServo<N> {
             saturated: self.saturated,
             time_s: self.time_s,
         }
+    }
+}
+
+/// Builds the position-controlled arm (`--hardware position`).
+pub struct PositionFactory;
+
+impl HardwareFactory for PositionFactory {
+    fn build<const N: usize>(&self, model: Model<N>, scenario: &Scenario, q0: JVec<N>) -> impl Hardware<N> {
+        let cfg = ServoConfig {
+            time_constant_s: 0.02,
+            accel_limit_rad_s2: 20.0,
+            substeps: scenario.hardware.substeps,
+            wall: scenario.wall,
+        };
+        PositionServo::new(model, cfg, q0)
     }
 }

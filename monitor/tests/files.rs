@@ -323,7 +323,7 @@ fn the_kept_compressor_writes_what_hdrhistogram_writes_and_reads_back() {
             x ^= x >> 7;
             x ^= x << 17;
             // Spread over 1 ns .. 10 s, as wake-ups with stalls are.
-            h.record(1 + (x % 10_000_000_000) >> (x % 23)).unwrap();
+            h.record((1 + (x % 10_000_000_000)) >> (x % 23)).unwrap();
         }
         let (mut a, mut b) = (Vec::new(), Vec::new());
         // Twice through the kept one: its state is reset between histograms.

@@ -10,21 +10,11 @@
 
 use anyhow::{Context, Result};
 use contract::scenario::Scenario;
+use hardware_sim::registry::{self, Launch};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitCode, Stdio};
 use std::time::{Duration, Instant};
-
-/// Which hardware side to start.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum HardwareKind {
-    /// The built-in simulator (`rtbot hardware-sim`).
-    Sim,
-    /// The position-controlled arm (`rtbot position-driver`).
-    Position,
-    /// MuJoCo, in Python (`drivers/mujoco/driver.py`; needs `pip install -r drivers/mujoco/requirements.txt`).
-    Mujoco,
-}
 
 /// Options of `rtbot run`.
 #[derive(clap::Args, Clone, Debug)]
@@ -44,9 +34,9 @@ pub struct Args {
     /// Run prefix for the services (default: unique per run).
     #[arg(long)]
     pub prefix: Option<String>,
-    /// The hardware side.
-    #[arg(long, value_enum, default_value_t = HardwareKind::Sim)]
-    pub hardware: HardwareKind,
+    /// The hardware side (`hardware_sim::registry`).
+    #[arg(long, default_value = "sim", value_parser = clap::builder::PossibleValuesParser::new(registry::names()))]
+    pub hardware: String,
     /// Run the scenario even if it passes a joint limit.
     #[arg(long)]
     pub ignore_joint_limits: bool,
@@ -78,7 +68,7 @@ impl Default for Args {
             duration: None,
             clock: controller::node::ClockMode::Controller,
             prefix: None,
-            hardware: HardwareKind::Sim,
+            hardware: "sim".into(),
             ignore_joint_limits: false,
             out: None,
             view: "auto".into(),
@@ -217,15 +207,15 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if args.ignore_joint_limits {
         hw_args.push("--ignore-joint-limits".into());
     }
-    let mut hardware = match args.hardware {
-        HardwareKind::Sim => spawn("hardware-sim", &exe, &hw_args, run_dir.join("hardware.log"), false)?,
-        HardwareKind::Position => spawn("position-driver", &exe, &hw_args, run_dir.join("hardware.log"), false)?,
-        HardwareKind::Mujoco => {
-            let script = mujoco_driver()?;
+    let kind = registry::find(&args.hardware).with_context(|| format!("unknown hardware kind `{}`", args.hardware))?;
+    let mut hardware = match kind.launch {
+        Launch::Subcommand { name, .. } => spawn(name, &exe, &hw_args, run_dir.join("hardware.log"), false)?,
+        Launch::Python { script, .. } => {
+            let script = repo_file(script)?;
             let python = std::env::var_os("RTBOT_PYTHON").unwrap_or_else(|| "python3".into());
             let mut cmd = Command::new(&python);
             cmd.arg(&script).env("RTBOT_BIN", &exe);
-            spawn_cmd("mujoco-driver", cmd, &hw_args, run_dir.join("hardware.log"), false)?
+            spawn_cmd(kind.name, cmd, &hw_args, run_dir.join("hardware.log"), false)?
         }
     };
     if let Some(l) = first_line(&hardware.log, Duration::from_secs(5)) {
@@ -304,16 +294,16 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if verdict == "pass" { Ok(ExitCode::SUCCESS) } else { Ok(ExitCode::from(3)) }
 }
 
-/// The MuJoCo driver script: `drivers/mujoco/driver.py` under the current folder, else
-/// under the source tree this binary was built from.
-fn mujoco_driver() -> Result<PathBuf> {
-    let rel = Path::new("drivers/mujoco/driver.py");
+/// A file of the repository (a driver script): under the current folder, else under
+/// the source tree this binary was built from.
+fn repo_file(rel: &str) -> Result<PathBuf> {
+    let rel = Path::new(rel);
     for p in [rel.to_path_buf(), Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)] {
         if p.is_file() {
             return Ok(p);
         }
     }
-    anyhow::bail!("drivers/mujoco/driver.py not found (run from the repository)")
+    anyhow::bail!("{} not found (run from the repository)", rel.display())
 }
 
 fn preflight(scenario: &Scenario, ignore: bool) -> std::result::Result<(), String> {

@@ -12,9 +12,10 @@
 use super::stats::{Progress, hist, record};
 use anyhow::{Context, Result, anyhow};
 use contract::scenario::Scenario;
-use contract::wire::{CommandSample, command_flags, mode};
+
 use controller::step::{Controller, Measured};
 use glam::DVec3;
+use hardware::JointCommand;
 use hardware_sim::plant::{Plant, PlantConfig};
 use hdrhistogram::Histogram;
 use rtsys::clock::now_ns;
@@ -64,7 +65,6 @@ fn arm_closed_loop(scenario: &Scenario, ticks: u64) -> Result<(Histogram<u64>, H
     let mut plant = Plant::new(model, cfg, q0);
     let dt = 1e-3;
     let (mut tick_h, mut sim_h) = (hist(), hist());
-    let mut cmd = CommandSample::default();
     let mut bar = Progress::new(format!("compute: arm tick + sim step ({ticks} ticks)"));
     for k in 0..ticks {
         let (q, qd) = plant.measured();
@@ -75,14 +75,12 @@ fn arm_closed_loop(scenario: &Scenario, ticks: u64) -> Result<(Histogram<u64>, H
         let t1 = now_ns();
         black_box(&out);
         record(&mut tick_h, t1 - t0);
-        cmd.mode = if out.hold { mode::HOLD } else { mode::TORQUE };
-        cmd.flags = if out.resume { command_flags::RESUME } else { 0 };
-        for i in 0..3 {
-            cmd.q_d[i] = out.q_d[i];
-            cmd.qd_d[i] = out.qd_d[i];
-            cmd.tau_ff[i] = out.tau_ff[i];
-            cmd.tau_fb[i] = out.tau_fb[i];
-        }
+        let mut cmd = if out.hold {
+            JointCommand::hold()
+        } else {
+            JointCommand::torque(out.q_d, out.qd_d, out.tau_ff, out.tau_fb)
+        };
+        cmd.resume = out.resume;
         let _ = plant.accept(&cmd, dt);
         let t2 = now_ns();
         plant.step(black_box(dt));

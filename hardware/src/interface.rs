@@ -2,14 +2,15 @@
 //! (as ros2_control's hardware components: configure, activate, read, write,
 //! deactivate, and an error state with a way back).
 //!
-//! A driver implements [`Hardware`]; [`crate::node::run_hardware`] owns everything else:
-//! the iceoryx2 ports, the clock mode, the command watchdog and safe stop, and the
-//! validation of every command before `write` sees it. A new Rust driver is this trait
-//! plus a `main` of a few lines (see `src/bin/position-driver.rs`).
+//! A driver implements [`Hardware`]; [`crate::runner`] owns everything else: the
+//! iceoryx2 ports, the clock mode, the command watchdog and safe stop, and the
+//! validation of every command before `write` sees it.
 
-use contract::wire::{CommandSample, Reject};
+use crate::command::JointCommand;
+use contract::scenario::Scenario;
+use contract::wire::{Reject, mode};
 use glam::DVec3;
-use robot::JVec;
+use robot::{JVec, Model};
 
 /// A failure of the hardware itself (a bus error, a fault of the drive, a diverging simulation).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -19,6 +20,25 @@ pub struct HardwareError {
     pub hardware: &'static str,
     /// What happened.
     pub message: String,
+}
+
+/// What kind of command a hardware side takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interface {
+    /// Joint torques (`TORQUE` and `IMPEDANCE` commands).
+    Torque,
+    /// Joint positions and velocities (`POSITION` commands).
+    Position,
+}
+
+impl Interface {
+    /// The wire code announced in every state (`StateSample::control_mode`).
+    pub fn wire(self) -> u32 {
+        match self {
+            Interface::Torque => mode::TORQUE,
+            Interface::Position => mode::POSITION,
+        }
+    }
 }
 
 /// One measurement of the hardware.
@@ -46,20 +66,20 @@ pub struct Reading<const N: usize> {
 pub trait Hardware<const N: usize> {
     /// Name for messages.
     fn name(&self) -> &'static str;
-    /// The command mode it takes (`contract::wire::mode::TORQUE` or `POSITION`); it is
-    /// announced in every state, and the controller sends that kind of command.
-    fn control_mode(&self) -> u32;
+    /// The command interface it takes; announced in every state, and the controller
+    /// sends that kind of command.
+    fn interface(&self) -> Interface;
     /// Set up (open the bus, load parameters). Called once before `activate`.
     fn configure(&mut self) -> Result<(), HardwareError> {
         Ok(())
     }
-    /// Enable the drives. After this, `read`/`write`/`step` run every period.
+    /// Enable the drives. After this, `write`/`step`/`read` run every period.
     fn activate(&mut self) -> Result<(), HardwareError> {
         Ok(())
     }
     /// Take a command that passed the contract's validation. `Err` refuses it (counted;
     /// the previous command stays in force).
-    fn write(&mut self, cmd: &CommandSample, period_s: f64) -> Result<(), Reject>;
+    fn write(&mut self, cmd: &JointCommand<N>, period_s: f64) -> Result<(), Reject>;
     /// Brakes on: hold the position until the next `write`.
     fn hold(&mut self);
     /// Advance one period of `period_s` (a simulator integrates; a driver exchanges
@@ -73,4 +93,10 @@ pub trait Hardware<const N: usize> {
     fn recover(&mut self) -> Result<(), HardwareError> {
         Ok(())
     }
+}
+
+/// Builds a hardware side for a model; the runner does everything else.
+pub trait HardwareFactory {
+    /// Build it at the start configuration `q0` (rad).
+    fn build<const N: usize>(&self, model: Model<N>, scenario: &Scenario, q0: JVec<N>) -> impl Hardware<N>;
 }

@@ -1,0 +1,137 @@
+//! What comes in each tick: the newest valid state (never blocking) and operator
+//! requests. Every sample is validated; a bad one is counted by reason and never used.
+
+use super::stats::Counters;
+use crate::step::{Controller, Measured};
+use contract::ports::{Svc, drain_from};
+use contract::senders::SenderLedger;
+use contract::wire::{
+    Expect, OperatorSample, Ranges, Reject, SequenceTracker, StateSample, kind, mode, operator_request, telemetry_flags,
+};
+use iceoryx2::port::subscriber::Subscriber;
+
+/// The state the tick uses: validated and fresh.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct FreshState<const N: usize> {
+    /// The measurement.
+    pub measured: Measured<N>,
+    /// The state's publish time (ns).
+    pub publish_ns: u64,
+    /// Its sequence number.
+    pub sequence: u64,
+}
+
+/// The newest valid state and the accounting of the state stream.
+pub(crate) struct StateIntake<const N: usize> {
+    /// The newest valid state (fresh or not).
+    pub newest: Option<StateSample>,
+    tracker: SequenceTracker,
+    /// Command delivery latency reported by the newest state (ns; 0 if unknown).
+    pub last_delivery_ns: u64,
+    /// Publishers of states; a run of bad samples gets one ignored.
+    pub senders: SenderLedger,
+    expect: Expect,
+    ranges: Ranges<N>,
+    /// A state older than this is stale (ns).
+    timeout_ns: u64,
+    /// A state published more than this after the wake-up is from the future (ns).
+    future_ns: u64,
+}
+
+impl<const N: usize> StateIntake<N> {
+    pub fn new(expect: Expect, ranges: Ranges<N>, timeout_ns: u64, future_ns: u64) -> Self {
+        StateIntake {
+            newest: None,
+            tracker: SequenceTracker::default(),
+            last_delivery_ns: 0,
+            senders: SenderLedger::default(),
+            expect,
+            ranges,
+            timeout_ns,
+            future_ns,
+        }
+    }
+
+    /// Drain the subscriber, keep the newest valid sample, count the rest. Returns
+    /// telemetry flags (`STATE_REJECTED` when one was rejected).
+    #[inline]
+    pub fn drain(&mut self, sub: &Subscriber<Svc, StateSample, ()>, counters: &mut Counters, now_ns: u64) -> u32 {
+        let mut flags = 0;
+        let (senders, expect, ranges) = (&mut self.senders, &self.expect, &self.ranges);
+        drain_from(sub, |origin, s| match senders.judge(origin, now_ns, || s.validate(expect, ranges)) {
+            Ok(()) => {
+                self.tracker.observe(&s.header);
+                if s.command_sequence > 0 && s.command_receive_ns >= s.command_publish_ns {
+                    self.last_delivery_ns = s.command_receive_ns - s.command_publish_ns;
+                }
+                self.newest = Some(*s);
+            }
+            Err(r) => {
+                counters.reject_state(r);
+                flags |= telemetry_flags::STATE_REJECTED;
+            }
+        });
+        flags
+    }
+
+    /// The newest state if it is fresh at `wake_ns`: published at most the state
+    /// timeout ago, and not from the future.
+    #[inline]
+    pub fn fresh(&self, wake_ns: u64) -> Option<FreshState<N>> {
+        let s = self.newest.as_ref()?;
+        let t = s.header.publish_time_ns;
+        let fresh = wake_ns.saturating_sub(t) <= self.timeout_ns && t <= wake_ns.saturating_add(self.future_ns);
+        fresh.then(|| FreshState { measured: Measured::from(s), publish_ns: t, sequence: s.header.sequence })
+    }
+
+    /// The tick of the command the newest state answers (0 before any).
+    pub fn newest_tick(&self) -> u64 {
+        self.newest.as_ref().map_or(0, |s| s.header.tick)
+    }
+
+    /// The newest state comes from position-controlled hardware.
+    pub fn position_hardware(&self) -> bool {
+        self.newest.as_ref().is_some_and(|s| s.control_mode == mode::POSITION)
+    }
+}
+
+/// Operator requests (rare; no allocation): validated, applied in arrival order.
+#[derive(Default)]
+pub(crate) struct OperatorIntake {
+    /// Publishers of operator requests.
+    pub senders: SenderLedger,
+}
+
+impl OperatorIntake {
+    /// Apply every pending request to `ctl`; returns whether one asked to stop the run.
+    #[inline]
+    pub fn drain<const N: usize>(
+        &mut self,
+        sub: &Subscriber<Svc, OperatorSample, ()>,
+        expect: &Expect,
+        ctl: &mut Controller<N>,
+        counters: &mut Counters,
+        now_ns: u64,
+    ) -> bool {
+        let mut stop = false;
+        let senders = &mut self.senders;
+        drain_from(sub, |origin, o| {
+            let verdict = senders.judge(origin, now_ns, || {
+                o.header.check(kind::OPERATOR, expect)?;
+                match o.request {
+                    operator_request::RESUME | operator_request::HOLD | operator_request::STOP => Ok(()),
+                    other => Err(Reject::UnknownCode(other)),
+                }
+            });
+            match verdict {
+                Ok(()) => match o.request {
+                    operator_request::RESUME => ctl.request_resume(),
+                    operator_request::HOLD => ctl.request_hold(),
+                    _ => stop = true,
+                },
+                Err(_) => counters.rejected_operator += 1,
+            }
+        });
+        stop
+    }
+}

@@ -1,0 +1,456 @@
+//! The controller process: a thin real-time shell around [`crate::step::Controller`],
+//! as a lifecycle ([`ControllerNode`]: configure, activate, tick, deactivate).
+//!
+//! Clock modes:
+//! - `controller` (default): releases on an absolute CLOCK_MONOTONIC schedule
+//!   (`clock_nanosleep(TIMER_ABSTIME)` to `spin_us` before the release, then a spin),
+//!   takes the newest state without blocking, publishes the command and wakes the
+//!   hardware with an event. Overruns: a release late by less than a period runs at
+//!   once; releases more than a period in the past are skipped and counted.
+//! - `hardware`: the hardware owns the clock; the controller blocks on the state
+//!   event and answers each state.
+//!
+//! One tick, one file per step: [`intake`] (newest valid state, operator requests),
+//! [`crate::step`] (the algorithm), [`outbox`] (command, then telemetry), [`stats`]
+//! (histograms and counters); [`report`] writes `controller.json` at the end.
+//!
+//! After start-up the tick makes no system call other than the clock, the sleep and
+//! iceoryx2's notify/wait, never locks and never prints. iceoryx2 0.10 allocates one
+//! small block per loan; the process's pool allocator (rtsys::pool) serves it without
+//! touching the system allocator.
+
+mod args;
+mod intake;
+mod outbox;
+mod report;
+mod stats;
+
+pub use args::ControllerArgs;
+pub use contract::scenario::ClockMode;
+
+use crate::setup::{SetupError, prepare};
+use crate::step::{Controller, Measured, Output};
+use anyhow::{Context, Result};
+use contract::names::Prefix;
+use contract::ports::{Ipc, Svc, wait_event};
+use contract::scenario::{ControlMode, Scenario};
+use contract::wire::{self, Expect, OperatorSample, ProcessInfo, Ranges, StateSample, mode, telemetry_flags};
+use glam::DVec3;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::subscriber::Subscriber;
+use intake::{FreshState, OperatorIntake, StateIntake};
+use outbox::{Outbox, TickRecord};
+use robot::preflight::PreflightReport;
+use rtsys::clock::{Schedule, now_ns, wait_until_ns};
+use rtsys::setup::{RtGranted, RtRequest};
+use rtsys::signals;
+use stats::{Counters, Histograms};
+use std::process::ExitCode;
+use std::time::Duration;
+
+/// Ticks of end-effector references kept to match states with their instant.
+const REF_RING: usize = 64;
+
+/// Run the controller process: configure, activate, tick until the end, deactivate.
+pub fn run(args: ControllerArgs) -> Result<ExitCode> {
+    let scenario =
+        Scenario::load(&args.scenario).with_context(|| format!("loading scenario {}", args.scenario.display()))?;
+    let chain = scenario.robot.chain.clone();
+    robot::dispatch(chain, Visit { args, scenario }).map_err(anyhow::Error::from)?
+}
+
+struct Visit {
+    args: ControllerArgs,
+    scenario: Scenario,
+}
+
+impl robot::DofVisitor for Visit {
+    type Output = Result<ExitCode>;
+    fn visit<const N: usize>(self, model: robot::Model<N>) -> Result<ExitCode> {
+        signals::install();
+        let mut node = match ControllerNode::<N>::configure(self.args, &self.scenario, model)? {
+            Configured::Ready(node) => node,
+            Configured::Refused(code) => return Ok(code),
+        };
+        node.activate();
+        while node.tick() == Tick::Continue {}
+        node.deactivate()
+    }
+}
+
+/// What [`ControllerNode::configure`] gives.
+pub enum Configured<const N: usize> {
+    /// Ready to activate.
+    Ready(Box<ControllerNode<N>>),
+    /// The scenario was refused before anything moved (the message is printed): exit 2.
+    Refused(ExitCode),
+}
+
+/// Whether the loop goes on after a tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Tick {
+    /// Run the next tick.
+    Continue,
+    /// The run is over (duration, signal or operator).
+    Stop,
+}
+
+/// The loop's fixed timing.
+struct Timing {
+    rate_hz: f64,
+    period_ns: u64,
+    deadline_ns: u64,
+    spin_ns: u64,
+    /// A state older than this is stale: periods of the scenario's own rate (ns).
+    state_timeout_ns: u64,
+    duration_s: f64,
+    clock: ClockMode,
+    warm_up: bool,
+    fifo_priority: i32,
+}
+
+/// The subscribing ports.
+struct Inbox {
+    state: Subscriber<Svc, StateSample, ()>,
+    operator: Subscriber<Svc, OperatorSample, ()>,
+    state_ready: Listener<Svc>,
+}
+
+/// The controller process as a lifecycle: [`ControllerNode::configure`] (scenario,
+/// preflight, ports), [`ControllerNode::activate`] (real-time set-up, the clock
+/// starts), [`ControllerNode::tick`] once per period, [`ControllerNode::deactivate`]
+/// (closing samples, summary, `controller.json`).
+pub struct ControllerNode<const N: usize> {
+    args: ControllerArgs,
+    timing: Timing,
+    ctl: Controller<N>,
+    preflight: PreflightReport<N>,
+    ipc: Ipc,
+    prefix: Prefix,
+    inbox: Inbox,
+    outbox: Outbox<N>,
+    states: StateIntake<N>,
+    operator: OperatorIntake,
+    hist: Histograms,
+    counters: Counters,
+    sched: Schedule,
+    start_ns: u64,
+    end_ns: u64,
+    refs: [(u64, DVec3); REF_RING],
+    last_measured: Option<Measured<N>>,
+    pending_flags: u32,
+    stop_by_operator: bool,
+    granted: Option<RtGranted>,
+}
+
+impl<const N: usize> ControllerNode<N> {
+    /// Check the options and the scenario (preflight before anything moves), build the
+    /// controller and open the ports.
+    pub fn configure(args: ControllerArgs, scenario: &Scenario, model: robot::Model<N>) -> Result<Configured<N>> {
+        let timing = timing(&args, scenario)?;
+        let prefix = Prefix::new(&args.prefix)?;
+        let expect = Expect::for_model(&model);
+        let limits_model = if args.ignore_joint_limits { model.without_position_limits() } else { model.clone() };
+        let ranges = Ranges::from_model(&limits_model, 0.2, 3.0);
+        let prepared = match prepare(model, scenario, args.ignore_joint_limits) {
+            Ok(p) => p,
+            Err(e @ SetupError::Preflight(_)) => {
+                eprintln!("controller: {e}");
+                eprintln!("controller: refusing to move; pass --ignore-joint-limits to run it with the limits lifted");
+                return Ok(Configured::Refused(ExitCode::from(2)));
+            }
+            Err(e) => return Err(e.into()),
+        };
+        let ipc = Ipc::new(&prefix, "controller")?;
+        let inbox = Inbox {
+            state: ipc.state_subscriber(8)?,
+            operator: ipc.operator_subscriber()?,
+            state_ready: ipc.listener(&prefix.state_event())?,
+        };
+        let c = &scenario.controller;
+        let outbox = Outbox {
+            command: ipc.command_publisher()?,
+            telemetry: ipc.telemetry_publisher()?,
+            command_ready: ipc.notifier(&prefix.command_event())?,
+            expect,
+            published_hash: if args.test_wrong_model_hash {
+                expect.model_hash ^ 0xdead_beef
+            } else {
+                expect.model_hash
+            },
+            sender: wire::new_sender_id(),
+            seq_cmd: 0,
+            seq_tel: 0,
+            kp: std::array::from_fn(|i| c.kp[i]),
+            kd: std::array::from_fn(|i| c.kd[i]),
+            cmd_mode: match prepared.mode {
+                ControlMode::Torque => mode::TORQUE,
+                ControlMode::Impedance => mode::IMPEDANCE,
+            },
+            deadline_ns: timing.deadline_ns,
+            rate_hz: timing.rate_hz,
+            info: ProcessInfo::default(),
+        };
+        let states = StateIntake::new(expect, ranges, timing.state_timeout_ns, timing.period_ns);
+        Ok(Configured::Ready(Box::new(ControllerNode {
+            args,
+            sched: Schedule::new(0, timing.period_ns),
+            timing,
+            ctl: prepared.controller,
+            preflight: prepared.preflight,
+            ipc,
+            prefix,
+            inbox,
+            outbox,
+            states,
+            operator: OperatorIntake::default(),
+            hist: Histograms::new().context("histogram")?,
+            counters: Counters::default(),
+            start_ns: 0,
+            end_ns: 0,
+            refs: [(u64::MAX, DVec3::ZERO); REF_RING],
+            last_measured: None,
+            pending_flags: 0,
+            stop_by_operator: false,
+            granted: None,
+        })))
+    }
+
+    /// Real-time set-up (pinning, SCHED_FIFO, mlockall, cpu_dma_latency), reported in
+    /// one line; then the clock starts two periods from now.
+    pub fn activate(&mut self) {
+        let req = RtRequest::for_process(self.args.cpu, self.args.no_rt, self.timing.fifo_priority, true);
+        let granted = rtsys::setup::apply(&req);
+        println!(
+            "controller: {} joints, {} Hz, {} clock, prefix {}, {}",
+            N,
+            self.timing.rate_hz,
+            self.timing.clock.name(),
+            self.prefix.as_str(),
+            granted
+        );
+        self.outbox.info = ProcessInfo::from_granted(&granted);
+        self.granted = Some(granted);
+        rtsys::setup::prefault_stack(256 * 1024);
+        rtsys::pool::arm();
+        self.start_ns = now_ns() + 2 * self.timing.period_ns;
+        self.end_ns = self.start_ns + (self.timing.duration_s * 1e9) as u64;
+        self.sched = Schedule::new(self.start_ns, self.timing.period_ns);
+    }
+
+    /// One tick: wait for the release, take what came in, step, publish the command,
+    /// then measure and publish telemetry. `Stop` when the run is over.
+    #[inline]
+    pub fn tick(&mut self) -> Tick {
+        let (release, wake) = self.wait_for_release();
+        if signals::stop_requested() || wake >= self.end_ns || self.stop_by_operator {
+            return Tick::Stop;
+        }
+        let tick = self.sched.next_tick();
+        let (inbox, counters) = (&self.inbox, &mut self.counters);
+        self.stop_by_operator |=
+            self.operator.drain(&inbox.operator, &self.outbox.expect, &mut self.ctl, counters, wake);
+        let t_s = wake.saturating_sub(self.start_ns) as f64 * 1e-9;
+        let state_flags = self.states.drain(&inbox.state, counters, wake) | std::mem::take(&mut self.pending_flags);
+        let state_tick = self.states.newest_tick();
+        let fresh = self.states.fresh(wake);
+        if fresh.is_none() {
+            self.counters.stale_ticks += 1;
+        }
+        // Hardware clock: the hardware's publish time is this tick's release.
+        let release = match (self.timing.clock, &fresh) {
+            (ClockMode::Hardware, Some(f)) => f.publish_ns.min(wake),
+            (ClockMode::Hardware, None) => wake,
+            (ClockMode::Controller, _) => release,
+        };
+        let mut out = self.ctl.step(t_s, fresh.as_ref().map(|f| &f.measured));
+        let compute_done = now_ns();
+        let published = self.outbox.send_command(&out, tick, release, fresh.as_ref(), self.states.position_hardware());
+        self.measure(&mut out, tick, state_tick, fresh.as_ref());
+        self.last_measured = fresh.map(|f| f.measured);
+        let record = self.account(&out, tick, state_flags, release, wake, compute_done, published, fresh);
+        self.outbox.send_telemetry(&out, &record, &self.counters);
+        Tick::Continue
+    }
+
+    /// Controller clock: sleep to the spin margin, warm the caches with a step that is
+    /// undone (this VM flushes L1 on every exit), then spin to the release. Hardware
+    /// clock: block on the state event (or its timeout: hardware lost). Returns
+    /// `(release, wake)` (ns; release 0 in hardware clock).
+    #[inline]
+    fn wait_for_release(&mut self) -> (u64, u64) {
+        match self.timing.clock {
+            ClockMode::Controller => {
+                let release = self.sched.next_release_ns();
+                let spin = self.timing.spin_ns;
+                if self.timing.warm_up && spin > 0 && now_ns() + spin < release {
+                    rtsys::clock::sleep_until_ns(release - spin);
+                    self.pending_flags |= self.states.drain(&self.inbox.state, &mut self.counters, now_ns());
+                    let t = release.saturating_sub(self.start_ns) as f64 * 1e-9;
+                    self.ctl.warm_up(t, self.last_measured.as_ref());
+                }
+                (release, wait_until_ns(release, spin))
+            }
+            ClockMode::Hardware => {
+                let timeout = Duration::from_nanos(self.timing.state_timeout_ns.max(1_000_000));
+                wait_event(&self.inbox.state_ready, timeout);
+                (0, now_ns())
+            }
+        }
+    }
+
+    /// After the command is out: the measured end-effector position, and the tracking
+    /// error against the reference of the instant the state was measured at (a state
+    /// answering tick k shows the arm at the release of tick k + 1).
+    #[inline]
+    fn measure(&mut self, out: &mut Output<N>, tick: u64, state_tick: u64, fresh: Option<&FreshState<N>>) {
+        self.refs[(tick % REF_RING as u64) as usize] = (tick, out.ee_ref);
+        if let Some(f) = fresh {
+            out.ee = self.ctl.end_effector(&f.measured.q);
+            out.tracking_error_m = 0.0;
+            let at = state_tick.wrapping_add(1);
+            let (t_at, r_at) = self.refs[(at % REF_RING as u64) as usize];
+            if !out.hold && t_at == at {
+                out.tracking_error_m = (r_at - out.ee).length();
+            }
+        }
+    }
+
+    /// Count the tick, record its latencies, advance the schedule; returns what the
+    /// telemetry sample carries.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn account(
+        &mut self,
+        out: &Output<N>,
+        tick: u64,
+        state_flags: u32,
+        release: u64,
+        wake: u64,
+        compute_done: u64,
+        published: u64,
+        fresh: Option<FreshState<N>>,
+    ) -> TickRecord<N> {
+        let c = &mut self.counters;
+        let missed = published > release + self.timing.deadline_ns;
+        c.ticks += 1;
+        c.deadline_misses += u64::from(missed);
+        c.limit_clamped_ticks += u64::from(out.limit_clamped);
+        if out.phase == wire::phase::RUNNING
+            && let Some(f) = &fresh
+        {
+            c.running_tick(out.tracking_error_m, f.measured.force.x);
+        }
+        let state_pub = fresh.map_or(0, |f| f.publish_ns);
+        let wake_latency_ns = wake.saturating_sub(release);
+        let compute_ns = compute_done.saturating_sub(wake);
+        let state_age_ns = if state_pub > 0 { wake.saturating_sub(state_pub) } else { 0 };
+        let round_trip_ns = if state_pub > 0 { published.saturating_sub(state_pub) } else { 0 };
+        self.hist.wake.saturating_record(wake_latency_ns.max(1));
+        self.hist.compute.saturating_record(compute_ns.max(1));
+        if state_pub > 0 {
+            self.hist.state_age.saturating_record(state_age_ns.max(1));
+            self.hist.round_trip.saturating_record(round_trip_ns.max(1));
+        }
+        // Advance the schedule (controller clock), counting skipped releases.
+        let now = if self.timing.clock == ClockMode::Controller { now_ns() } else { 0 };
+        let skipped = self.sched.advance(now);
+        let bit = |on: bool, b: u32| if on { b } else { 0 };
+        let hw_safe_stop = fresh.is_some_and(|f| f.measured.safe_stop);
+        let flags = state_flags
+            | bit(missed, telemetry_flags::DEADLINE_MISS)
+            | bit(skipped > 0, telemetry_flags::OVERRUN)
+            | bit(fresh.is_none(), telemetry_flags::HARDWARE_LOST)
+            | bit(hw_safe_stop, telemetry_flags::HARDWARE_SAFE_STOP)
+            | bit(out.limit_clamped, telemetry_flags::LIMIT_CLAMPED);
+        TickRecord {
+            tick,
+            flags,
+            release_ns: release,
+            wake_ns: wake,
+            published_ns: published,
+            wake_latency_ns,
+            compute_ns,
+            state_age_ns,
+            round_trip_ns,
+            command_delivery_ns: self.states.last_delivery_ns,
+            overruns_total: self.sched.overruns(),
+            fresh,
+        }
+    }
+
+    /// End of the run: the closing samples, the summary lines, the publishers of bad
+    /// samples named, and `controller.json` (with `--run-dir`).
+    pub fn deactivate(mut self) -> Result<ExitCode> {
+        self.outbox.send_final(self.sched.next_tick(), self.sched.overruns(), &self.counters);
+        self.print_summary();
+        // Named off the loop: the publishers of bad states or operator requests still connected.
+        let mut bad = self.ipc.bad_sender_reports::<StateSample>(&self.prefix.state(), &self.states.senders);
+        bad.extend(self.ipc.bad_sender_reports::<OperatorSample>(&self.prefix.operator(), &self.operator.senders));
+        for b in &bad {
+            println!("controller: bad samples from {}", b.line());
+        }
+        if let Some(dir) = &self.args.run_dir {
+            let cx = report::ReportContext {
+                rate_hz: self.timing.rate_hz,
+                clock: self.timing.clock.name(),
+                overruns: self.sched.overruns(),
+                bad_senders: &bad,
+                info: self.outbox.info,
+                granted: self.granted.as_ref().map(|g| g.to_string()).unwrap_or_default(),
+                preflight: &self.preflight,
+            };
+            report::write(dir, &report::document(&cx, &self.counters, &self.hist))?;
+        }
+        Ok(ExitCode::SUCCESS)
+    }
+
+    fn print_summary(&self) {
+        let c = &self.counters;
+        let ((err_max, err_rms), (f_mean, f_std)) = c.task_summary();
+        println!(
+            "controller: tracking error max {:.1} um rms {:.1} um, contact force {:.2} +/- {:.2} N over {} running ticks",
+            err_max * 1e6,
+            err_rms * 1e6,
+            f_mean,
+            f_std,
+            c.running_ticks
+        );
+        let us = |ns: u64| ns as f64 / 1e3;
+        println!(
+            "controller: {} ticks, {} deadline misses, {} overruns, {} stale-state ticks, {} rejected states{}; wake p50 {:.1} us p99 {:.1} us max {:.1} us; compute p50 {:.2} us",
+            c.ticks,
+            c.deadline_misses,
+            self.sched.overruns(),
+            c.stale_ticks,
+            c.rejected_states,
+            c.first_reject.as_ref().map(|r| format!(" (first: {r})")).unwrap_or_default(),
+            us(self.hist.wake.value_at_quantile(0.5)),
+            us(self.hist.wake.value_at_quantile(0.99)),
+            us(self.hist.wake.max()),
+            us(self.hist.compute.value_at_quantile(0.5)),
+        );
+    }
+}
+
+/// The loop's timing from the options and the scenario.
+fn timing(args: &ControllerArgs, scenario: &Scenario) -> Result<Timing> {
+    let rate_hz = args.rate.unwrap_or(scenario.rate_hz);
+    contract::scenario::check_rate(rate_hz)?;
+    let period_ns = (1e9 / rate_hz).round() as u64;
+    let c = &scenario.controller;
+    Ok(Timing {
+        rate_hz,
+        period_ns,
+        deadline_ns: (c.deadline_periods * period_ns as f64) as u64,
+        // Spin at most a quarter period: at 10 kHz a 100 us spin would be the whole
+        // period, the loop would never sleep, and the kernel's RT throttling would stall it.
+        spin_ns: (args.spin_us.unwrap_or(c.spin_us) * 1000).min(period_ns / 4),
+        // A time, like the hardware's watchdog: periods of the scenario's own rate.
+        state_timeout_ns: c.state_timeout_periods * (1e9 / scenario.rate_hz).round() as u64,
+        duration_s: args.duration.unwrap_or(scenario.duration_s),
+        clock: args.clock,
+        warm_up: !args.no_warm_up,
+        fifo_priority: c.fifo_priority,
+    })
+}

@@ -1,0 +1,187 @@
+//! What goes out each tick: the command (loaned, written in place, sent, and the
+//! hardware woken) and the telemetry sample. Writing never allocates.
+
+use super::intake::FreshState;
+use super::stats::Counters;
+use crate::step::Output;
+use contract::ports::{Svc, publish_in_place};
+use contract::wire::{
+    CommandSample, Expect, Header, ProcessInfo, TelemetrySample, command_flags, kind, mode, phase, telemetry_flags,
+};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use rtsys::clock::now_ns;
+
+/// One tick's timings and measurement, as the telemetry sample carries them.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TickRecord<const N: usize> {
+    pub tick: u64,
+    pub flags: u32,
+    pub release_ns: u64,
+    pub wake_ns: u64,
+    pub published_ns: u64,
+    pub wake_latency_ns: u64,
+    pub compute_ns: u64,
+    pub state_age_ns: u64,
+    pub round_trip_ns: u64,
+    pub command_delivery_ns: u64,
+    pub overruns_total: u64,
+    /// The measured state the tick used, if any.
+    pub fresh: Option<FreshState<N>>,
+}
+
+/// The publishing ports and what every outgoing sample carries.
+pub(crate) struct Outbox<const N: usize> {
+    pub command: Publisher<Svc, CommandSample, ()>,
+    pub telemetry: Publisher<Svc, TelemetrySample, ()>,
+    pub command_ready: Notifier<Svc>,
+    pub expect: Expect,
+    /// The model hash written into commands (differs only under the test hook).
+    pub published_hash: u64,
+    pub sender: u64,
+    pub seq_cmd: u64,
+    pub seq_tel: u64,
+    pub kp: [f64; N],
+    pub kd: [f64; N],
+    /// `TORQUE` or `IMPEDANCE`, from the scenario.
+    pub cmd_mode: u32,
+    pub deadline_ns: u64,
+    pub rate_hz: f64,
+    pub info: ProcessInfo,
+}
+
+impl<const N: usize> Outbox<N> {
+    /// Publish the tick's command and wake the hardware; returns its publish time (ns),
+    /// which decides the deadline. Position-controlled hardware gets position commands
+    /// (the feed-forward torque is computed and reported, not applied).
+    #[inline]
+    pub fn send_command(
+        &mut self,
+        out: &Output<N>,
+        tick: u64,
+        release_ns: u64,
+        answers: Option<&FreshState<N>>,
+        position_hw: bool,
+    ) -> u64 {
+        self.seq_cmd += 1;
+        let (seq, hash, sender, deadline) = (self.seq_cmd, self.published_hash, self.sender, self.deadline_ns);
+        let cmd_mode = if out.hold {
+            mode::HOLD
+        } else if position_hw {
+            mode::POSITION
+        } else {
+            self.cmd_mode
+        };
+        let (expect, kp, kd) = (&self.expect, &self.kp, &self.kd);
+        let mut stamped = now_ns();
+        let _ = publish_in_place(&self.command, |c| {
+            c.header = Header::new(kind::COMMAND, expect, sender);
+            c.header.model_hash = hash;
+            c.header.sequence = seq;
+            c.header.tick = tick;
+            c.mode = cmd_mode;
+            c.flags = if out.resume { command_flags::RESUME } else { 0 };
+            c.release_time_ns = release_ns;
+            c.deadline_ns = release_ns + deadline;
+            c.answers_state_sequence = answers.map_or(0, |f| f.sequence);
+            c.answers_state_publish_ns = answers.map_or(0, |f| f.publish_ns);
+            for i in 0..N {
+                c.q_d[i] = out.q_d[i];
+                c.qd_d[i] = out.qd_d[i];
+                c.qdd_d[i] = out.qdd_d[i];
+                c.tau_ff[i] = out.tau_ff[i];
+                c.tau_fb[i] = if position_hw { 0.0 } else { out.tau_fb[i] };
+                c.kp[i] = kp[i];
+                c.kd[i] = kd[i];
+            }
+            c.wrench_ff = out.wrench.to_array();
+            let t = now_ns();
+            c.header.publish_time_ns = t;
+            stamped = t;
+        });
+        let _ = self.command_ready.notify();
+        stamped
+    }
+
+    /// Publish the tick's telemetry.
+    #[inline]
+    pub fn send_telemetry(&mut self, out: &Output<N>, r: &TickRecord<N>, counters: &Counters) {
+        self.seq_tel += 1;
+        let (seq, sender, rate, info, expect) = (self.seq_tel, self.sender, self.rate_hz, self.info, &self.expect);
+        let q_meas: [f64; N] = match &r.fresh {
+            Some(f) => std::array::from_fn(|i| f.measured.q[i]),
+            None => [0.0; N],
+        };
+        let force = r.fresh.map_or([0.0; 3], |f| f.measured.force.to_array());
+        let _ = publish_in_place(&self.telemetry, |t| {
+            t.header = Header::new(kind::TELEMETRY, expect, sender);
+            t.header.sequence = seq;
+            t.header.tick = r.tick;
+            t.flags = r.flags;
+            t.phase = out.phase;
+            t.rate_hz = rate;
+            t.t_s = out.t_traj_s;
+            t.release_ns = r.release_ns;
+            t.wake_ns = r.wake_ns;
+            t.publish_ns = r.published_ns;
+            t.wake_latency_ns = r.wake_latency_ns;
+            t.compute_ns = r.compute_ns;
+            t.state_age_ns = r.state_age_ns;
+            t.round_trip_ns = r.round_trip_ns;
+            t.command_delivery_ns = r.command_delivery_ns;
+            t.overruns_total = r.overruns_total;
+            t.deadline_misses_total = counters.deadline_misses;
+            t.rejected_states_total = counters.rejected_states;
+            t.stale_states_total = counters.stale_ticks;
+            t.q[..N].copy_from_slice(&q_meas);
+            for i in 0..N {
+                t.q_d[i] = out.q_d[i];
+                t.tau[i] = out.tau_ff[i] + out.tau_fb[i];
+            }
+            t.ee_ref = out.ee_ref.to_array();
+            t.ee = out.ee.to_array();
+            t.force = force;
+            t.tracking_error_m = out.tracking_error_m;
+            t.process = info;
+            t.header.publish_time_ns = now_ns();
+        });
+    }
+
+    /// The closing samples: a `HOLD` command flagged `FINAL` (the hardware holds
+    /// without tripping its watchdog) and the `FINAL` telemetry that tells the monitor
+    /// the run is over.
+    pub fn send_final(&mut self, tick: u64, overruns_total: u64, counters: &Counters) {
+        self.seq_cmd += 1;
+        let (seq, hash, sender, deadline, expect) =
+            (self.seq_cmd, self.published_hash, self.sender, self.deadline_ns, &self.expect);
+        let _ = publish_in_place(&self.command, |c| {
+            c.header = Header::new(kind::COMMAND, expect, sender);
+            c.header.model_hash = hash;
+            c.header.sequence = seq;
+            c.header.tick = tick;
+            c.mode = mode::HOLD;
+            c.flags = command_flags::FINAL;
+            let t = now_ns();
+            c.release_time_ns = t;
+            c.deadline_ns = t + deadline;
+            c.header.publish_time_ns = t;
+        });
+        let _ = self.command_ready.notify();
+        self.seq_tel += 1;
+        let (seq, rate, info) = (self.seq_tel, self.rate_hz, self.info);
+        let _ = publish_in_place(&self.telemetry, |t| {
+            t.header = Header::new(kind::TELEMETRY, expect, sender);
+            t.header.sequence = seq;
+            t.header.tick = tick;
+            t.flags = telemetry_flags::FINAL;
+            t.phase = phase::FINISHED;
+            t.rate_hz = rate;
+            t.overruns_total = overruns_total;
+            t.deadline_misses_total = counters.deadline_misses;
+            t.rejected_states_total = counters.rejected_states;
+            t.stale_states_total = counters.stale_ticks;
+            t.process = info;
+            t.header.publish_time_ns = now_ns();
+        });
+    }
+}

@@ -1,0 +1,65 @@
+//! `controller.json`: the controller's own histograms and counters, written at the end
+//! of the run into the run folder (only with `--run-dir`).
+
+use super::stats::{Counters, Histograms, summary};
+use contract::senders::SenderReport;
+use contract::wire::{ProcessInfo, Reject};
+use robot::preflight::PreflightReport;
+use std::path::Path;
+
+/// What `controller.json` holds besides the counters and histograms.
+pub(crate) struct ReportContext<'a, const N: usize> {
+    pub rate_hz: f64,
+    pub clock: &'static str,
+    pub overruns: u64,
+    pub bad_senders: &'a [SenderReport],
+    pub info: ProcessInfo,
+    pub granted: String,
+    pub preflight: &'a PreflightReport<N>,
+}
+
+/// The document.
+pub(crate) fn document<const N: usize>(cx: &ReportContext<N>, c: &Counters, h: &Histograms) -> serde_json::Value {
+    let rejected: serde_json::Map<String, serde_json::Value> =
+        Reject::by_reason(&c.rejected_by_code).map(|(n, v)| (n.to_string(), serde_json::json!(v))).collect();
+    let info = &cx.info;
+    serde_json::json!({
+        "rate_hz": cx.rate_hz,
+        "clock": cx.clock,
+        "ticks": c.ticks,
+        "deadline_misses": c.deadline_misses,
+        "overruns": cx.overruns,
+        "stale_state_ticks": c.stale_ticks,
+        "rejected_states": c.rejected_states,
+        "rejected_states_by_reason": rejected,
+        "rejected_operator_requests": c.rejected_operator,
+        "bad_senders": cx.bad_senders,
+        "limit_clamped_ticks": c.limit_clamped_ticks,
+        "latency": {
+            "wake": summary(&h.wake),
+            "compute": summary(&h.compute),
+            "state_age": summary(&h.state_age),
+            "round_trip": summary(&h.round_trip),
+        },
+        "process": {
+            "pid": info.pid, "core": info.core,
+            "policy": if info.sched_policy == 1 { "SCHED_FIFO" } else { "SCHED_OTHER" },
+            "priority": info.sched_priority, "memory_locked": info.memory_locked == 1,
+            "dma_latency_held": info.dma_latency_held == 1,
+            "granted": cx.granted,
+        },
+        "preflight": {
+            "min_manipulability": cx.preflight.min_manipulability,
+            "q_min_deg": cx.preflight.q_min.iter().map(|x| x.to_degrees()).collect::<Vec<_>>(),
+            "q_max_deg": cx.preflight.q_max.iter().map(|x| x.to_degrees()).collect::<Vec<_>>(),
+        },
+    })
+}
+
+/// Write `controller.json` into `dir`.
+pub(crate) fn write(dir: &Path, doc: &serde_json::Value) -> anyhow::Result<()> {
+    use anyhow::Context;
+    std::fs::create_dir_all(dir).ok();
+    let path = dir.join("controller.json");
+    std::fs::write(&path, serde_json::to_string_pretty(doc)?).with_context(|| format!("writing {}", path.display()))
+}

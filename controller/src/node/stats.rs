@@ -1,0 +1,81 @@
+//! What the loop counts and measures: preallocated latency histograms and counters
+//! (recording never allocates).
+
+use contract::wire::Reject;
+use hdrhistogram::Histogram;
+
+/// Per-tick latency histograms (ns).
+pub(crate) struct Histograms {
+    /// Actual minus scheduled release.
+    pub wake: Histogram<u64>,
+    /// State intake + step.
+    pub compute: Histogram<u64>,
+    /// Age of the state used, at wake-up.
+    pub state_age: Histogram<u64>,
+    /// State publish to the answering command's publish.
+    pub round_trip: Histogram<u64>,
+}
+
+impl Histograms {
+    pub fn new() -> Result<Self, hdrhistogram::CreationError> {
+        let h = || Histogram::<u64>::new_with_bounds(1, 60_000_000_000, 3);
+        Ok(Histograms { wake: h()?, compute: h()?, state_age: h()?, round_trip: h()? })
+    }
+}
+
+/// `{count, p50_ns, ..., max_ns}` of a histogram, for `controller.json`.
+pub(crate) fn summary(h: &Histogram<u64>) -> serde_json::Value {
+    serde_json::json!({
+        "count": h.len(),
+        "p50_ns": h.value_at_quantile(0.5),
+        "p90_ns": h.value_at_quantile(0.9),
+        "p99_ns": h.value_at_quantile(0.99),
+        "p999_ns": h.value_at_quantile(0.999),
+        "p9999_ns": h.value_at_quantile(0.9999),
+        "max_ns": h.max(),
+    })
+}
+
+/// Counters of the loop.
+#[derive(Default, Debug)]
+pub(crate) struct Counters {
+    pub ticks: u64,
+    pub deadline_misses: u64,
+    pub rejected_states: u64,
+    pub rejected_operator: u64,
+    pub rejected_by_code: [u64; Reject::CODES],
+    pub stale_ticks: u64,
+    pub limit_clamped_ticks: u64,
+    pub first_reject: Option<Reject>,
+    pub running_ticks: u64,
+    pub tracking_max_m: f64,
+    pub tracking_sq_sum: f64,
+    pub force_sum_n: f64,
+    pub force_sq_sum: f64,
+}
+
+impl Counters {
+    /// Count a rejected state by reason, keeping the first reason.
+    pub fn reject_state(&mut self, r: Reject) {
+        self.rejected_states += 1;
+        self.rejected_by_code[r.code()] += 1;
+        self.first_reject.get_or_insert(r);
+    }
+
+    /// Fold one running tick's tracking error (m) and contact force along x (N) in.
+    pub fn running_tick(&mut self, tracking_error_m: f64, force_x_n: f64) {
+        self.running_ticks += 1;
+        self.tracking_max_m = self.tracking_max_m.max(tracking_error_m);
+        self.tracking_sq_sum += tracking_error_m * tracking_error_m;
+        self.force_sum_n += force_x_n;
+        self.force_sq_sum += force_x_n * force_x_n;
+    }
+
+    /// `(max, rms)` tracking error (m) and `(mean, std)` force (N) over running ticks.
+    pub fn task_summary(&self) -> ((f64, f64), (f64, f64)) {
+        let n = self.running_ticks.max(1) as f64;
+        let mean = self.force_sum_n / n;
+        let std = (self.force_sq_sum / n - mean * mean).max(0.0).sqrt();
+        ((self.tracking_max_m, (self.tracking_sq_sum / n).sqrt()), (mean, std))
+    }
+}

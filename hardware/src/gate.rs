@@ -1,0 +1,88 @@
+//! Every received command is validated before the hardware sees it: the header, every
+//! number against the model's ranges, and the release time against the clock. A bad
+//! one is counted by reason and never applied; a publisher of too many bad commands in
+//! a row is ignored for a while ([`contract::senders`]).
+
+use crate::command::JointCommand;
+use contract::ports::{Svc, drain_from};
+use contract::senders::SenderLedger;
+use contract::wire::{CommandSample, Expect, Ranges, Reject};
+use iceoryx2::port::subscriber::Subscriber;
+use rtsys::clock::now_ns;
+
+/// A command released more than this long ago is refused (ns).
+pub const RELEASE_MAX_AGE_NS: u64 = 1_000_000_000;
+
+/// What a command is checked against.
+#[derive(Clone, Copy, Debug)]
+struct Checks<const N: usize> {
+    expect: Expect,
+    ranges: Ranges<N>,
+    period_ns: u64,
+}
+
+impl<const N: usize> Checks<N> {
+    /// Whether a release time is acceptable at `now`: at most 1 s in the past and at
+    /// most two periods ahead. One more than two periods ahead is read against the
+    /// clock once more: the caller may have been preempted between taking `now` and
+    /// draining (a 1-hour soak had 4 such false rejects without this).
+    #[inline]
+    fn release_ok(&self, release_ns: u64, now: u64) -> bool {
+        let ahead = 2 * self.period_ns;
+        release_ns.saturating_add(RELEASE_MAX_AGE_NS) >= now
+            && (release_ns <= now.saturating_add(ahead) || release_ns <= now_ns().saturating_add(ahead))
+    }
+
+    #[inline]
+    fn check(&self, cmd: &CommandSample, now: u64) -> Result<JointCommand<N>, Reject> {
+        cmd.validate(&self.expect, &self.ranges)?;
+        if !self.release_ok(cmd.release_time_ns, now) {
+            return Err(Reject::OutOfRange {
+                field: "release_time_ns",
+                index: 0,
+                value: cmd.release_time_ns as f64,
+                limit: now as f64,
+            });
+        }
+        JointCommand::try_from(cmd)
+    }
+}
+
+/// The validation of received commands.
+pub struct CommandGate<const N: usize> {
+    checks: Checks<N>,
+    /// Publishers of commands.
+    pub senders: SenderLedger,
+}
+
+impl<const N: usize> CommandGate<N> {
+    /// A gate for a model's `expect`ed header and `ranges`, at a period of `period_ns`.
+    pub fn new(expect: Expect, ranges: Ranges<N>, period_ns: u64) -> Self {
+        CommandGate { checks: Checks { expect, ranges, period_ns }, senders: SenderLedger::default() }
+    }
+
+    /// Drain the subscriber: the newest valid command, each invalid one passed to
+    /// `on_reject`. Allocation-free.
+    #[inline]
+    pub fn drain(
+        &mut self,
+        sub: &Subscriber<Svc, CommandSample, ()>,
+        now: u64,
+        mut on_reject: impl FnMut(Reject),
+    ) -> Option<JointCommand<N>> {
+        let mut newest = None;
+        let (checks, senders) = (&self.checks, &mut self.senders);
+        drain_from(sub, |origin, cmd| {
+            let mut decoded = None;
+            let verdict = senders.judge(origin, now, || {
+                decoded = Some(checks.check(cmd, now)?);
+                Ok(())
+            });
+            match verdict {
+                Ok(()) => newest = decoded,
+                Err(r) => on_reject(r),
+            }
+        });
+        newest
+    }
+}

@@ -1,0 +1,411 @@
+//! The generic hardware process around any [`Hardware`], as a lifecycle
+//! ([`HardwareNode`]: configure, activate, tick, deactivate).
+//!
+//! Controller clock (default): the runner sleeps until shortly before the next command
+//! is due and polls for it (the command event is the fallback); each valid command
+//! advances the hardware by one period and a state is published (and the state event
+//! notified). If no command comes within 1.5 periods the hardware still advances with
+//! the last command (a real drive does not stop time) and the period counts as missed.
+//! Hardware clock: the runner keeps its own absolute schedule and applies the newest
+//! command each period. In both, when no fresh command arrives for the watchdog, it
+//! enters a safe stop (brakes), flags it, and leaves it only on a command with
+//! `RESUME` ([`crate::supervision`]). Every command is validated ([`crate::gate`]); a
+//! rejected one is counted and never applied.
+
+mod args;
+mod counters;
+mod pacing;
+mod report;
+
+pub use args::HardwareArgs;
+
+use crate::command::{CommandMode, JointCommand};
+use crate::gate::CommandGate;
+use crate::interface::{Hardware, HardwareFactory};
+use crate::supervision::Supervision;
+use anyhow::{Context, Result};
+use contract::names::Prefix;
+use contract::ports::{Ipc, Svc, publish_in_place};
+use contract::scenario::{ClockMode, Scenario};
+use contract::wire::{self, CommandSample, Expect, Header, ProcessInfo, Ranges, StateSample, kind, status};
+use counters::Counters;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use rtsys::clock::{Schedule, now_ns};
+use rtsys::setup::{RtGranted, RtRequest};
+use rtsys::signals;
+use std::process::ExitCode;
+
+/// Load the scenario, build the hardware with `factory`, and serve it until SIGINT,
+/// SIGTERM or `--duration`.
+pub fn run_hardware<F: HardwareFactory>(args: HardwareArgs, factory: F) -> Result<ExitCode> {
+    let scenario =
+        Scenario::load(&args.scenario).with_context(|| format!("loading scenario {}", args.scenario.display()))?;
+    let chain = scenario.robot.chain.clone();
+    robot::dispatch(chain, Visit { args, scenario, factory }).map_err(anyhow::Error::from)?
+}
+
+struct Visit<F> {
+    args: HardwareArgs,
+    scenario: Scenario,
+    factory: F,
+}
+
+impl<F: HardwareFactory> robot::DofVisitor for Visit<F> {
+    type Output = Result<ExitCode>;
+    fn visit<const N: usize>(self, model: robot::Model<N>) -> Result<ExitCode> {
+        signals::install();
+        let q0 = self
+            .scenario
+            .start_configuration(&model)
+            .map_err(|r| anyhow::anyhow!("the scenario's start point is not reachable (IK residual {r:.3e} m)"))?;
+        let expect = Expect::for_model(&model);
+        let margin = if self.args.ignore_joint_limits { 10.0 } else { 0.2 };
+        let ranges = Ranges::from_model(&model, margin, 3.0);
+        let hw = self.factory.build(model, &self.scenario, q0);
+        let mut node = HardwareNode::configure(self.args, &self.scenario, hw, expect, ranges)?;
+        node.activate()?;
+        while node.tick() == Tick::Continue {}
+        node.deactivate()
+    }
+}
+
+/// Whether the loop goes on after a tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Tick {
+    /// Run the next tick.
+    Continue,
+    /// Stop: a signal or `--duration`.
+    Stop,
+}
+
+/// The loop's fixed timing.
+pub(crate) struct Timing {
+    pub period_ns: u64,
+    pub period_s: f64,
+    pub poll_ns: u64,
+    pub clock: ClockMode,
+}
+
+/// The ports of the hardware side.
+struct Ports {
+    commands: Subscriber<Svc, CommandSample, ()>,
+    states: Publisher<Svc, StateSample, ()>,
+    command_ready: Listener<Svc>,
+    state_ready: Notifier<Svc>,
+}
+
+/// The newest command in force and what states echo of the last applied one.
+#[derive(Clone, Copy, Debug, Default)]
+struct LastCommand<const N: usize> {
+    /// The newest fresh command (applied, or received during a safe stop).
+    cmd: Option<JointCommand<N>>,
+    /// When it was received (ns; 0 for none).
+    received_ns: u64,
+    /// The last applied command's publish time, tick and sequence.
+    applied_publish_ns: u64,
+    applied_tick: u64,
+    applied_sequence: u64,
+}
+
+/// A hardware side served behind the contract's ports; see the module docs.
+pub struct HardwareNode<const N: usize, H: Hardware<N>> {
+    args: HardwareArgs,
+    hw: H,
+    timing: Timing,
+    ipc: Ipc,
+    prefix: Prefix,
+    ports: Ports,
+    gate: CommandGate<N>,
+    sup: Supervision,
+    counters: Counters,
+    expect: Expect,
+    published_hash: u64,
+    sender: u64,
+    info: ProcessInfo,
+    start_line: String,
+    last: LastCommand<N>,
+    end_ns: Option<u64>,
+    last_step_ns: u64,
+    /// Physics time, in the CLOCK_MONOTONIC domain of the releases: it follows the
+    /// controller's releases (controller clock) or this process's own (hardware clock),
+    /// so skipped ticks and late commands never make simulated time drift from real time.
+    sim_clock_ns: u64,
+    seq: u64,
+    sched: Schedule,
+    rejected_since_state: bool,
+    granted: Option<RtGranted>,
+    fifo_priority: i32,
+}
+
+impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
+    /// Check the options, configure the hardware and open the ports.
+    pub fn configure(
+        args: HardwareArgs,
+        scenario: &Scenario,
+        mut hw: H,
+        expect: Expect,
+        ranges: Ranges<N>,
+    ) -> Result<Self> {
+        let rate_hz = args.rate.unwrap_or(scenario.rate_hz);
+        contract::scenario::check_rate(rate_hz)?;
+        let period_ns = (1e9 / rate_hz).round() as u64;
+        let timing = Timing {
+            period_ns,
+            period_s: period_ns as f64 * 1e-9,
+            poll_ns: (args.poll_us * 1000).min(period_ns / 4),
+            clock: args.clock,
+        };
+        let prefix = Prefix::new(&args.prefix)?;
+        hw.configure().map_err(|e| anyhow::anyhow!(e))?;
+        let ipc = Ipc::new(&prefix, "hardware")?;
+        let ports = Ports {
+            commands: ipc.command_subscriber(16)?,
+            states: ipc.state_publisher()?,
+            command_ready: ipc.listener(&prefix.command_event())?,
+            state_ready: ipc.notifier(&prefix.state_event())?,
+        };
+        // The watchdog is a time: `watchdog_periods` periods of the scenario's own rate
+        // (20 ms for 20 periods at 1 kHz), also when `--rate` runs the loop faster.
+        let h = &scenario.hardware;
+        let watchdog_ns = h.watchdog_periods * (1e9 / scenario.rate_hz).round() as u64;
+        let wall = if scenario.wall.enabled { format!("at x = {} m", scenario.wall.x_m) } else { "off".into() };
+        let start_line = format!(
+            "{}: {} joints, {rate_hz} Hz, {} clock, prefix {}, {} substeps, watchdog {} periods, wall {wall}",
+            hw.name(),
+            N,
+            args.clock.name(),
+            prefix.as_str(),
+            h.substeps,
+            h.watchdog_periods,
+        );
+        Ok(HardwareNode {
+            published_hash: if args.test_wrong_model_hash {
+                expect.model_hash ^ 0xdead_beef
+            } else {
+                expect.model_hash
+            },
+            gate: CommandGate::new(expect, ranges, period_ns),
+            sup: Supervision::new(watchdog_ns),
+            counters: Counters::default(),
+            expect,
+            sender: wire::new_sender_id(),
+            info: ProcessInfo::default(),
+            start_line,
+            last: LastCommand::default(),
+            end_ns: None,
+            last_step_ns: 0,
+            sim_clock_ns: 0,
+            seq: 0,
+            sched: Schedule::new(0, period_ns),
+            rejected_since_state: false,
+            granted: None,
+            fifo_priority: h.fifo_priority,
+            args,
+            hw,
+            timing,
+            ipc,
+            prefix,
+            ports,
+        })
+    }
+
+    /// Enable the hardware, then the real-time set-up (pinning, SCHED_FIFO, mlockall),
+    /// reported in one line; the clock starts.
+    pub fn activate(&mut self) -> Result<()> {
+        self.hw.activate().map_err(|e| anyhow::anyhow!(e))?;
+        let req = RtRequest::for_process(self.args.cpu, self.args.no_rt, self.fifo_priority, false);
+        let granted = rtsys::setup::apply(&req);
+        println!("{}, {granted}", self.start_line);
+        self.info = ProcessInfo::from_granted(&granted);
+        self.granted = Some(granted);
+        rtsys::setup::prefault_stack(256 * 1024);
+        rtsys::pool::arm();
+        let start = now_ns();
+        self.end_ns = self.args.duration.map(|d| start + (d * 1e9) as u64);
+        self.last_step_ns = start;
+        self.sim_clock_ns = start;
+        self.sched = Schedule::new(start + self.timing.period_ns, self.timing.period_ns);
+        Ok(())
+    }
+
+    /// One period: wait for the command (or the own schedule), take the newest valid
+    /// one, check the watchdog, advance the hardware, publish a state.
+    #[inline]
+    pub fn tick(&mut self) -> Tick {
+        if signals::stop_requested() || self.end_ns.is_some_and(|e| now_ns() >= e) {
+            return Tick::Stop;
+        }
+        self.pace();
+        let now = now_ns();
+        let (counters, flag) = (&mut self.counters, &mut self.rejected_since_state);
+        let newest = self.gate.drain(&self.ports.commands, now, |r| {
+            counters.reject(r);
+            *flag = true;
+        });
+        let fresh = newest.is_some_and(|cmd| self.apply(cmd, now));
+        let final_hold = self.last.cmd.is_some_and(|c| c.final_sample && c.mode == CommandMode::Hold);
+        let just_stopped = self.sup.check_watchdog(now, self.last.received_ns, final_hold);
+        if just_stopped {
+            self.hw.hold();
+        }
+        if let Some(target) = self.step_target(fresh, just_stopped, now) {
+            self.advance(target, fresh, now);
+            self.publish_state();
+        }
+        Tick::Continue
+    }
+
+    /// Apply a fresh valid command (in safe stop: only a resume is looked at; the command
+    /// still shows that the controller is alive). Returns whether it counts as fresh.
+    #[inline]
+    fn apply(&mut self, cmd: JointCommand<N>, now: u64) -> bool {
+        if cmd.resume {
+            let hw = &mut self.hw;
+            self.sup.resume(|| hw.recover().is_ok());
+        }
+        let result =
+            if self.sup.safe_stop { Ok(false) } else { self.hw.write(&cmd, self.timing.period_s).map(|()| true) };
+        match result {
+            Ok(applied) => {
+                self.last.received_ns = now;
+                self.last.cmd = Some(cmd);
+                if applied {
+                    self.counters.commands += 1;
+                    self.last.applied_publish_ns = cmd.publish_ns;
+                    self.last.applied_tick = cmd.tick;
+                    self.last.applied_sequence = cmd.sequence;
+                    self.sup.waiting = false;
+                }
+                true
+            }
+            Err(r) => {
+                self.counters.reject(r);
+                self.rejected_since_state = true;
+                false
+            }
+        }
+    }
+
+    /// The time to advance the hardware to, or `None` to wait on (controller clock, no
+    /// fresh command, less than 1.5 periods since the last step).
+    #[inline]
+    fn step_target(&self, fresh: bool, just_stopped: bool, now: u64) -> Option<u64> {
+        let period = self.timing.period_ns;
+        match self.timing.clock {
+            ClockMode::Controller if fresh => Some(
+                self.last
+                    .cmd
+                    .map_or(now, |c| c.release_time_ns.saturating_add(period))
+                    .min(now.saturating_add(period))
+                    .max(self.sim_clock_ns),
+            ),
+            // Without commands, keep time moving; a fresh safe stop is published at once.
+            ClockMode::Controller if just_stopped || now.saturating_sub(self.last_step_ns) >= period * 3 / 2 => {
+                Some(now)
+            }
+            ClockMode::Controller => None,
+            ClockMode::Hardware => Some(self.sched.next_release_ns()),
+        }
+    }
+
+    /// Step the hardware to `target` (ns), at most 100 periods at once (a long gap, a
+    /// stall: jump, do not replay it).
+    #[inline]
+    fn advance(&mut self, target: u64, fresh: bool, now: u64) {
+        let period = self.timing.period_ns;
+        let mut steps = target.saturating_sub(self.sim_clock_ns) / period;
+        if steps > 100 {
+            self.sim_clock_ns = target - 100 * period;
+            steps = 100;
+        }
+        if !fresh && !self.sup.waiting && !self.sup.safe_stop {
+            self.counters.missed += steps.max(1);
+        }
+        for _ in 0..steps {
+            if let Err(e) = self.hw.step(self.timing.period_s) {
+                if self.sup.failed() {
+                    eprintln!("{}: {e}; safe stop", self.hw.name());
+                }
+                self.hw.hold();
+            }
+        }
+        self.sim_clock_ns += steps * period;
+        self.counters.periods += steps;
+        self.last_step_ns = now;
+        if self.timing.clock == ClockMode::Hardware {
+            self.sched.advance(now_ns());
+        }
+    }
+
+    /// Publish the newest reading with the status and the echo of the last applied
+    /// command, and notify the state event.
+    #[inline]
+    fn publish_state(&mut self) {
+        let r = self.hw.read();
+        let bit = |on: bool, b: u32| if on { b } else { 0 };
+        let st = self.sup.status_bits()
+            | bit(r.contact, status::CONTACT)
+            | bit(r.saturated, status::SATURATED)
+            | bit(std::mem::take(&mut self.rejected_since_state), status::COMMAND_REJECTED);
+        self.seq += 1;
+        let (expect, hash, sender, seq, last, info) =
+            (&self.expect, self.published_hash, self.sender, self.seq, self.last, self.info);
+        let (c, safe_stops, interface) = (&self.counters, self.sup.safe_stop_events, self.hw.interface());
+        let _ = publish_in_place(&self.ports.states, |s| {
+            s.header = Header::new(kind::STATE, expect, sender);
+            s.header.model_hash = hash;
+            s.header.sequence = seq;
+            s.header.tick = last.applied_tick;
+            s.status = st;
+            s.control_mode = interface.wire();
+            s.hardware_time_ns = (r.time_s * 1e9) as u64;
+            s.command_sequence = last.applied_sequence;
+            s.command_publish_ns = last.applied_publish_ns;
+            s.command_receive_ns = last.received_ns;
+            s.rejected_commands = c.rejected;
+            s.safe_stop_events = safe_stops;
+            s.missed_commands = c.missed;
+            for i in 0..N {
+                s.q[i] = r.q[i];
+                s.qd[i] = r.qd[i];
+                s.tau_applied[i] = r.tau_applied[i];
+            }
+            s.wrench = r.wrench;
+            s.ee_position = r.ee_position.to_array();
+            s.process = info;
+            s.header.publish_time_ns = now_ns();
+        });
+        let _ = self.ports.state_ready.notify();
+    }
+
+    /// End: brakes on, the summary line, the publishers of bad commands named, and
+    /// `hardware.json` (with `--run-dir`).
+    pub fn deactivate(mut self) -> Result<ExitCode> {
+        self.hw.deactivate();
+        let name = self.hw.name();
+        let c = &self.counters;
+        println!(
+            "{name}: {} periods, {} commands applied, {} rejected{}, {} periods without a fresh command, {} safe stops",
+            c.periods,
+            c.commands,
+            c.rejected,
+            c.first_reject.as_ref().map(|r| format!(" (first: {r})")).unwrap_or_default(),
+            c.missed,
+            self.sup.safe_stop_events
+        );
+        // Named off the loop: the publishers of bad commands that are still connected.
+        let bad = self.ipc.bad_sender_reports::<CommandSample>(&self.prefix.command(), &self.gate.senders);
+        for b in &bad {
+            println!("{name}: bad commands from {}", b.line());
+        }
+        if let Some(dir) = &self.args.run_dir {
+            let granted = self.granted.as_ref().map(|g| g.to_string()).unwrap_or_default();
+            let doc = report::document(name, c, self.sup.safe_stop_events, &bad, &self.info, &granted);
+            report::write(dir, &doc)?;
+        }
+        Ok(ExitCode::SUCCESS)
+    }
+}
