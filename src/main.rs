@@ -12,7 +12,6 @@ use std::process::ExitCode;
 
 mod cmd;
 mod figures;
-mod rundir;
 
 #[global_allocator]
 static ALLOC: rtsys::pool::PoolAllocator = rtsys::pool::PoolAllocator;

@@ -26,6 +26,7 @@ pub mod node;
 pub mod peers;
 pub mod record;
 pub mod report;
+pub mod sinks;
 pub mod view;
 
 pub use aggregate::{Aggregator, LatencyKind, LatencySummary};

@@ -7,8 +7,12 @@
 //! - [`pool`]: a lock-free fixed-block pool allocator that serves small allocations
 //!   after start-up without calling the system allocator, and counts every call (the
 //!   counting allocator of the no-allocation tests).
+//! - [`rundir`]: fresh run folders (`runs/<YYYYmmdd-HHMMSS>-<command>/`), never over an
+//!   earlier run.
+//! - [`signals`]: SIGINT/SIGTERM as a stop request the loops poll.
 
 pub mod clock;
 pub mod pool;
+pub mod rundir;
 pub mod setup;
 pub mod signals;

@@ -150,7 +150,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let arm = Scenario::load(&args.scenario).with_context(|| format!("loading {}", args.scenario.display()))?;
     let snake =
         Scenario::load(&args.snake_scenario).with_context(|| format!("loading {}", args.snake_scenario.display()))?;
-    let dir = crate::rundir::create_run_dir(args.out.as_deref(), "bench")?;
+    let dir = rtsys::rundir::create_run_dir(args.out.as_deref(), "bench")?;
     let on = |s: Stage| args.stages.contains(&s);
     println!(
         "rtbot bench: rates {:?} Hz, {duration} s per floor rate and per system run, cores {:?}, folder {}",

@@ -18,7 +18,6 @@
 //! 0.05 s with the full 6x3 pseudo-inverse and zero angular velocity, ERRATA 3).
 
 use crate::figures::{self, Figure, LinePlot, Plot3d, RefLine, Series, Series3, Style};
-use crate::rundir::create_run_dir;
 use anyhow::{Context, Result, bail};
 use contract::scenario::Scenario;
 use glam::{DMat3, DVec3};
@@ -33,6 +32,7 @@ use robot::preflight::{PreflightError, PreflightOptions, preflight};
 use robot::trajectory::Trajectory;
 use robot::workspace::ElbowWorkspace;
 use robot::{Data, DofVisitor, JVec, Model};
+use rtsys::rundir::create_run_dir;
 use serde_json::json;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -96,6 +96,12 @@ enum PlanError {
 impl From<anyhow::Error> for PlanError {
     fn from(e: anyhow::Error) -> Self {
         PlanError::Other(e)
+    }
+}
+
+impl From<rtsys::rundir::RunDirError> for PlanError {
+    fn from(e: rtsys::rundir::RunDirError) -> Self {
+        PlanError::Other(e.into())
     }
 }
 

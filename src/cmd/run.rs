@@ -145,7 +145,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         eprintln!("rtbot run: refusing to move; pass --ignore-joint-limits to run it with the limits lifted");
         return Ok(ExitCode::from(2));
     }
-    let run_dir = crate::rundir::create_run_dir(args.out.as_deref(), "run")?;
+    let run_dir = rtsys::rundir::create_run_dir(args.out.as_deref(), "run")?;
     let prefix = args.prefix.clone().unwrap_or_else(|| format!("run{}", std::process::id()));
     contract::names::Prefix::new(&prefix)?;
     let exe = std::env::current_exe().context("finding this executable")?;

@@ -16,7 +16,6 @@
 //!   Numbers go to `snake.json`.
 
 use crate::figures::{self, Figure, LinePlot, Series};
-use crate::rundir::create_run_dir;
 use anyhow::{Context, Result, anyhow, bail};
 use glam::DVec2;
 use plotters::style::RGBColor;
@@ -28,6 +27,7 @@ use robot::kinematics::skeleton;
 use robot::locomotion::{SnakeParams, Trajectory as SnakeRun, simulate};
 use robot::spec::RobotSpec;
 use robot::{Data, JVec, Model};
+use rtsys::rundir::create_run_dir;
 use serde_json::json;
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};

@@ -7,7 +7,6 @@
 //! status 0 either way; `--json` prints one JSON object.
 
 use crate::figures::{self, Figure, LinePlot, Plot3d, Region, Series, Series3, Style};
-use crate::rundir::create_run_dir;
 use anyhow::{Context, Result, bail};
 use glam::DVec3;
 use plotters::style::RGBColor;
@@ -17,6 +16,7 @@ use robot::kinematics::forward_kinematics;
 use robot::spec::RobotSpec;
 use robot::workspace::ElbowWorkspace;
 use robot::{Data, Model};
+use rtsys::rundir::create_run_dir;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 

@@ -1,9 +1,34 @@
 //! Run folders: every command writes into a fresh folder and never overwrites an
 //! earlier run.
 
-use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
+
+/// Why a run folder cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum RunDirError {
+    /// `--out` names something that is not a folder.
+    #[error("--out {}: exists and is not a folder", .0.display())]
+    NotAFolder(PathBuf),
+    /// `--out` names a folder with files in it.
+    #[error("--out {}: the folder exists and is not empty; refusing to overwrite an earlier run", .0.display())]
+    NotEmpty(PathBuf),
+    /// The file system refused.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The folder.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// Every name of the day's second is taken.
+    #[error("{}: too many runs with this name", .0.display())]
+    NoFreeName(PathBuf),
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> RunDirError + '_ {
+    move |source| RunDirError::Io { path: path.to_path_buf(), source }
+}
 
 /// The folder a command writes into.
 ///
@@ -11,39 +36,39 @@ use std::time::{SystemTime, UNIX_EPOCH};
 /// an error (an earlier run is never overwritten). With `None`:
 /// `runs/<YYYYmmdd-HHMMSS>-<command>/` (UTC) in the current folder, with `-2`, `-3`, ...
 /// appended when that name is taken.
-pub fn create_run_dir(base: Option<&Path>, command: &str) -> Result<PathBuf> {
-    if let Some(dir) = base {
-        if dir.exists() {
-            if !dir.is_dir() {
-                bail!("--out {}: exists and is not a folder", dir.display());
-            }
-            let mut entries = std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))?;
-            if entries.next().is_some() {
-                bail!(
-                    "--out {}: the folder exists and is not empty; refusing to overwrite an earlier run",
-                    dir.display()
-                );
-            }
-            return Ok(dir.to_path_buf());
+pub fn create_run_dir(base: Option<&Path>, command: &str) -> Result<PathBuf, RunDirError> {
+    let Some(dir) = base else { return new_run_dir(Path::new("runs"), command) };
+    if dir.exists() {
+        if !dir.is_dir() {
+            return Err(RunDirError::NotAFolder(dir.to_path_buf()));
         }
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let mut entries = std::fs::read_dir(dir).map_err(io(dir))?;
+        if entries.next().is_some() {
+            return Err(RunDirError::NotEmpty(dir.to_path_buf()));
+        }
         return Ok(dir.to_path_buf());
     }
-    let runs = Path::new("runs");
-    std::fs::create_dir_all(runs).with_context(|| format!("creating {}", runs.display()))?;
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    Ok(dir.to_path_buf())
+}
+
+/// A new `<root>/<YYYYmmdd-HHMMSS>-<command>/` (UTC), with `-2`, `-3`, ... appended when
+/// that name is taken (`create_dir` fails on an existing folder: no race with a
+/// concurrent run).
+pub fn new_run_dir(root: &Path, command: &str) -> Result<PathBuf, RunDirError> {
+    std::fs::create_dir_all(root).map_err(io(root))?;
     let secs = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
     let stem = format!("{}-{}", timestamp(secs), sanitize(command));
     for k in 1..10_000 {
         let name = if k == 1 { stem.clone() } else { format!("{stem}-{k}") };
-        let path = runs.join(name);
-        // create_dir fails if the folder exists: no race with a concurrent run.
+        let path = root.join(name);
         match std::fs::create_dir(&path) {
             Ok(()) => return Ok(path),
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
-            Err(e) => return Err(e).with_context(|| format!("creating {}", path.display())),
+            Err(e) => return Err(RunDirError::Io { path, source: e }),
         }
     }
-    bail!("runs/{stem}: too many runs with this name")
+    Err(RunDirError::NoFreeName(root.join(stem)))
 }
 
 fn sanitize(command: &str) -> String {

@@ -1,0 +1,89 @@
+//! The monitor's command-line options.
+
+use crate::report::DEFAULT_MAX_MISS_FRACTION;
+use crate::view::ViewMode;
+use std::path::PathBuf;
+
+/// Options of the monitor (`rtbot monitor`, or the `monitor` binary).
+#[derive(Clone, Debug, PartialEq, clap::Args)]
+pub struct MonitorArgs {
+    /// Scenario file (the robot model used to validate samples, the default rate).
+    #[arg(long, default_value = "config/scenarios/default.toml")]
+    pub scenario: PathBuf,
+    /// Run prefix: the services `rtbot/<prefix>/...` to subscribe to.
+    #[arg(long, default_value = "default")]
+    pub prefix: String,
+    /// Run folder for the report and recordings; default: a new `runs/<YYYYmmdd-HHMMSS>-run/`.
+    /// A folder that already holds a report.json is refused.
+    #[arg(long)]
+    pub run_dir: Option<PathBuf>,
+    /// Stop after this many seconds (default: at the controller's FINAL telemetry or a signal).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Tick rate for the report (Hz); default: the controller's telemetry, else the scenario.
+    #[arg(long)]
+    pub rate: Option<f64>,
+    /// Clock mode of the run (`controller` or `hardware`); only recorded in the report.
+    #[arg(long)]
+    pub clock: Option<String>,
+    /// Live view: `auto` (screen on a terminal, else a line per second), `tui`, `line`, `none`.
+    #[arg(long, value_enum, default_value_t = ViewMode::Auto)]
+    pub view: ViewMode,
+    /// The verdict passes iff deadline_misses <= F * ticks (and ticks > 0). The default
+    /// 0.005 tolerates the multi-ms stalls a shared VM has in every configuration (its
+    /// own cyclictest floor misses a period 0.1-0.2 % of the time); 0 is the hard check.
+    #[arg(long, default_value_t = DEFAULT_MAX_MISS_FRACTION, value_parser = parse_fraction)]
+    pub max_miss_fraction: f64,
+    /// Exit with code 3 when the verdict fails.
+    #[arg(long)]
+    pub exit_code_from_verdict: bool,
+    /// Pin the monitor to this core (default: not pinned). It always runs at normal priority.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// The run was started with the joint position limits lifted (as the controller's and
+    /// simulator's option of the same name): accept positions beyond them (samples are
+    /// still checked for finiteness, speed and torque).
+    #[arg(long)]
+    pub ignore_joint_limits: bool,
+    /// Do not record samples.csv and states.csv.
+    #[arg(long)]
+    pub no_samples: bool,
+    /// Sleep between drains (ms, 1..=100).
+    #[arg(long, default_value_t = 10)]
+    pub poll_ms: u64,
+    /// Do not lock the monitor's memory. By default it calls mlockall (current and
+    /// future pages) before it subscribes, so that every page it maps is resident from
+    /// the start: its drain loop takes no page faults on the peers' shared memory, and
+    /// its resident size does not creep up in a soak as histogram buckets and sample
+    /// slots are first touched (docs/reliability.md has what remains). Only with CAP_IPC_LOCK (root) or an
+    /// unlimited RLIMIT_MEMLOCK (a finite limit could make a later mapping fail);
+    /// otherwise, or on a refusal, it says so and runs unlocked.
+    #[arg(long)]
+    pub no_lock_memory: bool,
+}
+
+impl Default for MonitorArgs {
+    fn default() -> Self {
+        MonitorArgs {
+            scenario: PathBuf::from("config/scenarios/default.toml"),
+            prefix: "default".into(),
+            run_dir: None,
+            duration: None,
+            rate: None,
+            clock: None,
+            view: ViewMode::Auto,
+            max_miss_fraction: DEFAULT_MAX_MISS_FRACTION,
+            exit_code_from_verdict: false,
+            cpu: None,
+            ignore_joint_limits: false,
+            no_samples: false,
+            poll_ms: 10,
+            no_lock_memory: false,
+        }
+    }
+}
+
+pub(crate) fn parse_fraction(s: &str) -> Result<f64, String> {
+    let f: f64 = s.parse().map_err(|e| format!("`{s}` is not a number: {e}"))?;
+    if f.is_finite() && (0.0..=1.0).contains(&f) { Ok(f) } else { Err(format!("must be in [0, 1], got {f}")) }
+}

@@ -1,0 +1,396 @@
+//! The monitor process as a lifecycle ([`MonitorNode`]: configure, activate, drain,
+//! deactivate): subscribe, aggregate, record, show, report.
+
+mod args;
+mod partial;
+
+pub use args::MonitorArgs;
+
+use crate::aggregate::{Aggregator, LatencyKind, StreamKind};
+use crate::check::checker_for_chain;
+use crate::peers::Peers;
+use crate::report::{self, MachineInfo, Report, RunMeta, Verdict};
+use crate::sinks::{CsvSink, HlogSink, Sinks};
+use crate::view::{LiveInfo, Tui, ViewMode, status_line};
+use anyhow::{Context, Result, bail};
+use contract::names::Prefix;
+use contract::ports::{Ipc, MONITOR_BUFFER, Svc, drain_from};
+use contract::scenario::Scenario;
+use contract::wire::{CommandSample, ProcessInfo, Reject, StateSample, TelemetrySample};
+use iceoryx2::port::subscriber::Subscriber;
+use partial::PartialReport;
+use rtsys::clock::now_ns;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, SystemTime};
+
+/// Exit code of `run` when `--exit-code-from-verdict` is given and the verdict fails.
+pub const EXIT_VERDICT_FAILED: u8 = 3;
+
+/// How long the monitor keeps draining after the controller's FINAL telemetry, so the
+/// last states and commands make it into the report (ms).
+pub const FINAL_LINGER_MS: u64 = 300;
+
+/// Rows of `samples.csv` / `states.csv` reach the file at least this often (ns).
+const CSV_FLUSH_NS: u64 = 250_000_000;
+
+const SECOND_NS: u64 = 1_000_000_000;
+
+/// Run the monitor until the controller's FINAL telemetry (plus a short linger), the
+/// `--duration`, or SIGINT/SIGTERM; then write the report into the run folder.
+///
+/// Returns exit code 0, or [`EXIT_VERDICT_FAILED`] with `--exit-code-from-verdict` when
+/// the verdict fails.
+pub fn run(args: MonitorArgs) -> Result<ExitCode> {
+    let mut node = MonitorNode::configure(args)?;
+    node.activate()?;
+    let stop_reason = loop {
+        if let Some(reason) = node.drain() {
+            break reason;
+        }
+        std::thread::sleep(node.poll);
+    };
+    node.deactivate(&stop_reason)
+}
+
+/// The subscriptions.
+struct Subscribers {
+    telemetry: Subscriber<Svc, TelemetrySample, ()>,
+    states: Subscriber<Svc, StateSample, ()>,
+    commands: Subscriber<Svc, CommandSample, ()>,
+}
+
+/// When the periodic duties are due (ns, CLOCK_MONOTONIC).
+#[derive(Default)]
+struct Timers {
+    start_ns: u64,
+    interval_start_ns: u64,
+    next_draw_ns: u64,
+    next_flush_ns: u64,
+    last_ticks: u64,
+    final_at_ns: Option<u64>,
+    deadline_ns: Option<u64>,
+}
+
+/// The monitor process; see the module docs.
+pub struct MonitorNode {
+    args: MonitorArgs,
+    scenario: Scenario,
+    machine: MachineInfo,
+    process: ProcessInfo,
+    run_dir: PathBuf,
+    view: ViewMode,
+    poll: Duration,
+    agg: Aggregator,
+    peers: Peers,
+    ipc: Option<(Ipc, Subscribers)>,
+    sinks: Sinks,
+    tui: Option<Tui>,
+    partial: PartialReport,
+    timers: Timers,
+    live: LiveInfo,
+    start_wall: SystemTime,
+}
+
+impl MonitorNode {
+    /// Check the options, load the scenario, make (or check) the run folder.
+    pub fn configure(args: MonitorArgs) -> Result<MonitorNode> {
+        check_options(&args)?;
+        let scenario = Scenario::load(&args.scenario).context("cannot load the scenario")?;
+        Prefix::new(&args.prefix)?;
+        let check = checker_for_chain(scenario.robot.chain.clone(), args.ignore_joint_limits)
+            .with_context(|| format!("cannot check samples for the robot of {}", args.scenario.display()))?;
+        let agg = Aggregator::new(check)?;
+        let run_dir = match &args.run_dir {
+            Some(d) => {
+                std::fs::create_dir_all(d).with_context(|| format!("cannot create the run folder {}", d.display()))?;
+                report::ensure_no_report(d)?;
+                d.clone()
+            }
+            None => rtsys::rundir::new_run_dir(Path::new("runs"), "run")?,
+        };
+        let (cpu, cores, kernel) = rtsys::setup::machine_description();
+        let live =
+            LiveInfo { run_dir: run_dir.display().to_string(), prefix: args.prefix.clone(), ..Default::default() };
+        Ok(MonitorNode {
+            view: args.view.resolve(),
+            poll: Duration::from_millis(args.poll_ms),
+            machine: MachineInfo { cpu, cores, kernel },
+            process: ProcessInfo::default(),
+            agg,
+            peers: Peers::default(),
+            ipc: None,
+            sinks: Sinks::default(),
+            tui: None,
+            partial: PartialReport::default(),
+            timers: Timers::default(),
+            live,
+            start_wall: SystemTime::now(),
+            run_dir,
+            scenario,
+            args,
+        })
+    }
+
+    /// Lock memory (before subscribing, so that the shared memory mapped is resident at
+    /// once), subscribe, open the files, write the first partial report, start the view.
+    pub fn activate(&mut self) -> Result<()> {
+        println!("monitor: run folder {}", self.run_dir.display());
+        // Pinning and locked memory, never real-time priority.
+        let g = rtsys::setup::apply(&rtsys::setup::RtRequest {
+            core: self.args.cpu,
+            lock_memory: !self.args.no_lock_memory,
+            ..Default::default()
+        });
+        self.process = ProcessInfo {
+            pid: std::process::id(),
+            core: g.core.map_or(-1, |c| c as i32),
+            memory_locked: u32::from(g.memory_locked),
+            ..Default::default()
+        };
+        if !g.refused.is_empty() {
+            eprintln!("monitor: {}", g.refused.join("; "));
+        }
+        rtsys::signals::install();
+        let prefix = Prefix::new(&self.args.prefix)?;
+        let ipc = Ipc::new(&prefix, "monitor").context("cannot start the monitor's iceoryx2 node")?;
+        let subs = Subscribers {
+            telemetry: ipc.telemetry_subscriber(MONITOR_BUFFER).context("cannot subscribe to telemetry")?,
+            states: ipc.state_subscriber(MONITOR_BUFFER).context("cannot subscribe to states")?,
+            commands: ipc.command_subscriber(MONITOR_BUFFER).context("cannot subscribe to commands")?,
+        };
+        self.ipc = Some((ipc, subs));
+        self.start_wall = SystemTime::now();
+        self.open_sinks()?;
+        let now = now_ns();
+        self.timers = Timers {
+            start_ns: now,
+            interval_start_ns: now,
+            next_draw_ns: now,
+            next_flush_ns: now + CSV_FLUSH_NS,
+            deadline_ns: self.args.duration.map(|d| now.saturating_add((d * 1e9) as u64)),
+            ..Default::default()
+        };
+        self.partial.prewarm(&Report::build(&self.agg, &self.meta(String::new(), 0)));
+        self.write_partial(now);
+        if self.view == ViewMode::Tui {
+            self.tui = Some(Tui::start().context("cannot start the live view")?);
+        }
+        Ok(())
+    }
+
+    fn open_sinks(&mut self) -> Result<()> {
+        for k in LatencyKind::ALL {
+            self.sinks.push(Box::new(HlogSink::create(&self.run_dir, k, self.start_wall)?));
+        }
+        if !self.args.no_samples {
+            let n = self.agg.check().joints();
+            self.sinks.push(Box::new(CsvSink::create(&self.run_dir, "samples.csv", n, false)?));
+            self.sinks.push(Box::new(CsvSink::create(&self.run_dir, "states.csv", n, true)?));
+        }
+        Ok(())
+    }
+
+    /// One pass: drain every subscription, then the periodic duties (flush, one-second
+    /// interval, partial report, view). Returns why to stop, when it is time to.
+    pub fn drain(&mut self) -> Option<String> {
+        self.drain_all();
+        let now = now_ns();
+        if now >= self.timers.next_flush_ns {
+            // At most a quarter second of rows only in memory.
+            self.sinks.flush();
+            self.timers.next_flush_ns = now + CSV_FLUSH_NS;
+        }
+        if now >= self.timers.interval_start_ns + SECOND_NS {
+            self.end_interval(now);
+        }
+        self.draw(now);
+        self.stop_reason(now)
+    }
+
+    fn drain_all(&mut self) {
+        let Some((ipc, subs)) = &self.ipc else { return };
+        let (agg, peers, sinks) = (&mut self.agg, &mut self.peers, &mut self.sinks);
+        let now = now_ns();
+        drain_from(&subs.telemetry, |origin, s| {
+            let r = peers.judge(ipc, StreamKind::Telemetry, origin, now, || agg.on_telemetry(s));
+            match r {
+                Err(Reject::IgnoredSender { bad_in_a_row }) => {
+                    agg.ignored(StreamKind::Telemetry, &s.header, bad_in_a_row);
+                }
+                Ok(()) => sinks.each(|k| k.telemetry(s)),
+                Err(_) => {}
+            }
+        });
+        drain_from(&subs.states, |origin, s| {
+            let r = peers.judge(ipc, StreamKind::State, origin, now, || agg.on_state(s));
+            match r {
+                Err(Reject::IgnoredSender { bad_in_a_row }) => {
+                    agg.ignored(StreamKind::State, &s.header, bad_in_a_row);
+                }
+                Ok(()) => {
+                    let t0 = agg.t0_ns().unwrap_or(s.header.publish_time_ns);
+                    sinks.each(|k| k.state(s, t0));
+                }
+                Err(_) => {}
+            }
+        });
+        drain_from(&subs.commands, |origin, s| {
+            if let Err(Reject::IgnoredSender { bad_in_a_row }) =
+                peers.judge(ipc, StreamKind::Command, origin, now, || agg.on_command(s))
+            {
+                agg.ignored(StreamKind::Command, &s.header, bad_in_a_row);
+            }
+        });
+    }
+
+    /// The end of a one-second interval: interval histograms to the `.hlog` files, the
+    /// partial report, the tick rate, the status line.
+    fn end_interval(&mut self, now: u64) {
+        let length = self.close_interval(now);
+        self.write_partial(now);
+        let t = &mut self.timers;
+        let ticks = self.agg.ticks();
+        self.live.tick_rate_hz = ticks.saturating_sub(t.last_ticks) as f64 / (length as f64 * 1e-9);
+        t.last_ticks = ticks;
+        self.live.elapsed_s = (now - t.start_ns) as f64 * 1e-9;
+        if self.view == ViewMode::Line {
+            println!("{}", status_line(&self.agg, &self.live));
+        }
+    }
+
+    /// Write the interval histograms (offset and length from the run's start), flush,
+    /// start a new interval. Returns its length (ns).
+    fn close_interval(&mut self, now: u64) -> u64 {
+        let t = &mut self.timers;
+        let (offset, length) = (t.interval_start_ns - t.start_ns, now - t.interval_start_ns);
+        t.interval_start_ns = now;
+        let agg = &self.agg;
+        self.sinks.each(|k| k.interval(agg, Duration::from_nanos(offset), Duration::from_nanos(length)));
+        self.sinks.flush();
+        self.agg.reset_interval();
+        length
+    }
+
+    fn draw(&mut self, now: u64) {
+        if let Some(t) = &mut self.tui
+            && now >= self.timers.next_draw_ns
+        {
+            self.live.elapsed_s = (now - self.timers.start_ns) as f64 * 1e-9;
+            if let Err(e) = t.draw(&self.agg, &self.live) {
+                self.tui = None;
+                eprintln!("monitor: live view failed ({e}); continuing without it");
+            }
+            self.timers.next_draw_ns = now + SECOND_NS / 4;
+        }
+    }
+
+    fn stop_reason(&mut self, now: u64) -> Option<String> {
+        if rtsys::signals::stop_requested() {
+            return Some("the monitor received SIGINT or SIGTERM".into());
+        }
+        if self.timers.deadline_ns.is_some_and(|d| now >= d) {
+            return Some(format!("the monitor's --duration of {} s elapsed", self.args.duration.unwrap_or(0.0)));
+        }
+        if self.agg.final_seen() {
+            let at = *self.timers.final_at_ns.get_or_insert(now);
+            if now >= at + FINAL_LINGER_MS * 1_000_000 {
+                return Some("the controller sent its FINAL telemetry".into());
+            }
+        }
+        None
+    }
+
+    /// The report's context: the run's settings, the machine, why it stopped.
+    fn meta(&self, stop_reason: String, elapsed_ns: u64) -> RunMeta {
+        RunMeta {
+            rate_hz: self.args.rate,
+            scenario_rate_hz: self.scenario.rate_hz,
+            scenario_name: self.scenario.name.clone(),
+            scenario_path: self.args.scenario.display().to_string(),
+            prefix: self.args.prefix.clone(),
+            clock: self.args.clock.clone(),
+            machine: self.machine.clone(),
+            monitor_process: self.process,
+            stop_reason: Some(stop_reason),
+            monitor_elapsed_s: elapsed_ns as f64 * 1e-9,
+            max_miss_fraction: self.args.max_miss_fraction,
+        }
+    }
+
+    /// The report so far, for a crash of the monitor or of the machine.
+    fn write_partial(&mut self, now: u64) {
+        let elapsed = now - self.timers.start_ns;
+        let why = partial::reason(elapsed);
+        let mut rep = Report::build(&self.agg, &self.meta(why.clone(), elapsed));
+        rep.incomplete = true;
+        rep.incomplete_reason = Some(why);
+        if let Some((ipc, _)) = &self.ipc {
+            rep.safety.bad_senders = self.peers.reports(ipc);
+        }
+        self.partial.write(&self.run_dir, &rep);
+    }
+
+    /// The last drain, the files closed, the final report written (the partial one
+    /// removed), one summary line.
+    pub fn deactivate(mut self, stop_reason: &str) -> Result<ExitCode> {
+        self.drain_all();
+        let end = now_ns();
+        self.close_interval(end);
+        self.tui = None;
+        self.sinks.close();
+        let reason = match self.sinks.failures.first() {
+            Some(e) => format!("{stop_reason} (recording failed: {e})"),
+            None => stop_reason.to_string(),
+        };
+        let mut rep = Report::build(&self.agg, &self.meta(reason, end - self.timers.start_ns));
+        if let Some((ipc, _)) = &self.ipc {
+            rep.safety.bad_senders = self.peers.reports(ipc);
+        }
+        report::write_report(&self.run_dir, &rep, &self.agg)
+            .with_context(|| format!("cannot write the report into {}", self.run_dir.display()))?;
+        let _ = std::fs::remove_file(report::partial_report_path(&self.run_dir));
+        print_summary(stop_reason, &rep, &self.run_dir);
+        if self.args.exit_code_from_verdict && rep.verdict == Verdict::Fail {
+            return Ok(ExitCode::from(EXIT_VERDICT_FAILED));
+        }
+        Ok(ExitCode::SUCCESS)
+    }
+}
+
+fn print_summary(stop_reason: &str, rep: &Report, run_dir: &Path) {
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(
+        out,
+        "monitor: {} - verdict {}: {} deadline misses in {} ticks (allowed fraction {}), wake p99 {:.1} us, command delivery p50 {:.1} us; monitor missed {}, rejected {}{}",
+        stop_reason,
+        rep.verdict.as_str().to_uppercase(),
+        rep.deadline_misses,
+        rep.ticks,
+        rep.max_miss_fraction,
+        rep.latency.wake.p99_ns as f64 / 1e3,
+        rep.latency.command_delivery.p50_ns as f64 / 1e3,
+        rep.safety.monitor_missed,
+        rep.safety.rejected_samples,
+        if rep.incomplete { " (incomplete)" } else { "" }
+    );
+    let _ = writeln!(out, "monitor: report {}", report::report_path(run_dir).display());
+}
+
+fn check_options(args: &MonitorArgs) -> Result<()> {
+    if let Some(d) = args.duration
+        && !(d.is_finite() && d > 0.0)
+    {
+        bail!("--duration must be a positive number of seconds, got {d}");
+    }
+    if let Some(r) = args.rate
+        && !(r.is_finite() && r > 0.0)
+    {
+        bail!("--rate must be a positive number of Hz, got {r}");
+    }
+    if !(1..=100).contains(&args.poll_ms) {
+        bail!("--poll-ms must be in 1..=100, got {}", args.poll_ms);
+    }
+    Ok(())
+}
