@@ -35,8 +35,7 @@ fn scenario(name: &str) -> Scenario {
 fn controller<const N: usize>(sc: &Scenario) -> (Controller<N>, JVec<N>) {
     let model = sc.robot.chain.clone().into_model::<N>().expect("joint count");
     let prepared = controller::setup::prepare(model.clone(), sc, false).expect("preflight");
-    let mut cfg = controller::setup::step_config::<N>(sc, true);
-    cfg.measure_ee = false;
+    let cfg = controller::setup::step_config::<N>(sc, true);
     (Controller::new(model, cfg, sc.trajectory, prepared.q_start), prepared.q_start)
 }
 

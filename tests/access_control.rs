@@ -8,7 +8,7 @@
 
 mod common;
 use common::*;
-use contract::wire::status;
+use contract::wire::Status;
 use std::os::unix::fs::{MetadataExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -161,7 +161,7 @@ fn another_user_can_neither_command_nor_read_and_files_are_owner_only() {
     w.pump(Duration::from_millis(500));
     println!("controller as nobody: exit {code:?}; {}", err.lines().find(|l| l.contains("rror")).unwrap_or(""));
     assert!(
-        w.state_log.iter().all(|(_, s)| s.command_sequence == 0 && s.status & status::WAITING != 0),
+        w.state_log.iter().all(|(_, s)| s.command_sequence == 0 && s.status.contains(Status::WAITING)),
         "a command from nobody's controller was applied"
     );
     assert_ne!(code, Some(0), "nobody's controller ran to completion");

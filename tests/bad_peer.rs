@@ -12,7 +12,7 @@ use contract::names::Prefix;
 use contract::ports::{Ipc, publish_in_place};
 use contract::scenario::Scenario;
 use contract::senders::IGNORE_AFTER;
-use contract::wire::{CommandSample, Expect, Header, StateSample, kind, mode, phase, status};
+use contract::wire::{CommandSample, Expect, Header, StateSample, Status, kind, mode, phase};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -163,6 +163,6 @@ fn a_peer_sending_bad_samples_is_named_and_ignored_and_the_run_goes_on() {
     assert!(out.contains(&format!("bad command sample from node `{node}` (pid {pid}")), "{out}");
     assert!(out.contains("bad command samples in a row; ignoring it"), "{out}");
     // No safe stop at any time: the rogue never got between the controller and the arm.
-    assert!(w.state_log.iter().all(|(_, s)| s.status & status::SAFE_STOP == 0));
+    assert!(w.state_log.iter().all(|(_, s)| !s.status.contains(Status::SAFE_STOP)));
     drop(rogue);
 }

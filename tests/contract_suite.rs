@@ -8,7 +8,7 @@ use contract::names::Prefix;
 use contract::ports::{Ipc, publish_in_place};
 use contract::scenario::Scenario;
 use contract::senders::IGNORE_AFTER;
-use contract::wire::{CommandSample, Expect, Header, kind, mode, phase, status};
+use contract::wire::{CommandSample, Expect, Header, Status, kind, mode, phase};
 use std::time::Duration;
 
 fn expect() -> Expect {
@@ -92,9 +92,9 @@ fn watchdog_safe_stop_and_recovery(k: Kind) {
     assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == phase::RUNNING));
     ctl.signal(libc::SIGKILL);
     let _ = ctl.wait_exit(Duration::from_secs(5));
-    assert!(w.until_state(Duration::from_secs(5), |s| s.status & status::SAFE_STOP != 0), "{k:?}: no safe stop");
+    assert!(w.until_state(Duration::from_secs(5), |s| s.status.contains(Status::SAFE_STOP)), "{k:?}: no safe stop");
     let _ctl2 = controller(&p, "60", &[]);
-    assert!(w.until_state(Duration::from_secs(30), |s| s.status & status::SAFE_STOP == 0), "{k:?}: no recovery");
+    assert!(w.until_state(Duration::from_secs(30), |s| !s.status.contains(Status::SAFE_STOP)), "{k:?}: no recovery");
     assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == phase::RUNNING), "{k:?}: not running again");
 }
 
@@ -134,7 +134,9 @@ fn refuses_bad_peers_and_bad_commands(k: Kind) {
         w.until_state(Duration::from_secs(30), |s| s.rejected_commands >= before + 6),
         "{k:?}: bad commands not counted"
     );
-    assert!(w.state_log.iter().rev().take(5).all(|(_, s)| s.command_sequence == 0 && s.status & status::WAITING != 0));
+    assert!(
+        w.state_log.iter().rev().take(5).all(|(_, s)| s.command_sequence == 0 && s.status.contains(Status::WAITING))
+    );
 
     // A publisher that keeps sending bad commands is ignored: after IGNORE_AFTER bad ones
     // in a row, even a valid command of it is dropped (counted); another publisher's

@@ -6,7 +6,7 @@ use common::*;
 use contract::names::Prefix;
 use contract::ports::{Ipc, publish_in_place};
 use contract::scenario::Scenario;
-use contract::wire::{CommandSample, Expect, Header, kind, mode, phase, status, telemetry_flags};
+use contract::wire::{CommandSample, Expect, Header, Status, TelemetryFlags, kind, mode, phase};
 use std::time::Duration;
 
 fn expect() -> Expect {
@@ -67,7 +67,7 @@ fn samples_flow_both_ways_with_continuous_sequences_and_the_arm_tracks_and_press
     let tail: Vec<f64> = running.iter().rev().take(running.len() / 3).map(|(_, t)| t.force[0]).collect();
     let mean = tail.iter().sum::<f64>() / tail.len() as f64;
     assert!((mean - 10.0).abs() < 0.5, "contact force {mean} N");
-    assert!(w.state_log.iter().rev().take(w.state_log.len() / 4).all(|(_, s)| s.status & status::CONTACT != 0));
+    assert!(w.state_log.iter().rev().take(w.state_log.len() / 4).all(|(_, s)| s.status.contains(Status::CONTACT)));
 }
 
 #[test]
@@ -81,7 +81,7 @@ fn killing_the_controller_puts_the_hardware_in_safe_stop_and_a_restart_resumes()
     let before = w.state_log.len();
     ctl.signal(libc::SIGKILL);
     let _ = ctl.wait_exit(Duration::from_secs(5));
-    assert!(w.until_state(Duration::from_secs(5), |s| s.status & status::SAFE_STOP != 0), "no safe stop");
+    assert!(w.until_state(Duration::from_secs(5), |s| s.status.contains(Status::SAFE_STOP)), "no safe stop");
     // Within the watchdog (20 periods of 1 ms), in the hardware's own time: from the
     // last state that applied the last command to the first state in safe stop.
     // The last command may have been applied before `before` (the kill follows the
@@ -89,7 +89,7 @@ fn killing_the_controller_puts_the_hardware_in_safe_stop_and_a_restart_resumes()
     let log = &w.state_log;
     // The kill's safe stop: the first state after `before` that enters one (a VM stall
     // may have caused an earlier one, already left).
-    let stopped_at = |i: usize| log[i].1.status & status::SAFE_STOP != 0;
+    let stopped_at = |i: usize| log[i].1.status.contains(Status::SAFE_STOP);
     let first_stop = (before.max(1)..log.len())
         .find(|&i| stopped_at(i) && !stopped_at(i - 1))
         .expect("no state entered a safe stop");
@@ -104,18 +104,18 @@ fn killing_the_controller_puts_the_hardware_in_safe_stop_and_a_restart_resumes()
         dt_ms.is_some_and(|dt| (18.0..=20.0 + 15.0).contains(&dt)),
         "safe stop {dt_ms:?} ms of hardware time after the last command (watchdog 20 ms)"
     );
-    assert!(log[first_stop].1.status & status::WATCHDOG != 0);
+    assert!(log[first_stop].1.status.contains(Status::WATCHDOG));
     // The arm holds its position while stopped.
     w.pump(Duration::from_millis(500));
     let stopped: Vec<_> =
-        w.state_log[first_stop..].iter().take_while(|(_, s)| s.status & status::SAFE_STOP != 0).collect();
+        w.state_log[first_stop..].iter().take_while(|(_, s)| s.status.contains(Status::SAFE_STOP)).collect();
     let (q0, q1) = (stopped.first().unwrap().1.q, stopped.last().unwrap().1.q);
     for i in 0..3 {
         assert!((q1[i] - q0[i]).abs() < 2e-3, "joint {i} moved {} rad in safe stop", q1[i] - q0[i]);
     }
     // A new controller resumes the loop (auto-resume in the scenario).
     let mut ctl2 = controller(&p, "60", &[]);
-    assert!(w.until_state(Duration::from_secs(30), |s| s.status & status::SAFE_STOP == 0), "no resume");
+    assert!(w.until_state(Duration::from_secs(30), |s| !s.status.contains(Status::SAFE_STOP)), "no resume");
     assert!(w.until_telemetry(Duration::from_secs(20), |t| t.phase == phase::RUNNING), "not running again");
     ctl2.signal(libc::SIGTERM);
     assert!(ctl2.wait_exit(Duration::from_secs(30)).is_some());
@@ -131,7 +131,7 @@ fn killing_the_hardware_makes_the_controller_hold_and_report_and_a_restart_resum
     hw.signal(libc::SIGKILL);
     let _ = hw.wait_exit(Duration::from_secs(5));
     assert!(
-        w.until_telemetry(Duration::from_secs(5), |t| t.flags & telemetry_flags::HARDWARE_LOST != 0
+        w.until_telemetry(Duration::from_secs(5), |t| t.flags.contains(TelemetryFlags::HARDWARE_LOST)
             && t.phase == phase::HOLDING),
         "the controller did not report the lost hardware"
     );
@@ -154,7 +154,7 @@ fn a_peer_with_another_model_is_refused() {
     let _hw = hardware(&p, &[]);
     let _ctl = controller(&p, "60", &["--test-wrong-model-hash"]);
     assert!(w.until_state(Duration::from_secs(30), |s| s.rejected_commands > 50));
-    assert!(w.state_log.iter().all(|(_, s)| s.status & status::WAITING != 0 && s.command_sequence == 0));
+    assert!(w.state_log.iter().all(|(_, s)| s.status.contains(Status::WAITING) && s.command_sequence == 0));
 }
 
 #[test]
@@ -171,15 +171,21 @@ fn a_state_from_another_contract_version_is_refused() {
         publish_in_place(&publisher, |s: &mut contract::wire::StateSample| {
             s.header = Header::new(kind::STATE, &ex, 5);
             s.header.sequence = k;
-            s.header.contract_version = 2;
+            s.header.contract_version = contract::wire::CONTRACT_VERSION + 1;
             s.control_mode = mode::TORQUE;
             s.header.publish_time_ns = rtsys::clock::now_ns();
         })
         .unwrap();
         std::thread::sleep(Duration::from_millis(2));
     }
-    assert!(w.until_telemetry(Duration::from_secs(30), |t| t.rejected_states_total > 50), "states of v2 not refused");
-    assert!(w.telemetry_log.iter().all(|(_, t)| t.phase == phase::WAITING), "the controller moved on a v2 state");
+    assert!(
+        w.until_telemetry(Duration::from_secs(30), |t| t.rejected_states_total > 50),
+        "states of another contract version not refused"
+    );
+    assert!(
+        w.telemetry_log.iter().all(|(_, t)| t.phase == phase::WAITING),
+        "the controller moved on a state of another contract version"
+    );
 }
 
 #[test]
@@ -206,7 +212,7 @@ fn a_nan_command_is_rejected_and_counted() {
     assert!(w.until_state(Duration::from_secs(5), |s| s.rejected_commands >= 5), "NaN commands not counted");
     let last = w.state_log.last().unwrap().1;
     assert_eq!(last.command_sequence, 0, "a NaN command was applied");
-    assert!(last.status & status::WAITING != 0);
+    assert!(last.status.contains(Status::WAITING));
     assert!(last.tau_applied.iter().all(|t| *t == 0.0));
 }
 
@@ -222,7 +228,7 @@ fn runs_with_different_prefixes_do_not_interfere() {
     wb.pump(Duration::from_millis(300));
     // B has a hardware side but no controller: it must not see A's commands or telemetry.
     assert!(wb.telemetry_log.is_empty(), "B saw A's telemetry");
-    assert!(wb.state_log.iter().all(|(_, s)| s.command_sequence == 0 && s.status & status::WAITING != 0));
+    assert!(wb.state_log.iter().all(|(_, s)| s.command_sequence == 0 && s.status.contains(Status::WAITING)));
     let senders_a: std::collections::HashSet<u64> = wa.state_log.iter().map(|(_, s)| s.header.sender_id).collect();
     assert_eq!(senders_a.len(), 1);
     assert!(wb.state_log.iter().all(|(_, s)| !senders_a.contains(&s.header.sender_id)));

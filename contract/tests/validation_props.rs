@@ -2,7 +2,9 @@
 //! reinterpreted as a sample, never make `validate` panic, and a sample that passes has
 //! every used number finite and within the model's ranges.
 
-use contract::wire::{CommandSample, Expect, Header, MAGIC, Ranges, StateSample, TelemetrySample, kind, mode};
+use contract::wire::{
+    CommandFlags, CommandSample, Expect, Header, MAGIC, Ranges, StateSample, TelemetrySample, kind, mode,
+};
 use proptest::prelude::*;
 use robot::Model;
 
@@ -124,7 +126,7 @@ proptest! {
         let mut c: CommandSample = from_bytes(&bytes);
         good_header(kind::COMMAND, &ex, &mut c.header);
         c.mode = code;
-        c.flags = flags;
+        c.flags = CommandFlags::from_bits_retain(flags);
         check_command(&c, &ex, &r);
         let mut s: StateSample = from_bytes(&bytes);
         good_header(kind::STATE, &ex, &mut s.header);

@@ -46,8 +46,7 @@ pub fn check<const N: usize>(
     Ok(preflight(model, &scenario.trajectory, q_start, &opts, &|_| None)?)
 }
 
-/// The step configuration from the scenario (the measured end-effector position is
-/// left to the caller, after the command is out: `measure_ee` off).
+/// The step configuration from the scenario.
 pub fn step_config<const N: usize>(scenario: &Scenario, enforce_limits: bool) -> StepConfig<N> {
     let c = &scenario.controller;
     StepConfig {
@@ -60,7 +59,6 @@ pub fn step_config<const N: usize>(scenario: &Scenario, enforce_limits: bool) ->
         force_shift_max_m: 0.005,
         approach_speed_m_s: c.approach_speed_m_s,
         auto_resume: c.auto_resume,
-        measure_ee: false,
     }
 }
 

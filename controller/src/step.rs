@@ -6,8 +6,8 @@
 //! `tau_ff = RNEA(q_d, qd_d, qdd_d) + J^T w`, and a PD term on the measured state
 //! `tau_fb = Kp (q_d - q) + Kd (qd_d - qd)`.
 
-use contract::wire::{StateSample, phase, status};
-use glam::{DMat3, DVec3};
+use contract::wire::{StateSample, Status, phase};
+use glam::{DMat3, DQuat, DVec3};
 use robot::dynamics::Wrench;
 use robot::dynamics::rnea::rnea_from_fk;
 use robot::ik::dls::Clik;
@@ -35,7 +35,7 @@ impl<const N: usize> From<&StateSample> for Measured<N> {
             q: JVec::<N>::from_fn(|i, _| s.q[i]),
             qd: JVec::<N>::from_fn(|i, _| s.qd[i]),
             force: DVec3::new(s.wrench[0], s.wrench[1], s.wrench[2]),
-            safe_stop: s.status & status::SAFE_STOP != 0,
+            safe_stop: s.status.contains(Status::SAFE_STOP),
         }
     }
 }
@@ -61,9 +61,6 @@ pub struct StepConfig<const N: usize> {
     pub approach_speed_m_s: f64,
     /// Ask the hardware to leave a safe stop without an operator.
     pub auto_resume: bool,
-    /// Compute the measured end-effector position (FK of the measured q) in the step;
-    /// the real-time loop turns this off and does it after publishing the command.
-    pub measure_ee: bool,
 }
 
 /// What the step asks the hardware to do.
@@ -87,10 +84,8 @@ pub struct Output<const N: usize> {
     pub wrench: Wrench,
     /// Reference end-effector position (m).
     pub ee_ref: DVec3,
-    /// Measured end-effector position (m), FK of the measured q.
-    pub ee: DVec3,
-    /// `|ee_ref - ee|` (m).
-    pub tracking_error_m: f64,
+    /// Reference end-effector orientation: that of FK(`q_d`).
+    pub ee_ref_rot: DQuat,
     /// Trajectory time (s).
     pub t_traj_s: f64,
     /// One of `contract::wire::phase`.
@@ -159,9 +154,10 @@ impl<const N: usize> Controller<N> {
         self.d = saved;
     }
 
-    /// End-effector position (m) at `q`, with the step's buffers.
-    pub fn end_effector(&mut self, q: &JVec<N>) -> DVec3 {
-        forward_kinematics(&self.model, &mut self.data, q).pos
+    /// End-effector pose at `q`: position (m) and orientation, with the step's buffers.
+    pub fn end_effector(&mut self, q: &JVec<N>) -> (DVec3, DQuat) {
+        let p = forward_kinematics(&self.model, &mut self.data, q);
+        (p.pos, DQuat::from_mat3(&p.rot))
     }
 
     /// The model.
@@ -205,7 +201,7 @@ impl<const N: usize> Controller<N> {
                 self.d.phase = phase::HOLDING;
             }
             self.d.needs_approach = true;
-            return self.hold_output(None, false);
+            return self.hold_output(false);
         };
         if m.safe_stop {
             self.d.phase = phase::HOLDING;
@@ -213,7 +209,7 @@ impl<const N: usize> Controller<N> {
             self.d.paused_at = None;
             self.d.q_d = m.q;
             let resume = self.cfg.auto_resume || std::mem::take(&mut self.d.resume_requested);
-            return self.hold_output(Some(m), resume);
+            return self.hold_output(resume);
         }
         if self.d.operator_hold {
             if self.d.phase == phase::RUNNING && self.d.paused_at.is_none() {
@@ -222,7 +218,7 @@ impl<const N: usize> Controller<N> {
             self.d.phase = phase::HOLDING;
             self.d.needs_approach = true;
             self.d.q_d = m.q;
-            return self.hold_output(Some(m), false);
+            return self.hold_output(false);
         }
         if self.d.needs_approach {
             self.d.needs_approach = false;
@@ -315,8 +311,8 @@ impl<const N: usize> Controller<N> {
         limit_clamped: bool,
     ) -> Output<N> {
         let tau_fb = (q_d - m.q).component_mul(&self.cfg.kp) + (qd_d - m.qd).component_mul(&self.cfg.kd);
-        let ee =
-            if self.cfg.measure_ee { forward_kinematics(&self.model, &mut self.data, &m.q).pos } else { DVec3::ZERO };
+        // The buffers hold FK at q_d (the CLIK step's input): its orientation.
+        let ee_ref_rot = DQuat::from_mat3(&self.data.tool.rot);
         Output {
             hold: false,
             resume: false,
@@ -327,20 +323,15 @@ impl<const N: usize> Controller<N> {
             tau_fb,
             wrench,
             ee_ref,
-            ee,
-            tracking_error_m: if self.cfg.measure_ee { (ee_ref - ee).length() } else { 0.0 },
+            ee_ref_rot,
             t_traj_s: t_traj,
             phase: self.d.phase,
             limit_clamped,
         }
     }
 
-    fn hold_output(&mut self, m: Option<&Measured<N>>, resume: bool) -> Output<N> {
-        let ee = match m {
-            Some(m) => forward_kinematics(&self.model, &mut self.data, &m.q).pos,
-            None => DVec3::ZERO,
-        };
-        let ee_ref = forward_kinematics(&self.model, &mut self.data, &self.d.q_d).pos;
+    fn hold_output(&mut self, resume: bool) -> Output<N> {
+        let (ee_ref, ee_ref_rot) = self.end_effector(&self.d.q_d.clone());
         Output {
             hold: true,
             resume,
@@ -351,9 +342,8 @@ impl<const N: usize> Controller<N> {
             tau_fb: JVec::zeros(),
             wrench: Wrench::ZERO,
             ee_ref,
-            ee,
-            tracking_error_m: if m.is_some() { (ee_ref - ee).length() } else { 0.0 },
-            t_traj_s: 0.0,
+            ee_ref_rot,
+            t_traj_s: self.d.paused_at.unwrap_or(0.0),
             phase: self.d.phase,
             limit_clamped: false,
         }

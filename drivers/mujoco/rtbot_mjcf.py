@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-CONTRACT_VERSION = 1
+CONTRACT_VERSION = 2
 FNV_OFFSET = 0xCBF29CE484222325
 FNV_PRIME = 0x00000100000001B3
 WORDS_PER_JOINT = 12 + 5 + 3 + 9

@@ -56,6 +56,8 @@ pub struct Plant<const N: usize> {
     saturated: bool,
     contact_force_n: f64,
     time_s: f64,
+    /// The period of the last step (s), for the age of a delayed measurement.
+    last_period_s: f64,
     rng: u64,
     delay: Vec<(JVec<N>, JVec<N>)>,
     delay_head: usize,
@@ -80,6 +82,7 @@ impl<const N: usize> Plant<N> {
             saturated: false,
             contact_force_n: 0.0,
             time_s: 0.0,
+            last_period_s: 0.0,
             rng: 0x853c_49e6_748f_ea9b,
             delay: vec![(q0, JVec::zeros()); delay_len],
             delay_head: 0,
@@ -134,6 +137,7 @@ impl<const N: usize> Plant<N> {
             self.substep(dt);
         }
         self.time_s += period_s;
+        self.last_period_s = period_s;
         let len = self.delay.len();
         self.delay_head = (self.delay_head + 1) % len;
         let (q, qd) = (self.q, self.qd);
@@ -296,6 +300,7 @@ impl<const N: usize> Hardware<N> for Plant<N> {
             contact: f > 0.0,
             saturated: self.saturated,
             time_s: self.time_s,
+            age_s: self.cfg.hw.transport_delay_periods as f64 * self.last_period_s,
         }
     }
 }

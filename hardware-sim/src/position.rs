@@ -160,6 +160,7 @@ impl<const N: usize> Hardware<N> for PositionServo<N> {
             contact: self.force_n > 0.0,
             saturated: self.saturated,
             time_s: self.time_s,
+            age_s: 0.0,
         }
     }
 }

@@ -1,7 +1,7 @@
 //! The typed command a driver's [`crate::Hardware::write`] receives: decoded from the
 //! wire's [`CommandSample`] once, after the sample passed validation.
 
-use contract::wire::{CommandSample, Reject, command_flags, mode};
+use contract::wire::{CommandFlags, CommandSample, Reject, mode};
 use robot::JVec;
 use robot::dynamics::Wrench;
 
@@ -119,8 +119,8 @@ impl<const N: usize> TryFrom<&CommandSample> for JointCommand<N> {
         let v = |a: &[f64]| JVec::<N>::from_fn(|i, _| a[i]);
         Ok(JointCommand {
             mode: CommandMode::from_wire(c.mode)?,
-            resume: c.flags & command_flags::RESUME != 0,
-            final_sample: c.flags & command_flags::FINAL != 0,
+            resume: c.flags.contains(CommandFlags::RESUME),
+            final_sample: c.flags.contains(CommandFlags::FINAL),
             q_d: v(&c.q_d),
             qd_d: v(&c.qd_d),
             qdd_d: v(&c.qdd_d),

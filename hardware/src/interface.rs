@@ -60,6 +60,10 @@ pub struct Reading<const N: usize> {
     pub saturated: bool,
     /// The hardware's own time (s).
     pub time_s: f64,
+    /// How long before the time the runner advanced the hardware to the measurement was
+    /// taken (s): a transport delay of the measurement, 0 for none. The state's
+    /// `measured_at_ns` is that time minus this.
+    pub age_s: f64,
 }
 
 /// A hardware side: a simulator or a driver for a real arm.

@@ -2,7 +2,7 @@
 //! for the first command, the command watchdog, the safe stop (brakes) and faults.
 //! Pure: the caller passes the time.
 
-use contract::wire::status;
+use contract::wire::Status;
 
 /// Waiting, safe stop, watchdog and fault; see the module docs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -73,12 +73,13 @@ impl Supervision {
     }
 
     /// The `status` bits of this state: `SAFE_STOP`, `WATCHDOG`, `WAITING`, `FAULT`.
-    pub fn status_bits(&self) -> u32 {
-        let bit = |on: bool, b: u32| if on { b } else { 0 };
-        bit(self.safe_stop, status::SAFE_STOP)
-            | bit(self.watchdog_tripped, status::WATCHDOG)
-            | bit(self.waiting, status::WAITING)
-            | bit(self.fault, status::FAULT)
+    pub fn status_bits(&self) -> Status {
+        let mut s = Status::empty();
+        s.set(Status::SAFE_STOP, self.safe_stop);
+        s.set(Status::WATCHDOG, self.watchdog_tripped);
+        s.set(Status::WAITING, self.waiting);
+        s.set(Status::FAULT, self.fault);
+        s
     }
 }
 
@@ -95,9 +96,9 @@ mod tests {
         assert!(s.check_watchdog(121, 100, false));
         assert_eq!((s.safe_stop, s.watchdog_tripped, s.safe_stop_events), (true, true, 1));
         assert!(!s.check_watchdog(500, 100, false), "already stopped: one event");
-        assert_eq!(s.status_bits(), status::SAFE_STOP | status::WATCHDOG);
+        assert_eq!(s.status_bits(), Status::SAFE_STOP | Status::WATCHDOG);
         s.resume(|| unreachable!("no fault: no recovery asked"));
-        assert_eq!(s.status_bits(), 0);
+        assert_eq!(s.status_bits(), Status::empty());
         assert!(!s.check_watchdog(10_000, 100, true), "a final hold never trips");
     }
 

@@ -5,8 +5,8 @@
 
 use crate::check::SampleCheck;
 use contract::wire::{
-    CommandSample, Header, ProcessInfo, Reject, SequenceTracker, StateSample, TelemetrySample, kind, phase, status,
-    telemetry_flags,
+    CONTRACT_VERSION, CommandSample, Header, MAGIC, ProcessInfo, Reject, SequenceTracker, StateSample, Status,
+    TelemetryFlags, TelemetrySample, kind, phase,
 };
 use hdrhistogram::Histogram;
 use serde::Serialize;
@@ -127,6 +127,15 @@ pub enum StreamKind {
 }
 
 impl StreamKind {
+    /// The sample kind the stream carries (`header.kind`).
+    pub fn kind(self) -> u16 {
+        match self {
+            StreamKind::Telemetry => kind::TELEMETRY,
+            StreamKind::State => kind::STATE,
+            StreamKind::Command => kind::COMMAND,
+        }
+    }
+
     /// Name in reports.
     pub fn name(self) -> &'static str {
         match self {
@@ -165,13 +174,17 @@ const MAX_SENDERS: usize = 64;
 /// continuity accounting of the others.
 #[derive(Clone, Debug, Default)]
 struct Stream {
-    trackers: Vec<SequenceTracker>,
+    trackers: Vec<(u128, SequenceTracker)>,
     counts: StreamCounts,
 }
 
 impl Stream {
-    fn observe(&mut self, h: &Header) {
-        let i = match self.trackers.iter().position(|t| t.sender_id == h.sender_id && t.senders > 0) {
+    /// Account for the sequence number of a sample of `origin` (an iceoryx2 publisher):
+    /// one tracker per publisher and payload `sender_id` (a publisher that changes its
+    /// sender id is a sender of its own).
+    fn observe(&mut self, origin: u128, h: &Header) {
+        let same = |(o, t): &(u128, SequenceTracker)| *o == origin && t.senders > 0 && t.sender_id == h.sender_id;
+        let i = match self.trackers.iter().position(same) {
             Some(i) => i,
             None => {
                 if self.trackers.len() >= MAX_SENDERS {
@@ -180,11 +193,11 @@ impl Stream {
                 self.counts.senders += 1;
                 self.counts.missed_before_attach =
                     self.counts.missed_before_attach.saturating_add(h.sequence.saturating_sub(1));
-                self.trackers.push(SequenceTracker::default());
+                self.trackers.push((origin, SequenceTracker::default()));
                 self.trackers.len() - 1
             }
         };
-        let t = &mut self.trackers[i];
+        let t = &mut self.trackers[i].1;
         let out_of_order = t.out_of_order;
         let gap = t.observe(h);
         // The gaps are summed here, saturating: the tracker's own sum is kept at 0 so
@@ -280,7 +293,7 @@ fn reserved_and_touched(n: usize) -> Vec<DeadlineMiss> {
 pub struct DeadlineMiss {
     /// The controller tick.
     pub tick: u64,
-    /// Trajectory time of the tick (s).
+    /// Run time of the tick (s).
     pub t_s: f64,
     /// When it happened: telemetry publish time minus the first sample's publish time (s).
     pub time_s: f64,
@@ -349,12 +362,18 @@ pub struct Aggregator {
     ctrl_stale_states: PeerTotal,
     hw_safe_stops: PeerTotal,
     hw_rejected_commands: PeerTotal,
+    hw_ignored_commands: PeerTotal,
     hw_missed_commands: PeerTotal,
     pub(crate) tracking: Running,
+    pub(crate) orientation: Running,
+    pub(crate) joint_error: Running,
+    pub(crate) tracking_unknown_ticks: u64,
     pub(crate) contact_force: Running,
     pub(crate) flags: FlagCounts,
     last_command_sequence: u64,
     last_telemetry: Option<TelemetrySample>,
+    final_telemetry: Option<TelemetrySample>,
+    planned_duration_s: f64,
     last_state: Option<StateSample>,
     last_command: Option<CommandSample>,
     pub(crate) controller_process: Option<ProcessInfo>,
@@ -363,6 +382,7 @@ pub struct Aggregator {
     pub(crate) first_telemetry_ns: Option<u64>,
     pub(crate) last_telemetry_ns: Option<u64>,
     final_seen: bool,
+    now_ns: Option<u64>,
 }
 
 impl Aggregator {
@@ -387,12 +407,18 @@ impl Aggregator {
             ctrl_stale_states: PeerTotal::default(),
             hw_safe_stops: PeerTotal::default(),
             hw_rejected_commands: PeerTotal::default(),
+            hw_ignored_commands: PeerTotal::default(),
             hw_missed_commands: PeerTotal::default(),
             tracking: Running::default(),
+            orientation: Running::default(),
+            joint_error: Running::default(),
+            tracking_unknown_ticks: 0,
             contact_force: Running::default(),
             flags: FlagCounts::default(),
             last_command_sequence: 0,
             last_telemetry: None,
+            final_telemetry: None,
+            planned_duration_s: 0.0,
             last_state: None,
             last_command: None,
             controller_process: None,
@@ -401,6 +427,7 @@ impl Aggregator {
             first_telemetry_ns: None,
             last_telemetry_ns: None,
             final_seen: false,
+            now_ns: None,
         })
     }
 
@@ -417,11 +444,29 @@ impl Aggregator {
         }
     }
 
-    /// Count a sample dropped unread because its publisher is ignored
-    /// ([`contract::senders`]): rejected with [`Reject::IgnoredSender`].
-    pub fn ignored(&mut self, stream: StreamKind, h: &Header, bad_in_a_row: u32) -> Reject {
+    /// Count a sample of `origin` dropped unread because its publisher is ignored
+    /// ([`contract::senders`]): rejected with [`Reject::IgnoredSender`]. Its sequence
+    /// number is accounted for (it was received, not lost).
+    pub fn ignored(&mut self, stream: StreamKind, origin: u128, h: &Header, bad_in_a_row: u32) -> Reject {
         self.stream_mut(stream).counts.received += 1;
+        self.observe_if_ours(stream, origin, h);
         self.reject(stream, h, Reject::IgnoredSender { bad_in_a_row })
+    }
+
+    /// The receiver's clock (ns, CLOCK_MONOTONIC) for the next samples: with it, a
+    /// sample published later than this plus [`contract::wire::FUTURE_MARGIN_NS`] is
+    /// refused. Without it (samples from another machine's clock) there is no such check.
+    pub fn set_clock(&mut self, now_ns: u64) {
+        self.now_ns = Some(now_ns);
+    }
+
+    /// A sample of this contract and kind carries a meaningful sequence number even when
+    /// it is refused for another reason (model hash, ranges): it is accounted for, so that
+    /// a refused sample is never counted as missed.
+    fn observe_if_ours(&mut self, stream: StreamKind, origin: u128, h: &Header) {
+        if h.magic == MAGIC && h.contract_version == CONTRACT_VERSION && h.kind == stream.kind() {
+            self.stream_mut(stream).observe(origin, h);
+        }
     }
 
     fn reject(&mut self, stream: StreamKind, h: &Header, r: Reject) -> Reject {
@@ -439,15 +484,13 @@ impl Aggregator {
         r
     }
 
-    /// Header check, then sequence accounting (only for headers of this contract and
-    /// model, whose sequence numbers mean something).
-    fn admit(&mut self, stream: StreamKind, kind: u16, h: &Header) -> Result<(), Reject> {
+    /// Sequence accounting, then the header check (and the publish time, with a clock).
+    fn admit(&mut self, stream: StreamKind, origin: u128, h: &Header) -> Result<(), Reject> {
         self.stream_mut(stream).counts.received += 1;
-        if let Err(r) = h.check(kind, &self.check.expect()) {
-            return Err(self.reject(stream, h, r));
-        }
-        self.stream_mut(stream).observe(h);
-        Ok(())
+        self.observe_if_ours(stream, origin, h);
+        let checked = h.check(stream.kind(), &self.check.expect());
+        let checked = checked.and_then(|()| self.now_ns.map_or(Ok(()), |now| h.check_not_future(now)));
+        checked.map_err(|r| self.reject(stream, h, r))
     }
 
     fn accepted(&mut self, stream: StreamKind, h: &Header) {
@@ -462,29 +505,45 @@ impl Aggregator {
         self.interval[k.index()].saturating_record(v);
     }
 
-    /// Fold in a telemetry sample. `Err` tells why it was rejected (counted, not used).
+    /// [`Aggregator::on_telemetry_from`] with the payload's `sender_id` as the origin.
     pub fn on_telemetry(&mut self, s: &TelemetrySample) -> Result<(), Reject> {
-        self.admit(StreamKind::Telemetry, kind::TELEMETRY, &s.header)?;
-        if s.flags & telemetry_flags::FINAL != 0 {
-            self.final_seen = true;
-        }
+        self.on_telemetry_from(u128::from(s.header.sender_id), s)
+    }
+
+    /// Fold in a telemetry sample of `origin` (its iceoryx2 publisher). `Err` tells why
+    /// it was rejected (counted, not used).
+    pub fn on_telemetry_from(&mut self, origin: u128, s: &TelemetrySample) -> Result<(), Reject> {
+        self.admit(StreamKind::Telemetry, origin, &s.header)?;
         if let Err(r) = self.check.telemetry(s) {
             return Err(self.reject(StreamKind::Telemetry, &s.header, r));
         }
         self.accepted(StreamKind::Telemetry, &s.header);
-        let sender = s.header.sender_id;
         let t = s.header.publish_time_ns;
         self.first_telemetry_ns = Some(self.first_telemetry_ns.map_or(t, |f| f.min(t)));
         self.last_telemetry_ns = Some(self.last_telemetry_ns.map_or(t, |l| l.max(t)));
-        if s.flags & telemetry_flags::FINAL != 0 {
-            // The controller's closing sample: no tick of its own, no timings.
-            self.ticks.update(sender, s.header.sequence.saturating_sub(1));
-            self.ctrl_deadline_misses.update(sender, s.deadline_misses_total);
-            self.ctrl_overruns.update(sender, s.overruns_total);
-            self.controller_process = Some(s.process);
-            self.last_telemetry = Some(*s);
-            return Ok(());
+        self.controller_process = Some(s.process);
+        self.planned_duration_s = s.planned_duration_s;
+        if s.flags.contains(TelemetryFlags::FINAL) {
+            self.fold_final(s);
+        } else {
+            self.fold_tick(s);
         }
+        Ok(())
+    }
+
+    /// The controller's closing sample: no tick of its own, no timings; why it ended.
+    fn fold_final(&mut self, s: &TelemetrySample) {
+        let sender = s.header.sender_id;
+        self.final_seen = true;
+        self.ticks.update(sender, s.header.sequence.saturating_sub(1));
+        self.ctrl_deadline_misses.update(sender, s.deadline_misses_total);
+        self.ctrl_overruns.update(sender, s.overruns_total);
+        self.final_telemetry = Some(*s);
+    }
+
+    /// One tick's telemetry: latencies, misses, counters, tracking, flags.
+    fn fold_tick(&mut self, s: &TelemetrySample) {
+        let (sender, t) = (s.header.sender_id, s.header.publish_time_ns);
         self.ticks.update(sender, s.header.sequence);
         self.record(LatencyKind::Wake, s.wake_latency_ns);
         self.record(LatencyKind::Compute, s.compute_ns);
@@ -494,7 +553,7 @@ impl Aggregator {
         if s.round_trip_ns > 0 {
             self.record(LatencyKind::RoundTrip, s.round_trip_ns);
         }
-        if s.flags & telemetry_flags::DEADLINE_MISS != 0 {
+        if s.flags.contains(TelemetryFlags::DEADLINE_MISS) {
             self.deadline_misses_seen += 1;
             if self.deadline_miss_ticks.len() < DEADLINE_MISS_KEEP {
                 let t0 = self.t0_ns.unwrap_or(t);
@@ -511,23 +570,32 @@ impl Aggregator {
         self.ctrl_rejected_states.update(sender, s.rejected_states_total);
         self.ctrl_stale_states.update(sender, s.stale_states_total);
         if s.phase == phase::RUNNING {
-            self.tracking.push(s.tracking_error_m.abs());
+            if s.flags.contains(TelemetryFlags::TRACKING_UNKNOWN) {
+                self.tracking_unknown_ticks += 1;
+            } else {
+                self.tracking.push(s.tracking_error_m.abs());
+                self.orientation.push(s.orientation_error_rad.abs());
+                self.joint_error.push(s.joint_error_rad.abs());
+            }
         }
         let f = &mut self.flags;
-        let flag = |bit: u32| u64::from(s.flags & bit != 0);
-        f.overrun_ticks += flag(telemetry_flags::OVERRUN);
-        f.hardware_lost_ticks += flag(telemetry_flags::HARDWARE_LOST);
-        f.state_rejected_ticks += flag(telemetry_flags::STATE_REJECTED);
-        f.limit_clamped_ticks += flag(telemetry_flags::LIMIT_CLAMPED);
-        f.hardware_safe_stop_ticks += flag(telemetry_flags::HARDWARE_SAFE_STOP);
-        self.controller_process = Some(s.process);
+        let flag = |bit: TelemetryFlags| u64::from(s.flags.contains(bit));
+        f.overrun_ticks += flag(TelemetryFlags::OVERRUN);
+        f.hardware_lost_ticks += flag(TelemetryFlags::HARDWARE_LOST);
+        f.state_rejected_ticks += flag(TelemetryFlags::STATE_REJECTED);
+        f.limit_clamped_ticks += flag(TelemetryFlags::LIMIT_CLAMPED);
+        f.hardware_safe_stop_ticks += flag(TelemetryFlags::HARDWARE_SAFE_STOP);
         self.last_telemetry = Some(*s);
-        Ok(())
     }
 
-    /// Fold in a state sample. `Err` tells why it was rejected (counted, not used).
+    /// [`Aggregator::on_state_from`] with the payload's `sender_id` as the origin.
     pub fn on_state(&mut self, s: &StateSample) -> Result<(), Reject> {
-        self.admit(StreamKind::State, kind::STATE, &s.header)?;
+        self.on_state_from(u128::from(s.header.sender_id), s)
+    }
+
+    /// Fold in a state sample of `origin`. `Err` tells why it was rejected (counted, not used).
+    pub fn on_state_from(&mut self, origin: u128, s: &StateSample) -> Result<(), Reject> {
+        self.admit(StreamKind::State, origin, &s.header)?;
         if let Err(r) = self.check.state(s) {
             return Err(self.reject(StreamKind::State, &s.header, r));
         }
@@ -542,29 +610,35 @@ impl Aggregator {
         // The force the task asks for is exerted while the controller runs the trajectory;
         // approach and hold phases are not part of the statistic.
         let running = self.last_telemetry.is_some_and(|t| t.phase == phase::RUNNING);
-        if s.status & status::CONTACT != 0 && running {
+        if s.status.contains(Status::CONTACT) && running {
             let w = &s.wrench;
             self.contact_force.push((w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt());
         }
         let sender = s.header.sender_id;
         self.hw_safe_stops.update(sender, s.safe_stop_events);
         self.hw_rejected_commands.update(sender, s.rejected_commands);
+        self.hw_ignored_commands.update(sender, s.ignored_commands);
         self.hw_missed_commands.update(sender, s.missed_commands);
         let f = &mut self.flags;
-        let flag = |bit: u32| u64::from(s.status & bit != 0);
-        f.safe_stop_states += flag(status::SAFE_STOP);
-        f.watchdog_states += flag(status::WATCHDOG);
-        f.contact_states += flag(status::CONTACT);
-        f.saturated_states += flag(status::SATURATED);
-        f.command_rejected_states += flag(status::COMMAND_REJECTED);
+        let flag = |bit: Status| u64::from(s.status.contains(bit));
+        f.safe_stop_states += flag(Status::SAFE_STOP);
+        f.watchdog_states += flag(Status::WATCHDOG);
+        f.contact_states += flag(Status::CONTACT);
+        f.saturated_states += flag(Status::SATURATED);
+        f.command_rejected_states += flag(Status::COMMAND_REJECTED);
         self.hardware_process = Some(s.process);
         self.last_state = Some(*s);
         Ok(())
     }
 
-    /// Fold in a command sample. `Err` tells why it was rejected (counted, not used).
+    /// [`Aggregator::on_command_from`] with the payload's `sender_id` as the origin.
     pub fn on_command(&mut self, s: &CommandSample) -> Result<(), Reject> {
-        self.admit(StreamKind::Command, kind::COMMAND, &s.header)?;
+        self.on_command_from(u128::from(s.header.sender_id), s)
+    }
+
+    /// Fold in a command sample of `origin`. `Err` tells why it was rejected (counted, not used).
+    pub fn on_command_from(&mut self, origin: u128, s: &CommandSample) -> Result<(), Reject> {
+        self.admit(StreamKind::Command, origin, &s.header)?;
         if let Err(r) = self.check.command(s) {
             return Err(self.reject(StreamKind::Command, &s.header, r));
         }
@@ -678,12 +752,19 @@ impl Aggregator {
         self.hw_rejected_commands.total()
     }
 
+    /// Commands the hardware dropped unread, their publisher ignored (its
+    /// `ignored_commands`, over restarts).
+    pub fn hardware_ignored_commands(&self) -> u64 {
+        self.hw_ignored_commands.total()
+    }
+
     /// Hardware periods without a fresh command (its `missed_commands`, over restarts).
     pub fn hardware_missed_commands(&self) -> u64 {
         self.hw_missed_commands.total()
     }
 
-    /// End-effector tracking error over ticks in phase RUNNING (m): count, max, RMS.
+    /// End-effector tracking error over ticks in phase RUNNING whose tracking is known
+    /// (m): count, max, RMS.
     pub fn tracking(&self) -> &Running {
         &self.tracking
     }
@@ -699,9 +780,34 @@ impl Aggregator {
         &self.flags
     }
 
-    /// The newest accepted telemetry sample.
+    /// The newest accepted telemetry sample of a tick (never the closing `FINAL` one).
     pub fn last_telemetry(&self) -> Option<&TelemetrySample> {
         self.last_telemetry.as_ref()
+    }
+
+    /// The controller's closing `FINAL` sample (its `stop_cause`, run time), once it came.
+    pub fn final_telemetry(&self) -> Option<&TelemetrySample> {
+        self.final_telemetry.as_ref()
+    }
+
+    /// The run's planned duration, from the controller's telemetry (s; 0 before any).
+    pub fn planned_duration_s(&self) -> f64 {
+        self.planned_duration_s
+    }
+
+    /// Orientation error over running ticks whose tracking is known (rad).
+    pub fn orientation(&self) -> &Running {
+        &self.orientation
+    }
+
+    /// Largest joint error over running ticks whose tracking is known (rad).
+    pub fn joint_error(&self) -> &Running {
+        &self.joint_error
+    }
+
+    /// Running ticks whose tracking error is unknown (`TRACKING_UNKNOWN`).
+    pub fn tracking_unknown_ticks(&self) -> u64 {
+        self.tracking_unknown_ticks
     }
 
     /// The newest accepted state sample.

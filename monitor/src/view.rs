@@ -5,7 +5,7 @@
 //! still raises SIGINT for the whole foreground process group, as the launcher expects.
 
 use crate::aggregate::{Aggregator, LatencyKind};
-use contract::wire::{phase, status, telemetry_flags};
+use contract::wire::{Status, TelemetryFlags, phase};
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout};
 use ratatui::style::{Color, Modifier, Style};
@@ -44,32 +44,13 @@ pub fn phase_name(p: u32) -> &'static str {
 }
 
 /// Names of the state status flags set in `s`.
-pub fn status_names(s: u32) -> String {
-    let names = [
-        (status::SAFE_STOP, "SAFE_STOP"),
-        (status::CONTACT, "CONTACT"),
-        (status::WATCHDOG, "WATCHDOG"),
-        (status::COMMAND_REJECTED, "CMD_REJECTED"),
-        (status::SATURATED, "SATURATED"),
-        (status::WAITING, "WAITING"),
-    ];
-    let v: Vec<&str> = names.iter().filter(|(b, _)| s & b != 0).map(|(_, n)| *n).collect();
-    if v.is_empty() { "-".into() } else { v.join(",") }
+pub fn status_names(s: Status) -> String {
+    s.names()
 }
 
 /// Names of the telemetry flags set in `f`.
-pub fn telemetry_flag_names(f: u32) -> String {
-    let names = [
-        (telemetry_flags::DEADLINE_MISS, "MISS"),
-        (telemetry_flags::OVERRUN, "OVERRUN"),
-        (telemetry_flags::HARDWARE_LOST, "HW_LOST"),
-        (telemetry_flags::FINAL, "FINAL"),
-        (telemetry_flags::STATE_REJECTED, "STATE_REJECTED"),
-        (telemetry_flags::LIMIT_CLAMPED, "LIMIT_CLAMPED"),
-        (telemetry_flags::HARDWARE_SAFE_STOP, "HW_SAFE_STOP"),
-    ];
-    let v: Vec<&str> = names.iter().filter(|(b, _)| f & b != 0).map(|(_, n)| *n).collect();
-    if v.is_empty() { "-".into() } else { v.join(",") }
+pub fn telemetry_flag_names(f: TelemetryFlags) -> String {
+    f.names()
 }
 
 /// The compact status line (printed once per second when stdout is not a terminal).
@@ -207,7 +188,7 @@ pub fn render(frame: &mut Frame, agg: &Aggregator, live: &LiveInfo) {
         None => (0.0, [0.0; 3]),
     };
     let st = agg.last_state().map_or_else(|| "no state yet".to_string(), |s| status_names(s.status));
-    let safe = agg.last_state().is_some_and(|s| s.status & status::SAFE_STOP != 0);
+    let safe = agg.last_state().is_some_and(|s| s.status.contains(Status::SAFE_STOP));
     let tr = agg.tracking();
     let cf = agg.contact_force();
     let lines = vec![

@@ -3,7 +3,7 @@
 mod common;
 
 use common::*;
-use contract::wire::{Reject, phase, telemetry_flags};
+use contract::wire::{Reject, Status, TelemetryFlags, phase};
 use monitor::aggregate::{DEADLINE_MISS_KEEP, StreamKind};
 use monitor::{LatencyKind, Report, RunMeta, Verdict, verdict};
 
@@ -71,7 +71,7 @@ fn deadline_misses_are_counted_with_tick_and_time_and_decide_the_verdict() {
     for seq in 1..=2000u64 {
         let mut t = telemetry(seq);
         if seq == 500 || seq == 1500 {
-            t.flags |= telemetry_flags::DEADLINE_MISS;
+            t.flags |= TelemetryFlags::DEADLINE_MISS;
             t.publish_ns = t.release_ns + 1_200_000;
         }
         t.deadline_misses_total = u64::from(seq >= 500) + u64::from(seq >= 1500);
@@ -111,7 +111,7 @@ fn only_the_first_deadline_misses_are_kept_but_all_counted() {
     let n = DEADLINE_MISS_KEEP as u64 + 200;
     for seq in 1..=n {
         let mut t = telemetry(seq);
-        t.flags |= telemetry_flags::DEADLINE_MISS;
+        t.flags |= TelemetryFlags::DEADLINE_MISS;
         a.on_telemetry(&t).unwrap();
     }
     assert_eq!(a.deadline_misses(), n);
@@ -296,7 +296,7 @@ fn final_telemetry_completes_the_run() {
     assert!(r.incomplete);
     assert!(r.incomplete_reason.unwrap().contains("SIGINT"));
     let mut t = telemetry(2);
-    t.flags |= telemetry_flags::FINAL;
+    t.flags |= TelemetryFlags::FINAL;
     a.on_telemetry(&t).unwrap();
     let r = Report::build(&a, &RunMeta::default());
     assert!(!r.incomplete);
@@ -321,7 +321,7 @@ fn malformed_bytes_never_panic() {
         t.header.sequence = next();
         t.header.n_joints = (next() % 20) as u32;
         t.phase = (next() % 8) as u32;
-        t.flags = next() as u32;
+        t.flags = TelemetryFlags::from_bits_retain(next() as u32);
         t.wake_latency_ns = next();
         t.round_trip_ns = next();
         t.q[0] = f64::from_bits(next());
@@ -335,7 +335,7 @@ fn malformed_bytes_never_panic() {
         s.command_publish_ns = next();
         s.command_receive_ns = next();
         s.wrench[0] = f64::from_bits(next());
-        s.status = next() as u32;
+        s.status = Status::from_bits_retain(next() as u32);
         s.safe_stop_events = next();
         let _ = a.on_state(&s);
     }

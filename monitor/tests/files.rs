@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use contract::wire::telemetry_flags;
+use contract::wire::TelemetryFlags;
 use hdrhistogram::serialization::Deserializer;
 use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
 use monitor::aggregate::latency_histogram;
@@ -23,7 +23,7 @@ fn fed() -> Aggregator {
         t.wake_latency_ns = 5_000 + (seq * 7919) % 50_000;
         t.tracking_error_m = 1e-4 * (seq % 5) as f64;
         if seq == 250 {
-            t.flags |= telemetry_flags::DEADLINE_MISS;
+            t.flags |= TelemetryFlags::DEADLINE_MISS;
         }
         a.on_telemetry(&t).unwrap();
         let mut s = contact_state(seq, [10.0 + (seq % 3) as f64 * 0.1, 0.0, 0.0]);
@@ -35,7 +35,7 @@ fn fed() -> Aggregator {
     }
     // The controller's closing sample: no tick of its own.
     let mut fin = telemetry(501);
-    fin.flags = telemetry_flags::FINAL;
+    fin.flags = TelemetryFlags::FINAL;
     fin.deadline_misses_total = 1;
     a.on_telemetry(&fin).unwrap();
     a
@@ -280,8 +280,8 @@ fn csv_rows_equal_samples_fed() {
     assert_eq!(lines.len(), fed_t + 1);
     assert_eq!(lines[0], samples_header(3));
     let cols = lines[0].split(',').count();
-    assert_eq!(cols, 9 + 3 * 3 + 9 + 1 + 1);
-    assert!(lines[0].starts_with("t_s,tick,phase,flags,wake_latency_ns,compute_ns,state_age_ns,round_trip_ns,command_delivery_ns,q_d1,q_d2,q_d3,q1,q2,q3,tau1,tau2,tau3,ee_ref_x,ee_ref_y,ee_ref_z,ee_x,ee_y,ee_z,force_x,force_y,force_z,tracking_error_m"));
+    assert_eq!(cols, 10 + 3 * 3 + (3 + 4) * 2 + 3 + 3 + 3 + 2);
+    assert!(lines[0].starts_with("t_s,t_traj_s,tick,phase,flags,wake_latency_ns,compute_ns,state_age_ns,round_trip_ns,command_delivery_ns,q_d1,q_d2,q_d3,q1,q2,q3,tau1,tau2,tau3,ee_ref_x,ee_ref_y,ee_ref_z,ee_ref_qx,ee_ref_qy,ee_ref_qz,ee_ref_qw,ee_x,ee_y,ee_z,ee_qx,ee_qy,ee_qz,ee_qw,ee_ref_at_ee_x,ee_ref_at_ee_y,ee_ref_at_ee_z,force_x,force_y,force_z,tracking_error_m,orientation_error_rad,joint_error_rad,publish_ns,measured_at_ns"));
     assert!(lines.iter().all(|l| l.split(',').count() == cols));
     let text = String::from_utf8(states.into_inner()).unwrap();
     let lines: Vec<&str> = text.lines().collect();

@@ -7,7 +7,7 @@ mod common;
 use common::*;
 use contract::names::Prefix;
 use contract::ports::{Ipc, publish_in_place};
-use contract::wire::telemetry_flags;
+use contract::wire::TelemetryFlags;
 use monitor::{MonitorArgs, ViewMode};
 use serde_json::Value;
 use std::time::Duration;
@@ -51,7 +51,7 @@ fn monitor_reports_a_run_published_over_iceoryx2() {
     for seq in 1..=n + 1 {
         let mut t = telemetry(seq);
         if seq == n + 1 {
-            t.flags = telemetry_flags::FINAL;
+            t.flags = TelemetryFlags::FINAL;
             publish_in_place(&tp, |p| *p = t).unwrap();
             break;
         }
@@ -100,7 +100,9 @@ fn monitor_reports_a_run_published_over_iceoryx2() {
     // The partial report of the running monitor is gone once the final one is written.
     assert!(!run_dir.join("report.partial.json").exists());
     let rows = std::fs::read_to_string(run_dir.join("samples.csv")).unwrap().lines().count() as u64 - 1;
-    assert_eq!(rows, t["accepted"].as_u64().unwrap());
+    // One row per tick: the closing FINAL sample is accepted but is not a tick.
+    assert_eq!(rows, t["accepted"].as_u64().unwrap() - 1);
+    assert_eq!(rows, n);
     for k in ["wake", "compute", "command_delivery", "round_trip", "state_age"] {
         assert!(run_dir.join(format!("{k}.hlog")).exists());
         assert!(run_dir.join(format!("{k}.hgrm")).exists());

@@ -22,7 +22,7 @@ use anyhow::{Context, Result, bail};
 use contract::names::Prefix;
 use contract::ports::{Ipc, drain};
 use contract::scenario::Scenario;
-use contract::wire::{StateSample, TelemetrySample, phase, status, telemetry_flags};
+use contract::wire::{StateSample, Status, TelemetryFlags, TelemetrySample, phase};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitCode, Stdio};
 use std::time::{Duration, Instant};
@@ -207,7 +207,7 @@ impl Watch {
         let (mut ls, mut lt) = (None, None);
         let (mut seq, mut hw) = (self.last_cmd_seq, self.last_cmd_hw_ns);
         (self.states)(&mut |s| {
-            if s.command_sequence != seq && s.status & status::SAFE_STOP == 0 {
+            if s.command_sequence != seq && !s.status.contains(Status::SAFE_STOP) {
                 seq = s.command_sequence;
                 hw = s.hardware_time_ns;
             }
@@ -273,7 +273,7 @@ impl Watch {
 }
 
 fn running(t: &TelemetrySample) -> bool {
-    t.phase == phase::RUNNING && t.flags & telemetry_flags::HARDWARE_LOST == 0
+    t.phase == phase::RUNNING && !t.flags.contains(TelemetryFlags::HARDWARE_LOST)
 }
 
 /// Data rows of a CSV file on disk, and whether every complete row has the header's
@@ -417,14 +417,14 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 w.pump(|_| {}, |_| {});
                 let stop = fault == Fault::StopController;
                 ctl.signal(if stop { libc::SIGSTOP } else { libc::SIGKILL });
-                match w.until_state(gone, |s| s.status & status::SAFE_STOP != 0) {
+                match w.until_state(gone, |s| s.status.contains(Status::SAFE_STOP)) {
                     Some(s) => {
                         let dt = s.hardware_time_ns.saturating_sub(w.last_cmd_hw_ns) as f64 * 1e-6;
                         line.push_str(&format!(" safe stop {dt:.1} ms after the last command;"));
                         if dt > watchdog_ms + slack_ms {
                             fail(&mut line, format!("safe stop after {dt:.1} ms, watchdog {watchdog_ms:.1} ms"));
                         }
-                        if s.status & status::WATCHDOG == 0 {
+                        if !s.status.contains(Status::WATCHDOG) {
                             fail(&mut line, "safe stop without the WATCHDOG flag".into());
                         }
                     }
@@ -439,7 +439,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
                     ctl = l.controller()?;
                     line.push_str(" restarted;");
                 }
-                match w.until_state(back, |s| s.status & status::SAFE_STOP == 0) {
+                match w.until_state(back, |s| !s.status.contains(Status::SAFE_STOP)) {
                     Some(_) => line.push_str(" resumed;"),
                     None => fail(&mut line, "the hardware never left the safe stop".into()),
                 }
@@ -448,7 +448,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 let stop = fault == Fault::StopHardware;
                 hw.signal(if stop { libc::SIGSTOP } else { libc::SIGKILL });
                 let lost =
-                    |t: &TelemetrySample| t.flags & telemetry_flags::HARDWARE_LOST != 0 && t.phase == phase::HOLDING;
+                    |t: &TelemetrySample| t.flags.contains(TelemetryFlags::HARDWARE_LOST) && t.phase == phase::HOLDING;
                 match w.until_tel(gone, lost) {
                     Some(d) => line.push_str(&format!(" controller holds after {:.0} ms;", d.as_secs_f64() * 1e3)),
                     None => fail(&mut line, format!("the controller did not hold within {} s", gone.as_secs())),

@@ -6,7 +6,7 @@ use crate::step::{Controller, Measured};
 use contract::ports::{Svc, drain_from};
 use contract::senders::SenderLedger;
 use contract::wire::{
-    Expect, OperatorSample, Ranges, Reject, SequenceTracker, StateSample, kind, mode, operator_request, telemetry_flags,
+    Expect, OperatorSample, Ranges, Reject, SequenceTracker, StateSample, TelemetryFlags, kind, mode, operator_request,
 };
 use iceoryx2::port::subscriber::Subscriber;
 
@@ -19,6 +19,9 @@ pub(crate) struct FreshState<const N: usize> {
     pub publish_ns: u64,
     /// Its sequence number.
     pub sequence: u64,
+    /// The instant the measurement describes (ns): its `measured_at_ns`, or its
+    /// publish time from a driver that leaves it 0.
+    pub measured_at_ns: u64,
 }
 
 /// The newest valid state and the accounting of the state stream.
@@ -53,12 +56,17 @@ impl<const N: usize> StateIntake<N> {
     }
 
     /// Drain the subscriber, keep the newest valid sample, count the rest. Returns
-    /// telemetry flags (`STATE_REJECTED` when one was rejected).
+    /// `STATE_REJECTED` when one was rejected.
     #[inline]
-    pub fn drain(&mut self, sub: &Subscriber<Svc, StateSample, ()>, counters: &mut Counters, now_ns: u64) -> u32 {
-        let mut flags = 0;
+    pub fn drain(
+        &mut self,
+        sub: &Subscriber<Svc, StateSample, ()>,
+        counters: &mut Counters,
+        now_ns: u64,
+    ) -> TelemetryFlags {
+        let mut flags = TelemetryFlags::empty();
         let (senders, expect, ranges) = (&mut self.senders, &self.expect, &self.ranges);
-        drain_from(sub, |origin, s| match senders.judge(origin, now_ns, || s.validate(expect, ranges)) {
+        drain_from(sub, |origin, s| match senders.judge(origin, now_ns, || s.validate_at(expect, ranges, now_ns)) {
             Ok(()) => {
                 self.tracker.observe(&s.header);
                 if s.command_sequence > 0 && s.command_receive_ns >= s.command_publish_ns {
@@ -68,7 +76,7 @@ impl<const N: usize> StateIntake<N> {
             }
             Err(r) => {
                 counters.reject_state(r);
-                flags |= telemetry_flags::STATE_REJECTED;
+                flags |= TelemetryFlags::STATE_REJECTED;
             }
         });
         flags
@@ -81,12 +89,13 @@ impl<const N: usize> StateIntake<N> {
         let s = self.newest.as_ref()?;
         let t = s.header.publish_time_ns;
         let fresh = wake_ns.saturating_sub(t) <= self.timeout_ns && t <= wake_ns.saturating_add(self.future_ns);
-        fresh.then(|| FreshState { measured: Measured::from(s), publish_ns: t, sequence: s.header.sequence })
-    }
-
-    /// The tick of the command the newest state answers (0 before any).
-    pub fn newest_tick(&self) -> u64 {
-        self.newest.as_ref().map_or(0, |s| s.header.tick)
+        let measured_at_ns = if s.measured_at_ns > 0 { s.measured_at_ns } else { t };
+        fresh.then(|| FreshState {
+            measured: Measured::from(s),
+            publish_ns: t,
+            sequence: s.header.sequence,
+            measured_at_ns,
+        })
     }
 
     /// The newest state comes from position-controlled hardware.

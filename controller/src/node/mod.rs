@@ -24,6 +24,7 @@ mod intake;
 mod outbox;
 mod report;
 mod stats;
+mod tracking;
 
 pub use args::ControllerArgs;
 pub use contract::scenario::ClockMode;
@@ -34,12 +35,13 @@ use anyhow::{Context, Result};
 use contract::names::Prefix;
 use contract::ports::{Ipc, Svc, wait_event};
 use contract::scenario::{ControlMode, Scenario};
-use contract::wire::{self, Expect, OperatorSample, ProcessInfo, Ranges, StateSample, mode, telemetry_flags};
-use glam::DVec3;
+use contract::wire::{
+    self, Expect, OperatorSample, ProcessInfo, Ranges, StateSample, TelemetryFlags, mode, stop_cause,
+};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::subscriber::Subscriber;
 use intake::{FreshState, OperatorIntake, StateIntake};
-use outbox::{Outbox, TickRecord};
+use outbox::{Measurement, Outbox, TickRecord};
 use robot::preflight::PreflightReport;
 use rtsys::clock::{Schedule, now_ns, wait_until_ns};
 use rtsys::setup::{RtGranted, RtRequest};
@@ -47,9 +49,7 @@ use rtsys::signals;
 use stats::{Counters, Histograms};
 use std::process::ExitCode;
 use std::time::Duration;
-
-/// Ticks of end-effector references kept to match states with their instant.
-const REF_RING: usize = 64;
+use tracking::{RefPoint, RefRing};
 
 /// Run the controller process: configure, activate, tick until the end, deactivate.
 pub fn run(args: ControllerArgs) -> Result<ExitCode> {
@@ -136,10 +136,12 @@ pub struct ControllerNode<const N: usize> {
     sched: Schedule,
     start_ns: u64,
     end_ns: u64,
-    refs: [(u64, DVec3); REF_RING],
+    refs: RefRing<N>,
     last_measured: Option<Measured<N>>,
-    pending_flags: u32,
+    pending_flags: TelemetryFlags,
     stop_by_operator: bool,
+    /// Why the run ended ([`stop_cause`]).
+    stop_cause: u32,
     granted: Option<RtGranted>,
 }
 
@@ -189,9 +191,11 @@ impl<const N: usize> ControllerNode<N> {
             },
             deadline_ns: timing.deadline_ns,
             rate_hz: timing.rate_hz,
+            planned_duration_s: timing.duration_s,
             info: ProcessInfo::default(),
         };
         let states = StateIntake::new(expect, ranges, timing.state_timeout_ns, timing.period_ns);
+        let period_ns = timing.period_ns;
         Ok(Configured::Ready(Box::new(ControllerNode {
             args,
             sched: Schedule::new(0, timing.period_ns),
@@ -208,10 +212,11 @@ impl<const N: usize> ControllerNode<N> {
             counters: Counters::default(),
             start_ns: 0,
             end_ns: 0,
-            refs: [(u64::MAX, DVec3::ZERO); REF_RING],
+            refs: RefRing::new(period_ns / 2),
             last_measured: None,
-            pending_flags: 0,
+            pending_flags: TelemetryFlags::empty(),
             stop_by_operator: false,
+            stop_cause: stop_cause::NONE,
             granted: None,
         })))
     }
@@ -243,7 +248,8 @@ impl<const N: usize> ControllerNode<N> {
     #[inline]
     pub fn tick(&mut self) -> Tick {
         let (release, wake) = self.wait_for_release();
-        if signals::stop_requested() || wake >= self.end_ns || self.stop_by_operator {
+        if let Some(cause) = self.stop_cause_at(wake) {
+            self.stop_cause = cause;
             return Tick::Stop;
         }
         let tick = self.sched.next_tick();
@@ -252,7 +258,6 @@ impl<const N: usize> ControllerNode<N> {
             self.operator.drain(&inbox.operator, &self.outbox.expect, &mut self.ctl, counters, wake);
         let t_s = wake.saturating_sub(self.start_ns) as f64 * 1e-9;
         let state_flags = self.states.drain(&inbox.state, counters, wake) | std::mem::take(&mut self.pending_flags);
-        let state_tick = self.states.newest_tick();
         let fresh = self.states.fresh(wake);
         if fresh.is_none() {
             self.counters.stale_ticks += 1;
@@ -263,14 +268,28 @@ impl<const N: usize> ControllerNode<N> {
             (ClockMode::Hardware, None) => wake,
             (ClockMode::Controller, _) => release,
         };
-        let mut out = self.ctl.step(t_s, fresh.as_ref().map(|f| &f.measured));
+        let out = self.ctl.step(t_s, fresh.as_ref().map(|f| &f.measured));
         let compute_done = now_ns();
         let published = self.outbox.send_command(&out, tick, release, fresh.as_ref(), self.states.position_hardware());
-        self.measure(&mut out, tick, state_tick, fresh.as_ref());
+        let m = self.measure(&out, wake, fresh.as_ref());
         self.last_measured = fresh.map(|f| f.measured);
-        let record = self.account(&out, tick, state_flags, release, wake, compute_done, published, fresh);
+        let record = self.account(&out, &m, tick, state_flags, (release, wake, compute_done, published), fresh);
         self.outbox.send_telemetry(&out, &record, &self.counters);
         Tick::Continue
+    }
+
+    /// Why the run ends at `wake`, if it does: a signal, the duration, an operator.
+    #[inline]
+    fn stop_cause_at(&self, wake: u64) -> Option<u32> {
+        if signals::stop_requested() {
+            Some(stop_cause::SIGNAL)
+        } else if self.stop_by_operator {
+            Some(stop_cause::OPERATOR)
+        } else if wake >= self.end_ns {
+            Some(stop_cause::DURATION)
+        } else {
+            None
+        }
     }
 
     /// Controller clock: sleep to the spin margin, warm the caches with a step that is
@@ -299,47 +318,41 @@ impl<const N: usize> ControllerNode<N> {
         }
     }
 
-    /// After the command is out: the measured end-effector position, and the tracking
-    /// error against the reference of the instant the state was measured at (a state
-    /// answering tick k shows the arm at the release of tick k + 1).
+    /// After the command is out: keep this tick's reference (for the instant of its
+    /// wake-up), then the measured tip pose and the tracking errors against the
+    /// reference at the instant the state describes ([`tracking`]).
     #[inline]
-    fn measure(&mut self, out: &mut Output<N>, tick: u64, state_tick: u64, fresh: Option<&FreshState<N>>) {
-        self.refs[(tick % REF_RING as u64) as usize] = (tick, out.ee_ref);
-        if let Some(f) = fresh {
-            out.ee = self.ctl.end_effector(&f.measured.q);
-            out.tracking_error_m = 0.0;
-            let at = state_tick.wrapping_add(1);
-            let (t_at, r_at) = self.refs[(at % REF_RING as u64) as usize];
-            if !out.hold && t_at == at {
-                out.tracking_error_m = (r_at - out.ee).length();
-            }
-        }
+    fn measure(&mut self, out: &Output<N>, wake: u64, fresh: Option<&FreshState<N>>) -> Measurement<N> {
+        self.refs.push(RefPoint { t_ns: wake, pos: out.ee_ref, rot: out.ee_ref_rot, q_d: out.q_d });
+        let Some(f) = fresh else { return Measurement::none() };
+        let (pos, rot) = self.ctl.end_effector(&f.measured.q);
+        let errors = self.refs.at(f.measured_at_ns).map(|r| tracking::errors(&r, pos, rot, &f.measured.q));
+        Measurement { fresh: Some(*f), ee: pos, ee_rot: rot, errors }
     }
 
     /// Count the tick, record its latencies, advance the schedule; returns what the
-    /// telemetry sample carries.
-    #[allow(clippy::too_many_arguments)]
+    /// telemetry sample carries. `times` are `(release, wake, compute_done, published)` (ns).
     #[inline]
     fn account(
         &mut self,
         out: &Output<N>,
+        m: &Measurement<N>,
         tick: u64,
-        state_flags: u32,
-        release: u64,
-        wake: u64,
-        compute_done: u64,
-        published: u64,
+        state_flags: TelemetryFlags,
+        times: (u64, u64, u64, u64),
         fresh: Option<FreshState<N>>,
     ) -> TickRecord<N> {
+        let (release, wake, compute_done, published) = times;
         let c = &mut self.counters;
         let missed = published > release + self.timing.deadline_ns;
         c.ticks += 1;
         c.deadline_misses += u64::from(missed);
         c.limit_clamped_ticks += u64::from(out.limit_clamped);
-        if out.phase == wire::phase::RUNNING
-            && let Some(f) = &fresh
-        {
-            c.running_tick(out.tracking_error_m, f.measured.force.x);
+        if out.phase == wire::phase::RUNNING {
+            match (&m.errors, &fresh) {
+                (Some(e), Some(f)) => c.running_tick(e.position_m, f.measured.force.x),
+                _ => c.tracking_unknown_ticks += 1,
+            }
         }
         let state_pub = fresh.map_or(0, |f| f.publish_ns);
         let wake_latency_ns = wake.saturating_sub(release);
@@ -355,17 +368,17 @@ impl<const N: usize> ControllerNode<N> {
         // Advance the schedule (controller clock), counting skipped releases.
         let now = if self.timing.clock == ClockMode::Controller { now_ns() } else { 0 };
         let skipped = self.sched.advance(now);
-        let bit = |on: bool, b: u32| if on { b } else { 0 };
-        let hw_safe_stop = fresh.is_some_and(|f| f.measured.safe_stop);
-        let flags = state_flags
-            | bit(missed, telemetry_flags::DEADLINE_MISS)
-            | bit(skipped > 0, telemetry_flags::OVERRUN)
-            | bit(fresh.is_none(), telemetry_flags::HARDWARE_LOST)
-            | bit(hw_safe_stop, telemetry_flags::HARDWARE_SAFE_STOP)
-            | bit(out.limit_clamped, telemetry_flags::LIMIT_CLAMPED);
+        let mut flags = state_flags;
+        flags.set(TelemetryFlags::DEADLINE_MISS, missed);
+        flags.set(TelemetryFlags::OVERRUN, skipped > 0);
+        flags.set(TelemetryFlags::HARDWARE_LOST, fresh.is_none());
+        flags.set(TelemetryFlags::HARDWARE_SAFE_STOP, fresh.is_some_and(|f| f.measured.safe_stop));
+        flags.set(TelemetryFlags::LIMIT_CLAMPED, out.limit_clamped);
+        flags.set(TelemetryFlags::TRACKING_UNKNOWN, m.errors.is_none());
         TickRecord {
             tick,
             flags,
+            t_s: wake.saturating_sub(self.start_ns) as f64 * 1e-9,
             release_ns: release,
             wake_ns: wake,
             published_ns: published,
@@ -375,14 +388,15 @@ impl<const N: usize> ControllerNode<N> {
             round_trip_ns,
             command_delivery_ns: self.states.last_delivery_ns,
             overruns_total: self.sched.overruns(),
-            fresh,
+            measurement: *m,
         }
     }
 
     /// End of the run: the closing samples, the summary lines, the publishers of bad
     /// samples named, and `controller.json` (with `--run-dir`).
     pub fn deactivate(mut self) -> Result<ExitCode> {
-        self.outbox.send_final(self.sched.next_tick(), self.sched.overruns(), &self.counters);
+        let t_s = now_ns().saturating_sub(self.start_ns) as f64 * 1e-9;
+        self.outbox.send_final(self.sched.next_tick(), t_s, self.stop_cause, self.sched.overruns(), &self.counters);
         self.print_summary();
         // Named off the loop: the publishers of bad states or operator requests still connected.
         let mut bad = self.ipc.bad_sender_reports::<StateSample>(&self.prefix.state(), &self.states.senders);

@@ -3,20 +3,44 @@
 
 use super::intake::FreshState;
 use super::stats::Counters;
+use super::tracking::Errors;
 use crate::step::Output;
 use contract::ports::{Svc, publish_in_place};
 use contract::wire::{
-    CommandSample, Expect, Header, ProcessInfo, TelemetrySample, command_flags, kind, mode, phase, telemetry_flags,
+    CommandFlags, CommandSample, Expect, Header, ProcessInfo, TelemetryFlags, TelemetrySample, kind, mode, phase,
 };
+use glam::{DQuat, DVec3};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use rtsys::clock::now_ns;
+
+/// What the tick measured: the state it used, the tip pose, the tracking errors.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Measurement<const N: usize> {
+    /// The measured state the tick used, if any.
+    pub fresh: Option<FreshState<N>>,
+    /// Measured tip position (m).
+    pub ee: DVec3,
+    /// Measured tip orientation.
+    pub ee_rot: DQuat,
+    /// The tracking errors, when known.
+    pub errors: Option<Errors>,
+}
+
+impl<const N: usize> Measurement<N> {
+    /// No fresh state: nothing measured.
+    pub fn none() -> Self {
+        Measurement { fresh: None, ee: DVec3::ZERO, ee_rot: DQuat::IDENTITY, errors: None }
+    }
+}
 
 /// One tick's timings and measurement, as the telemetry sample carries them.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct TickRecord<const N: usize> {
     pub tick: u64,
-    pub flags: u32,
+    pub flags: TelemetryFlags,
+    /// Run time of the tick's wake-up (s).
+    pub t_s: f64,
     pub release_ns: u64,
     pub wake_ns: u64,
     pub published_ns: u64,
@@ -26,8 +50,7 @@ pub(crate) struct TickRecord<const N: usize> {
     pub round_trip_ns: u64,
     pub command_delivery_ns: u64,
     pub overruns_total: u64,
-    /// The measured state the tick used, if any.
-    pub fresh: Option<FreshState<N>>,
+    pub measurement: Measurement<N>,
 }
 
 /// The publishing ports and what every outgoing sample carries.
@@ -47,6 +70,7 @@ pub(crate) struct Outbox<const N: usize> {
     pub cmd_mode: u32,
     pub deadline_ns: u64,
     pub rate_hz: f64,
+    pub planned_duration_s: f64,
     pub info: ProcessInfo,
 }
 
@@ -80,7 +104,7 @@ impl<const N: usize> Outbox<N> {
             c.header.sequence = seq;
             c.header.tick = tick;
             c.mode = cmd_mode;
-            c.flags = if out.resume { command_flags::RESUME } else { 0 };
+            c.flags = if out.resume { CommandFlags::RESUME } else { CommandFlags::empty() };
             c.release_time_ns = release_ns;
             c.deadline_ns = release_ns + deadline;
             c.answers_state_sequence = answers.map_or(0, |f| f.sequence);
@@ -108,11 +132,14 @@ impl<const N: usize> Outbox<N> {
     pub fn send_telemetry(&mut self, out: &Output<N>, r: &TickRecord<N>, counters: &Counters) {
         self.seq_tel += 1;
         let (seq, sender, rate, info, expect) = (self.seq_tel, self.sender, self.rate_hz, self.info, &self.expect);
-        let q_meas: [f64; N] = match &r.fresh {
+        let planned = self.planned_duration_s;
+        let m = &r.measurement;
+        let q_meas: [f64; N] = match &m.fresh {
             Some(f) => std::array::from_fn(|i| f.measured.q[i]),
             None => [0.0; N],
         };
-        let force = r.fresh.map_or([0.0; 3], |f| f.measured.force.to_array());
+        let force = m.fresh.map_or([0.0; 3], |f| f.measured.force.to_array());
+        let quat = |q: DQuat| q.to_array();
         let _ = publish_in_place(&self.telemetry, |t| {
             t.header = Header::new(kind::TELEMETRY, expect, sender);
             t.header.sequence = seq;
@@ -120,7 +147,9 @@ impl<const N: usize> Outbox<N> {
             t.flags = r.flags;
             t.phase = out.phase;
             t.rate_hz = rate;
-            t.t_s = out.t_traj_s;
+            t.t_s = r.t_s;
+            t.t_traj_s = out.t_traj_s;
+            t.planned_duration_s = planned;
             t.release_ns = r.release_ns;
             t.wake_ns = r.wake_ns;
             t.publish_ns = r.published_ns;
@@ -133,15 +162,26 @@ impl<const N: usize> Outbox<N> {
             t.deadline_misses_total = counters.deadline_misses;
             t.rejected_states_total = counters.rejected_states;
             t.stale_states_total = counters.stale_ticks;
+            t.measured_at_ns = m.fresh.map_or(0, |f| f.measured_at_ns);
             t.q[..N].copy_from_slice(&q_meas);
             for i in 0..N {
                 t.q_d[i] = out.q_d[i];
                 t.tau[i] = out.tau_ff[i] + out.tau_fb[i];
             }
             t.ee_ref = out.ee_ref.to_array();
-            t.ee = out.ee.to_array();
+            t.ee_ref_quat = quat(out.ee_ref_rot);
+            t.ee = m.ee.to_array();
+            t.ee_quat = quat(m.ee_rot);
+            if let Some(e) = &m.errors {
+                t.ee_ref_at_ee = e.ref_pos.to_array();
+                t.ee_ref_quat_at_ee = quat(e.ref_rot);
+                t.tracking_error_m = e.position_m;
+                t.orientation_error_rad = e.orientation_rad;
+                t.joint_error_rad = e.joint_rad;
+            } else {
+                t.ee_ref_quat_at_ee = quat(DQuat::IDENTITY);
+            }
             t.force = force;
-            t.tracking_error_m = out.tracking_error_m;
             t.process = info;
             t.header.publish_time_ns = now_ns();
         });
@@ -150,7 +190,7 @@ impl<const N: usize> Outbox<N> {
     /// The closing samples: a `HOLD` command flagged `FINAL` (the hardware holds
     /// without tripping its watchdog) and the `FINAL` telemetry that tells the monitor
     /// the run is over.
-    pub fn send_final(&mut self, tick: u64, overruns_total: u64, counters: &Counters) {
+    pub fn send_final(&mut self, tick: u64, t_s: f64, cause: u32, overruns_total: u64, counters: &Counters) {
         self.seq_cmd += 1;
         let (seq, hash, sender, deadline, expect) =
             (self.seq_cmd, self.published_hash, self.sender, self.deadline_ns, &self.expect);
@@ -160,7 +200,7 @@ impl<const N: usize> Outbox<N> {
             c.header.sequence = seq;
             c.header.tick = tick;
             c.mode = mode::HOLD;
-            c.flags = command_flags::FINAL;
+            c.flags = CommandFlags::FINAL;
             let t = now_ns();
             c.release_time_ns = t;
             c.deadline_ns = t + deadline;
@@ -168,14 +208,20 @@ impl<const N: usize> Outbox<N> {
         });
         let _ = self.command_ready.notify();
         self.seq_tel += 1;
-        let (seq, rate, info) = (self.seq_tel, self.rate_hz, self.info);
+        let (seq, rate, info, planned) = (self.seq_tel, self.rate_hz, self.info, self.planned_duration_s);
         let _ = publish_in_place(&self.telemetry, |t| {
             t.header = Header::new(kind::TELEMETRY, expect, sender);
             t.header.sequence = seq;
             t.header.tick = tick;
-            t.flags = telemetry_flags::FINAL;
+            t.flags = TelemetryFlags::FINAL;
             t.phase = phase::FINISHED;
             t.rate_hz = rate;
+            t.t_s = t_s;
+            t.planned_duration_s = planned;
+            t.stop_cause = cause;
+            t.ee_ref_quat = [0.0, 0.0, 0.0, 1.0];
+            t.ee_quat = [0.0, 0.0, 0.0, 1.0];
+            t.ee_ref_quat_at_ee = [0.0, 0.0, 0.0, 1.0];
             t.overruns_total = overruns_total;
             t.deadline_misses_total = counters.deadline_misses;
             t.rejected_states_total = counters.rejected_states;

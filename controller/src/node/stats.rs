@@ -48,6 +48,8 @@ pub(crate) struct Counters {
     pub limit_clamped_ticks: u64,
     pub first_reject: Option<Reject>,
     pub running_ticks: u64,
+    /// Running ticks whose tracking error is unknown (no measurement at a known instant).
+    pub tracking_unknown_ticks: u64,
     pub tracking_max_m: f64,
     pub tracking_sq_sum: f64,
     pub force_sum_n: f64,

@@ -11,6 +11,8 @@ pub(crate) struct Counters {
     pub commands: u64,
     /// Commands rejected (validation or the hardware's own refusal).
     pub rejected: u64,
+    /// Of those, commands of an ignored publisher (dropped unread).
+    pub ignored: u64,
     /// Rejected commands per [`Reject::code`].
     pub rejected_by_code: [u64; Reject::CODES],
     /// Periods that passed without a fresh command.
@@ -23,6 +25,7 @@ impl Counters {
     /// Count a rejected command by reason, keeping the first reason.
     pub fn reject(&mut self, r: Reject) {
         self.rejected += 1;
+        self.ignored += u64::from(matches!(r, Reject::IgnoredSender { .. }));
         self.rejected_by_code[r.code()] += 1;
         self.first_reject.get_or_insert(r);
     }

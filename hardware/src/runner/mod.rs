@@ -27,7 +27,7 @@ use anyhow::{Context, Result};
 use contract::names::Prefix;
 use contract::ports::{Ipc, Svc, publish_in_place};
 use contract::scenario::{ClockMode, Scenario};
-use contract::wire::{self, CommandSample, Expect, Header, ProcessInfo, Ranges, StateSample, kind, status};
+use contract::wire::{self, CommandSample, Expect, Header, ProcessInfo, Ranges, StateSample, Status, kind};
 use counters::Counters;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -345,15 +345,15 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
     #[inline]
     fn publish_state(&mut self) {
         let r = self.hw.read();
-        let bit = |on: bool, b: u32| if on { b } else { 0 };
-        let st = self.sup.status_bits()
-            | bit(r.contact, status::CONTACT)
-            | bit(r.saturated, status::SATURATED)
-            | bit(std::mem::take(&mut self.rejected_since_state), status::COMMAND_REJECTED);
+        let mut st = self.sup.status_bits();
+        st.set(Status::CONTACT, r.contact);
+        st.set(Status::SATURATED, r.saturated);
+        st.set(Status::COMMAND_REJECTED, std::mem::take(&mut self.rejected_since_state));
         self.seq += 1;
         let (expect, hash, sender, seq, last, info) =
             (&self.expect, self.published_hash, self.sender, self.seq, self.last, self.info);
         let (c, safe_stops, interface) = (&self.counters, self.sup.safe_stop_events, self.hw.interface());
+        let measured_at = self.sim_clock_ns.saturating_sub((r.age_s.max(0.0) * 1e9) as u64);
         let _ = publish_in_place(&self.ports.states, |s| {
             s.header = Header::new(kind::STATE, expect, sender);
             s.header.model_hash = hash;
@@ -362,10 +362,12 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
             s.status = st;
             s.control_mode = interface.wire();
             s.hardware_time_ns = (r.time_s * 1e9) as u64;
+            s.measured_at_ns = measured_at;
             s.command_sequence = last.applied_sequence;
             s.command_publish_ns = last.applied_publish_ns;
             s.command_receive_ns = last.received_ns;
             s.rejected_commands = c.rejected;
+            s.ignored_commands = c.ignored;
             s.safe_stop_events = safe_stops;
             s.missed_commands = c.missed;
             for i in 0..N {

@@ -213,21 +213,22 @@ impl MonitorNode {
         let Some((ipc, subs)) = &self.ipc else { return };
         let (agg, peers, sinks) = (&mut self.agg, &mut self.peers, &mut self.sinks);
         let now = now_ns();
+        agg.set_clock(now);
         drain_from(&subs.telemetry, |origin, s| {
-            let r = peers.judge(ipc, StreamKind::Telemetry, origin, now, || agg.on_telemetry(s));
+            let r = peers.judge(ipc, StreamKind::Telemetry, origin, now, || agg.on_telemetry_from(origin, s));
             match r {
                 Err(Reject::IgnoredSender { bad_in_a_row }) => {
-                    agg.ignored(StreamKind::Telemetry, &s.header, bad_in_a_row);
+                    agg.ignored(StreamKind::Telemetry, origin, &s.header, bad_in_a_row);
                 }
                 Ok(()) => sinks.each(|k| k.telemetry(s)),
                 Err(_) => {}
             }
         });
         drain_from(&subs.states, |origin, s| {
-            let r = peers.judge(ipc, StreamKind::State, origin, now, || agg.on_state(s));
+            let r = peers.judge(ipc, StreamKind::State, origin, now, || agg.on_state_from(origin, s));
             match r {
                 Err(Reject::IgnoredSender { bad_in_a_row }) => {
-                    agg.ignored(StreamKind::State, &s.header, bad_in_a_row);
+                    agg.ignored(StreamKind::State, origin, &s.header, bad_in_a_row);
                 }
                 Ok(()) => {
                     let t0 = agg.t0_ns().unwrap_or(s.header.publish_time_ns);
@@ -238,9 +239,9 @@ impl MonitorNode {
         });
         drain_from(&subs.commands, |origin, s| {
             if let Err(Reject::IgnoredSender { bad_in_a_row }) =
-                peers.judge(ipc, StreamKind::Command, origin, now, || agg.on_command(s))
+                peers.judge(ipc, StreamKind::Command, origin, now, || agg.on_command_from(origin, s))
             {
-                agg.ignored(StreamKind::Command, &s.header, bad_in_a_row);
+                agg.ignored(StreamKind::Command, origin, &s.header, bad_in_a_row);
             }
         });
     }

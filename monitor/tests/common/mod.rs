@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use contract::wire::{
-    CommandSample, Expect, Header, ProcessInfo, StateSample, TelemetrySample, kind, mode, phase, status,
+    CommandSample, Expect, Header, ProcessInfo, StateSample, Status, TelemetrySample, kind, mode, phase,
 };
 use monitor::{Aggregator, checker_for_chain};
 use robot::spec::RobotSpec;
@@ -72,7 +72,7 @@ pub fn state_from(sender: u64, seq: u64) -> StateSample {
     s.q[..3].copy_from_slice(&[0.0, 0.7, -0.7]);
     s.tau_applied[..3].copy_from_slice(&[1.0, 2.0, 3.0]);
     s.ee_position = [1.7, 0.0, 1.9];
-    s.status = 0;
+    s.status = Status::empty();
     s.process =
         ProcessInfo { pid: 43, core: 0, sched_policy: 1, sched_priority: 70, memory_locked: 1, dma_latency_held: 1 };
     s
@@ -81,7 +81,7 @@ pub fn state_from(sender: u64, seq: u64) -> StateSample {
 /// A state in contact with wrench `f`.
 pub fn contact_state(seq: u64, f: [f64; 3]) -> StateSample {
     let mut s = state(seq);
-    s.status |= status::CONTACT;
+    s.status |= Status::CONTACT;
     s.wrench[..3].copy_from_slice(&f);
     s
 }

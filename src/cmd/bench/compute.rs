@@ -40,8 +40,7 @@ fn controller_for<const N: usize>(scenario: &Scenario) -> Result<(Controller<N>,
         scenario.robot.chain.clone().into_model::<N>().map_err(|e| anyhow!("{}: {e}", scenario.path.display()))?;
     let prepared = controller::setup::prepare(model.clone(), scenario, false)
         .with_context(|| format!("preparing {}", scenario.path.display()))?;
-    let mut cfg = controller::setup::step_config::<N>(scenario, true);
-    cfg.measure_ee = false;
+    let cfg = controller::setup::step_config::<N>(scenario, true);
     Ok((Controller::new(model, cfg, scenario.trajectory, prepared.q_start), prepared.q_start))
 }
 

@@ -13,7 +13,7 @@ use super::stats::{Progress, hist, record};
 use anyhow::{Context, Result, bail};
 use contract::names::Prefix;
 use contract::ports::{Ipc, drain, publish_in_place, wait_event};
-use contract::wire::{CommandSample, Expect, Header, StateSample, command_flags, kind, mode};
+use contract::wire::{CommandFlags, CommandSample, Expect, Header, StateSample, kind, mode};
 use hdrhistogram::Histogram;
 use rtsys::clock::now_ns;
 use rtsys::setup::RtRequest;
@@ -87,7 +87,7 @@ fn expect() -> Expect {
     Expect { model_hash: 0x0b0b_0b0b_0b0b_0b0b, n_joints: 3 }
 }
 
-fn fill_command(c: &mut CommandSample, sender: u64, seq: u64, flags: u32) {
+fn fill_command(c: &mut CommandSample, sender: u64, seq: u64, flags: CommandFlags) {
     c.header = Header::new(kind::COMMAND, &expect(), sender);
     c.header.sequence = seq;
     c.header.tick = seq;
@@ -158,7 +158,7 @@ pub fn pong(args: PongArgs) -> Result<std::process::ExitCode> {
                 seq += 1;
                 fill_state(&mut state, sender, seq, &cmd, now);
                 s.write_all(as_bytes(&state))?;
-                if cmd.flags & command_flags::FINAL != 0 {
+                if cmd.flags.contains(CommandFlags::FINAL) {
                     break;
                 }
             }
@@ -189,7 +189,7 @@ pub fn pong(args: PongArgs) -> Result<std::process::ExitCode> {
                     if event {
                         let _ = state_ready.notify();
                     }
-                    if cmd.flags & command_flags::FINAL != 0 {
+                    if cmd.flags.contains(CommandFlags::FINAL) {
                         break;
                     }
                     last_msg = Instant::now();
@@ -305,7 +305,7 @@ fn ping_uds(mut s: UnixStream, n: u64, rt: RtRequest, label: &str) -> Result<Pin
     let mut bar = Progress::new(label);
     let total = WARM_UP + n;
     for i in 1..=total {
-        let flags = if i == total { command_flags::FINAL } else { 0 };
+        let flags = if i == total { CommandFlags::FINAL } else { CommandFlags::empty() };
         fill_command(&mut cmd, sender, i, flags);
         let t0 = cmd.header.publish_time_ns;
         s.write_all(as_bytes(&cmd))?;
@@ -337,7 +337,7 @@ fn ping_iceoryx2(tag: &str, event: bool, n: u64, rt: RtRequest, label: &str) -> 
     let mut seq = 0u64;
     'handshake: loop {
         seq += 1;
-        let _ = publish_in_place(&commands, |c| fill_command(c, sender, seq, 0));
+        let _ = publish_in_place(&commands, |c| fill_command(c, sender, seq, CommandFlags::empty()));
         let _ = command_ready.notify();
         let t0 = Instant::now();
         while t0.elapsed() < Duration::from_millis(20) {
@@ -360,7 +360,7 @@ fn ping_iceoryx2(tag: &str, event: bool, n: u64, rt: RtRequest, label: &str) -> 
     let total = WARM_UP + n;
     for i in 1..=total {
         seq += 1;
-        let flags = if i == total { command_flags::FINAL } else { 0 };
+        let flags = if i == total { CommandFlags::FINAL } else { CommandFlags::empty() };
         let mut t0 = 0;
         let _ = publish_in_place(&commands, |c| {
             fill_command(c, sender, seq, flags);
