@@ -52,6 +52,16 @@ enum Command {
     Chaos(cmd::chaos::Args),
     /// Export the robot for other tools: `export mjcf ROBOT_FILE` writes the MuJoCo model.
     Export(cmd::export::Args),
+    /// Install what a hardware kind written in Python needs (`setup mujoco`: a venv the launcher finds by itself).
+    Setup(SetupArgs),
+}
+
+/// Options of `rtbot setup`.
+#[derive(clap::Args)]
+struct SetupArgs {
+    /// The hardware kind (`hardware_sim::registry`).
+    #[arg(value_parser = clap::builder::PossibleValuesParser::new(registry::names()))]
+    kind: String,
 }
 
 /// The command line: the commands above, plus one subcommand per in-process hardware
@@ -88,5 +98,9 @@ fn main() -> Result<ExitCode> {
         Some(Command::BenchPong(a)) => cmd::bench::pong(a),
         Some(Command::Chaos(a)) => cmd::chaos::run(a),
         Some(Command::Export(a)) => cmd::export::run(a).map(|()| ExitCode::SUCCESS),
+        Some(Command::Setup(a)) => {
+            let kind = registry::find(&a.kind).expect("clap checked the name");
+            rtbot::launch::python::setup(kind).map(|()| ExitCode::SUCCESS)
+        }
     }
 }

@@ -48,12 +48,11 @@ fn nobody_command(wrap: &[String], program: &str, args: &[&str]) -> Command {
 }
 
 /// Run to completion (killed after `timeout`); returns the exit code (None: killed or signalled).
-fn run_with_timeout(mut c: Command, timeout: Duration) -> (Option<i32>, String) {
-    c.stdout(Stdio::piped()).stderr(Stdio::piped());
-    let mut p = Proc(c.spawn().expect("start the probe"));
-    let st = p.wait_exit(timeout);
+fn run_with_timeout(c: Command, timeout: Duration) -> (Option<i32>, String) {
+    let mut p = Proc::spawn("probe", c, &Output::Piped).expect("start the probe");
+    let st = p.wait_timeout(timeout);
     let mut err = String::new();
-    if let Some(mut e) = p.0.stderr.take() {
+    if let Some(mut e) = p.take_stderr() {
         use std::io::Read;
         let _ = e.read_to_string(&mut err);
     }

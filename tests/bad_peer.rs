@@ -15,7 +15,7 @@ use contract::senders::IGNORE_AFTER;
 use contract::wire::{CommandSample, Expect, Header, StateSample, Status, kind, mode, phase};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::Duration;
 
 fn expect() -> Expect {
@@ -48,18 +48,10 @@ fn a_peer_sending_bad_samples_is_named_and_ignored_and_the_run_goes_on() {
     let hw_dir = dir.join("hw");
     let mut hw = hardware_in(&sc, Kind::Sim, &p, &["--run-dir", hw_dir.to_str().unwrap()]);
     let mon_dir = dir.join("mon");
-    let mon_out = std::fs::File::create(dir.join("monitor.out")).unwrap();
-    let mut mon = Proc(
-        Command::new(exe())
-            .args(["monitor", "--scenario", &sc, "--prefix", &p, "--view", "line"])
-            .args(["--run-dir", mon_dir.to_str().unwrap()])
-            .current_dir(root())
-            .stdin(Stdio::null())
-            .stdout(mon_out)
-            .stderr(Stdio::inherit())
-            .spawn()
-            .unwrap(),
-    );
+    let mut mon_cmd = Command::new(exe());
+    mon_cmd.args(["monitor", "--scenario", &sc, "--prefix", &p, "--view", "line"]);
+    mon_cmd.args(["--run-dir", mon_dir.to_str().unwrap()]).current_dir(root());
+    let mut mon = Proc::spawn("monitor", mon_cmd, &Output::File(dir.join("monitor.out"))).unwrap();
     let ctl_dir = dir.join("ctl");
     let mut ctl = controller_in(&sc, &p, "12", &["--run-dir", ctl_dir.to_str().unwrap()]);
     assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == phase::RUNNING), "not running");
@@ -118,10 +110,10 @@ fn a_peer_sending_bad_samples_is_named_and_ignored_and_the_run_goes_on() {
     );
 
     // The rogue stays connected while the others write their reports.
-    assert!(ctl.wait_exit(Duration::from_secs(60)).is_some_and(|s| s.success()), "controller did not end cleanly");
-    assert!(mon.wait_exit(Duration::from_secs(30)).is_some_and(|s| s.success()), "monitor did not end cleanly");
+    assert!(ctl.wait_timeout(Duration::from_secs(60)).is_some_and(|s| s.success()), "controller did not end cleanly");
+    assert!(mon.wait_timeout(Duration::from_secs(30)).is_some_and(|s| s.success()), "monitor did not end cleanly");
     hw.signal(libc::SIGINT);
-    assert!(hw.wait_exit(Duration::from_secs(10)).is_some_and(|s| s.success()), "hardware did not end cleanly");
+    assert!(hw.wait_timeout(Duration::from_secs(10)).is_some_and(|s| s.success()), "hardware did not end cleanly");
 
     let node = format!("rtbot-{p}-rogue");
     let pid = std::process::id() as i64;

@@ -38,6 +38,11 @@ fn a_short_chaos_run_has_no_violation() {
             &o,
             "--scenario",
             &sc,
+            // Timing is not this test's subject (a debug build at SCHED_OTHER beside
+            // other tests misses deadlines now and then); the release chaos runs of
+            // docs/reliability.md keep the 0.5 % rule.
+            "--max-miss-fraction",
+            "1",
         ])
         .current_dir(root())
         .stdin(Stdio::null())
@@ -53,4 +58,5 @@ fn a_short_chaos_run_has_no_violation() {
     assert!(kill_monitor.contains("partial report") && kill_monitor.contains("s of states not on disk"), "{text}");
     assert!(text.contains("no /dev/shm or node file of the run's"), "{text}");
     assert!(text.contains("a new run on the prefix publishes"), "{text}");
+    assert!(text.contains("end: the run's verdict") && text.contains("PASS"), "{text}");
 }

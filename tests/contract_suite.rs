@@ -17,11 +17,7 @@ fn expect() -> Expect {
 }
 
 fn available(k: Kind) -> bool {
-    if k == Kind::Mujoco && mujoco_python().is_none() {
-        println!("skipped: mujoco not installed (pip install -r drivers/mujoco/requirements.txt, or set RTBOT_PYTHON)");
-        return false;
-    }
-    true
+    k.available()
 }
 
 /// Files of this run's services in iceoryx2's folders (the service names are hashed,
@@ -57,7 +53,7 @@ fn start_in_any_order_track_and_shut_down_cleanly(k: Kind) {
     assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == phase::WAITING), "{k:?}: no controller");
     let mut hw = hardware_in(&sc, k, &p, &[]);
     assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == phase::RUNNING), "{k:?}: never ran");
-    let st = ctl.wait_exit(Duration::from_secs(30));
+    let st = ctl.wait_timeout(Duration::from_secs(30));
     assert!(st.is_some_and(|s| s.success()));
     w.pump(Duration::from_millis(100));
     // Continuous sequences from the hardware side.
@@ -65,16 +61,18 @@ fn start_in_any_order_track_and_shut_down_cleanly(k: Kind) {
     assert!(seqs.len() > 100, "{k:?}: {} states", seqs.len());
     assert!(seqs.windows(2).all(|p| p[1] == p[0] + 1), "{k:?}: state sequence gap");
     // It announced its control mode and tracked the line while running.
+    // It announced a control mode of the contract, the same in every state, and the
+    // controller sent it commands of that mode (the tracking below shows they worked).
     let last = w.state_log.last().unwrap().1;
-    let expected_mode = if k == Kind::Position { mode::POSITION } else { mode::TORQUE };
-    assert_eq!(last.control_mode, expected_mode);
+    assert!([mode::TORQUE, mode::POSITION].contains(&last.control_mode), "{k:?}: mode {}", last.control_mode);
+    assert!(w.state_log.iter().all(|(_, s)| s.control_mode == last.control_mode), "{k:?}: the mode changed");
     let run: Vec<f64> =
         w.telemetry_log.iter().filter(|(_, t)| t.phase == phase::RUNNING).map(|(_, t)| t.tracking_error_m).collect();
     let rms = (run.iter().map(|e| e * e).sum::<f64>() / run.len() as f64).sqrt();
     assert!(rms < 2e-3, "{k:?}: tracking rms {rms} m");
     // Clean shutdown: SIGINT, exit 0, no files of this run's nodes left.
     hw.signal(libc::SIGINT);
-    let st = hw.wait_exit(Duration::from_secs(30));
+    let st = hw.wait_timeout(Duration::from_secs(30));
     assert!(st.is_some_and(|s| s.success()), "{k:?}: hardware exit {st:?}");
     drop(w);
     std::thread::sleep(Duration::from_millis(200));
@@ -91,7 +89,7 @@ fn watchdog_safe_stop_and_recovery(k: Kind) {
     let mut ctl = controller(&p, "60", &[]);
     assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == phase::RUNNING));
     ctl.signal(libc::SIGKILL);
-    let _ = ctl.wait_exit(Duration::from_secs(5));
+    let _ = ctl.wait_timeout(Duration::from_secs(5));
     assert!(w.until_state(Duration::from_secs(5), |s| s.status.contains(Status::SAFE_STOP)), "{k:?}: no safe stop");
     let _ctl2 = controller(&p, "60", &[]);
     assert!(w.until_state(Duration::from_secs(30), |s| !s.status.contains(Status::SAFE_STOP)), "{k:?}: no recovery");
@@ -115,11 +113,13 @@ fn refuses_bad_peers_and_bad_commands(k: Kind) {
     let ipc = Ipc::new(&Prefix::new(&p).unwrap(), "rogue").unwrap();
     let publisher = ipc.command_publisher().unwrap();
     let before = w.state_log.last().unwrap().1.rejected_commands;
+    // The kind of command the hardware says it takes.
+    let cmd_mode = w.state_log.last().unwrap().1.control_mode;
     for k2 in 1..=6u64 {
         publish_in_place(&publisher, |c: &mut CommandSample| {
             c.header = Header::new(kind::COMMAND, &ex, 7);
             c.header.sequence = k2;
-            c.mode = if k == Kind::Position { mode::POSITION } else { mode::TORQUE };
+            c.mode = cmd_mode;
             if k2 % 2 == 0 {
                 c.q_d[1] = f64::NAN;
             } else {
@@ -141,7 +141,6 @@ fn refuses_bad_peers_and_bad_commands(k: Kind) {
     // A publisher that keeps sending bad commands is ignored: after IGNORE_AFTER bad ones
     // in a row, even a valid command of it is dropped (counted); another publisher's
     // valid command is applied.
-    let cmd_mode = if k == Kind::Position { mode::POSITION } else { mode::TORQUE };
     let valid = |c: &mut CommandSample, sender: u64, seq: u64| {
         c.header = Header::new(kind::COMMAND, &ex, sender);
         c.header.sequence = seq;
@@ -196,4 +195,4 @@ macro_rules! suite {
     )*};
 }
 
-suite!(sim: Kind::Sim, position: Kind::Position, mujoco: Kind::Mujoco);
+suite!(sim: Kind::Sim, position: Kind::Position, mujoco: Kind::Mujoco, external: Kind::External);

@@ -23,7 +23,7 @@ fn samples_flow_both_ways_with_continuous_sequences_and_the_arm_tracks_and_press
     let _hw = hardware_in(&sc, Kind::Sim, &p, &[]);
     let mut ctl = controller_in(&sc, &p, "3", &[]);
     w.pump(Duration::from_millis(200));
-    let st = ctl.wait_exit(Duration::from_secs(30));
+    let st = ctl.wait_timeout(Duration::from_secs(30));
     // Longer than the watchdog, so a trip after the end would be seen.
     w.pump(Duration::from_millis(600));
     assert!(st.is_some_and(|s| s.success()), "controller exit {st:?}");
@@ -80,7 +80,7 @@ fn killing_the_controller_puts_the_hardware_in_safe_stop_and_a_restart_resumes()
     w.pump(Duration::from_millis(300));
     let before = w.state_log.len();
     ctl.signal(libc::SIGKILL);
-    let _ = ctl.wait_exit(Duration::from_secs(5));
+    let _ = ctl.wait_timeout(Duration::from_secs(5));
     assert!(w.until_state(Duration::from_secs(5), |s| s.status.contains(Status::SAFE_STOP)), "no safe stop");
     // Within the watchdog (20 periods of 1 ms), in the hardware's own time: from the
     // last state that applied the last command to the first state in safe stop.
@@ -118,7 +118,7 @@ fn killing_the_controller_puts_the_hardware_in_safe_stop_and_a_restart_resumes()
     assert!(w.until_state(Duration::from_secs(30), |s| !s.status.contains(Status::SAFE_STOP)), "no resume");
     assert!(w.until_telemetry(Duration::from_secs(20), |t| t.phase == phase::RUNNING), "not running again");
     ctl2.signal(libc::SIGTERM);
-    assert!(ctl2.wait_exit(Duration::from_secs(30)).is_some());
+    assert!(ctl2.wait_timeout(Duration::from_secs(30)).is_some());
 }
 
 #[test]
@@ -129,7 +129,7 @@ fn killing_the_hardware_makes_the_controller_hold_and_report_and_a_restart_resum
     let _ctl = controller(&p, "60", &[]);
     assert!(w.until_telemetry(Duration::from_secs(20), |t| t.phase == phase::RUNNING));
     hw.signal(libc::SIGKILL);
-    let _ = hw.wait_exit(Duration::from_secs(5));
+    let _ = hw.wait_timeout(Duration::from_secs(5));
     assert!(
         w.until_telemetry(Duration::from_secs(5), |t| t.flags.contains(TelemetryFlags::HARDWARE_LOST)
             && t.phase == phase::HOLDING),
@@ -259,6 +259,6 @@ fn an_operator_holds_resumes_and_stops_the_run() {
     assert!(w.until_telemetry(Duration::from_secs(5), |t| t.phase == phase::RUNNING), "no resume");
     let _ = held;
     op("stop");
-    let st = ctl.wait_exit(Duration::from_secs(30));
+    let st = ctl.wait_timeout(Duration::from_secs(30));
     assert!(st.is_some_and(|s| s.success()), "the controller did not stop: {st:?}");
 }

@@ -13,12 +13,12 @@ use toml::Spanned;
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
     /// A file could not be read.
-    #[error("{path}: cannot read: {source}")]
+    #[error("{path}: cannot read: {error}")]
     Io {
         /// The file.
         path: PathBuf,
         /// Why.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A file is malformed or inconsistent.
     #[error(transparent)]
@@ -81,6 +81,45 @@ pub struct HardwareSettings {
     pub fifo_priority: i32,
 }
 
+/// What a run must achieve to pass (`[verdict]`); every key is optional.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VerdictSettings {
+    /// Largest tip position error while running (m); default 1 mm.
+    pub max_tip_error_m: f64,
+    /// Largest tip orientation error while running (rad), for tasks that track
+    /// orientation; `None` (default) for position-only tasks.
+    pub max_orientation_error_rad: Option<f64>,
+    /// Largest difference of the mean contact force from the commanded one (N); 0.5 N.
+    pub max_force_error_n: f64,
+    /// Largest fraction of ticks that may miss their deadline; `None`: the monitor's
+    /// `--max-miss-fraction` (0.005 by default).
+    pub max_miss_fraction: Option<f64>,
+    /// Largest fraction of ticks without a fresh state (or with an unknown tracking
+    /// error while running); 0.005.
+    pub max_stale_fraction: f64,
+    /// Largest fraction of commands the hardware may reject; 0.001.
+    pub max_rejected_fraction: f64,
+    /// Safe stops allowed; 0.
+    pub max_safe_stops: u64,
+    /// Smallest fraction of the planned ticks the run must cover; 0.99.
+    pub min_coverage: f64,
+}
+
+impl Default for VerdictSettings {
+    fn default() -> Self {
+        VerdictSettings {
+            max_tip_error_m: 1e-3,
+            max_orientation_error_rad: None,
+            max_force_error_n: 0.5,
+            max_miss_fraction: None,
+            max_stale_fraction: 0.005,
+            max_rejected_fraction: 0.001,
+            max_safe_stops: 0,
+            min_coverage: 0.99,
+        }
+    }
+}
+
 /// A vertical wall at `x = x_m`, the robot on the `x < x_m` side.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Wall {
@@ -123,6 +162,8 @@ pub struct Scenario {
     pub hardware: HardwareSettings,
     /// The wall.
     pub wall: Wall,
+    /// What the run must achieve to pass.
+    pub verdict: VerdictSettings,
 }
 
 #[derive(Deserialize)]
@@ -145,6 +186,29 @@ struct FileSpec {
     hardware: Option<HwSpec>,
     #[serde(default)]
     wall: Option<WallSpec>,
+    #[serde(default)]
+    verdict: Option<VerdictSpec>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct VerdictSpec {
+    #[serde(default)]
+    max_tip_error_m: Option<Spanned<f64>>,
+    #[serde(default)]
+    max_orientation_error_deg: Option<Spanned<f64>>,
+    #[serde(default)]
+    max_force_error_n: Option<Spanned<f64>>,
+    #[serde(default)]
+    max_miss_fraction: Option<Spanned<f64>>,
+    #[serde(default)]
+    max_stale_fraction: Option<Spanned<f64>>,
+    #[serde(default)]
+    max_rejected_fraction: Option<Spanned<f64>>,
+    #[serde(default)]
+    max_safe_stops: Option<u64>,
+    #[serde(default)]
+    min_coverage: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -259,7 +323,8 @@ impl Cx<'_> {
 }
 
 /// Who owns the clock of a run (the same choice for every process of it).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum ClockMode {
     /// The controller releases ticks on its own schedule; the hardware steps when a
     /// command arrives.
@@ -288,17 +353,44 @@ pub fn check_rate(rate_hz: f64) -> Result<f64, RateOutOfRange> {
     if (MIN_RATE_HZ..=MAX_RATE_HZ).contains(&rate_hz) { Ok(rate_hz) } else { Err(RateOutOfRange(rate_hz)) }
 }
 
+/// A run length that is not a positive number of seconds.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("--duration {0} s is not a positive number of seconds (at most 1e6)")]
+pub struct BadDuration(pub f64);
+
+/// Check a run length (s) given on a command line.
+pub fn check_duration(duration_s: f64) -> Result<f64, BadDuration> {
+    if duration_s.is_finite() && duration_s > 0.0 && duration_s <= 1e6 {
+        Ok(duration_s)
+    } else {
+        Err(BadDuration(duration_s))
+    }
+}
+
 /// The highest tick rate the stack accepts (Hz).
 pub const MAX_RATE_HZ: f64 = 10_000.0;
 /// The lowest tick rate the stack accepts (Hz).
 pub const MIN_RATE_HZ: f64 = 100.0;
 
+/// Where a scenario or robot file named on a command line is: the path itself when it
+/// exists or is absolute, else the same relative path in the source tree this binary
+/// was built from (so the defaults work from any folder).
+pub fn locate(path: &Path) -> PathBuf {
+    if path.exists() || path.is_absolute() {
+        return path.to_path_buf();
+    }
+    let in_tree = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(path);
+    if in_tree.exists() { in_tree } else { path.to_path_buf() }
+}
+
 impl Scenario {
     /// Read and validate a scenario and the robot file it names (relative to the
     /// scenario's folder).
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let located = locate(path);
+        let path = located.as_path();
         let text =
-            std::fs::read_to_string(path).map_err(|e| ScenarioError::Io { path: path.to_path_buf(), source: e })?;
+            std::fs::read_to_string(path).map_err(|e| ScenarioError::Io { path: path.to_path_buf(), error: e })?;
         let label = path.display().to_string();
         let (robot_rel, robot_at) = peek_robot(&text, &label)?;
         let robot_path = path.parent().unwrap_or(Path::new(".")).join(&robot_rel);
@@ -327,7 +419,7 @@ impl Scenario {
         let _ = &f.description;
         let dof = robot.chain.dof();
         let rate_hz = cx.num(&f.rate_hz, "rate_hz", MIN_RATE_HZ, MAX_RATE_HZ)?;
-        let duration_s = cx.num(&f.duration_s, "duration_s", 0.0, 1e6)?;
+        let duration_s = cx.num(&f.duration_s, "duration_s", 1e-3, 1e6)?;
         let start_point = cx.vec3(&f.start.point_m, "start.point_m")?;
         let q_hint = match &f.start.q_hint_deg {
             Some(v) => {
@@ -496,8 +588,42 @@ impl Scenario {
             controller,
             hardware,
             wall,
+            verdict: verdict_settings(&cx, f.verdict.as_ref())?,
         })
     }
+}
+
+/// `[verdict]`, checked, with the defaults of [`VerdictSettings`].
+fn verdict_settings(cx: &Cx, v: Option<&VerdictSpec>) -> Result<VerdictSettings, SpecError> {
+    let d = VerdictSettings::default();
+    let Some(v) = v else { return Ok(d) };
+    let deg = |x: &Spanned<f64>| cx.num(x, "verdict.max_orientation_error_deg", 0.0, 180.0).map(f64::to_radians);
+    Ok(VerdictSettings {
+        max_tip_error_m: cx.opt(&v.max_tip_error_m, "verdict.max_tip_error_m", 0.0, 10.0, d.max_tip_error_m)?,
+        max_orientation_error_rad: v.max_orientation_error_deg.as_ref().map(deg).transpose()?,
+        max_force_error_n: cx.opt(&v.max_force_error_n, "verdict.max_force_error_n", 0.0, 1e4, d.max_force_error_n)?,
+        max_miss_fraction: v
+            .max_miss_fraction
+            .as_ref()
+            .map(|x| cx.num(x, "verdict.max_miss_fraction", 0.0, 1.0))
+            .transpose()?,
+        max_stale_fraction: cx.opt(
+            &v.max_stale_fraction,
+            "verdict.max_stale_fraction",
+            0.0,
+            1.0,
+            d.max_stale_fraction,
+        )?,
+        max_rejected_fraction: cx.opt(
+            &v.max_rejected_fraction,
+            "verdict.max_rejected_fraction",
+            0.0,
+            1.0,
+            d.max_rejected_fraction,
+        )?,
+        max_safe_stops: v.max_safe_stops.unwrap_or(d.max_safe_stops),
+        min_coverage: cx.opt(&v.min_coverage, "verdict.min_coverage", 0.0, 1.0, d.min_coverage)?,
+    })
 }
 
 impl Scenario {

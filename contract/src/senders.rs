@@ -157,7 +157,7 @@ impl SenderLedger {
 
 /// One publisher's record with its node, for `controller.json`, `hardware.json` and
 /// the monitor's report.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SenderReport {
     /// The service its samples came on.
     pub service: String,

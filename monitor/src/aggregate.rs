@@ -9,7 +9,7 @@ use contract::wire::{
     TelemetryFlags, TelemetrySample, kind, phase,
 };
 use hdrhistogram::Histogram;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Highest latency the histograms resolve (ns): 100 s. Larger values are recorded as this.
 pub const LATENCY_HIGH_NS: u64 = 100_000_000_000;
@@ -74,7 +74,7 @@ impl LatencyKind {
 }
 
 /// Percentiles of one latency (ns); all 0 when `count` is 0.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct LatencySummary {
     /// Values recorded.
     pub count: u64,
@@ -147,7 +147,7 @@ impl StreamKind {
 }
 
 /// Counters of one stream.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct StreamCounts {
     /// Samples received.
     pub received: u64,
@@ -289,7 +289,7 @@ fn reserved_and_touched(n: usize) -> Vec<DeadlineMiss> {
 }
 
 /// A tick whose command was published after its deadline.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DeadlineMiss {
     /// The controller tick.
     pub tick: u64,
@@ -302,12 +302,12 @@ pub struct DeadlineMiss {
 }
 
 /// A rejected sample, kept for the report (the first [`REJECT_NOTES_KEEP`]).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RejectNote {
     /// `telemetry`, `state` or `command`.
-    pub stream: &'static str,
+    pub stream: String,
     /// [`Reject::CODE_NAMES`] entry.
-    pub reason: &'static str,
+    pub reason: String,
     /// The full message.
     pub message: String,
     /// The sample's sequence number (as sent; not trusted).
@@ -315,7 +315,7 @@ pub struct RejectNote {
 }
 
 /// How often flags were seen in accepted samples.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct FlagCounts {
     /// Telemetry ticks flagged `OVERRUN`.
     pub overrun_ticks: u64,
@@ -475,8 +475,8 @@ impl Aggregator {
         self.rejected_by_code[code] += 1;
         if self.reject_notes.len() < REJECT_NOTES_KEEP {
             self.reject_notes.push(RejectNote {
-                stream: stream.name(),
-                reason: Reject::CODE_NAMES[code],
+                stream: stream.name().to_string(),
+                reason: Reject::CODE_NAMES[code].to_string(),
                 message: r.to_string(),
                 sequence: h.sequence,
             });

@@ -12,12 +12,12 @@ pub enum MonitorError {
     #[error("{} already exists: the monitor never overwrites a run's files; use a fresh --run-dir", .0.display())]
     FileExists(PathBuf),
     /// Reading or writing a file failed.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Io {
         /// The file or folder.
         path: PathBuf,
         /// Why.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A histogram could not be created (bad bounds).
     #[error("cannot create a histogram: {0}")]
@@ -52,6 +52,6 @@ pub enum MonitorError {
 impl MonitorError {
     /// An I/O error on `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        MonitorError::Io { path: path.into(), source }
+        MonitorError::Io { path: path.into(), error: source }
     }
 }

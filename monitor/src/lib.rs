@@ -27,6 +27,7 @@ pub mod peers;
 pub mod record;
 pub mod report;
 pub mod sinks;
+pub mod verdict;
 pub mod view;
 
 pub use aggregate::{Aggregator, LatencyKind, LatencySummary};
@@ -34,4 +35,5 @@ pub use check::{ModelCheck, SampleCheck, checker_for_chain};
 pub use error::MonitorError;
 pub use node::{MonitorArgs, run};
 pub use report::{Report, RunMeta, Verdict, verdict};
+pub use verdict::{Judgement, VerdictRules};
 pub use view::ViewMode;

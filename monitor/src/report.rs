@@ -40,8 +40,9 @@ use crate::aggregate::{
     Aggregator, DeadlineMiss, FlagCounts, LatencyKind, LatencySummary, RejectNote, StreamCounts, StreamKind,
 };
 use crate::aggregate::{DEADLINE_MISS_KEEP, REJECT_NOTES_KEEP};
-use contract::wire::{ProcessInfo, Reject};
-use serde::Serialize;
+use crate::verdict::VerdictRules;
+use contract::wire::{ProcessInfo, Reject, stop_cause};
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::io::Write;
@@ -58,7 +59,7 @@ use std::path::{Path, PathBuf};
 pub const DEFAULT_MAX_MISS_FRACTION: f64 = 0.005;
 
 /// Pass or fail against the deadline.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Verdict {
     /// Misses within the allowed fraction, and the run had ticks.
@@ -83,7 +84,7 @@ pub fn verdict(ticks: u64, misses: u64, max_miss_fraction: f64) -> Verdict {
 }
 
 /// The machine the run ran on.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct MachineInfo {
     /// CPU model.
     pub cpu: String,
@@ -117,12 +118,15 @@ pub struct RunMeta {
     pub stop_reason: Option<String>,
     /// How long the monitor ran (s).
     pub monitor_elapsed_s: f64,
-    /// The verdict's allowed fraction of missed deadlines.
+    /// The verdict's allowed fraction of missed deadlines (used when `rules` is `None`).
     pub max_miss_fraction: f64,
+    /// The verdict's rules; `None`: the deadline rule and completeness only
+    /// ([`VerdictRules::deadline_only`]).
+    pub rules: Option<VerdictRules>,
 }
 
 /// Per-latency summaries.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct LatencyReport {
     /// Wake-up latency.
     pub wake: LatencySummary,
@@ -136,19 +140,28 @@ pub struct LatencyReport {
     pub state_age: LatencySummary,
 }
 
-/// Tracking error over ticks in phase RUNNING.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+/// Tracking error over ticks in phase RUNNING: the tip against its reference at the
+/// instant it was measured.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TrackingReport {
-    /// Largest end-effector error (m).
+    /// Largest end-effector position error (m).
     pub ee_error_max_m: f64,
-    /// RMS end-effector error (m).
+    /// RMS end-effector position error (m).
     pub ee_error_rms_m: f64,
-    /// Ticks counted.
+    /// Largest orientation error (rad).
+    pub orientation_error_max_rad: f64,
+    /// RMS orientation error (rad).
+    pub orientation_error_rms_rad: f64,
+    /// Largest joint error (rad).
+    pub joint_error_max_rad: f64,
+    /// Running ticks counted (those whose error is known).
     pub samples: u64,
+    /// Running ticks whose error is unknown (no measurement at a known instant).
+    pub unknown_ticks: u64,
 }
 
 /// Contact force over states flagged CONTACT.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ContactForceReport {
     /// Mean of `|f|` (N).
     pub mean_n: f64,
@@ -159,7 +172,7 @@ pub struct ContactForceReport {
 }
 
 /// Safety counters.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SafetyReport {
     /// Safe stops the hardware entered.
     pub safe_stop_events: u64,
@@ -178,7 +191,7 @@ pub struct SafetyReport {
     /// Hardware periods without a fresh command.
     pub missed_commands: u64,
     /// The monitor's rejects per reason.
-    pub rejected_by_reason: BTreeMap<&'static str, u64>,
+    pub rejected_by_reason: BTreeMap<String, u64>,
     /// Every publisher that sent the monitor a bad sample, named (see
     /// [`crate::peers`]); filled in by the monitor process, empty from
     /// [`Report::build`].
@@ -186,7 +199,7 @@ pub struct SafetyReport {
 }
 
 /// A process's real-time settings.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ProcessReport {
     /// Process id.
     pub pid: u32,
@@ -220,7 +233,7 @@ impl From<ProcessInfo> for ProcessReport {
 }
 
 /// The machine and what each process got.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct MachineReport {
     /// CPU model.
     pub cpu: String,
@@ -237,7 +250,7 @@ pub struct MachineReport {
 }
 
 /// Scenario identity.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ScenarioReport {
     /// Name.
     pub name: String,
@@ -245,8 +258,18 @@ pub struct ScenarioReport {
     pub path: String,
 }
 
+/// Whether every file of the run folder is whole.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RecordingReport {
+    /// Every file was written in full.
+    pub complete: bool,
+    /// What could not be written, one sentence per file (a recording that stopped, a
+    /// final file that could not be written).
+    pub problems: Vec<String>,
+}
+
 /// Per-stream counters.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct StreamsReport {
     /// Telemetry.
     pub telemetry: StreamCounts,
@@ -257,21 +280,30 @@ pub struct StreamsReport {
 }
 
 /// `report.json`; see the module docs for every key.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Report {
     /// Tick rate (Hz).
     pub rate_hz: f64,
     /// Time covered by telemetry (s).
     pub duration_s: f64,
+    /// The run's planned duration, from the controller's telemetry (s).
+    pub planned_duration_s: f64,
+    /// Why the controller ended the run (`duration`, `operator`, `signal`), or null
+    /// without its closing sample.
+    pub stop_cause: Option<String>,
     /// Controller ticks.
     pub ticks: u64,
     /// Deadline misses.
     pub deadline_misses: u64,
     /// Skipped releases.
     pub overruns: u64,
-    /// Pass or fail.
+    /// Pass or fail: pass only when the run did what it was asked ([`crate::verdict`]).
     pub verdict: Verdict,
-    /// The rule, in words.
+    /// Why it fails: one sentence per failed rule (empty when it passes).
+    pub verdict_reasons: Vec<String>,
+    /// The deadline rule alone: ticks > 0 and misses within the allowed fraction.
+    pub deadline_verdict: Verdict,
+    /// The rules, in words.
     pub verdict_rule: String,
     /// Allowed fraction of misses.
     pub max_miss_fraction: f64,
@@ -317,6 +349,12 @@ pub struct Report {
     pub model_hash: String,
     /// Joints.
     pub joints: usize,
+    /// Whether every file of the run folder is whole.
+    pub recording: RecordingReport,
+    /// How each process ended, as the launcher saw it (`name -> exit status`); empty
+    /// when the monitor ran without the launcher.
+    #[serde(default)]
+    pub processes: BTreeMap<String, String>,
 }
 
 impl Report {
@@ -334,7 +372,7 @@ impl Report {
         let s = |k| agg.summary(k);
         let mut by_reason = BTreeMap::new();
         for (i, n) in agg.rejected_by_code().iter().enumerate() {
-            by_reason.insert(Reject::CODE_NAMES[i], *n);
+            by_reason.insert(Reject::CODE_NAMES[i].to_string(), *n);
         }
         let incomplete = !agg.final_seen();
         let incomplete_reason = if incomplete {
@@ -346,18 +384,21 @@ impl Report {
             None
         };
         let expect = agg.check().expect();
+        let rules = meta.rules.unwrap_or_else(|| VerdictRules::deadline_only(meta.max_miss_fraction));
+        let judgement = crate::verdict::judge(agg, &rules, rate_hz, meta.stop_reason.as_deref());
         Report {
             rate_hz,
             duration_s,
+            planned_duration_s: agg.planned_duration_s(),
+            stop_cause: agg.final_telemetry().map(|f| stop_cause::name(f.stop_cause).to_string()),
             ticks,
             deadline_misses: misses,
             overruns: agg.overruns(),
-            verdict: verdict(ticks, misses, meta.max_miss_fraction),
-            verdict_rule: format!(
-                "pass iff ticks > 0 and deadline_misses <= {} * ticks (a miss: the tick's command was published after its deadline)",
-                meta.max_miss_fraction
-            ),
-            max_miss_fraction: meta.max_miss_fraction,
+            verdict: judgement.verdict,
+            verdict_reasons: judgement.reasons,
+            deadline_verdict: judgement.deadline_verdict,
+            verdict_rule: rules.describe(),
+            max_miss_fraction: rules.max_miss_fraction,
             latency: LatencyReport {
                 wake: s(LatencyKind::Wake),
                 compute: s(LatencyKind::Compute),
@@ -368,7 +409,11 @@ impl Report {
             tracking: TrackingReport {
                 ee_error_max_m: agg.tracking().max(),
                 ee_error_rms_m: agg.tracking().rms(),
+                orientation_error_max_rad: agg.orientation().max(),
+                orientation_error_rms_rad: agg.orientation().rms(),
+                joint_error_max_rad: agg.joint_error().max(),
                 samples: agg.tracking().n,
+                unknown_ticks: agg.tracking_unknown_ticks(),
             },
             contact_force: ContactForceReport {
                 mean_n: agg.contact_force().mean(),
@@ -416,6 +461,8 @@ impl Report {
             contract_version: contract::wire::CONTRACT_VERSION,
             model_hash: format!("{:#018x}", expect.model_hash),
             joints: expect.n_joints as usize,
+            recording: RecordingReport { complete: true, problems: Vec::new() },
+            processes: BTreeMap::new(),
         }
     }
 
@@ -430,15 +477,19 @@ impl Report {
         }
     }
 
-    /// The human-readable report (Markdown).
-    pub fn markdown(&self) -> String {
-        let mut m = String::new();
-        let us = |ns: u64| format!("{:.1}", ns as f64 / 1e3);
-        let _ = writeln!(m, "# Run report: {} ({})\n", self.scenario.name, self.prefix);
+    /// The verdict, its reasons, the deadline figures.
+    fn verdict_section(&self, m: &mut String) {
+        let _ = writeln!(m, "**Verdict: {}**\n", self.verdict.as_str().to_uppercase());
+        for r in &self.verdict_reasons {
+            let _ = writeln!(m, "- {r}");
+        }
+        if !self.verdict_reasons.is_empty() {
+            let _ = writeln!(m);
+        }
         let _ = writeln!(
             m,
-            "**Verdict: {}** - {} deadline misses in {} ticks ({:.4} %), allowed fraction {}.{}\n",
-            self.verdict.as_str().to_uppercase(),
+            "Deadlines: {} - {} misses in {} ticks ({:.4} %), allowed fraction {}.{}\n",
+            self.deadline_verdict.as_str(),
             self.deadline_misses,
             self.ticks,
             if self.ticks > 0 { 100.0 * self.deadline_misses as f64 / self.ticks as f64 } else { 0.0 },
@@ -448,6 +499,15 @@ impl Report {
                 None => String::new(),
             }
         );
+        let _ = writeln!(m, "Rule: {}.\n", self.verdict_rule);
+    }
+
+    /// The human-readable report (Markdown).
+    pub fn markdown(&self) -> String {
+        let mut m = String::new();
+        let us = |ns: u64| format!("{:.1}", ns as f64 / 1e3);
+        let _ = writeln!(m, "# Run report: {} ({})\n", self.scenario.name, self.prefix);
+        self.verdict_section(&mut m);
         let _ = writeln!(
             m,
             "Rate {} Hz, duration {:.3} s, overruns (skipped releases) {}, clock {}.\n",
@@ -500,10 +560,13 @@ impl Report {
         let _ = writeln!(m, "\n## Task\n");
         let _ = writeln!(
             m,
-            "- tracking error (RUNNING ticks: {}): max {:.6} mm, RMS {:.6} mm",
+            "- tracking error, tip against its reference at the instant it was measured (RUNNING ticks: {}, unknown on {} more): max {:.4} mm, RMS {:.4} mm; orientation max {:.4} deg; joints max {:.4} deg",
             self.tracking.samples,
+            self.tracking.unknown_ticks,
             self.tracking.ee_error_max_m * 1e3,
-            self.tracking.ee_error_rms_m * 1e3
+            self.tracking.ee_error_rms_m * 1e3,
+            self.tracking.orientation_error_max_rad.to_degrees(),
+            self.tracking.joint_error_max_rad.to_degrees()
         );
         let _ = writeln!(
             m,
@@ -607,7 +670,12 @@ pub fn prewarm_partial_report(mut report: Report, buf: &mut Vec<u8>) -> Result<u
     let (wide_f64, text) = (-2.2250738585072014e-308, |n: usize| "\u{1}".repeat(n));
     let miss = DeadlineMiss { tick: u64::MAX, t_s: wide_f64, time_s: wide_f64, publish_after_release_ns: u64::MAX };
     report.deadline_miss_ticks = vec![miss; DEADLINE_MISS_KEEP];
-    let note = RejectNote { stream: "telemetry", reason: "ignored_sender", message: text(256), sequence: u64::MAX };
+    let note = RejectNote {
+        stream: "telemetry".into(),
+        reason: "ignored_sender".into(),
+        message: text(256),
+        sequence: u64::MAX,
+    };
     report.rejected_examples = vec![note; REJECT_NOTES_KEEP];
     let sender = contract::senders::SenderReport {
         service: text(128),
@@ -622,6 +690,7 @@ pub fn prewarm_partial_report(mut report: Report, buf: &mut Vec<u8>) -> Result<u
         first_reject: Some(text(256)),
     };
     report.safety.bad_senders = vec![sender; 3 * contract::senders::SENDER_SLOTS];
+    report.verdict_reasons = vec![text(400); 16];
     buf.clear();
     serde_json::to_writer_pretty(&mut *buf, &report)?;
     let worst = buf.len();
@@ -656,29 +725,75 @@ pub fn create_new(path: &Path) -> Result<std::fs::File, MonitorError> {
 }
 
 fn write_file(path: &Path, bytes: &[u8]) -> Result<(), MonitorError> {
-    let mut f = create_new(path)?;
-    f.write_all(bytes).and_then(|_| f.sync_all()).map_err(|e| MonitorError::io(path, e))
+    rtsys::files::write_atomic(path, bytes, false).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::AlreadyExists {
+            if path.file_name().is_some_and(|n| n == "report.json") {
+                MonitorError::ReportExists(path.to_path_buf())
+            } else {
+                MonitorError::FileExists(path.to_path_buf())
+            }
+        } else {
+            MonitorError::io(path, e)
+        }
+    })
 }
 
-/// Write `report.json` (first: it refuses an existing one before anything is written),
-/// `report.md` and one `<latency>.hgrm` per latency (values in us) into `dir`.
-/// Returns the files written.
+/// Write the final files into `dir`, each atomically (complete or absent): one
+/// `<latency>.hgrm` per latency (values in us) and `report.md`, then `report.json`,
+/// which lists in `recording.problems` every file that could not be written (these and
+/// the recordings that stopped). Refuses a folder that already has a `report.json`
+/// before writing anything. Returns the files written; `Err` only when `report.json`
+/// itself could not be written.
 pub fn write_report(dir: &Path, report: &Report, agg: &Aggregator) -> Result<Vec<PathBuf>, MonitorError> {
-    let json = serde_json::to_string_pretty(report)?;
+    ensure_no_report(dir)?;
+    let mut report = report.clone();
     let mut written = Vec::new();
-    let p = report_path(dir);
-    write_file(&p, json.as_bytes())?;
-    written.push(p);
-    let p = dir.join("report.md");
-    write_file(&p, report.markdown().as_bytes())?;
-    written.push(p);
+    let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
     for k in LatencyKind::ALL {
-        let p = dir.join(format!("{}.hgrm", k.name()));
         let mut buf = Vec::new();
-        crate::hdr::write_percentile_distribution(agg.histogram(k), 1e3, 5, &mut buf)
-            .map_err(|e| MonitorError::io(&p, e))?;
-        write_file(&p, &buf)?;
-        written.push(p);
+        let _ = crate::hdr::write_percentile_distribution(agg.histogram(k), 1e3, 5, &mut buf);
+        files.push((dir.join(format!("{}.hgrm", k.name())), buf));
     }
+    files.push((dir.join("report.md"), report.markdown().into_bytes()));
+    for (p, bytes) in files {
+        match write_file(&p, &bytes) {
+            Ok(()) => written.push(p),
+            Err(e) => report.recording.problems.push(format!("{e}")),
+        }
+    }
+    report.recording.complete = report.recording.problems.is_empty();
+    let p = report_path(dir);
+    write_file(&p, serde_json::to_string_pretty(&report)?.as_bytes())?;
+    written.push(p);
     Ok(written)
+}
+
+/// The `report.json` of `dir`.
+pub fn read(dir: &Path) -> Result<Report, MonitorError> {
+    let p = report_path(dir);
+    let text = std::fs::read_to_string(&p).map_err(|e| MonitorError::io(&p, e))?;
+    Ok(serde_json::from_str(&text)?)
+}
+
+/// The launcher's findings folded into the report of `dir`: how each process ended
+/// (`processes`) and what went wrong (`reasons`, each a verdict reason: any makes the
+/// verdict fail). `report.json` and `report.md` are rewritten atomically. Returns the
+/// amended report.
+pub fn amend(dir: &Path, reasons: &[String], processes: &[(String, String)]) -> Result<Report, MonitorError> {
+    let p = report_path(dir);
+    let mut report = read(dir)?;
+    report.processes = processes.iter().cloned().collect();
+    for r in reasons {
+        if !report.verdict_reasons.contains(r) {
+            report.verdict_reasons.push(r.clone());
+        }
+    }
+    if !report.verdict_reasons.is_empty() {
+        report.verdict = Verdict::Fail;
+    }
+    let md = dir.join("report.md");
+    rtsys::files::write_atomic(&md, report.markdown().as_bytes(), true).map_err(|e| MonitorError::io(&md, e))?;
+    rtsys::files::write_atomic(&p, serde_json::to_string_pretty(&report)?.as_bytes(), true)
+        .map_err(|e| MonitorError::io(&p, e))?;
+    Ok(report)
 }

@@ -85,9 +85,9 @@ fn deadline_misses_are_counted_with_tick_and_time_and_decide_the_verdict() {
     assert!((m[0].time_s - 0.499).abs() < 1e-9, "{}", m[0].time_s);
     assert!((m[1].t_s - 1.499).abs() < 1e-9);
     let mut meta = RunMeta { max_miss_fraction: 0.001, scenario_rate_hz: 1000.0, ..Default::default() };
-    assert_eq!(Report::build(&a, &meta).verdict, Verdict::Pass, "2 in 2000 = 0.1 %");
+    assert_eq!(Report::build(&a, &meta).deadline_verdict, Verdict::Pass, "2 in 2000 = 0.1 %");
     meta.max_miss_fraction = 0.0;
-    assert_eq!(Report::build(&a, &meta).verdict, Verdict::Fail);
+    assert_eq!(Report::build(&a, &meta).deadline_verdict, Verdict::Fail);
 }
 
 #[test]
@@ -118,7 +118,7 @@ fn only_the_first_deadline_misses_are_kept_but_all_counted() {
     assert_eq!(a.deadline_miss_ticks().len(), DEADLINE_MISS_KEEP);
     let r = Report::build(&a, &RunMeta::default());
     assert!(r.deadline_miss_ticks_truncated);
-    assert_eq!(r.verdict, Verdict::Fail);
+    assert_eq!(r.deadline_verdict, Verdict::Fail);
 }
 
 #[test]

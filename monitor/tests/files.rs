@@ -54,6 +54,7 @@ fn meta() -> RunMeta {
         stop_reason: None,
         monitor_elapsed_s: 1.0,
         max_miss_fraction: 0.001,
+        rules: None,
     }
 }
 

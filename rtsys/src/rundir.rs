@@ -14,12 +14,12 @@ pub enum RunDirError {
     #[error("--out {}: the folder exists and is not empty; refusing to overwrite an earlier run", .0.display())]
     NotEmpty(PathBuf),
     /// The file system refused.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Io {
         /// The folder.
         path: PathBuf,
         /// Why.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// Every name of the day's second is taken.
     #[error("{}: too many runs with this name", .0.display())]
@@ -27,7 +27,7 @@ pub enum RunDirError {
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> RunDirError + '_ {
-    move |source| RunDirError::Io { path: path.to_path_buf(), source }
+    move |error| RunDirError::Io { path: path.to_path_buf(), error }
 }
 
 /// The folder a command writes into.
@@ -65,7 +65,7 @@ pub fn new_run_dir(root: &Path, command: &str) -> Result<PathBuf, RunDirError> {
         match std::fs::create_dir(&path) {
             Ok(()) => return Ok(path),
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
-            Err(e) => return Err(RunDirError::Io { path, source: e }),
+            Err(e) => return Err(RunDirError::Io { path, error: e }),
         }
     }
     Err(RunDirError::NoFreeName(root.join(stem)))

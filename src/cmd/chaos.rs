@@ -23,8 +23,10 @@ use contract::names::Prefix;
 use contract::ports::{Ipc, drain};
 use contract::scenario::Scenario;
 use contract::wire::{StateSample, Status, TelemetryFlags, TelemetrySample, phase};
+use rtbot::launch::{Plan, Role};
+use rtsys::child::{ChildProc, Output};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitCode, Stdio};
+use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 /// Options of `rtbot chaos`.
@@ -56,6 +58,9 @@ pub struct Args {
     /// Ask for SCHED_FIFO etc. in the controller and the hardware (default: --no-rt).
     #[arg(long)]
     pub rt: bool,
+    /// The run's allowed fraction of deadline misses (the monitors' `--max-miss-fraction`).
+    #[arg(long, value_parser = rtbot::launch::check::parse_fraction)]
+    pub max_miss_fraction: Option<f64>,
 }
 
 /// The fault kinds, in the order the schedule first goes through them.
@@ -90,89 +95,45 @@ impl Rng {
     }
 }
 
-struct Proc {
-    child: Child,
-    name: &'static str,
-}
-
-impl Proc {
-    fn signal(&self, sig: i32) {
-        // SAFETY: kill(2) on our own child.
-        unsafe { libc::kill(self.child.id() as i32, sig) };
-    }
-    fn wait_exit(&mut self, timeout: Duration) -> bool {
-        let t0 = Instant::now();
-        while t0.elapsed() < timeout {
-            if let Ok(Some(_)) = self.child.try_wait() {
-                return true;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        false
-    }
-    fn kill(&mut self) {
-        self.signal(libc::SIGKILL);
-        let _ = self.child.wait();
-    }
-    /// SIGTERM, then SIGKILL after `grace`.
-    fn stop(&mut self, grace: Duration) {
-        self.signal(libc::SIGCONT);
-        self.signal(libc::SIGTERM);
-        if !self.wait_exit(grace) {
-            eprintln!("chaos: {} did not end on SIGTERM, killing it", self.name);
-            self.kill();
-        }
-    }
-}
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        if let Ok(None) = self.child.try_wait() {
-            self.kill();
-        }
-    }
-}
-
-/// How to start each process.
+/// How to start each process: the run's [`Plan`], and every pid started (their
+/// iceoryx2 ids carry these pids).
 struct Launcher {
-    exe: PathBuf,
-    scenario: String,
-    prefix: String,
+    plan: Plan,
     rt: bool,
     out: PathBuf,
     monitors: usize,
-    /// Every process started (and this one): their iceoryx2 ids carry these pids.
+    /// The monitors' `--max-miss-fraction`.
+    max_miss_fraction: Option<f64>,
     pids: std::cell::RefCell<Vec<u32>>,
 }
 
 impl Launcher {
-    fn spawn(&self, sub: &'static str, extra: &[&str]) -> Result<Proc> {
-        let mut c = Command::new(&self.exe);
-        c.arg(sub).args(["--scenario", &self.scenario, "--prefix", &self.prefix]).args(extra);
-        c.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::null());
-        let child = c.spawn().with_context(|| format!("cannot start {sub}"))?;
-        self.pids.borrow_mut().push(child.id());
-        Ok(Proc { child, name: sub })
+    fn spawn(&self, role: Role, extra: &[String]) -> Result<ChildProc> {
+        let p = self.plan.spawn(role, extra, &Output::Null).with_context(|| format!("cannot start the {role:?}"))?;
+        self.pids.borrow_mut().push(p.pid());
+        Ok(p)
     }
-    fn hardware(&self) -> Result<Proc> {
-        if self.rt { self.spawn("hardware-sim", &[]) } else { self.spawn("hardware-sim", &["--no-rt"]) }
+    fn no_rt(&self, flag: &str) -> Vec<String> {
+        if self.rt { vec![] } else { vec![flag.into()] }
     }
-    fn controller(&self) -> Result<Proc> {
-        let mut a = vec!["--duration", "100000"];
-        if !self.rt {
-            a.push("--no-rt");
-        }
-        self.spawn("controller", &a)
+    fn hardware(&self) -> Result<ChildProc> {
+        self.spawn(Role::Hardware, &self.no_rt("--no-rt"))
     }
-    fn monitor(&mut self) -> Result<(Proc, PathBuf)> {
+    fn controller(&self) -> Result<ChildProc> {
+        let mut a = vec!["--duration".to_string(), "100000".into()];
+        a.extend(self.no_rt("--no-rt"));
+        self.spawn(Role::Controller, &a)
+    }
+    fn monitor(&mut self) -> Result<(ChildProc, PathBuf)> {
         self.monitors += 1;
         let dir = self.out.join(format!("monitor-{}", self.monitors));
-        let d = dir.display().to_string();
-        let mut a = vec!["--view", "none", "--run-dir", &d];
-        if !self.rt {
-            a.push("--no-lock-memory");
+        let mut a = vec!["--view".into(), "none".into(), "--faults-expected".into(), "--run-dir".into()];
+        a.push(dir.display().to_string());
+        a.extend(self.no_rt("--no-lock-memory"));
+        if let Some(f) = self.max_miss_fraction {
+            a.extend(["--max-miss-fraction".into(), f.to_string()]);
         }
-        Ok((self.spawn("monitor", &a)?, dir))
+        Ok((self.spawn(Role::Monitor, &a)?, dir))
     }
 }
 
@@ -361,13 +322,14 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
     };
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    let kind = hardware_sim::registry::find("sim").context("the simulator is in the registry")?;
+    let plan = Plan::new(std::env::current_exe()?, &contract::scenario::locate(&args.scenario), &prefix_s, kind);
     let mut l = Launcher {
-        exe: std::env::current_exe()?,
-        scenario: args.scenario.display().to_string(),
-        prefix: prefix_s.clone(),
+        plan,
         rt: args.rt,
         out: out.clone(),
         monitors: 0,
+        max_miss_fraction: args.max_miss_fraction,
         pids: std::cell::RefCell::new(vec![std::process::id()]),
     };
     println!(
@@ -471,7 +433,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 w.pump(|_| {}, |_| {});
                 let newest_ns = w.last_state.map_or(0, |s| s.header.publish_time_ns);
                 mon.signal(libc::SIGKILL);
-                mon.wait_exit(Duration::from_secs(5));
+                mon.wait_timeout(Duration::from_secs(5));
                 let (after, ok) = csv_rows(&csv);
                 line.push_str(&format!(" {after} rows on disk (saw {before} before the kill);"));
                 if after < before || !ok {
@@ -523,12 +485,33 @@ pub fn run(args: Args) -> Result<ExitCode> {
         println!("{line}");
     }
 
-    // End: stop everything, then look for leftovers and start a new run on the prefix.
-    ctl.stop(Duration::from_secs(10));
-    mon.wait_exit(Duration::from_secs(10));
+    // End: an operator's stop ends the run (the controller sends its closing sample),
+    // the monitor writes the report; its verdict (faults expected), then leftovers,
+    // then a new run on the prefix.
+    if let Err(e) = super::operator::send(&args.scenario, &prefix_s, contract::wire::operator_request::STOP) {
+        violations.push(format!("the operator's stop was not sent: {e:#}"));
+    }
+    if ctl.wait_timeout(Duration::from_secs(20)).is_none() {
+        violations.push("the controller did not end the run on the operator's stop".into());
+        ctl.stop(Duration::from_secs(10));
+    }
+    mon.wait_timeout(Duration::from_secs(15));
     mon.stop(Duration::from_secs(15));
     hw.stop(Duration::from_secs(10));
     drop(w);
+    match monitor::report::read(&mon_dir) {
+        Ok(r) => {
+            println!(
+                "end: the run's verdict (the last monitor's report; faults expected: the chaos run ends it with an operator's stop, and coverage, lost hardware, safe stops, rejected commands, tracking and force are reported, not judged): {}{}",
+                r.verdict.as_str().to_uppercase(),
+                monitor::node::reasons_text(&r.verdict_reasons)
+            );
+            if r.verdict != monitor::Verdict::Pass {
+                violations.push(format!("the run's verdict fails{}", monitor::node::reasons_text(&r.verdict_reasons)));
+            }
+        }
+        Err(e) => violations.push(format!("the last monitor wrote no report: {e}")),
+    }
     let left = service_files(&prefix_s);
     if left.is_empty() {
         println!("end: no iceoryx2 service of prefix {prefix_s} left");

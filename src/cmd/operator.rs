@@ -36,8 +36,19 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(args: Args) -> Result<()> {
-    let scenario =
-        Scenario::load(&args.scenario).with_context(|| format!("loading scenario {}", args.scenario.display()))?;
+    let code = match args.request {
+        Request::Resume => operator_request::RESUME,
+        Request::Hold => operator_request::HOLD,
+        Request::Stop => operator_request::STOP,
+    };
+    send(&args.scenario, &args.prefix, code)?;
+    println!("rtbot operator: {:?} sent to prefix {}", args.request, args.prefix);
+    Ok(())
+}
+
+/// Send one operator request (`operator_request::*`) to the controller of `prefix`.
+pub fn send(scenario: &std::path::Path, prefix: &str, code: u32) -> Result<()> {
+    let scenario = Scenario::load(scenario).with_context(|| format!("loading scenario {}", scenario.display()))?;
     struct V;
     impl robot::DofVisitor for V {
         type Output = Expect;
@@ -46,14 +57,9 @@ pub fn run(args: Args) -> Result<()> {
         }
     }
     let expect = robot::dispatch(scenario.robot.chain.clone(), V)?;
-    let prefix = Prefix::new(&args.prefix)?;
+    let prefix = Prefix::new(prefix)?;
     let ipc = Ipc::new(&prefix, "operator")?;
     let publisher = ipc.operator_publisher()?;
-    let code = match args.request {
-        Request::Resume => operator_request::RESUME,
-        Request::Hold => operator_request::HOLD,
-        Request::Stop => operator_request::STOP,
-    };
     // Let the controller's subscriber connect to this new publisher first.
     std::thread::sleep(Duration::from_millis(100));
     let sender = new_sender_id();
@@ -69,6 +75,5 @@ pub fn run(args: Args) -> Result<()> {
     if sent == 0 {
         anyhow::bail!("no controller listens on prefix `{}`", prefix.as_str());
     }
-    println!("rtbot operator: {:?} sent to prefix {}", args.request, prefix.as_str());
     Ok(())
 }

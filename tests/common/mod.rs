@@ -7,7 +7,7 @@ use contract::ports::{Ipc, MONITOR_BUFFER, Svc, drain};
 use contract::wire::{StateSample, TelemetrySample};
 use iceoryx2::port::subscriber::Subscriber;
 use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 pub fn exe() -> &'static str {
@@ -59,105 +59,84 @@ pub fn prefix(tag: &str) -> String {
     format!("t{}-{tag}", std::process::id())
 }
 
-/// A child process, killed when dropped.
-pub struct Proc(pub Child);
-
-impl Drop for Proc {
-    /// SIGTERM, up to 2 s to end cleanly (and remove its iceoryx2 node), then SIGKILL.
-    fn drop(&mut self) {
-        if let Ok(None) = self.0.try_wait() {
-            self.signal(libc::SIGTERM);
-            if self.wait_exit(Duration::from_secs(2)).is_none() {
-                let _ = self.0.kill();
-            }
-        }
-        let _ = self.0.wait();
-    }
-}
-
-impl Proc {
-    pub fn signal(&self, sig: i32) {
-        // SAFETY: kill(2) on our own child.
-        unsafe { libc::kill(self.0.id() as i32, sig) };
-    }
-    pub fn wait_exit(&mut self, timeout: Duration) -> Option<std::process::ExitStatus> {
-        let t0 = Instant::now();
-        while t0.elapsed() < timeout {
-            if let Ok(Some(s)) = self.0.try_wait() {
-                return Some(s);
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        None
-    }
-}
+/// A child process with a death signal, stopped when dropped (SIGTERM, then SIGKILL
+/// after 2 s): the launcher's own (`rtsys::child`).
+pub use rtsys::child::{ChildProc as Proc, Output};
 
 pub fn spawn(sub: &str, args: &[&str]) -> Proc {
-    let child = Command::new(exe())
-        .arg(sub)
-        .args(args)
-        .current_dir(root())
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .expect("start process");
-    Proc(child)
+    let mut c = Command::new(exe());
+    c.arg(sub).args(args).current_dir(root());
+    Proc::spawn(sub, c, &Output::Stderr).expect("start process")
 }
 
 pub fn hardware(prefix: &str, extra: &[&str]) -> Proc {
     hardware_of(Kind::Sim, prefix, extra)
 }
 
-/// The hardware sides the contract suite runs against.
+/// A hardware side the tests run: a kind of `hardware_sim::registry` (by name), or a
+/// driver from outside the repository whose command line is `$RTBOT_DRIVER_CMD` (the
+/// conformance run of docs/drivers.md).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Kind {
+pub struct Kind(pub &'static str);
+
+#[allow(non_upper_case_globals)]
+impl Kind {
     /// `rtbot hardware-sim`.
-    Sim,
+    pub const Sim: Kind = Kind("sim");
     /// `rtbot position-driver`.
-    Position,
+    pub const Position: Kind = Kind("position");
     /// `drivers/mujoco/driver.py` (Python).
-    Mujoco,
+    pub const Mujoco: Kind = Kind("mujoco");
+    /// `$RTBOT_DRIVER_CMD`: a driver someone wrote from the docs.
+    pub const External: Kind = Kind("external");
+
+    /// Whether it can run here; prints why not.
+    pub fn available(self) -> bool {
+        if self == Kind::External {
+            let ok = std::env::var_os("RTBOT_DRIVER_CMD").is_some();
+            if !ok {
+                println!("skipped: no external driver (set RTBOT_DRIVER_CMD to its command line; docs/drivers.md)");
+            }
+            return ok;
+        }
+        let kind = hardware_sim::registry::find(self.0).expect("a kind of the registry");
+        match rtbot::launch::python::check(kind) {
+            Ok(_) => true,
+            Err(e) => {
+                println!("skipped: {e}");
+                false
+            }
+        }
+    }
 }
 
-/// The Python for the MuJoCo driver (`$RTBOT_PYTHON` or `python3`), if it has the packages.
+/// The Python for the MuJoCo driver, if it has the packages (the launcher's lookup).
 pub fn mujoco_python() -> Option<String> {
-    let py = std::env::var("RTBOT_PYTHON").unwrap_or_else(|_| "python3".into());
-    let ok = Command::new(&py)
-        .args(["-c", "import mujoco, iceoryx2"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    ok.then_some(py)
+    let kind = hardware_sim::registry::find("mujoco").expect("mujoco is in the registry");
+    rtbot::launch::python::check(kind).ok().flatten().map(|p| p.display().to_string())
 }
 
 pub fn hardware_of(kind: Kind, prefix: &str, extra: &[&str]) -> Proc {
     hardware_in(&scenario(), kind, prefix, extra)
 }
 
-/// A hardware side of `kind` on scenario file `sc`.
+/// A hardware side of `kind` on scenario file `sc`, started as the launcher starts it.
 pub fn hardware_in(sc: &str, kind: Kind, prefix: &str, extra: &[&str]) -> Proc {
-    let mut a = vec!["--scenario", sc, "--prefix", prefix, "--no-rt"];
-    a.extend_from_slice(extra);
-    match kind {
-        Kind::Sim => spawn("hardware-sim", &a),
-        Kind::Position => spawn("position-driver", &a),
-        Kind::Mujoco => {
-            let py = mujoco_python().expect("mujoco is installed");
-            let child = Command::new(py)
-                .arg(root().join("drivers/mujoco/driver.py"))
-                .args(&a)
-                .env("RTBOT_BIN", exe())
-                .current_dir(root())
-                .stdin(Stdio::null())
-                .stdout(Stdio::null())
-                .stderr(Stdio::inherit())
-                .spawn()
-                .expect("start the MuJoCo driver");
-            Proc(child)
-        }
-    }
+    let mut a: Vec<String> = vec!["--no-rt".into()];
+    a.extend(extra.iter().map(|s| s.to_string()));
+    let mut cmd = if kind == Kind::External {
+        let line = std::env::var("RTBOT_DRIVER_CMD").expect("RTBOT_DRIVER_CMD");
+        let mut words = line.split_whitespace();
+        let mut c = Command::new(words.next().expect("a command in RTBOT_DRIVER_CMD"));
+        c.args(words).args(["--scenario", sc, "--prefix", prefix]).args(&a).env("RTBOT_BIN", exe());
+        c
+    } else {
+        let k = hardware_sim::registry::find(kind.0).expect("a kind of the registry");
+        let plan = rtbot::launch::Plan::new(exe().into(), std::path::Path::new(sc), prefix, k);
+        plan.command(rtbot::launch::Role::Hardware, &a)
+    };
+    cmd.current_dir(root());
+    Proc::spawn(kind.0, cmd, &Output::Stderr).expect("start the hardware side")
 }
 
 pub fn controller(prefix: &str, duration: &str, extra: &[&str]) -> Proc {

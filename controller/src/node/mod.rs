@@ -462,7 +462,7 @@ fn timing(args: &ControllerArgs, scenario: &Scenario) -> Result<Timing> {
         spin_ns: (args.spin_us.unwrap_or(c.spin_us) * 1000).min(period_ns / 4),
         // A time, like the hardware's watchdog: periods of the scenario's own rate.
         state_timeout_ns: c.state_timeout_periods * (1e9 / scenario.rate_hz).round() as u64,
-        duration_s: args.duration.unwrap_or(scenario.duration_s),
+        duration_s: contract::scenario::check_duration(args.duration.unwrap_or(scenario.duration_s))?,
         clock: args.clock,
         warm_up: !args.no_warm_up,
         fifo_priority: c.fifo_priority,

@@ -252,7 +252,8 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
             self.hw.hold();
         }
         if let Some(target) = self.step_target(fresh, just_stopped, now) {
-            self.advance(target, fresh, now);
+            // After the controller's closing hold no command is due: nothing is missed.
+            self.advance(target, fresh || final_hold, now);
             self.publish_state();
         }
         Tick::Continue
@@ -312,16 +313,16 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
     }
 
     /// Step the hardware to `target` (ns), at most 100 periods at once (a long gap, a
-    /// stall: jump, do not replay it).
+    /// stall: jump, do not replay it). `commanded`: a fresh command came, or none is due.
     #[inline]
-    fn advance(&mut self, target: u64, fresh: bool, now: u64) {
+    fn advance(&mut self, target: u64, commanded: bool, now: u64) {
         let period = self.timing.period_ns;
         let mut steps = target.saturating_sub(self.sim_clock_ns) / period;
         if steps > 100 {
             self.sim_clock_ns = target - 100 * period;
             steps = 100;
         }
-        if !fresh && !self.sup.waiting && !self.sup.safe_stop {
+        if !commanded && !self.sup.waiting && !self.sup.safe_stop {
             self.counters.missed += steps.max(1);
         }
         for _ in 0..steps {

@@ -1,6 +1,5 @@
 //! The monitor's command-line options.
 
-use crate::report::DEFAULT_MAX_MISS_FRACTION;
 use crate::view::ViewMode;
 use std::path::PathBuf;
 
@@ -29,11 +28,17 @@ pub struct MonitorArgs {
     /// Live view: `auto` (screen on a terminal, else a line per second), `tui`, `line`, `none`.
     #[arg(long, value_enum, default_value_t = ViewMode::Auto)]
     pub view: ViewMode,
-    /// The verdict passes iff deadline_misses <= F * ticks (and ticks > 0). The default
-    /// 0.005 tolerates the multi-ms stalls a shared VM has in every configuration (its
-    /// own cyclictest floor misses a period 0.1-0.2 % of the time); 0 is the hard check.
-    #[arg(long, default_value_t = DEFAULT_MAX_MISS_FRACTION, value_parser = parse_fraction)]
-    pub max_miss_fraction: f64,
+    /// Largest fraction of ticks that may miss their deadline for the run to pass (one
+    /// of the verdict's rules). Default: the scenario's `[verdict] max_miss_fraction`,
+    /// else 0.005, which tolerates the multi-ms stalls a shared VM has in every
+    /// configuration (its own cyclictest floor misses a period 0.1-0.2 % of the time);
+    /// 0 is the hard check.
+    #[arg(long, value_parser = parse_fraction)]
+    pub max_miss_fraction: Option<f64>,
+    /// Faults are injected on purpose (`rtbot chaos`): lost hardware, safe stops,
+    /// rejected commands, tracking and force are reported, not judged.
+    #[arg(long, hide = true)]
+    pub faults_expected: bool,
     /// Exit with code 3 when the verdict fails.
     #[arg(long)]
     pub exit_code_from_verdict: bool,
@@ -72,7 +77,8 @@ impl Default for MonitorArgs {
             rate: None,
             clock: None,
             view: ViewMode::Auto,
-            max_miss_fraction: DEFAULT_MAX_MISS_FRACTION,
+            max_miss_fraction: None,
+            faults_expected: false,
             exit_code_from_verdict: false,
             cpu: None,
             ignore_joint_limits: false,

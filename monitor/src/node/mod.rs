@@ -11,6 +11,7 @@ use crate::check::checker_for_chain;
 use crate::peers::Peers;
 use crate::report::{self, MachineInfo, Report, RunMeta, Verdict};
 use crate::sinks::{CsvSink, HlogSink, Sinks};
+use crate::verdict::VerdictRules;
 use crate::view::{LiveInfo, Tui, ViewMode, status_line};
 use anyhow::{Context, Result, bail};
 use contract::names::Prefix;
@@ -316,7 +317,26 @@ impl MonitorNode {
             monitor_process: self.process,
             stop_reason: Some(stop_reason),
             monitor_elapsed_s: elapsed_ns as f64 * 1e-9,
-            max_miss_fraction: self.args.max_miss_fraction,
+            max_miss_fraction: self.rules().max_miss_fraction,
+            rules: Some(self.rules()),
+        }
+    }
+
+    /// The verdict's rules: the scenario's `[verdict]`, `--max-miss-fraction` over its
+    /// `max_miss_fraction`, the commanded contact force.
+    fn rules(&self) -> VerdictRules {
+        let sc = &self.scenario;
+        let f = sc.wrench;
+        let force = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+        VerdictRules {
+            settings: sc.verdict,
+            max_miss_fraction: self
+                .args
+                .max_miss_fraction
+                .or(sc.verdict.max_miss_fraction)
+                .unwrap_or(report::DEFAULT_MAX_MISS_FRACTION),
+            commanded_force_n: if sc.wall.enabled { force } else { 0.0 },
+            faults_expected: self.args.faults_expected,
         }
     }
 
@@ -349,9 +369,18 @@ impl MonitorNode {
         if let Some((ipc, _)) = &self.ipc {
             rep.safety.bad_senders = self.peers.reports(ipc);
         }
-        report::write_report(&self.run_dir, &rep, &self.agg)
+        rep.recording.problems = self.sinks.failures.clone();
+        rep.recording.complete = rep.recording.problems.is_empty();
+        let written = report::write_report(&self.run_dir, &rep, &self.agg)
             .with_context(|| format!("cannot write the report into {}", self.run_dir.display()))?;
         let _ = std::fs::remove_file(report::partial_report_path(&self.run_dir));
+        let expected = LatencyKind::ALL.len() + 2;
+        if written.len() < expected {
+            eprintln!(
+                "monitor: {} of {expected} final files could not be written (report.json lists them)",
+                expected - written.len()
+            );
+        }
         print_summary(stop_reason, &rep, &self.run_dir);
         if self.args.exit_code_from_verdict && rep.verdict == Verdict::Fail {
             return Ok(ExitCode::from(EXIT_VERDICT_FAILED));
@@ -364,9 +393,8 @@ fn print_summary(stop_reason: &str, rep: &Report, run_dir: &Path) {
     let mut out = std::io::stdout().lock();
     let _ = writeln!(
         out,
-        "monitor: {} - verdict {}: {} deadline misses in {} ticks (allowed fraction {}), wake p99 {:.1} us, command delivery p50 {:.1} us; monitor missed {}, rejected {}{}",
+        "monitor: {} - {} deadline misses in {} ticks (allowed fraction {}), wake p99 {:.1} us, command delivery p50 {:.1} us; monitor missed {}, rejected {}{}",
         stop_reason,
-        rep.verdict.as_str().to_uppercase(),
         rep.deadline_misses,
         rep.ticks,
         rep.max_miss_fraction,
@@ -377,6 +405,13 @@ fn print_summary(stop_reason: &str, rep: &Report, run_dir: &Path) {
         if rep.incomplete { " (incomplete)" } else { "" }
     );
     let _ = writeln!(out, "monitor: report {}", report::report_path(run_dir).display());
+    let _ =
+        writeln!(out, "monitor: verdict {}{}", rep.verdict.as_str().to_uppercase(), reasons_text(&rep.verdict_reasons));
+}
+
+/// `: reason; reason` (empty for none).
+pub fn reasons_text(reasons: &[String]) -> String {
+    if reasons.is_empty() { String::new() } else { format!(": {}", reasons.join("; ")) }
 }
 
 fn check_options(args: &MonitorArgs) -> Result<()> {

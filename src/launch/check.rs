@@ -1,0 +1,171 @@
+//! `rtbot run`'s options, and every check the processes would make, made before
+//! anything starts or any folder is made: a refusal has the process's own message,
+//! exit code 2, and nothing is written.
+
+use super::python;
+use contract::scenario::{ClockMode, Scenario, check_duration, check_rate};
+use hardware_sim::registry::{self, HardwareKind};
+use monitor::ViewMode;
+use std::path::{Path, PathBuf};
+
+/// Options of `rtbot run`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct RunArgs {
+    /// Scenario file (a relative path is looked up in the current folder, then in the
+    /// source tree this binary was built from).
+    #[arg(long, default_value = "config/scenarios/default.toml")]
+    pub scenario: PathBuf,
+    /// Tick rate (Hz), 100 to 10000; default from the scenario.
+    #[arg(long)]
+    pub rate: Option<f64>,
+    /// Run length (s); default from the scenario.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Who owns the clock.
+    #[arg(long, value_enum, default_value_t = ClockMode::Controller)]
+    pub clock: ClockMode,
+    /// Run prefix for the services (default: unique per run).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// The hardware side (`hardware_sim::registry`).
+    #[arg(long, default_value = "sim", value_parser = clap::builder::PossibleValuesParser::new(registry::names()))]
+    pub hardware: String,
+    /// Run the scenario even if it passes a joint limit.
+    #[arg(long)]
+    pub ignore_joint_limits: bool,
+    /// Run folder (default `runs/<timestamp>-run/`; never an existing, non-empty one).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// The monitor's live view: auto (terminal UI when stdout is a terminal), tui, line, none.
+    #[arg(long, value_enum, default_value_t = ViewMode::Auto)]
+    pub view: ViewMode,
+    /// Largest fraction of ticks that may miss their deadline for the run to pass
+    /// (default: the scenario's `[verdict] max_miss_fraction`, else 0.005).
+    #[arg(long, value_parser = parse_fraction)]
+    pub max_miss_fraction: Option<f64>,
+    /// Do not ask for SCHED_FIFO, mlockall or cpu_dma_latency (nor the monitor's mlockall).
+    #[arg(long)]
+    pub no_rt: bool,
+    /// Cores for the controller and the hardware side (default: the last two cores).
+    #[arg(long, value_delimiter = ',')]
+    pub cpus: Option<Vec<usize>>,
+    /// Do not draw the run's figures.
+    #[arg(long)]
+    pub no_figures: bool,
+}
+
+impl Default for RunArgs {
+    fn default() -> Self {
+        RunArgs {
+            scenario: PathBuf::from("config/scenarios/default.toml"),
+            rate: None,
+            duration: None,
+            clock: ClockMode::Controller,
+            prefix: None,
+            hardware: "sim".into(),
+            ignore_joint_limits: false,
+            out: None,
+            view: ViewMode::Auto,
+            max_miss_fraction: None,
+            no_rt: false,
+            cpus: None,
+            no_figures: false,
+        }
+    }
+}
+
+/// A fraction in [0, 1].
+pub fn parse_fraction(s: &str) -> Result<f64, String> {
+    let f: f64 = s.parse().map_err(|e| format!("`{s}` is not a number: {e}"))?;
+    if f.is_finite() && (0.0..=1.0).contains(&f) { Ok(f) } else { Err(format!("must be in [0, 1], got {f}")) }
+}
+
+/// The options, checked.
+pub struct Checked {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// Its file, as found.
+    pub scenario_path: PathBuf,
+    /// Tick rate (Hz).
+    pub rate_hz: f64,
+    /// Run length (s).
+    pub duration_s: f64,
+    /// The run prefix.
+    pub prefix: String,
+    /// The hardware side.
+    pub kind: &'static HardwareKind,
+    /// Cores for the controller and the hardware (may be empty).
+    pub cpus: Vec<usize>,
+}
+
+/// Why `rtbot run` refuses to start (exit code 2; nothing was written).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Refused(pub String);
+
+fn refuse(e: impl std::fmt::Display) -> Refused {
+    Refused(e.to_string())
+}
+
+/// Check everything the processes would refuse, in the order they would.
+pub fn check(args: &RunArgs) -> Result<Checked, Refused> {
+    let scenario_path = contract::scenario::locate(&args.scenario);
+    let scenario = Scenario::load(&scenario_path).map_err(refuse)?;
+    let rate_hz = check_rate(args.rate.unwrap_or(scenario.rate_hz)).map_err(refuse)?;
+    let duration_s = check_duration(args.duration.unwrap_or(scenario.duration_s)).map_err(refuse)?;
+    let prefix = args.prefix.clone().unwrap_or_else(|| format!("run{}", std::process::id()));
+    contract::names::Prefix::new(&prefix).map_err(refuse)?;
+    let cpus = cpus(args.cpus.as_deref())?;
+    let kind =
+        registry::find(&args.hardware).ok_or_else(|| Refused(format!("unknown --hardware {}", args.hardware)))?;
+    python::check(kind).map_err(refuse)?;
+    if let Some(out) = &args.out {
+        fresh_folder(out)?;
+    }
+    preflight(&scenario, args.ignore_joint_limits)?;
+    Ok(Checked { scenario, scenario_path, rate_hz, duration_s, prefix, kind, cpus })
+}
+
+/// `--cpus`: cores of this machine, at most two; default the last two.
+fn cpus(given: Option<&[usize]>) -> Result<Vec<usize>, Refused> {
+    let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let Some(c) = given else { return Ok(if n >= 2 { vec![n - 1, n - 2] } else { vec![] }) };
+    if c.len() > 2 {
+        return Err(Refused(format!("--cpus takes at most two cores (controller, hardware), got {}", c.len())));
+    }
+    if let Some(bad) = c.iter().find(|&&k| k >= n) {
+        return Err(Refused(format!("--cpus {bad}: this machine has {n} cores (0..={})", n - 1)));
+    }
+    Ok(c.to_vec())
+}
+
+/// `--out` must be new or an empty folder (an earlier run is never overwritten).
+fn fresh_folder(out: &Path) -> Result<(), Refused> {
+    if !out.exists() {
+        return Ok(());
+    }
+    if !out.is_dir() {
+        return Err(refuse(rtsys::rundir::RunDirError::NotAFolder(out.to_path_buf())));
+    }
+    match std::fs::read_dir(out).map(|mut d| d.next().is_some()) {
+        Ok(false) => Ok(()),
+        Ok(true) => Err(refuse(rtsys::rundir::RunDirError::NotEmpty(out.to_path_buf()))),
+        Err(e) => Err(Refused(format!("--out {}: {e}", out.display()))),
+    }
+}
+
+/// The controller's own preflight (and the start configuration the hardware needs).
+fn preflight(scenario: &Scenario, ignore: bool) -> Result<(), Refused> {
+    struct V<'a>(&'a Scenario, bool);
+    impl robot::DofVisitor for V<'_> {
+        type Output = Result<(), String>;
+        fn visit<const N: usize>(self, model: robot::Model<N>) -> Self::Output {
+            controller::setup::prepare(model, self.0, self.1).map(|_| ()).map_err(|e| e.to_string())
+        }
+    }
+    let r = robot::dispatch(scenario.robot.chain.clone(), V(scenario, ignore)).map_err(refuse)?;
+    r.map_err(|e| {
+        let hint = if ignore { "" } else { "; pass --ignore-joint-limits to run it with the limits lifted" };
+        Refused(format!("{e}; refusing to move{hint}"))
+    })
+}

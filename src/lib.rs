@@ -1,0 +1,4 @@
+//! The `rtbot` library: how the stack's processes are launched, for the `rtbot` binary
+//! (`run`, `chaos`, `setup`) and the end-to-end tests.
+
+pub mod launch;
