@@ -18,6 +18,9 @@ const NAMES_KEEP: usize = 256;
 /// Name lookups (and lines about bad publishers) per second, at most.
 const LOOKUPS_PER_S: u32 = 8;
 
+/// Lines about bad publishers not yet taken, at most this many (older ones dropped).
+const NOTICES_KEEP: usize = 64;
+
 /// Per-stream ledgers and the names of bad publishers.
 #[derive(Default)]
 pub struct Peers {
@@ -25,6 +28,7 @@ pub struct Peers {
     names: HashMap<u128, PublisherNode>,
     window_start_ns: u64,
     lookups_in_window: u32,
+    notices: Vec<String>,
 }
 
 fn index(s: StreamKind) -> usize {
@@ -45,8 +49,9 @@ fn service(ipc: &Ipc, s: StreamKind) -> String {
 
 impl Peers {
     /// Judge one sample of `origin` on `stream` with `check` (the aggregator's fold,
-    /// which validates). On a publisher's first bad sample, and when it becomes
-    /// ignored, print one line naming it.
+    /// which validates). A publisher's first bad sample, and the bad sample that gets it
+    /// ignored (once per time it becomes ignored), each give one line naming it
+    /// ([`Peers::take_notices`]).
     pub fn judge(
         &mut self,
         ipc: &Ipc,
@@ -57,23 +62,36 @@ impl Peers {
     ) -> Result<(), Reject> {
         let ledger = &mut self.ledgers[index(stream)];
         let r = ledger.judge(origin, now_ns, check);
+        // A sample dropped unread because its publisher is ignored says nothing new.
         let Err(e) = r else { return r };
+        if matches!(e, Reject::IgnoredSender { .. }) {
+            return r;
+        }
         let rec = ledger.get(origin).copied().unwrap_or_default();
-        let first = rec.rejected == 1 && rec.ignored == 0;
+        let first = rec.rejected == 1;
         let now_ignored = rec.bad_in_a_row == ledger.ignore_after();
         if (first || now_ignored) && self.may_look_up(now_ns) {
             let who = self.name(ipc, stream, origin);
-            if first {
-                println!("monitor: bad {} sample from {who}: {e}", stream.name());
-            } else {
-                println!(
+            let line = if now_ignored {
+                format!(
                     "monitor: {who} sent {} bad {} samples in a row; ignoring it (for 1 s at a time while it keeps sending bad ones)",
                     rec.bad_in_a_row,
                     stream.name()
-                );
+                )
+            } else {
+                format!("monitor: bad {} sample from {who}: {e}", stream.name())
+            };
+            if self.notices.len() >= NOTICES_KEEP {
+                self.notices.remove(0);
             }
+            self.notices.push(line);
         }
         r
+    }
+
+    /// The lines about bad publishers since the last call.
+    pub fn take_notices(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.notices)
     }
 
     /// At most [`LOOKUPS_PER_S`] name lookups (and lines) per second, so that a peer

@@ -257,6 +257,7 @@ impl ViewMode {
 pub struct Tui {
     terminal: ratatui::Terminal<ratatui::backend::CrosstermBackend<Stdout>>,
     saved: Option<libc::termios>,
+    notes: Vec<String>,
 }
 
 impl Tui {
@@ -267,7 +268,15 @@ impl Tui {
         let mut out = io::stdout();
         execute!(out, terminal::EnterAlternateScreen, cursor::Hide)?;
         let terminal = ratatui::Terminal::new(ratatui::backend::CrosstermBackend::new(out))?;
-        Ok(Tui { terminal, saved })
+        Ok(Tui { terminal, saved, notes: Vec::new() })
+    }
+
+    /// A line of the monitor's own to show (the newest few are kept).
+    pub fn note(&mut self, line: &str) {
+        if self.notes.len() >= 32 {
+            self.notes.remove(0);
+        }
+        self.notes.push(line.to_string());
     }
 
     /// Redraw.

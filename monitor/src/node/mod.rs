@@ -211,6 +211,22 @@ impl MonitorNode {
     }
 
     fn drain_all(&mut self) {
+        self.drain_subscriptions();
+        for line in self.peers.take_notices() {
+            self.say(&line);
+        }
+    }
+
+    /// A line for the person watching: printed, or shown in the live view's log pane
+    /// while the view owns the terminal.
+    fn say(&mut self, line: &str) {
+        match &mut self.tui {
+            Some(t) => t.note(line),
+            None => println!("{line}"),
+        }
+    }
+
+    fn drain_subscriptions(&mut self) {
         let Some((ipc, subs)) = &self.ipc else { return };
         let (agg, peers, sinks) = (&mut self.agg, &mut self.peers, &mut self.sinks);
         let now = now_ns();
