@@ -1,18 +1,20 @@
-//! A peer that keeps sending bad samples is named and ignored, and the run goes on.
+//! A peer that joins a running stack can neither command nor pose as the hardware, and
+//! one that keeps sending bad samples is named and ignored; the run goes on.
 //!
-//! A "rogue" node (this test process) joins a running stack and publishes NaN commands
-//! and NaN states. The hardware side, the controller and the monitor reject them,
-//! ignore the rogue after `IGNORE_AFTER` bad samples in a row, and name it (node and
-//! pid) in `hardware.json`, `controller.json` and the monitor's `report.json`; the
-//! controller's own commands keep being applied and no safe stop happens.
+//! A "rogue" node (this test process) joins a running stack: its command, state and
+//! telemetry publishers are refused (each service has its one publisher, named in the
+//! error); it then sends bad operator requests (which any local node may send). The
+//! controller rejects them, ignores the rogue after `IGNORE_AFTER` bad ones in a row and
+//! names it (node and pid) in `controller.json`; the monitor logs every request with its
+//! sender; the controller's own commands keep being applied and no safe stop happens.
 
 mod common;
 use common::*;
 use contract::names::Prefix;
-use contract::ports::{Ipc, publish_in_place};
+use contract::ports::{Ipc, PortError, publish_in_place};
 use contract::scenario::Scenario;
 use contract::senders::IGNORE_AFTER;
-use contract::wire::{CommandSample, Expect, Header, StateSample, Status, kind, mode, phase};
+use contract::wire::{Expect, Header, OperatorSample, Status, kind, phase};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -63,42 +65,44 @@ fn a_peer_sending_bad_samples_is_named_and_ignored_and_the_run_goes_on() {
     }
     assert!(partial.exists(), "the monitor never started");
 
-    // The rogue: bad commands and bad states, well past the threshold.
+    // The rogue cannot command or pose as the hardware: the services have their one
+    // publisher each, and refuse a second, naming the owner.
     let ex = expect();
     let pre = Prefix::new(&p).unwrap();
     let rogue = Ipc::new(&pre, "rogue").unwrap();
-    let commands = rogue.command_publisher().unwrap();
-    let states = rogue.state_publisher().unwrap();
+    match rogue.command_publisher() {
+        Err(e @ PortError::Owned { .. }) => assert!(e.to_string().contains(&format!("rtbot-{p}-controller")), "{e}"),
+        other => panic!("a second command publisher: {:?}", other.map(|_| ())),
+    }
+    match rogue.state_publisher() {
+        Err(e @ PortError::Owned { .. }) => assert!(e.to_string().contains(&format!("rtbot-{p}-hardware")), "{e}"),
+        other => panic!("a second state publisher: {:?}", other.map(|_| ())),
+    }
+    assert!(matches!(rogue.telemetry_publisher(), Err(PortError::Owned { .. })));
+    // What any local node may send, operator requests: bad ones, well past the threshold.
+    let requests = rogue.operator_publisher().unwrap();
     let sent = 2 * IGNORE_AFTER as u64 + 8;
     let burst_from = w.state_log.len();
     for k in 1..=sent {
-        publish_in_place(&commands, |c: &mut CommandSample| {
-            c.header = Header::new(kind::COMMAND, &ex, 0x0bad);
-            c.header.sequence = k;
-            c.mode = mode::TORQUE;
-            c.tau_ff[1] = f64::NAN;
-        })
-        .unwrap();
-        publish_in_place(&states, |s: &mut StateSample| {
-            s.header = Header::new(kind::STATE, &ex, 0x0bad);
-            s.header.sequence = k;
-            s.q[0] = f64::NAN;
+        publish_in_place(&requests, |o: &mut OperatorSample| {
+            o.header = Header::new(kind::OPERATOR, &ex, 0x0bad);
+            o.header.sequence = k;
+            o.header.publish_time_ns = rtsys::clock::now_ns();
+            o.request = 99;
         })
         .unwrap();
         w.pump(Duration::from_millis(15));
     }
-    let applied_before =
-        w.state_log.iter().rev().find(|(_, s)| s.header.sender_id != 0x0bad).unwrap().1.command_sequence;
+    let applied_before = w.state_log.last().unwrap().1.command_sequence;
     w.pump(Duration::from_millis(500));
-    let applied_after =
-        w.state_log.iter().rev().find(|(_, s)| s.header.sender_id != 0x0bad).unwrap().1.command_sequence;
+    let applied_after = w.state_log.last().unwrap().1.command_sequence;
     assert!(applied_after > applied_before, "the controller's commands stopped being applied");
     // And they kept being applied all through the burst: no gap of 100 ms (half this
     // scenario's watchdog; a VM stall is rarely that long) of hardware time between two
     // new commands.
     let mut last_change: Option<(u64, u64)> = None;
     let mut worst_gap_ns = 0;
-    for (_, s) in w.state_log[burst_from..].iter().filter(|(_, s)| s.header.sender_id != 0x0bad) {
+    for (_, s) in &w.state_log[burst_from..] {
         match last_change {
             Some((seq, t)) if seq == s.command_sequence => worst_gap_ns = worst_gap_ns.max(s.hardware_time_ns - t),
             _ => last_change = Some((s.command_sequence, s.hardware_time_ns)),
@@ -117,34 +121,32 @@ fn a_peer_sending_bad_samples_is_named_and_ignored_and_the_run_goes_on() {
 
     let node = format!("rtbot-{p}-rogue");
     let pid = std::process::id() as i64;
-    let hw_doc = json(&hw_dir.join("hardware.json"));
-    let e = rogue_entry(&hw_doc, "/bad_senders", "/command", &node);
-    assert_eq!(e["pid"].as_i64(), Some(pid));
-    assert_eq!(e["is_ignored"], true, "{e}");
-    // Exactly IGNORE_AFTER rejects, unless this test stalled past the 1 s window and the
-    // rogue was judged (and ignored) again. The sum may miss a sample or two that the
-    // hardware's 16-deep buffer dropped during a stall of its own.
+    // The controller ignored the rogue after IGNORE_AFTER bad requests and names it.
+    let ctl_doc = json(&ctl_dir.join("controller.json"));
+    let e = rogue_entry(&ctl_doc, "/bad_senders", "/operator", &node);
+    assert_eq!((e["is_ignored"].as_bool(), e["pid"].as_i64()), (Some(true), Some(pid)), "{e}");
     let (rejected, ignored) = (e["rejected"].as_u64().unwrap(), e["ignored"].as_u64().unwrap());
     assert!(rejected >= IGNORE_AFTER as u64 && ignored > 0, "{e}");
     assert!((sent - 2..=sent).contains(&(rejected + ignored)), "{e}");
-    assert_eq!(e["accepted"].as_u64(), Some(0));
-    assert!(e["first_reject"].as_str().unwrap().contains("not finite"), "{e}");
-    assert!(hw_doc["rejected_by_reason"]["ignored_sender"].as_u64() >= Some(ignored));
-    assert_eq!(hw_doc["safe_stop_events"].as_u64(), Some(0), "the rogue caused a safe stop");
-
-    let ctl_doc = json(&ctl_dir.join("controller.json"));
-    let e = rogue_entry(&ctl_doc, "/bad_senders", "/state", &node);
-    assert_eq!((e["is_ignored"].as_bool(), e["pid"].as_i64()), (Some(true), Some(pid)), "{e}");
-    assert!(e["rejected"].as_u64() >= Some(IGNORE_AFTER as u64), "{e}");
-
+    assert!(e["first_reject"].as_str().unwrap().contains("unknown mode or request 99"), "{e}");
+    // The monitor logged every request with its sender.
     let rep = json(&mon_dir.join("report.json"));
-    for service in ["/command", "/state"] {
-        let e = rogue_entry(&rep, "/safety/bad_senders", service, &node);
-        assert_eq!((e["is_ignored"].as_bool(), e["pid"].as_i64()), (Some(true), Some(pid)), "{e}");
-    }
-    // The real peers sent nothing bad, so they are not listed.
+    let logged = rep["operator_requests"].as_array().unwrap();
+    assert!(logged.len() as u64 >= sent - 2, "{} of {sent} requests logged", logged.len());
+    assert!(
+        logged
+            .iter()
+            .all(|o| o["node"] == node.as_str() && o["pid"].as_i64() == Some(pid) && o["request"] == "unknown")
+    );
+    // The real peers sent nothing bad, so they are not listed; no second publisher got in.
     let listed = rep["safety"]["bad_senders"].as_array().unwrap();
-    assert!(listed.iter().all(|b| b["node"] == node.as_str()), "{listed:?}");
+    assert!(listed.is_empty(), "{listed:?}");
+    for s in ["command", "state", "telemetry"] {
+        assert_eq!(rep["streams"][s]["second_publisher"].as_u64(), Some(0), "{s}");
+    }
+    let hw_doc = json(&hw_dir.join("hardware.json"));
+    assert_eq!(hw_doc["rejected_commands"].as_u64(), Some(0), "{hw_doc}");
+    assert_eq!(hw_doc["safe_stop_events"].as_u64(), Some(0), "the rogue caused a safe stop");
     assert_eq!(rep["safety"]["safe_stop_events"].as_u64(), Some(0));
     // A monitor of its own process locks its memory where that is safe.
     let can_lock = rtsys::setup::can_lock_all_future_memory();
@@ -152,8 +154,7 @@ fn a_peer_sending_bad_samples_is_named_and_ignored_and_the_run_goes_on() {
     // The arm kept tracking (rms: one VM stall may still cost a few mm at its worst).
     assert!(rep["tracking"]["ee_error_rms_m"].as_f64().unwrap() < 1e-3, "{}", rep["tracking"]);
     let out = std::fs::read_to_string(dir.join("monitor.out")).unwrap();
-    assert!(out.contains(&format!("bad command sample from node `{node}` (pid {pid}")), "{out}");
-    assert!(out.contains("bad command samples in a row; ignoring it"), "{out}");
+    assert!(out.contains(&format!("operator request `unknown` from node `{node}` (pid {pid}")), "{out}");
     // No safe stop at any time: the rogue never got between the controller and the arm.
     assert!(w.state_log.iter().all(|(_, s)| !s.status.contains(Status::SAFE_STOP)));
     drop(rogue);

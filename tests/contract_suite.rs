@@ -46,7 +46,7 @@ fn start_in_any_order_track_and_shut_down_cleanly(k: Kind) {
         return;
     }
     // The subject is the start order and the tracking, not the watchdog (200 ms here).
-    let (p, sc) = (prefix(&format!("order-{k:?}")), tolerant_scenario());
+    let (p, sc) = (prefix(&format!("order-{}", k.0)), tolerant_scenario());
     let mut w = Watch::new(&p);
     // Controller first (its first telemetry shows it is up), hardware second.
     let mut ctl = controller_in(&sc, &p, "4", &[]);
@@ -83,7 +83,7 @@ fn watchdog_safe_stop_and_recovery(k: Kind) {
     if !available(k) {
         return;
     }
-    let p = prefix(&format!("wd-{k:?}"));
+    let p = prefix(&format!("wd-{}", k.0));
     let mut w = Watch::new(&p);
     let _hw = hardware_of(k, &p, &[]);
     let mut ctl = controller(&p, "60", &[]);
@@ -101,7 +101,7 @@ fn refuses_bad_peers_and_bad_commands(k: Kind) {
         return;
     }
     // A controller computing with another model: every command refused.
-    let p = prefix(&format!("peer-{k:?}"));
+    let p = prefix(&format!("peer-{}", k.0));
     let mut w = Watch::new(&p);
     let _hw = hardware_of(k, &p, &[]);
     let _ctl = controller(&p, "60", &["--test-wrong-model-hash"]);
@@ -168,7 +168,15 @@ fn refuses_bad_peers_and_bad_commands(k: Kind) {
         w.state_log.iter().all(|(_, s)| s.command_sequence == 0),
         "{k:?}: a command of a publisher that kept sending bad ones was applied"
     );
+    // One commander at a time: while the rogue's publisher exists a second one is
+    // refused; once it is gone, a new controller's valid command is applied.
     let other = Ipc::new(&Prefix::new(&p).unwrap(), "operator-console").unwrap();
+    assert!(
+        matches!(other.command_publisher(), Err(contract::ports::PortError::Owned { .. })),
+        "{k:?}: a second command publisher was allowed"
+    );
+    drop(publisher);
+    drop(ipc);
     let other_pub = other.command_publisher().unwrap();
     let mut applied = false;
     for seq in 1..=20u64 {

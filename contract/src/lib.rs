@@ -6,10 +6,12 @@
 //! - [`scenario`]: the scenario file every process reads.
 //! - [`ports`]: the iceoryx2 node, services and ports with the contract's settings.
 //! - [`senders`]: per-publisher accounting; a publisher of bad samples gets ignored.
+//! - [`ownership`]: one controller and one hardware side per run prefix.
 //!
 //! `docs/contract.md` describes the same contract for implementers in other languages.
 
 pub mod names;
+pub mod ownership;
 pub mod ports;
 pub mod scenario;
 pub mod senders;

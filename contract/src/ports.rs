@@ -49,6 +49,21 @@ pub enum PortError {
         /// Why.
         message: String,
     },
+    /// The service already has its one publisher, alive: a second controller or
+    /// hardware side on a prefix is refused ([`crate::ownership`]).
+    #[error(
+        "`{service}` already has its {role}: {owner}, publishing for {for_s} s; one {role} per robot: stop it first, or use another --prefix"
+    )]
+    Owned {
+        /// Service name.
+        service: String,
+        /// `controller` or `hardware side`.
+        role: &'static str,
+        /// The owner: node, pid, publisher.
+        owner: String,
+        /// How long it has published (s).
+        for_s: u64,
+    },
     /// A port could not be created.
     #[error("cannot create a {what} on `{service}`: {message}")]
     Port {
@@ -59,6 +74,20 @@ pub enum PortError {
         /// Why.
         message: String,
     },
+}
+
+/// Publishers a service takes: one for the command, state and telemetry services (one
+/// controller and one hardware side per prefix, [`crate::ownership`]), eight for
+/// operator requests (any local tool may send one).
+pub fn max_publishers(service: &str) -> usize {
+    if service.ends_with("/operator") { 8 } else { 1 }
+}
+
+fn owned(service: &str, owner: &PublisherNode) -> PortError {
+    let made = seconds_of_iceoryx2_id(owner.origin) as u64;
+    let now = rtsys::clock::now_ns() / 1_000_000_000;
+    let role = if service.ends_with("/state") { "hardware side" } else { "controller" };
+    PortError::Owned { service: service.into(), role, owner: owner.to_string(), for_s: now.saturating_sub(made) }
 }
 
 /// Capacity of the buffers of subscribers that must not miss samples (the monitor).
@@ -105,7 +134,7 @@ impl Ipc {
             .history_size(history)
             .subscriber_max_buffer_size(MONITOR_BUFFER)
             .subscriber_max_borrowed_samples(4)
-            .max_publishers(4)
+            .max_publishers(max_publishers(service))
             .max_subscribers(8)
             .max_nodes(16)
             .enable_safe_overflow(true)
@@ -131,16 +160,31 @@ impl Ipc {
             .map_err(|e| PortError::Service { service: service.into(), message: format!("{e:?}") })
     }
 
-    /// Publisher of one of the contract's services.
+    /// Publisher of one of the contract's services. On a service with one publisher
+    /// (command, state, telemetry) a live one is refused, named ([`PortError::Owned`]).
     pub fn publisher<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         service: &str,
     ) -> Result<Publisher<Svc, T, ()>, PortError> {
-        self.pubsub::<T>(service, 1)?.publisher_builder().max_loaned_samples(2).create().map_err(|e| PortError::Port {
-            what: "publisher",
-            service: service.into(),
-            message: format!("{e:?}"),
+        let factory = self.pubsub::<T>(service, 1)?;
+        if max_publishers(service) == 1
+            && let Some(owner) = self.live_publisher::<T>(service)
+        {
+            return Err(owned(service, &owner));
+        }
+        factory.publisher_builder().max_loaned_samples(2).create().map_err(|e| {
+            // Two starting at once: the other one got the one slot.
+            match self.live_publisher::<T>(service) {
+                Some(owner) if max_publishers(service) == 1 => owned(service, &owner),
+                _ => PortError::Port { what: "publisher", service: service.into(), message: format!("{e:?}") },
+            }
         })
+    }
+
+    /// The live publisher of `service`, if any (dead ones are cleaned up when a node is
+    /// created).
+    fn live_publisher<T: Debug + ZeroCopySend + Copy + 'static>(&self, service: &str) -> Option<PublisherNode> {
+        self.publisher_nodes::<T>(service).ok()?.into_iter().find(|p| p.alive)
     }
 
     /// Subscriber with a buffer of `buffer` samples (newest kept on overflow).
@@ -230,6 +274,8 @@ pub struct PublisherNode {
     pub node_name: Option<String>,
     /// The owning process's id.
     pub pid: Option<i32>,
+    /// The owning node is alive.
+    pub alive: bool,
 }
 
 impl std::fmt::Display for PublisherNode {
@@ -260,13 +306,13 @@ impl Ipc {
         });
         let mut nodes = Vec::new();
         let _ = Node::<Svc>::list(self.node.config(), |state| {
-            let (id, details) = match &state {
-                NodeState::Alive(v) => (v.id().value(), v.details().clone()),
-                NodeState::Dead(v) => (v.id().value(), v.details().clone()),
+            let (id, details, alive) = match &state {
+                NodeState::Alive(v) => (v.id().value(), v.details().clone(), true),
+                NodeState::Dead(v) => (v.id().value(), v.details().clone(), false),
                 _ => return CallbackProgression::Continue,
             };
             if let Some(d) = details {
-                nodes.push((id, d.name().as_str().to_string(), d.process_id().value()));
+                nodes.push((id, d.name().as_str().to_string(), d.process_id().value(), alive));
             }
             CallbackProgression::Continue
         });
@@ -274,7 +320,12 @@ impl Ipc {
             .into_iter()
             .map(|(origin, node)| {
                 let n = nodes.iter().find(|(id, ..)| *id == node);
-                PublisherNode { origin, node_name: n.map(|n| n.1.clone()), pid: n.map(|n| n.2) }
+                PublisherNode {
+                    origin,
+                    node_name: n.map(|n| n.1.clone()),
+                    pid: n.map(|n| n.2),
+                    alive: n.is_some_and(|n| n.3),
+                }
             })
             .collect())
     }
@@ -310,10 +361,9 @@ impl Ipc {
         service: &str,
         origin: u128,
     ) -> PublisherNode {
-        self.publisher_nodes::<T>(service)
-            .ok()
-            .and_then(|v| v.into_iter().find(|p| p.origin == origin))
-            .unwrap_or(PublisherNode { origin, node_name: None, pid: Some(pid_of_iceoryx2_id(origin) as i32) })
+        self.publisher_nodes::<T>(service).ok().and_then(|v| v.into_iter().find(|p| p.origin == origin)).unwrap_or(
+            PublisherNode { origin, node_name: None, pid: Some(pid_of_iceoryx2_id(origin) as i32), alive: false },
+        )
     }
 }
 

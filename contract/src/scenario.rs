@@ -79,6 +79,10 @@ pub struct HardwareSettings {
     pub transport_delay_periods: u32,
     /// SCHED_FIFO priority.
     pub fifo_priority: i32,
+    /// After a safe stop with no controller back for this long, the hardware side ends
+    /// (s); `None` (`0` in the file): it serves controllers that come and go, as a real
+    /// driver does.
+    pub exit_after_controller_lost_s: Option<f64>,
 }
 
 /// What a run must achieve to pass (`[verdict]`); every key is optional.
@@ -281,6 +285,8 @@ struct HwSpec {
     transport_delay_periods: Option<Spanned<u32>>,
     #[serde(default)]
     fifo_priority: Option<Spanned<i32>>,
+    #[serde(default)]
+    exit_after_controller_lost_s: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -564,6 +570,16 @@ impl Scenario {
                 None => 0,
             },
             fifo_priority: prio(&h.and_then(|h| h.fifo_priority.clone()), "hardware.fifo_priority", 70)?,
+            exit_after_controller_lost_s: match cx.opt(
+                &h.and_then(|h| h.exit_after_controller_lost_s.clone()),
+                "hardware.exit_after_controller_lost_s",
+                0.0,
+                1e6,
+                60.0,
+            )? {
+                0.0 => None,
+                s => Some(s),
+            },
         };
         let wall = match &f.wall {
             Some(w) => Wall {

@@ -481,11 +481,31 @@ def apply_rt(args, info) -> tuple[ProcessInfo, str]:
 # ---------------------------------------------------------------------------------------
 # Ports with the contract's settings (contract/src/ports.rs).
 
+def max_publishers(name: str) -> int:
+    """contract::ports::max_publishers: one controller and one hardware side per prefix."""
+    return 8 if name.endswith("/operator") else 1
+
+
 def open_pubsub(node, name: str, t):
     return (node.service_builder(iox2.ServiceName.new(name)).publish_subscribe(t)
             .history_size(1).subscriber_max_buffer_size(8192).subscriber_max_borrowed_samples(4)
-            .max_publishers(4).max_subscribers(8).max_nodes(16).enable_safe_overflow(True)
+            .max_publishers(max_publishers(name)).max_subscribers(8).max_nodes(16).enable_safe_overflow(True)
             .open_or_create())
+
+
+class Owner:
+    """contract::ownership::Owner: commands are taken from one controller, the first valid
+    one heard, until it has been silent for the watchdog; another one meanwhile is refused
+    (not_owner)."""
+
+    def __init__(self, takeover_ns: int):
+        self.origin, self.last, self.takeover = None, 0, takeover_ns
+
+    def admit(self, origin: int, now: int) -> str | None:
+        if self.origin is not None and origin != self.origin and now - self.last <= self.takeover:
+            return "not_owner"
+        self.origin, self.last = origin, now
+        return None
 
 
 def open_event(node, name: str):
@@ -560,6 +580,9 @@ def main(argv=None) -> int:
         state_ready = open_event(node, f"rtbot/{pre}/state-ready").notifier_builder().create()
     except Exception as e:  # noqa: BLE001 - iceoryx2 raises its own exception types
         msg = repr(e)
+        if "ExceedsMaxSupportedPublishers" in msg:
+            msg = (f"{msg}: rtbot/{pre}/state already has its hardware side (one per prefix, docs/contract.md: "
+                   "ownership); stop it first, or use another --prefix")
         if "IncompatibleTypes" in msg:
             msg = f"{msg}: the peer was built for another contract version (this driver speaks v{CONTRACT_VERSION})"
         print(f"mujoco-driver: cannot set up iceoryx2: {msg}", file=sys.stderr)
@@ -587,6 +610,8 @@ def main(argv=None) -> int:
     next_release = start + period_ns
     rejected_since_state = False
     senders = SenderLedger()
+    owner = Owner(watchdog_ns)
+    lost_ns = int(info.exit_after_controller_lost_s * 1e9)
     wait_timeout = iox2.Duration.from_nanos(period_ns * 3 // 2)
     st = StateSample()
     # No collector pauses in the loop (reference counting frees the loop's temporaries).
@@ -604,6 +629,10 @@ def main(argv=None) -> int:
 
     while True:
         if STOP or (end is not None and now_ns() >= end):
+            break
+        if lost_ns > 0 and plant.safe_stop and last_cmd_recv > 0 and now_ns() - last_cmd_recv > lost_ns:
+            print(f"mujoco-driver: no controller for {lost_ns * 1e-9:.0f} s after the safe stop; ending "
+                  "(the scenario's hardware.exit_after_controller_lost_s)", flush=True)
             break
         if args.clock == "controller" and last_cmd is not None \
                 and now_ns() > last_cmd.release_time_ns + 2 * period_ns:
@@ -627,7 +656,7 @@ def main(argv=None) -> int:
             raw = ctypes.string_at(s.payload_ptr, ctypes.sizeof(CommandSample))
             s.delete()
             c = CommandSample.from_buffer_copy(raw)
-            why = senders.judge(origin, now, lambda: validate(c, raw, info.model_hash, n, ranges))
+            why = senders.judge(origin, now, lambda: validate(c, raw, info.model_hash, n, ranges) or owner.admit(origin, now))
             if why is None:
                 newest = c
             else:

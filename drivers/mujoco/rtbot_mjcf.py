@@ -108,6 +108,7 @@ class RobotInfo:
     noise_qd: float = 0.0
     transport_delay_periods: int = 0
     fifo_priority: int = 70
+    exit_after_controller_lost_s: float = 0.0
     wall: tuple | None = None
     extra: dict = field(default_factory=dict)
 
@@ -160,6 +161,8 @@ def read_info(m: mujoco.MjModel) -> RobotInfo:
         info.noise_q, info.noise_qd = float(nz[0]), float(nz[1])
         info.transport_delay_periods = int(_numeric(m, "rtbot_transport_delay_periods")[0])
         info.fifo_priority = int(_numeric(m, "rtbot_fifo_priority")[0])
+        lost = _numeric(m, "rtbot_exit_after_controller_lost_s")
+        info.exit_after_controller_lost_s = float(lost[0]) if lost is not None else 0.0
         w = _numeric(m, "rtbot_wall")
         info.wall = (bool(w[0]), float(w[1]), float(w[2]), float(w[3]))
     return info

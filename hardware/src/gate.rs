@@ -4,6 +4,7 @@
 //! a row is ignored for a while ([`contract::senders`]).
 
 use crate::command::JointCommand;
+use contract::ownership::Owner;
 use contract::ports::{Svc, drain_from};
 use contract::senders::SenderLedger;
 use contract::wire::{CommandSample, Expect, Ranges, Reject};
@@ -53,12 +54,20 @@ pub struct CommandGate<const N: usize> {
     checks: Checks<N>,
     /// Publishers of commands.
     pub senders: SenderLedger,
+    /// The one controller commands are taken from ([`contract::ownership`]).
+    pub owner: Owner,
 }
 
 impl<const N: usize> CommandGate<N> {
-    /// A gate for a model's `expect`ed header and `ranges`, at a period of `period_ns`.
-    pub fn new(expect: Expect, ranges: Ranges<N>, period_ns: u64) -> Self {
-        CommandGate { checks: Checks { expect, ranges, period_ns }, senders: SenderLedger::default() }
+    /// A gate for a model's `expect`ed header and `ranges`, at a period of `period_ns`;
+    /// another controller may take over after `takeover_ns` of silence of the owner
+    /// (the watchdog: by then the arm is in safe stop).
+    pub fn new(expect: Expect, ranges: Ranges<N>, period_ns: u64, takeover_ns: u64) -> Self {
+        CommandGate {
+            checks: Checks { expect, ranges, period_ns },
+            senders: SenderLedger::default(),
+            owner: Owner::new(takeover_ns),
+        }
     }
 
     /// Drain the subscriber: the newest valid command, each invalid one passed to
@@ -71,11 +80,13 @@ impl<const N: usize> CommandGate<N> {
         mut on_reject: impl FnMut(Reject),
     ) -> Option<JointCommand<N>> {
         let mut newest = None;
-        let (checks, senders) = (&self.checks, &mut self.senders);
+        let (checks, senders, owner) = (&self.checks, &mut self.senders, &mut self.owner);
         drain_from(sub, |origin, cmd| {
             let mut decoded = None;
             let verdict = senders.judge(origin, now, || {
-                decoded = Some(checks.check(cmd, now)?);
+                let c = checks.check(cmd, now)?;
+                owner.admit(origin, now)?;
+                decoded = Some(c);
                 Ok(())
             });
             match verdict {

@@ -4,6 +4,7 @@
 //! statistics. No I/O, no clocks: the same samples always give the same result.
 
 use crate::check::SampleCheck;
+use contract::ownership::Owner;
 use contract::wire::{
     CONTRACT_VERSION, CommandSample, Header, MAGIC, ProcessInfo, Reject, SequenceTracker, StateSample, Status,
     TelemetryFlags, TelemetrySample, kind, phase,
@@ -164,6 +165,10 @@ pub struct StreamCounts {
     pub out_of_order: u64,
     /// Senders seen (a restarted peer is a new sender).
     pub senders: u64,
+    /// Samples of a second publisher while the stream's one publisher was alive
+    /// (refused: a second controller or hardware side).
+    #[serde(default)]
+    pub second_publisher: u64,
 }
 
 /// Senders tracked at once per stream (more are evicted oldest first; their counts stay).
@@ -172,11 +177,24 @@ const MAX_SENDERS: usize = 64;
 /// One stream's counters, with a [`SequenceTracker`] per sender, so that samples of
 /// another sender (a restarted peer, a stray or faulty publisher) never disturb the
 /// continuity accounting of the others.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 struct Stream {
     trackers: Vec<(u128, SequenceTracker)>,
     counts: StreamCounts,
+    /// The one publisher the stream has at a time ([`contract::ownership`]).
+    owner: Owner,
 }
+
+impl Default for Stream {
+    fn default() -> Self {
+        Stream { trackers: Vec::new(), counts: StreamCounts::default(), owner: Owner::new(OWNER_TAKEOVER_NS) }
+    }
+}
+
+/// A publisher silent for this long may be replaced by another on its stream (a
+/// restarted process takes longer than this to start); another one within it is a
+/// second controller or hardware side, refused (ns).
+pub const OWNER_TAKEOVER_NS: u64 = 100_000_000;
 
 impl Stream {
     /// Account for the sequence number of a sample of `origin` (an iceoryx2 publisher):
@@ -490,6 +508,13 @@ impl Aggregator {
         self.observe_if_ours(stream, origin, h);
         let checked = h.check(stream.kind(), &self.check.expect());
         let checked = checked.and_then(|()| self.now_ns.map_or(Ok(()), |now| h.check_not_future(now)));
+        // Ownership by the sample's publish time: the same clock for every publisher.
+        let checked = checked.and_then(|()| {
+            let s = self.stream_mut(stream);
+            let r = s.owner.admit(origin, h.publish_time_ns);
+            s.counts.second_publisher = s.owner.refused;
+            r
+        });
         checked.map_err(|r| self.reject(stream, h, r))
     }
 
@@ -693,6 +718,16 @@ impl Aggregator {
             .missed_before_attach
             .saturating_add(self.state.counts.missed_before_attach)
             .saturating_add(self.command.counts.missed_before_attach)
+    }
+
+    /// Samples of a second publisher on a stream while its publisher was alive: a
+    /// second controller (command, telemetry) or hardware side (state).
+    pub fn second_publishers(&self) -> [(StreamKind, u64); 3] {
+        [
+            (StreamKind::Command, self.command.owner.refused),
+            (StreamKind::Telemetry, self.telemetry.owner.refused),
+            (StreamKind::State, self.state.owner.refused),
+        ]
     }
 
     /// Samples rejected by the monitor's own validation, on all streams.

@@ -48,6 +48,9 @@ use std::fmt::Write as _;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// Operator requests kept in the report (all are seen; later ones are not listed).
+pub const OPERATOR_NOTES_KEEP: usize = 200;
+
 /// Default of `--max-miss-fraction`: 0.5 % of the ticks may miss their deadline.
 ///
 /// Not 0 because this class of machine (a shared 2-vCPU VM, no PREEMPT_RT) stalls
@@ -258,6 +261,21 @@ pub struct ScenarioReport {
     pub path: String,
 }
 
+/// An operator request the monitor saw, with who sent it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OperatorNote {
+    /// When it was published, since the run's first sample (s).
+    pub time_s: f64,
+    /// `resume`, `hold`, `stop` (or `unknown`).
+    pub request: String,
+    /// The sending node's name, when it could be looked up.
+    pub node: Option<String>,
+    /// The sending process.
+    pub pid: Option<i32>,
+    /// Whether its header was valid for this robot (the controller refuses it otherwise).
+    pub valid: bool,
+}
+
 /// Whether every file of the run folder is whole.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct RecordingReport {
@@ -355,6 +373,9 @@ pub struct Report {
     /// when the monitor ran without the launcher.
     #[serde(default)]
     pub processes: BTreeMap<String, String>,
+    /// Every operator request seen (the first 200), with its sender.
+    #[serde(default)]
+    pub operator_requests: Vec<OperatorNote>,
 }
 
 impl Report {
@@ -463,6 +484,7 @@ impl Report {
             joints: expect.n_joints as usize,
             recording: RecordingReport { complete: true, problems: Vec::new() },
             processes: BTreeMap::new(),
+            operator_requests: Vec::new(),
         }
     }
 
@@ -691,6 +713,9 @@ pub fn prewarm_partial_report(mut report: Report, buf: &mut Vec<u8>) -> Result<u
     };
     report.safety.bad_senders = vec![sender; 3 * contract::senders::SENDER_SLOTS];
     report.verdict_reasons = vec![text(400); 16];
+    let op =
+        OperatorNote { time_s: wide_f64, request: text(8), node: Some(text(128)), pid: Some(i32::MIN), valid: true };
+    report.operator_requests = vec![op; OPERATOR_NOTES_KEEP];
     buf.clear();
     serde_json::to_writer_pretty(&mut *buf, &report)?;
     let worst = buf.len();

@@ -114,6 +114,15 @@ pub fn judge(agg: &Aggregator, rules: &VerdictRules, rate_hz: f64, stop_reason: 
             100.0 * rules.max_miss_fraction
         ));
     }
+    for (stream, n) in agg.second_publishers() {
+        if n > 0 {
+            let who = if stream == crate::aggregate::StreamKind::State { "hardware side" } else { "controller" };
+            reasons.push(format!(
+                "a second {who} published {n} {} samples on this prefix while the first was alive (refused)",
+                stream.name()
+            ));
+        }
+    }
     if !rules.faults_expected && ticks > 0 {
         hardware(agg, rules, &mut reasons);
         task(agg, rules, &mut reasons);

@@ -31,28 +31,54 @@ fn sequence_gaps_are_counted_as_monitor_missed() {
     assert_eq!(a.ticks(), 10);
 }
 
+/// A sample of `sender` published `later_ns` after the synthetic schedule (a peer that
+/// restarted that much later).
+fn later(mut t: contract::wire::TelemetrySample, later_ns: u64) -> contract::wire::TelemetrySample {
+    t.header.publish_time_ns += later_ns;
+    t
+}
+
 #[test]
 fn a_restarted_controller_is_a_new_sender_and_its_ticks_add_up() {
     let mut a = aggregator();
     for seq in 1..=5 {
         a.on_telemetry(&telemetry(seq)).unwrap();
     }
+    // Restarted a second later: a new sender, the one publisher of the stream now.
     for seq in 1..=3 {
-        a.on_telemetry(&telemetry_from(0x9999, seq)).unwrap();
+        a.on_telemetry(&later(telemetry_from(0x9999, seq), 1_000_000_000)).unwrap();
     }
     let t = a.stream(StreamKind::Telemetry);
     assert_eq!((t.senders, t.missed, t.missed_before_attach, t.out_of_order), (2, 0, 0, 0));
+    assert_eq!(t.second_publisher, 0);
     assert_eq!(a.ticks(), 8);
-    // Samples of another sender interleaved do not disturb either sender's continuity.
-    a.on_telemetry(&telemetry(6)).unwrap();
-    a.on_telemetry(&telemetry_from(0x9999, 4)).unwrap();
-    a.on_telemetry(&telemetry(7)).unwrap();
-    let t = a.stream(StreamKind::Telemetry);
-    assert_eq!((t.senders, t.missed, t.missed_before_attach), (2, 0, 0));
-    assert_eq!(a.ticks(), 11);
     // A duplicate counts as out of order.
-    a.on_telemetry(&telemetry_from(0x9999, 4)).unwrap();
+    a.on_telemetry(&later(telemetry_from(0x9999, 3), 1_000_000_000)).unwrap();
     assert_eq!(a.stream(StreamKind::Telemetry).out_of_order, 1);
+}
+
+#[test]
+fn a_second_controller_while_the_first_is_alive_is_refused_without_disturbing_either_count() {
+    let mut a = aggregator();
+    for seq in 1..=5 {
+        a.on_telemetry(&telemetry(seq)).unwrap();
+    }
+    // Interleaved with the first, alive: refused (a second controller), not aggregated.
+    for seq in 1..=3 {
+        let r = a.on_telemetry(&telemetry_from(0x9999, seq));
+        assert!(matches!(r, Err(contract::wire::Reject::NotOwner { .. })), "{r:?}");
+        a.on_telemetry(&telemetry(5 + seq)).unwrap();
+    }
+    let t = a.stream(StreamKind::Telemetry);
+    assert_eq!((t.senders, t.missed, t.missed_before_attach), (2, 0, 0), "both senders' sequences accounted");
+    assert_eq!((t.second_publisher, t.rejected), (3, 3));
+    assert_eq!(a.ticks(), 8, "only the first controller's ticks");
+    let r = monitor::verdict::judge(&a, &monitor::VerdictRules::deadline_only(0.005), 1000.0, None);
+    assert!(
+        r.reasons.iter().any(|s| s.contains("a second controller published 3 telemetry samples")),
+        "{:?}",
+        r.reasons
+    );
 }
 
 #[test]
@@ -281,6 +307,8 @@ fn hardware_counters_add_up_over_restarts() {
     s.rejected_commands = 5;
     a.on_state(&s).unwrap();
     let mut s = state_from(0x7777, 1);
+    // Restarted a second later.
+    s.header.publish_time_ns += 1_000_000_000;
     s.safe_stop_events = 1;
     s.rejected_commands = 1;
     a.on_state(&s).unwrap();

@@ -39,7 +39,8 @@
 //!   and read the exact limits (infinite ones included). With `--scenario`: the hardware
 //!   settings (`rtbot_rate_hz`, `rtbot_substeps`, `rtbot_watchdog_periods`,
 //!   `rtbot_torque_rate_limit`, `rtbot_noise`, `rtbot_transport_delay_periods`,
-//!   `rtbot_fifo_priority`, `rtbot_wall`) and the keyframe `start` (the scenario's start
+//!   `rtbot_fifo_priority`, `rtbot_exit_after_controller_lost_s` (0: serve forever),
+//!   `rtbot_wall`) and the keyframe `start` (the scenario's start
 //!   configuration).
 
 use anyhow::{Context, Result, bail};
@@ -247,6 +248,8 @@ pub fn mjcf<const N: usize>(m: &Model<N>, scenario: Option<&Scenario>) -> Result
         let _ =
             writeln!(x, r#"    <numeric name="rtbot_transport_delay_periods" data="{}"/>"#, h.transport_delay_periods);
         let _ = writeln!(x, r#"    <numeric name="rtbot_fifo_priority" data="{}"/>"#, h.fifo_priority);
+        let lost = h.exit_after_controller_lost_s.unwrap_or(0.0);
+        let _ = writeln!(x, r#"    <numeric name="rtbot_exit_after_controller_lost_s" data="{lost}"/>"#);
         let w = &s.wall;
         let _ = writeln!(
             x,

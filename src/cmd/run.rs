@@ -29,6 +29,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
             return Ok(ExitCode::from(2));
         }
     };
+    // Before any child starts: a Ctrl-C from now on ends the run in order.
+    rtsys::signals::install();
     let run_dir = rtsys::rundir::create_run_dir(args.out.as_deref(), "run")?;
     let view = args.view.resolve();
     let tui = view == monitor::ViewMode::Tui;
@@ -133,7 +135,6 @@ impl Procs {
     /// the hardware side or the monitor ending early, ends it now (the controller gets
     /// SIGINT and sends its closing sample).
     fn wait_for_the_run(&mut self) -> Outcome {
-        rtsys::signals::install();
         let mut o = Outcome::default();
         let mut asked_to_stop = false;
         while self.controller.try_status().is_none() {

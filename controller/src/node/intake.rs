@@ -3,6 +3,7 @@
 
 use super::stats::Counters;
 use crate::step::{Controller, Measured};
+use contract::ownership::Owner;
 use contract::ports::{Svc, drain_from};
 use contract::senders::SenderLedger;
 use contract::wire::{
@@ -33,6 +34,8 @@ pub(crate) struct StateIntake<const N: usize> {
     pub last_delivery_ns: u64,
     /// Publishers of states; a run of bad samples gets one ignored.
     pub senders: SenderLedger,
+    /// The one hardware side states are taken from ([`contract::ownership`]).
+    pub owner: Owner,
     expect: Expect,
     ranges: Ranges<N>,
     /// A state older than this is stale (ns).
@@ -48,6 +51,7 @@ impl<const N: usize> StateIntake<N> {
             tracker: SequenceTracker::default(),
             last_delivery_ns: 0,
             senders: SenderLedger::default(),
+            owner: Owner::new(timeout_ns),
             expect,
             ranges,
             timeout_ns,
@@ -65,8 +69,12 @@ impl<const N: usize> StateIntake<N> {
         now_ns: u64,
     ) -> TelemetryFlags {
         let mut flags = TelemetryFlags::empty();
-        let (senders, expect, ranges) = (&mut self.senders, &self.expect, &self.ranges);
-        drain_from(sub, |origin, s| match senders.judge(origin, now_ns, || s.validate_at(expect, ranges, now_ns)) {
+        let (senders, expect, ranges, owner) = (&mut self.senders, &self.expect, &self.ranges, &mut self.owner);
+        let mut check = |origin: u128, s: &StateSample| -> Result<(), Reject> {
+            s.validate_at(expect, ranges, now_ns)?;
+            owner.admit(origin, now_ns)
+        };
+        drain_from(sub, |origin, s| match senders.judge(origin, now_ns, || check(origin, s)) {
             Ok(()) => {
                 self.tracker.observe(&s.header);
                 if s.command_sequence > 0 && s.command_receive_ns >= s.command_publish_ns {

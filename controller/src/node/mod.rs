@@ -164,6 +164,14 @@ impl<const N: usize> ControllerNode<N> {
             Err(e) => return Err(e.into()),
         };
         let ipc = Ipc::new(&prefix, "controller")?;
+        // One commander per robot: a live controller on this prefix is named, and refused.
+        let command = match ipc.command_publisher() {
+            Err(e @ contract::ports::PortError::Owned { .. }) => {
+                eprintln!("controller: {e}");
+                return Ok(Configured::Refused(ExitCode::from(2)));
+            }
+            other => other?,
+        };
         let inbox = Inbox {
             state: ipc.state_subscriber(8)?,
             operator: ipc.operator_subscriber()?,
@@ -171,7 +179,7 @@ impl<const N: usize> ControllerNode<N> {
         };
         let c = &scenario.controller;
         let outbox = Outbox {
-            command: ipc.command_publisher()?,
+            command,
             telemetry: ipc.telemetry_publisher()?,
             command_ready: ipc.notifier(&prefix.command_event())?,
             expect,
@@ -195,6 +203,8 @@ impl<const N: usize> ControllerNode<N> {
             info: ProcessInfo::default(),
         };
         let states = StateIntake::new(expect, ranges, timing.state_timeout_ns, timing.period_ns);
+        // Telemetry is the controller's too: one per prefix (the command service refused
+        // a second controller already; this catches a race between two starting).
         let period_ns = timing.period_ns;
         Ok(Configured::Ready(Box::new(ControllerNode {
             args,

@@ -65,7 +65,14 @@ impl<F: HardwareFactory> robot::DofVisitor for Visit<F> {
         let margin = if self.args.ignore_joint_limits { 10.0 } else { 0.2 };
         let ranges = Ranges::from_model(&model, margin, 3.0);
         let hw = self.factory.build(model, &self.scenario, q0);
-        let mut node = HardwareNode::configure(self.args, &self.scenario, hw, expect, ranges)?;
+        let mut node = match HardwareNode::configure(self.args, &self.scenario, hw, expect, ranges) {
+            // One hardware side per robot: a live one on this prefix is named, and refused.
+            Err(e) if matches!(e.downcast_ref(), Some(contract::ports::PortError::Owned { .. })) => {
+                eprintln!("hardware: {e}");
+                return Ok(ExitCode::from(2));
+            }
+            other => other?,
+        };
         node.activate()?;
         while node.tick() == Tick::Continue {}
         node.deactivate()
@@ -138,6 +145,8 @@ pub struct HardwareNode<const N: usize, H: Hardware<N>> {
     rejected_since_state: bool,
     granted: Option<RtGranted>,
     fifo_priority: i32,
+    /// End after a safe stop with no controller back for this long (ns).
+    exit_after_lost_ns: Option<u64>,
 }
 
 impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
@@ -187,7 +196,7 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
             } else {
                 expect.model_hash
             },
-            gate: CommandGate::new(expect, ranges, period_ns),
+            gate: CommandGate::new(expect, ranges, period_ns, watchdog_ns),
             sup: Supervision::new(watchdog_ns),
             counters: Counters::default(),
             expect,
@@ -203,6 +212,7 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
             rejected_since_state: false,
             granted: None,
             fifo_priority: h.fifo_priority,
+            exit_after_lost_ns: h.exit_after_controller_lost_s.map(|s| (s * 1e9) as u64),
             args,
             hw,
             timing,
@@ -235,7 +245,7 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
     /// one, check the watchdog, advance the hardware, publish a state.
     #[inline]
     pub fn tick(&mut self) -> Tick {
-        if signals::stop_requested() || self.end_ns.is_some_and(|e| now_ns() >= e) {
+        if signals::stop_requested() || self.end_ns.is_some_and(|e| now_ns() >= e) || self.controller_gone() {
             return Tick::Stop;
         }
         self.pace();
@@ -257,6 +267,21 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
             self.publish_state();
         }
         Tick::Continue
+    }
+
+    /// In a safe stop, with no controller heard for the scenario's
+    /// `exit_after_controller_lost_s`: it is gone for good; the hardware side ends.
+    fn controller_gone(&self) -> bool {
+        let (Some(limit), true) = (self.exit_after_lost_ns, self.sup.safe_stop) else { return false };
+        let gone = now_ns().saturating_sub(self.last.received_ns) > limit && self.last.received_ns > 0;
+        if gone {
+            println!(
+                "{}: no controller for {:.0} s after the safe stop; ending (the scenario's hardware.exit_after_controller_lost_s)",
+                self.hw.name(),
+                limit as f64 * 1e-9
+            );
+        }
+        gone
     }
 
     /// Apply a fresh valid command (in safe stop: only a resume is looked at; the command

@@ -17,7 +17,7 @@ use anyhow::{Context, Result, bail};
 use contract::names::Prefix;
 use contract::ports::{Ipc, MONITOR_BUFFER, Svc, drain_from};
 use contract::scenario::Scenario;
-use contract::wire::{CommandSample, ProcessInfo, Reject, StateSample, TelemetrySample};
+use contract::wire::{CommandSample, OperatorSample, ProcessInfo, Reject, StateSample, TelemetrySample};
 use iceoryx2::port::subscriber::Subscriber;
 use partial::PartialReport;
 use rtsys::clock::now_ns;
@@ -60,6 +60,7 @@ struct Subscribers {
     telemetry: Subscriber<Svc, TelemetrySample, ()>,
     states: Subscriber<Svc, StateSample, ()>,
     commands: Subscriber<Svc, CommandSample, ()>,
+    operator: Subscriber<Svc, OperatorSample, ()>,
 }
 
 /// When the periodic duties are due (ns, CLOCK_MONOTONIC).
@@ -71,6 +72,7 @@ struct Timers {
     next_flush_ns: u64,
     last_ticks: u64,
     final_at_ns: Option<u64>,
+    signal_at_ns: Option<u64>,
     deadline_ns: Option<u64>,
 }
 
@@ -89,6 +91,8 @@ pub struct MonitorNode {
     sinks: Sinks,
     tui: Option<Tui>,
     partial: PartialReport,
+    /// Operator requests seen.
+    operators: Vec<report::OperatorNote>,
     timers: Timers,
     live: LiveInfo,
     start_wall: SystemTime,
@@ -125,6 +129,7 @@ impl MonitorNode {
             sinks: Sinks::default(),
             tui: None,
             partial: PartialReport::default(),
+            operators: Vec::new(),
             timers: Timers::default(),
             live,
             start_wall: SystemTime::now(),
@@ -160,6 +165,7 @@ impl MonitorNode {
             telemetry: ipc.telemetry_subscriber(MONITOR_BUFFER).context("cannot subscribe to telemetry")?,
             states: ipc.state_subscriber(MONITOR_BUFFER).context("cannot subscribe to states")?,
             commands: ipc.command_subscriber(MONITOR_BUFFER).context("cannot subscribe to commands")?,
+            operator: ipc.operator_subscriber().context("cannot subscribe to operator requests")?,
         };
         self.ipc = Some((ipc, subs));
         self.start_wall = SystemTime::now();
@@ -212,6 +218,7 @@ impl MonitorNode {
 
     fn drain_all(&mut self) {
         self.drain_subscriptions();
+        self.drain_operator();
         for line in self.peers.take_notices() {
             self.say(&line);
         }
@@ -263,6 +270,37 @@ impl MonitorNode {
         });
     }
 
+    /// Operator requests: each one logged with its sender (node, pid) and time.
+    fn drain_operator(&mut self) {
+        let Some((ipc, subs)) = &self.ipc else { return };
+        let mut seen = Vec::new();
+        drain_from(&subs.operator, |origin, o| seen.push((origin, *o)));
+        let mut lines = Vec::new();
+        for (origin, o) in seen {
+            let who = ipc.describe_publisher::<OperatorSample>(&ipc.prefix.operator(), origin);
+            let valid = o.header.check(contract::wire::kind::OPERATOR, &self.agg.check().expect()).is_ok();
+            let t0 = self.agg.t0_ns().unwrap_or(o.header.publish_time_ns);
+            let note = report::OperatorNote {
+                time_s: o.header.publish_time_ns.saturating_sub(t0) as f64 * 1e-9,
+                request: contract::wire::operator_request::name(o.request).into(),
+                node: who.node_name.clone(),
+                pid: who.pid,
+                valid,
+            };
+            lines.push(format!(
+                "monitor: operator request `{}` from {who}{}",
+                note.request,
+                if valid { "" } else { " (invalid)" }
+            ));
+            if self.operators.len() < report::OPERATOR_NOTES_KEEP {
+                self.operators.push(note);
+            }
+        }
+        for l in lines {
+            self.say(&l);
+        }
+    }
+
     /// The end of a one-second interval: interval histograms to the `.hlog` files, the
     /// partial report, the tick rate, the status line.
     fn end_interval(&mut self, now: u64) {
@@ -306,6 +344,14 @@ impl MonitorNode {
 
     fn stop_reason(&mut self, now: u64) -> Option<String> {
         if rtsys::signals::stop_requested() {
+            // Ctrl-C reaches the whole process group: the controller, also signalled,
+            // sends its closing sample at once. Wait for it (up to a second) while
+            // telemetry was flowing, so that the report says how the run ended.
+            let since = *self.timers.signal_at_ns.get_or_insert(now);
+            let flowing = self.agg.last_telemetry().is_some_and(|t| t.header.publish_time_ns + SECOND_NS / 10 >= since);
+            if !self.agg.final_seen() && flowing && now < since + SECOND_NS {
+                return None;
+            }
             return Some("the monitor received SIGINT or SIGTERM".into());
         }
         if self.timers.deadline_ns.is_some_and(|d| now >= d) {
@@ -363,6 +409,7 @@ impl MonitorNode {
         let mut rep = Report::build(&self.agg, &self.meta(why.clone(), elapsed));
         rep.incomplete = true;
         rep.incomplete_reason = Some(why);
+        rep.operator_requests = self.operators.clone();
         if let Some((ipc, _)) = &self.ipc {
             rep.safety.bad_senders = self.peers.reports(ipc);
         }
@@ -386,6 +433,7 @@ impl MonitorNode {
             rep.safety.bad_senders = self.peers.reports(ipc);
         }
         rep.recording.problems = self.sinks.failures.clone();
+        rep.operator_requests = self.operators.clone();
         rep.recording.complete = rep.recording.problems.is_empty();
         let written = report::write_report(&self.run_dir, &rep, &self.agg)
             .with_context(|| format!("cannot write the report into {}", self.run_dir.display()))?;

@@ -1,0 +1,156 @@
+//! One robot, one controller, one hardware side (docs/contract.md, ownership): a second
+//! controller or hardware side on a running prefix is refused at start and named; the
+//! run goes on and passes; observers are free (two monitors write the same report); no
+//! process outlives the launcher; an interrupted run fails.
+
+mod common;
+use common::*;
+use monitor::report::Report;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("own-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// `rtbot run` in the background on `prefix`, into `out` (`--no-rt` unless `extra`
+/// says `--rt`).
+fn launcher(sc: &str, prefix: &str, duration: &str, out: &Path, extra: &[&str]) -> Proc {
+    let mut c = Command::new(exe());
+    c.args(["run", "--scenario", sc, "--prefix", prefix, "--duration", duration, "--view", "none", "--no-figures"]);
+    if !extra.contains(&"--rt") {
+        c.arg("--no-rt");
+    }
+    let extra: Vec<&str> = extra.iter().copied().filter(|a| *a != "--rt").collect();
+    c.arg("--out").arg(out).args(extra).current_dir(root());
+    Proc::spawn("rtbot run", c, &Output::Null).expect("start rtbot run")
+}
+
+/// Run `sub` on `prefix` to its end (or `timeout`): exit code and stderr.
+fn second(sub: &str, sc: &str, prefix: &str, timeout: Duration) -> (Option<i32>, String) {
+    let mut c = Command::new(exe());
+    c.args([sub, "--scenario", sc, "--prefix", prefix, "--no-rt"]).current_dir(root());
+    if sub == "controller" {
+        c.args(["--duration", "3"]);
+    }
+    let mut p = Proc::spawn(sub, c, &Output::Piped).expect("start");
+    let st = p.wait_timeout(timeout);
+    let mut err = String::new();
+    if let Some(mut e) = p.take_stderr() {
+        let _ = e.read_to_string(&mut err);
+    }
+    (st.and_then(|s| s.code()), err)
+}
+
+fn until(timeout: Duration, mut f: impl FnMut() -> bool) -> bool {
+    let t0 = Instant::now();
+    while t0.elapsed() < timeout {
+        if f() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    false
+}
+
+#[test]
+fn a_second_controller_and_a_second_hardware_side_are_refused_and_the_run_passes() {
+    let (p, sc, out) = (prefix("dual"), tolerant_scenario(), tmp("dual"));
+    let mut w = Watch::new(&p);
+    // The run is real-time (SCHED_FIFO, pinned, as `rtbot run` is by default), so that
+    // the other tests beside it do not disturb its tracking; its deadlines are not this
+    // test's subject (a debug build beside other tests misses some): that rule is
+    // lifted, every other one holds, the 1 mm tip error among them.
+    let mut run = launcher(&sc, &p, "8", &out, &["--rt", "--max-miss-fraction", "1"]);
+    assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == contract::wire::phase::RUNNING), "never ran");
+    let (code, err) = second("controller", &sc, &p, Duration::from_secs(30));
+    assert_eq!(code, Some(2), "a second controller must exit 2: {err}");
+    assert!(err.contains("already has its controller") && err.contains(&format!("rtbot-{p}-controller")), "{err}");
+    assert!(err.contains("(pid ") && err.contains("publishing for"), "{err}");
+    let (code, err) = second("hardware-sim", &sc, &p, Duration::from_secs(30));
+    assert_eq!(code, Some(2), "a second hardware side must exit 2: {err}");
+    assert!(err.contains("already has its hardware side") && err.contains(&format!("rtbot-{p}-hardware")), "{err}");
+    let st = run.wait_timeout(Duration::from_secs(90));
+    let r: Report = monitor::report::read(&out).expect("a report");
+    assert!(r.tracking.ee_error_max_m < 1e-3, "tip error {} m", r.tracking.ee_error_max_m);
+    assert_eq!(r.streams.command.second_publisher + r.streams.state.second_publisher, 0);
+    assert_eq!(r.verdict, monitor::Verdict::Pass, "{:?}", r.verdict_reasons);
+    assert_eq!(st.and_then(|s| s.code()), Some(0));
+}
+
+#[test]
+fn two_monitors_write_the_same_report() {
+    let (p, sc) = (prefix("twomon"), tolerant_scenario());
+    let (a, b) = (tmp("mon-a"), tmp("mon-b"));
+    let mon = |dir: &Path| {
+        let mut c = Command::new(exe());
+        c.args(["monitor", "--scenario", &sc, "--prefix", &p, "--view", "none", "--no-lock-memory", "--run-dir"]);
+        c.arg(dir).current_dir(root());
+        Proc::spawn("monitor", c, &Output::Stderr).unwrap()
+    };
+    let (mut ma, mut mb) = (mon(&a), mon(&b));
+    // Both subscribed before the loop starts: their partial reports are written.
+    assert!(until(Duration::from_secs(30), || a.join("report.partial.json").exists()
+        && b.join("report.partial.json").exists()));
+    let _hw = hardware_in(&sc, Kind::Sim, &p, &[]);
+    let mut ctl = controller_in(&sc, &p, "3", &[]);
+    assert!(ctl.wait_timeout(Duration::from_secs(60)).is_some_and(|s| s.success()));
+    assert!(ma.wait_timeout(Duration::from_secs(30)).is_some_and(|s| s.success()));
+    assert!(mb.wait_timeout(Duration::from_secs(30)).is_some_and(|s| s.success()));
+    let (ra, rb) = (monitor::report::read(&a).unwrap(), monitor::report::read(&b).unwrap());
+    assert!(!ra.incomplete && !rb.incomplete);
+    assert_eq!((ra.ticks, ra.deadline_misses), (rb.ticks, rb.deadline_misses));
+    assert_eq!(ra.latency, rb.latency, "the same samples give the same percentiles");
+    assert_eq!(ra.tracking, rb.tracking);
+    assert_eq!((ra.streams.telemetry.missed, rb.streams.telemetry.missed), (0, 0));
+}
+
+/// The processes whose command line names `prefix`.
+fn processes_of(prefix: &str) -> Vec<u32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
+        if let Ok(cmd) = std::fs::read(e.path().join("cmdline"))
+            && String::from_utf8_lossy(&cmd).split('\0').any(|a| a == prefix)
+        {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+#[test]
+fn no_process_outlives_a_killed_launcher() {
+    let (p, sc, out) = (prefix("orphan"), tolerant_scenario(), tmp("orphan"));
+    let mut w = Watch::new(&p);
+    let mut run = launcher(&sc, &p, "20", &out, &[]);
+    assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == contract::wire::phase::RUNNING));
+    assert!(processes_of(&p).len() >= 3, "the three children run");
+    run.kill();
+    let gone = until(Duration::from_secs(20), || processes_of(&p).is_empty());
+    assert!(gone, "children left after the launcher died: {:?}", processes_of(&p));
+    // They ended as on Ctrl-C: the monitor wrote a report, incomplete, failed.
+    let r = monitor::report::read(&out).expect("the monitor's report");
+    assert_eq!(r.verdict, monitor::Verdict::Fail);
+    assert_eq!(r.stop_cause.as_deref(), Some("signal"), "{:?}", r.verdict_reasons);
+}
+
+#[test]
+fn an_interrupted_run_fails_with_its_reason() {
+    let (p, sc, out) = (prefix("sigint"), tolerant_scenario(), tmp("sigint"));
+    let mut w = Watch::new(&p);
+    let mut run = launcher(&sc, &p, "20", &out, &[]);
+    assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == contract::wire::phase::RUNNING));
+    run.signal(libc::SIGINT);
+    let st = run.wait_timeout(Duration::from_secs(60));
+    assert_eq!(st.and_then(|s| s.code()), Some(3), "a failed verdict exits 3");
+    let r = monitor::report::read(&out).unwrap();
+    assert_eq!(r.verdict, monitor::Verdict::Fail);
+    assert!(r.verdict_reasons.iter().any(|s| s.contains("interrupted")), "{:?}", r.verdict_reasons);
+    assert!(r.verdict_reasons.iter().any(|s| s.contains("stopped by a signal")), "{:?}", r.verdict_reasons);
+    assert_eq!(r.processes.get("controller").map(String::as_str), Some("exit status 0"), "{:?}", r.processes);
+}
