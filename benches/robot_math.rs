@@ -80,7 +80,7 @@ fn generated<const N: usize>(seed: u64) -> Model<N> {
             _ => rng.uniform(-3.0, 3.0),
         };
         let placement = if i == 0 { Pose::IDENTITY } else { Pose::dh(a, alpha, d, rng.uniform(-1.0, 1.0)) };
-        joints.push(Joint { name: format!("j{i}"), placement, limit: JointLimit::NONE });
+        joints.push(Joint::revolute(format!("j{i}"), placement, JointLimit::NONE));
         let m = rng.uniform(1.0, 5.0);
         let len = rng.uniform(0.1, 0.4);
         let axis = DVec3::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), 1.0);

@@ -1,6 +1,6 @@
 //! Preallocated work buffers that the algorithms fill (one `Data` per thread).
 
-use crate::model::Model;
+use crate::model::{JointKind, Model};
 use crate::spatial::Pose;
 use crate::{JMat, JVec};
 use glam::{DMat3, DVec3};
@@ -19,6 +19,8 @@ pub struct Data<const N: usize> {
     pub mass: JMat<N>,
     /// Joint torques from the last RNEA (N m).
     pub tau: JVec<N>,
+    /// The joint kinds of the model of the last FK (the `_from_fk` functions read them).
+    pub(crate) kind: [JointKind; N],
     pub(crate) force: [DVec3; N],
     pub(crate) moment: [DVec3; N],
     pub(crate) com: [DVec3; N],
@@ -28,14 +30,15 @@ pub struct Data<const N: usize> {
 }
 
 impl<const N: usize> Data<N> {
-    /// Buffers for `model` (the model is not stored).
-    pub fn new(_model: &Model<N>) -> Self {
+    /// Buffers for `model` (only its joint kinds are kept; FK refreshes them).
+    pub fn new(model: &Model<N>) -> Self {
         Data {
             body: [Pose::IDENTITY; N],
             tool: Pose::IDENTITY,
             jacobian: SMatrix::zeros(),
             mass: JMat::zeros(),
             tau: JVec::zeros(),
+            kind: std::array::from_fn(|i| model.joints[i].kind),
             force: [DVec3::ZERO; N],
             moment: [DVec3::ZERO; N],
             com: [DVec3::ZERO; N],
@@ -51,7 +54,8 @@ impl<const N: usize> Data<N> {
         self.body[i].pos
     }
 
-    /// Base-frame axis of joint `i` (unit), from the last FK.
+    /// Base-frame axis of joint `i` (unit), from the last FK: the axis it turns about
+    /// or slides along.
     #[inline]
     pub fn joint_axis(&self, i: usize) -> DVec3 {
         self.body[i].rot.z_axis

@@ -2,7 +2,7 @@
 
 use crate::JVec;
 use crate::data::Data;
-use crate::model::Model;
+use crate::model::{JointKind, Model};
 use crate::spatial::Pose;
 use glam::DVec3;
 use nalgebra::Vector6;
@@ -12,24 +12,43 @@ use nalgebra::Vector6;
 pub fn forward_kinematics<const N: usize>(model: &Model<N>, data: &mut Data<N>, q: &JVec<N>) -> Pose {
     let mut parent = Pose::IDENTITY;
     for i in 0..N {
-        let (s, c) = q[i].sin_cos();
-        let placed = parent.mul(&model.joints[i].placement);
-        parent = placed.mul_rot_z(s, c);
+        let joint = &model.joints[i];
+        let placed = parent.mul(&joint.placement);
+        parent = match joint.kind {
+            JointKind::Revolute => {
+                let (s, c) = q[i].sin_cos();
+                placed.mul_rot_z(s, c)
+            }
+            JointKind::Prismatic => Pose { rot: placed.rot, pos: placed.pos + placed.rot.z_axis * q[i] },
+        };
         data.body[i] = parent;
+        data.kind[i] = joint.kind;
     }
     data.tool = parent.mul(&model.tool);
     data.tool
 }
 
+/// The linear and angular velocity that a unit rate of joint `i` gives the point `p`
+/// (base frame): `(z_i x (p - o_i), z_i)` for a revolute joint, `(z_i, 0)` for a
+/// prismatic one, from the bodies (and joint kinds) of the last FK.
+#[inline]
+pub fn joint_motion<const N: usize>(data: &Data<N>, i: usize, p: DVec3) -> (DVec3, DVec3) {
+    let z = data.body[i].rot.z_axis;
+    match data.kind[i] {
+        JointKind::Revolute => (z.cross(p - data.body[i].pos), z),
+        JointKind::Prismatic => (z, DVec3::ZERO),
+    }
+}
+
 /// Fill `data.jacobian` from the bodies of the last FK: column `i` is
-/// `[z_i x (p_ee - o_i); z_i]` (linear velocity of the end-effector point, then angular
-/// velocity, both in the base frame). Call [`forward_kinematics`] first.
+/// `[z_i x (p_ee - o_i); z_i]` for a revolute joint and `[z_i; 0]` for a prismatic one
+/// (linear velocity of the end-effector point, then angular velocity, both in the base
+/// frame). Call [`forward_kinematics`] first.
 #[inline]
 pub fn jacobian_from_fk<const N: usize>(data: &mut Data<N>) {
     let p = data.tool.pos;
     for i in 0..N {
-        let z = data.body[i].rot.z_axis;
-        let v = z.cross(p - data.body[i].pos);
+        let (v, z) = joint_motion(data, i, p);
         let mut col = data.jacobian.column_mut(i);
         col[0] = v.x;
         col[1] = v.y;
@@ -53,10 +72,10 @@ pub fn jacobian<'d, const N: usize>(
 
 /// `Jdot(q, qd) qd` (linear part first), from the bodies of the last FK at `q`.
 ///
-/// Linear part: `sum_i qd_i [ (w_{i-1} x z_i) x (p - o_i) + z_i x (pdot - odot_i) ]`,
-/// angular part: `sum_i qd_i (w_{i-1} x z_i)`, where `w_{i-1}` is the angular velocity
-/// of the body before joint `i`, `odot_i` the velocity of joint `i`'s origin and `pdot`
-/// that of the end-effector point.
+/// Revolute joint `i`: linear `qd_i [ (w_{i-1} x z_i) x (p - o_i) + z_i x (pdot - odot_i) ]`,
+/// angular `qd_i (w_{i-1} x z_i)`; prismatic joint `i`: linear `qd_i (w_{i-1} x z_i)`.
+/// `w_{i-1}` is the angular velocity of the body before joint `i`, `odot_i` the velocity
+/// of joint `i`'s origin and `pdot` that of the end-effector point.
 pub fn jdot_qd_from_fk<const N: usize>(data: &Data<N>, qd: &JVec<N>) -> Vector6<f64> {
     let p = data.tool.pos;
     // Velocities of joint origins and of the end-effector point.
@@ -68,8 +87,7 @@ pub fn jdot_qd_from_fk<const N: usize>(data: &Data<N>, qd: &JVec<N>) -> Vector6<
     // pdot first: velocity of the end effector.
     let mut pdot = DVec3::ZERO;
     for i in 0..N {
-        let z = data.body[i].rot.z_axis;
-        pdot += z.cross(p - data.body[i].pos) * qd[i];
+        pdot += joint_motion(data, i, p).0 * qd[i];
     }
     for i in 0..N {
         let o = data.body[i].pos;
@@ -77,9 +95,17 @@ pub fn jdot_qd_from_fk<const N: usize>(data: &Data<N>, qd: &JVec<N>) -> Vector6<
         o_prev = o;
         let z = data.body[i].rot.z_axis;
         let zdot = w.cross(z);
-        lin += (zdot.cross(p - o) + z.cross(pdot - odot)) * qd[i];
-        ang += zdot * qd[i];
-        w += z * qd[i];
+        match data.kind[i] {
+            JointKind::Revolute => {
+                lin += (zdot.cross(p - o) + z.cross(pdot - odot)) * qd[i];
+                ang += zdot * qd[i];
+                w += z * qd[i];
+            }
+            JointKind::Prismatic => {
+                lin += zdot * qd[i];
+                odot += z * qd[i];
+            }
+        }
     }
     Vector6::new(lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
 }

@@ -30,7 +30,7 @@ pub mod trajectory;
 pub mod workspace;
 
 pub use data::Data;
-pub use model::{Chain, DofMismatch, Joint, JointLimit, LinkInertia, Model};
+pub use model::{Chain, DofMismatch, Joint, JointKind, JointLimit, LinkInertia, Model};
 pub use spatial::Pose;
 
 /// A joint-space vector (rad, rad/s, rad/s^2 or N m, by context).

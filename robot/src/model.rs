@@ -1,25 +1,30 @@
-//! The immutable robot model: a serial chain of fixed placements and revolute joints.
+//! The immutable robot model: a serial chain of fixed placements and one-axis joints.
 //!
-//! Joint `i` rotates body `i` about the z axis of its joint frame. The joint frame is
-//! placed by `joints[i].placement` relative to body `i-1` (the base for `i = 0`), so
-//! the pose of body `i` is `body[i-1] * placement[i] * Rz(q[i])`. The end-effector
-//! (tool) frame is `body[N-1] * tool`. This is how URDF and rigid-body libraries
-//! represent a chain; Denavit-Hartenberg tables are one way to build it
-//! ([`crate::spec`]).
+//! Joint `i` turns (revolute) or slides (prismatic) body `i` about or along the z axis
+//! of its joint frame. The joint frame is placed by `joints[i].placement` relative to
+//! body `i-1` (the base for `i = 0`), so the pose of body `i` is
+//! `body[i-1] * placement[i] * Rz(q[i])` or `body[i-1] * placement[i] * Tz(q[i])`.
+//! The end-effector (tool) frame is `body[N-1] * tool`. A joint about or along any
+//! other unit axis is brought to this form when the model is built: the joint frame
+//! is turned so that its z axis is the joint axis, and the body's inertia and the next
+//! placement are expressed in that frame ([`crate::spec::urdf`]). Every algorithm has
+//! one code path for both kinds. Denavit-Hartenberg tables ([`crate::spec`]) and URDF
+//! files are two ways to build a model.
 
 use crate::spatial::Pose;
 use glam::{DMat3, DVec3};
 
-/// Position, velocity and effort limits of one revolute joint.
+/// Position, velocity and effort limits of one joint. The fields are named for a
+/// revolute joint; for a prismatic joint they are in m, m/s and N.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JointLimit {
-    /// Lower position limit (rad); `-inf` when unlimited.
+    /// Lower position limit (rad, or m); `-inf` when unlimited.
     pub lower_rad: f64,
-    /// Upper position limit (rad); `+inf` when unlimited.
+    /// Upper position limit (rad, or m); `+inf` when unlimited.
     pub upper_rad: f64,
-    /// Maximum speed (rad/s).
+    /// Maximum speed (rad/s, or m/s).
     pub velocity_rad_s: f64,
-    /// Maximum torque (N m).
+    /// Maximum torque (N m, or force in N).
     pub effort_nm: f64,
 }
 
@@ -51,15 +56,45 @@ impl JointLimit {
     }
 }
 
-/// One revolute joint.
+/// How a joint moves its body.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum JointKind {
+    /// Turns about the z axis of its joint frame by `q` (rad). A URDF `continuous`
+    /// joint is a revolute joint without position limits.
+    #[default]
+    Revolute,
+    /// Slides along the z axis of its joint frame by `q` (m).
+    Prismatic,
+}
+
+impl JointKind {
+    /// `revolute` or `prismatic`.
+    pub fn name(self) -> &'static str {
+        match self {
+            JointKind::Revolute => "revolute",
+            JointKind::Prismatic => "prismatic",
+        }
+    }
+}
+
+/// One joint.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Joint {
     /// Name used in messages and files.
     pub name: String,
-    /// Joint frame relative to the previous body (m, rad).
+    /// Joint frame relative to the previous body (m, rad); the joint axis is its z axis.
     pub placement: Pose,
+    /// Revolute or prismatic.
+    pub kind: JointKind,
     /// Limits.
     pub limit: JointLimit,
+}
+
+impl Joint {
+    /// A revolute joint about the z axis of `placement`.
+    pub fn revolute(name: impl Into<String>, placement: Pose, limit: JointLimit) -> Joint {
+        Joint { name: name.into(), placement, kind: JointKind::Revolute, limit }
+    }
 }
 
 /// Mass properties of one body, in the body frame.
@@ -86,7 +121,7 @@ impl LinkInertia {
     }
 }
 
-/// A serial chain with `N` revolute joints (the number known at compile time).
+/// A serial chain with `N` joints (the number known at compile time).
 ///
 /// Immutable after construction; all algorithms write into a separate
 /// [`crate::Data`] of preallocated buffers.
@@ -102,8 +137,9 @@ pub struct Model<const N: usize> {
     pub tool: Pose,
     /// Gravity acceleration in the base frame (m/s^2), e.g. `(0, 0, -9.81)`.
     pub gravity: DVec3,
-    /// Stable 64-bit hash of every number above (FNV-1a over the f64 bits); peers
-    /// compare it to be sure they compute with the same robot.
+    /// Stable 64-bit hash of every number above and of the joint kinds (FNV-1a over
+    /// [`Model::hash_words`]); peers compare it to be sure they compute with the same
+    /// robot.
     pub hash: u64,
 }
 
@@ -189,51 +225,61 @@ impl<const N: usize> Model<N> {
         m
     }
 
-    fn compute_hash(&self) -> u64 {
-        let mut h = Fnv::new();
-        h.u64(N as u64);
-        let pose = |h: &mut Fnv, p: &Pose| {
+    /// The 64-bit words the hash is computed from, in order: the joint count, then per
+    /// joint the placement (rotation columns, then position), the limits, the mass,
+    /// the centre of mass and the inertia columns, followed by [`PRISMATIC_TAG`] for a
+    /// prismatic joint (a revolute joint adds no word, so chains of revolute joints
+    /// hash as before joint kinds existed), then the tool pose and gravity. Numbers are
+    /// their f64 bits, -0.0 written as 0.0.
+    pub fn hash_words(&self) -> Vec<u64> {
+        let mut w = Vec::with_capacity(1 + N * 30 + 15);
+        w.push(N as u64);
+        let num = |w: &mut Vec<u64>, v: f64| w.push(if v == 0.0 { 0.0f64 } else { v }.to_bits());
+        let vec = |w: &mut Vec<u64>, v: DVec3| {
+            for x in [v.x, v.y, v.z] {
+                num(w, x);
+            }
+        };
+        let pose = |w: &mut Vec<u64>, p: &Pose| {
             for c in [p.rot.x_axis, p.rot.y_axis, p.rot.z_axis, p.pos] {
-                h.vec(c);
+                vec(w, c);
             }
         };
         for (j, l) in self.joints.iter().zip(&self.links) {
-            pose(&mut h, &j.placement);
+            pose(&mut w, &j.placement);
             for v in [j.limit.lower_rad, j.limit.upper_rad, j.limit.velocity_rad_s, j.limit.effort_nm, l.mass_kg] {
-                h.f64(v);
+                num(&mut w, v);
             }
-            h.vec(l.com_m);
+            vec(&mut w, l.com_m);
             for c in [l.inertia_kg_m2.x_axis, l.inertia_kg_m2.y_axis, l.inertia_kg_m2.z_axis] {
-                h.vec(c);
+                vec(&mut w, c);
+            }
+            if j.kind == JointKind::Prismatic {
+                w.push(PRISMATIC_TAG);
             }
         }
-        pose(&mut h, &self.tool);
-        h.vec(self.gravity);
-        h.0
+        pose(&mut w, &self.tool);
+        vec(&mut w, self.gravity);
+        w
+    }
+
+    fn compute_hash(&self) -> u64 {
+        fnv1a(&self.hash_words())
     }
 }
 
-/// 64-bit FNV-1a.
-struct Fnv(u64);
+/// The hash word that marks a prismatic joint: the bits of a NaN, which no number of a
+/// model can be, so the words of different models never run together.
+pub const PRISMATIC_TAG: u64 = 0x7ff8_7072_6973_6d00;
 
-impl Fnv {
-    fn new() -> Self {
-        Fnv(0xcbf2_9ce4_8422_2325)
-    }
-    fn u64(&mut self, v: u64) {
-        for b in v.to_le_bytes() {
-            self.0 ^= b as u64;
-            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+/// 64-bit FNV-1a over the little-endian bytes of `words`.
+pub fn fnv1a(words: &[u64]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for w in words {
+        for b in w.to_le_bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
         }
     }
-    fn f64(&mut self, v: f64) {
-        // Normalise -0.0 so that equal models hash equally.
-        let v = if v == 0.0 { 0.0 } else { v };
-        self.u64(v.to_bits());
-    }
-    fn vec(&mut self, v: DVec3) {
-        self.f64(v.x);
-        self.f64(v.y);
-        self.f64(v.z);
-    }
+    h
 }

@@ -107,6 +107,20 @@ pub fn rot_from_euler_zyx(yaw_rad: f64, pitch_rad: f64, roll_rad: f64) -> DMat3 
     DMat3::from_rotation_z(yaw_rad) * DMat3::from_rotation_y(pitch_rad) * DMat3::from_rotation_x(roll_rad)
 }
 
+/// The URDF `rpy` rotation `Rz(yaw) Ry(pitch) Rx(roll)` (rad), entry by entry. With `pitch = 0` each entry is the same
+/// product of sines and cosines as [`Pose::dh`]'s `Rz(theta) Rx(alpha)`, so a DH row
+/// written as `rpy = "alpha 0 theta"` gives its rotation to the last bit.
+pub fn rot_from_rpy(roll_rad: f64, pitch_rad: f64, yaw_rad: f64) -> DMat3 {
+    let (sr, cr) = roll_rad.sin_cos();
+    let (sp, cp) = pitch_rad.sin_cos();
+    let (sy, cy) = yaw_rad.sin_cos();
+    DMat3::from_cols(
+        DVec3::new(cy * cp, sy * cp, -sp),
+        DVec3::new(cy * sp * sr - sy * cr, sy * sp * sr + cy * cr, cp * sr),
+        DVec3::new(cy * sp * cr + sy * sr, sy * sp * cr - cy * sr, cp * cr),
+    )
+}
+
 /// Rotation by `angle_rad` about the unit `axis` (Rodrigues' formula, computed independently of glam's).
 pub fn rot_from_axis_angle(axis: DVec3, angle_rad: f64) -> DMat3 {
     let k = axis.normalize();

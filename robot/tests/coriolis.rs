@@ -50,3 +50,11 @@ fn arm_coriolis() {
 fn snake_coriolis() {
     check(&snake(), 42);
 }
+
+#[test]
+fn urdf_arms_coriolis() {
+    check(&ur5(), 43);
+    check(&panda(), 44);
+    check(&panda_finger(), 45);
+    check(&scara(), 46);
+}

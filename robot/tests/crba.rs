@@ -53,3 +53,11 @@ fn arm_mass_matrix_does_not_depend_on_q1() {
     let b = crba(&m, &mut d, &JVec::<3>::new(2.1, 0.3, -0.4));
     assert!((a - b).abs().max() < 1e-12);
 }
+
+#[test]
+fn urdf_arms_mass_matrix() {
+    check(&ur5(), 23);
+    check(&panda(), 24);
+    check(&panda_finger(), 25);
+    check(&scara(), 26);
+}

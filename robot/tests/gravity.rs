@@ -46,3 +46,11 @@ fn arm_link_one_gravity_torque_is_zero() {
         assert!(gravity(&m, &mut d, &q)[0].abs() < 1e-10);
     }
 }
+
+#[test]
+fn urdf_arms_gravity_is_the_potential_gradient() {
+    check(&ur5(), 33);
+    check(&panda(), 34);
+    check(&panda_finger(), 35);
+    check(&scara(), 36);
+}

@@ -143,3 +143,19 @@ fn arm_jdot_qd_matches_finite_differences() {
 fn snake_jdot_qd_matches_finite_differences() {
     check_jdot(&snake(), 5);
 }
+
+#[test]
+fn urdf_arms_jacobian_matches_finite_differences() {
+    check_jacobian(&ur5(), 6);
+    check_jacobian(&panda(), 7);
+    check_jacobian(&panda_finger(), 8);
+    check_jacobian(&scara(), 9);
+}
+
+#[test]
+fn urdf_arms_jdot_qd_matches_finite_differences() {
+    check_jdot(&ur5(), 10);
+    check_jdot(&panda(), 11);
+    check_jdot(&panda_finger(), 12);
+    check_jdot(&scara(), 13);
+}

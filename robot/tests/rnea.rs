@@ -101,3 +101,11 @@ fn pushing_along_x_at_home_needs_the_expected_torques() {
     assert_close(t[1], -20.0, 1e-12, "shoulder");
     assert_close(t[2], -10.0, 1e-12, "elbow");
 }
+
+#[test]
+fn urdf_arms_rnea_equals_crba_plus_bias_plus_jt_w() {
+    check_rnea_equals_crba_plus_bias(&ur5(), 13);
+    check_rnea_equals_crba_plus_bias(&panda(), 14);
+    check_rnea_equals_crba_plus_bias(&panda_finger(), 15);
+    check_rnea_equals_crba_plus_bias(&scara(), 16);
+}

@@ -1,8 +1,8 @@
 //! Composite rigid body algorithm for the joint-space mass matrix.
 
 use crate::data::Data;
-use crate::kinematics::forward_kinematics;
-use crate::model::Model;
+use crate::kinematics::{forward_kinematics, joint_motion};
+use crate::model::{JointKind, Model};
 use crate::{JMat, JVec};
 use glam::{DMat3, DVec3};
 
@@ -16,9 +16,11 @@ pub(crate) fn parallel_axis(m: f64, d: DVec3) -> DMat3 {
 /// The mass matrix `M(q)` (kg m^2), also left in `data.mass`. Runs FK at `q`.
 ///
 /// For each joint `i` the bodies `i..N` form one composite rigid body (mass, COM,
-/// rotational inertia about its COM, base frame). A unit acceleration of joint `i`
-/// with everything else still needs the force `F = m_c z_i x (c_c - o_i)` and the
-/// moment `I_c z_i` about `c_c`; `M_ji = z_j . (I_c z_i + (c_c - o_j) x F)` for `j <= i`.
+/// rotational inertia about its COM, base frame). A unit acceleration of revolute
+/// joint `i` with everything else still needs the force `F = m_c z_i x (c_c - o_i)`
+/// and the moment `N = I_c z_i` about `c_c`; of a prismatic joint `F = m_c z_i`, `N = 0`.
+/// Then `M_ji = z_j . (N + (c_c - o_j) x F)` for a revolute joint `j <= i`, `z_j . F`
+/// for a prismatic one.
 pub fn crba<const N: usize>(model: &Model<N>, data: &mut Data<N>, q: &JVec<N>) -> JMat<N> {
     forward_kinematics(model, data, q);
     crba_from_fk(model, data)
@@ -49,12 +51,17 @@ pub fn crba_from_fk<const N: usize>(model: &Model<N>, data: &mut Data<N>) -> JMa
         let zi = data.body[i].rot.z_axis;
         let oi = data.body[i].pos;
         let cc = data.comp_com[i];
-        let f = zi.cross(cc - oi) * data.comp_mass[i];
-        let n_c = data.comp_inertia[i] * zi;
+        let (f, n_c) = match data.kind[i] {
+            JointKind::Revolute => (zi.cross(cc - oi) * data.comp_mass[i], data.comp_inertia[i] * zi),
+            JointKind::Prismatic => (zi * data.comp_mass[i], DVec3::ZERO),
+        };
         for j in 0..=i {
             let zj = data.body[j].rot.z_axis;
             let oj = data.body[j].pos;
-            let v = zj.dot(n_c + (cc - oj).cross(f));
+            let v = match data.kind[j] {
+                JointKind::Revolute => zj.dot(n_c + (cc - oj).cross(f)),
+                JointKind::Prismatic => zj.dot(f),
+            };
             mass[(j, i)] = v;
             mass[(i, j)] = v;
         }
@@ -71,11 +78,11 @@ pub fn kinetic_energy<const N: usize>(model: &Model<N>, data: &mut Data<N>, q: &
     let mut w = DVec3::ZERO;
     for i in 0..N {
         let body = data.body[i];
-        w += body.rot.z_axis * qd[i];
+        w += joint_motion(data, i, body.pos).1 * qd[i];
         let c = body.transform_point(model.links[i].com_m);
         let mut v = DVec3::ZERO;
         for j in 0..=i {
-            v += data.body[j].rot.z_axis.cross(c - data.body[j].pos) * qd[j];
+            v += joint_motion(data, j, c).0 * qd[j];
         }
         let ib = body.rot * model.links[i].inertia_kg_m2 * body.rot.transpose();
         e += 0.5 * model.links[i].mass_kg * v.length_squared() + 0.5 * w.dot(ib * w);

@@ -4,7 +4,7 @@ use super::Wrench;
 use crate::JVec;
 use crate::data::Data;
 use crate::kinematics::forward_kinematics;
-use crate::model::Model;
+use crate::model::{JointKind, Model};
 use glam::DVec3;
 
 /// `tau = M(q) qdd + C(q, qd) qd + g(q) + J^T w` (N m), also left in `data.tau`.
@@ -44,10 +44,16 @@ pub fn rnea_from_fk<const N: usize>(
         let z = body.rot.z_axis;
         let o = body.pos;
         let r = o - o_prev;
-        // Joint i's origin is fixed on body i-1.
-        let a_o = a_prev + dw_prev.cross(r) + w_prev.cross(w_prev.cross(r));
-        let wi = w_prev + z * qd[i];
-        let dwi = dw_prev + z * qdd[i] + w_prev.cross(z * qd[i]);
+        // Joint i's origin, as a point of body i-1.
+        let mut a_o = a_prev + dw_prev.cross(r) + w_prev.cross(w_prev.cross(r));
+        let (wi, dwi) = match data.kind[i] {
+            JointKind::Revolute => (w_prev + z * qd[i], dw_prev + z * qdd[i] + w_prev.cross(z * qd[i])),
+            JointKind::Prismatic => {
+                // Body i slides along z (fixed in body i-1): Coriolis and relative terms.
+                a_o += w_prev.cross(z * qd[i]) * 2.0 + z * qdd[i];
+                (w_prev, dw_prev)
+            }
+        };
         let link = &model.links[i];
         let c = body.rot * link.com_m;
         let a_c = a_o + dwi.cross(c) + wi.cross(wi.cross(c));
@@ -63,8 +69,9 @@ pub fn rnea_from_fk<const N: usize>(
         a_prev = a_o;
         o_prev = o;
     }
-    // Backward pass: force and moment (about the joint origin) each body receives from
-    // its parent; the tool transmits the wrench `w` to the environment.
+    // Backward pass: force and moment (about the body origin) each body receives from
+    // its parent; the tool transmits the wrench `w` to the environment. A revolute
+    // joint carries the moment about its axis, a prismatic one the force along it.
     let mut f_child = w.force;
     let mut n_child = w.moment;
     let mut o_child = data.tool.pos;
@@ -73,7 +80,11 @@ pub fn rnea_from_fk<const N: usize>(
         let o = data.body[i].pos;
         let f = data.force[i] + f_child;
         let n = data.moment[i] + data.com[i].cross(data.force[i]) + n_child + (o_child - o).cross(f_child);
-        tau[i] = n.dot(data.body[i].rot.z_axis);
+        let z = data.body[i].rot.z_axis;
+        tau[i] = match data.kind[i] {
+            JointKind::Revolute => n.dot(z),
+            JointKind::Prismatic => f.dot(z),
+        };
         f_child = f;
         n_child = n;
         o_child = o;

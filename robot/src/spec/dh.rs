@@ -1,4 +1,4 @@
-//! Robot description files (TOML) and their validation.
+//! TOML robot files: Denavit-Hartenberg tables and their validation.
 //!
 //! A file is a standard Denavit-Hartenberg table (`T = Rz(theta) Tz(d) Tx(a) Rx(alpha)`)
 //! whose rows are either fixed or carry a revolute joint (then `theta_deg` is the
@@ -6,72 +6,12 @@
 //! the mass properties of the body it moves. Every error names the file, the line and
 //! the field. Parsing is pure: callers pass the text and a label for messages.
 
+use super::{ChainInfo, DhRow, RobotSpec, SpecError};
 use crate::model::{Chain, Joint, JointLimit, LinkInertia};
 use crate::spatial::Pose;
 use glam::{DMat3, DVec3};
 use serde::Deserialize;
 use toml::Spanned;
-
-/// A robot file that cannot be used, with where and why.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{file}:{line}:{column}: field `{field}`: {message}")]
-pub struct SpecError {
-    /// File name or other label of the text.
-    pub file: String,
-    /// 1-based line.
-    pub line: usize,
-    /// 1-based column.
-    pub column: usize,
-    /// Dotted path of the offending field (`dh[2].link.mass_kg`), or `(syntax)`.
-    pub field: String,
-    /// What is wrong.
-    pub message: String,
-}
-
-impl SpecError {
-    /// An error at byte `offset` of the text `src` (labelled `file`), with the line and
-    /// column computed from the offset.
-    pub fn at(src: &str, file: &str, offset: usize, field: impl Into<String>, message: impl Into<String>) -> SpecError {
-        let offset = offset.min(src.len());
-        let before = &src[..offset];
-        let line = before.matches('\n').count() + 1;
-        let column = before.rfind('\n').map_or(offset, |p| offset - p - 1) + 1;
-        SpecError { file: file.to_string(), line, column, field: field.into(), message: message.into() }
-    }
-
-    /// A TOML syntax or type error, located, with the field name toml's message gives.
-    pub fn from_toml(src: &str, file: &str, e: &toml::de::Error) -> SpecError {
-        let start = e.span().map_or(0, |s| s.start);
-        let msg = e.message().to_string();
-        SpecError::at(src, file, start, field_from_toml_message(&msg), msg)
-    }
-}
-
-/// A parsed and validated robot description.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RobotSpec {
-    /// The chain it describes.
-    pub chain: Chain,
-    /// The DH rows as written (for drawing every DH frame and for export).
-    pub dh: Vec<DhRow>,
-}
-
-/// One row of the DH table, in SI units.
-#[derive(Clone, Debug, PartialEq)]
-pub struct DhRow {
-    /// Label such as `"0-1"`.
-    pub frame: String,
-    /// Link length a (m).
-    pub a_m: f64,
-    /// Link twist alpha (rad).
-    pub alpha_rad: f64,
-    /// Link offset d (m).
-    pub d_m: f64,
-    /// Fixed angle, or the joint's offset for a joint row (rad).
-    pub theta_rad: f64,
-    /// Index of the joint this row carries, if any.
-    pub joint: Option<usize>,
-}
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -182,8 +122,8 @@ pub fn square_tube_inertia(outer_m: f64, inner_m: f64, length_m: f64, density_kg
 }
 
 impl RobotSpec {
-    /// Parse and validate a robot file. `file` labels the text in error messages.
-    pub fn parse(src: &str, file: &str) -> Result<RobotSpec, SpecError> {
+    /// Parse and validate a TOML robot file. `file` labels the text in error messages.
+    pub fn parse_toml(src: &str, file: &str) -> Result<RobotSpec, SpecError> {
         let cx = Ctx { src, file };
         let spec: FileSpec = toml::from_str(src).map_err(|e| SpecError::from_toml(src, file, &e))?;
         let _ = &spec.description;
@@ -277,16 +217,9 @@ impl RobotSpec {
                         joint: Some(joints.len()),
                     });
                     link_specs.push((r, link));
-                    joints.push(Joint {
-                        name: js.name,
-                        placement,
-                        limit: JointLimit {
-                            lower_rad: lower,
-                            upper_rad: upper,
-                            velocity_rad_s: velocity,
-                            effort_nm: effort,
-                        },
-                    });
+                    let limit =
+                        JointLimit { lower_rad: lower, upper_rad: upper, velocity_rad_s: velocity, effort_nm: effort };
+                    joints.push(Joint::revolute(js.name, placement, limit));
                 }
             }
         }
@@ -302,7 +235,8 @@ impl RobotSpec {
             let seg = if i + 1 < joints.len() { joints[i + 1].placement.pos } else { tool.pos };
             links.push(build_link(&cx, r, ls, seg)?);
         }
-        Ok(RobotSpec { chain: Chain { name: spec.name, joints, links, tool, gravity }, dh })
+        let info = ChainInfo::of_dh(&joints, &links);
+        Ok(RobotSpec { chain: Chain { name: spec.name, joints, links, tool, gravity }, dh, info })
     }
 }
 
@@ -414,7 +348,7 @@ fn build_link(cx: &Ctx, r: usize, ls: Spanned<LinkSpec>, seg: DVec3) -> Result<L
 }
 
 /// Pull a field name out of toml's messages such as "unknown field `foo`" or "missing field `bar`".
-fn field_from_toml_message(msg: &str) -> String {
+pub(super) fn field_from_toml_message(msg: &str) -> String {
     for key in ["unknown field `", "missing field `", "duplicate key `"] {
         if let Some(p) = msg.find(key) {
             let rest = &msg[p + key.len()..];

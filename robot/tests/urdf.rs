@@ -1,0 +1,314 @@
+//! The URDF reader: every rejected file names the file, the line and the element or
+//! attribute; joint kinds, axes, origins, lumping and locking give the numbers an
+//! independent construction gives; the seed's arm round-trips through URDF to the
+//! same model hash.
+
+mod common;
+use common::*;
+use glam::DVec3;
+use robot::dynamics::crba::crba;
+use robot::dynamics::gravity::gravity;
+use robot::kinematics::forward_kinematics;
+use robot::spec::urdf_write::to_urdf;
+use robot::spec::{RobotSpec, SpecError};
+use robot::{Data, JVec, JointKind, Model};
+
+const LABEL: &str = "test.urdf";
+
+/// A two-joint arm: a revolute joint about y (rpy origin), a prismatic joint along x,
+/// a fixed tool, and a finger joint off the chain.
+const BASE: &str = r#"<?xml version="1.0"?>
+<robot name="two">
+  <link name="base"/>
+  <joint name="j1" type="revolute">
+    <parent link="base"/>
+    <child link="l1"/>
+    <origin xyz="0 0 0.5" rpy="0.1 0.2 0.3"/>
+    <axis xyz="0 2 0"/>
+    <limit lower="-1.5" upper="1.5" effort="10" velocity="2"/>
+  </joint>
+  <link name="l1">
+    <inertial>
+      <origin xyz="0.2 0 0" rpy="0 0.4 0"/>
+      <mass value="2.0"/>
+      <inertia ixx="0.01" ixy="0.001" ixz="0" iyy="0.03" iyz="0" izz="0.03"/>
+    </inertial>
+  </link>
+  <joint name="j2" type="prismatic">
+    <parent link="l1"/>
+    <child link="l2"/>
+    <origin xyz="0.4 0 0"/>
+    <axis xyz="1 0 0"/>
+    <limit lower="0" upper="0.3" effort="50" velocity="0.5"/>
+  </joint>
+  <link name="l2">
+    <inertial>
+      <mass value="1.0"/>
+      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.002"/>
+    </inertial>
+  </link>
+  <joint name="tool_joint" type="fixed">
+    <parent link="l2"/>
+    <child link="tool"/>
+    <origin xyz="0.1 0 0"/>
+  </joint>
+  <link name="tool"/>
+  <joint name="finger" type="prismatic">
+    <parent link="l1"/>
+    <child link="finger_link"/>
+    <origin xyz="0.1 0.05 0"/>
+    <axis xyz="0 1 0"/>
+    <limit lower="0.01" upper="0.03" effort="1" velocity="1"/>
+  </joint>
+  <link name="finger_link">
+    <inertial>
+      <mass value="0.5"/>
+      <inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.0001" iyz="0" izz="0.0001"/>
+    </inertial>
+  </link>
+</robot>
+"#;
+
+fn edit(text: &str, from: &str, to: &str) -> String {
+    assert!(text.contains(from), "`{from}` not in the text");
+    text.replacen(from, to, 1)
+}
+
+fn line_of(text: &str, needle: &str) -> usize {
+    text.lines().position(|l| l.contains(needle)).map(|i| i + 1).expect("needle")
+}
+
+/// Parse `text` (to the tool), expecting an error on the line holding `needle`, whose
+/// element path ends in `field`.
+fn rejected(text: &str, needle: &str, field: &str) -> SpecError {
+    let e = RobotSpec::parse_with_tip(text, LABEL, Some("tool")).expect_err("the file should be rejected");
+    assert_eq!(e.file, LABEL, "{e}");
+    assert_eq!(e.line, line_of(text, needle), "{e}");
+    assert!(e.field.ends_with(field), "field `{}` should end in `{field}` ({e})", e.field);
+    assert!(e.to_string().starts_with(&format!("{LABEL}:{}:{}: ", e.line, e.column)), "{e}");
+    e
+}
+
+#[test]
+fn base_text_parses_to_its_chain() {
+    let spec = RobotSpec::parse_with_tip(BASE, LABEL, Some("tool")).unwrap();
+    assert_eq!(spec.info.tip, "tool");
+    let names: Vec<&str> = spec.chain.joints.iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(names, ["j1", "j2"]);
+    assert_eq!(spec.chain.joints[1].kind, JointKind::Prismatic);
+    assert_eq!(spec.info.joints[0].axis, DVec3::Y, "the axis is normalized");
+    assert_eq!(spec.chain.gravity, DVec3::new(0.0, 0.0, -9.81));
+    let finger = &spec.info.locked[0];
+    assert_eq!((finger.name.as_str(), finger.value, finger.why), ("finger", 0.02, "middle of its limits"));
+    assert_eq!(finger.into.as_deref(), Some("l1"));
+    // Lumped: l1 carries the finger.
+    assert_close(spec.chain.links[0].mass_kg, 2.5, 1e-15, "l1 + finger");
+}
+
+#[test]
+fn malformed_xml_is_located() {
+    let text = edit(BASE, "<child link=\"l2\"/>", "<child link=\"l2\">");
+    let e = RobotSpec::parse(&text, LABEL).unwrap_err();
+    assert_eq!(e.field, "(xml)");
+    assert!(e.line > 1 && e.message.contains("malformed XML"), "{e}");
+}
+
+#[test]
+fn undefined_links_and_joints_are_named() {
+    let e = rejected(&edit(BASE, "<child link=\"l2\"/>", "<child link=\"nowhere\"/>"), "nowhere", "child/@link");
+    assert!(e.message.contains("`nowhere` is not defined"), "{e}");
+    let e = rejected(&edit(BASE, "<parent link=\"l1\"/>", "<parent link=\"ghost\"/>"), "ghost", "parent/@link");
+    assert!(e.message.contains("`ghost`"), "{e}");
+    let text = edit(BASE, "<limit lower=\"0.01\"", "<mimic joint=\"j9\"/><limit lower=\"0.01\"");
+    let e = rejected(&text, "j9", "mimic/@joint");
+    assert!(e.message.contains("`j9` is not defined"), "{e}");
+}
+
+#[test]
+fn two_parents_and_loops_are_refused() {
+    // finger_link -> l1 makes l1 a child twice.
+    let text = edit(BASE, "<child link=\"finger_link\"/>", "<child link=\"l1\"/>");
+    let e = RobotSpec::parse_with_tip(&text, LABEL, Some("tool")).unwrap_err();
+    assert_eq!(e.line, line_of(&text, "<joint name=\"finger\"") + 2, "{e}");
+    assert!(e.field.ends_with("joint[@name=\"finger\"]/child/@link"), "{e}");
+    assert!(e.message.contains("two parents (joints `j1` and `finger`)"), "{e}");
+    // A loop: base becomes the child of tool, so no link is the root.
+    let text = edit(
+        BASE,
+        "<link name=\"finger_link\">",
+        "<joint name=\"back\" type=\"fixed\"><parent link=\"tool\"/><child link=\"base\"/></joint>\n  <link name=\"finger_link\">",
+    );
+    let e = RobotSpec::parse_with_tip(&text, LABEL, Some("tool")).unwrap_err();
+    assert!(e.message.contains("loop"), "{e}");
+    assert_eq!(e.line, line_of(&text, "<joint name=\"j1\""), "{e}");
+    // Two trees.
+    let text = edit(BASE, "<link name=\"tool\"/>", "<link name=\"tool\"/>\n  <link name=\"stray\"/>");
+    let e = rejected(&text, "stray", "link[@name=\"stray\"]");
+    assert!(e.message.contains("base, stray"), "{e}");
+}
+
+#[test]
+fn bad_mass_properties_are_located() {
+    let e = rejected(&edit(BASE, "<mass value=\"2.0\"/>", "<mass value=\"-2.0\"/>"), "-2.0", "mass/@value");
+    assert!(e.message.contains("negative"), "{e}");
+    let not_psd = edit(BASE, "ixx=\"0.01\" ixy=\"0.001\"", "ixx=\"0.01\" ixy=\"0.05\"");
+    let e = rejected(&not_psd, "ixy=\"0.05\"", "inertial/inertia");
+    assert!(e.message.contains("positive semidefinite"), "{e}");
+    let triangle = edit(BASE, "iyy=\"0.002\" iyz=\"0\" izz=\"0.002\"", "iyy=\"0.002\" iyz=\"0\" izz=\"0.004\"");
+    let e = rejected(&triangle, "izz=\"0.004\"", "inertial/inertia");
+    assert!(e.message.contains("triangle inequality"), "{e}");
+    let e = rejected(&edit(BASE, "<mass value=\"1.0\"/>", "<mass value=\"NaN\"/>"), "NaN", "mass/@value");
+    assert!(e.message.contains("finite"), "{e}");
+}
+
+#[test]
+fn bad_joints_are_located() {
+    let e = rejected(
+        &edit(BASE, "lower=\"-1.5\" upper=\"1.5\"", "lower=\"1.5\" upper=\"-1.5\""),
+        "lower=\"1.5\"",
+        "limit/@lower",
+    );
+    assert!(e.message.contains("above the upper limit"), "{e}");
+    let e = rejected(&edit(BASE, "type=\"prismatic\"", "type=\"helical\""), "helical", "joint[@name=\"j2\"]/@type");
+    assert!(e.message.contains("unknown joint type `helical`"), "{e}");
+    let e = rejected(&edit(BASE, "<axis xyz=\"0 2 0\"/>", "<axis xyz=\"0 0 0\"/>"), "\"0 0 0\"", "axis/@xyz");
+    assert!(e.message.contains("zero"), "{e}");
+    let e = rejected(&edit(BASE, "rpy=\"0.1 0.2 0.3\"", "rpy=\"0.1 nan 0.3\""), "nan", "origin/@rpy");
+    assert!(e.message.contains("finite"), "{e}");
+    let e = rejected(&edit(BASE, "xyz=\"0.4 0 0\"", "xyz=\"0.4 0\""), "\"0.4 0\"", "origin/@xyz");
+    assert!(e.message.contains("needs 3"), "{e}");
+    let e = rejected(
+        &edit(BASE, "<limit lower=\"0\" upper=\"0.3\" effort=\"50\" velocity=\"0.5\"/>", ""),
+        "<joint name=\"j2\"",
+        "joint[@name=\"j2\"]/limit",
+    );
+    assert!(e.message.contains("needs a <limit"), "{e}");
+    // A mimic joint on the chain.
+    let e =
+        rejected(&edit(BASE, "<axis xyz=\"1 0 0\"/>", "<axis xyz=\"1 0 0\"/><mimic joint=\"j1\"/>"), "<mimic", "mimic");
+    assert!(e.message.contains("mimics"), "{e}");
+}
+
+/// A chain of `n` revolute joints in a line.
+fn long_chain(n: usize) -> String {
+    let mut s = String::from("<robot name=\"long\">\n<link name=\"l0\"/>\n");
+    for i in 1..=n {
+        s += &format!(
+            "<joint name=\"j{i}\" type=\"continuous\"><parent link=\"l{}\"/><child link=\"l{i}\"/><origin xyz=\"0.1 0 0\"/><axis xyz=\"0 0 1\"/></joint>\n<link name=\"l{i}\"><inertial><mass value=\"1\"/><inertia ixx=\"0.01\" ixy=\"0\" ixz=\"0\" iyy=\"0.01\" iyz=\"0\" izz=\"0.01\"/></inertial></link>\n",
+            i - 1
+        );
+    }
+    s + "</robot>\n"
+}
+
+#[test]
+fn more_than_twelve_joints_are_refused_at_the_thirteenth() {
+    assert_eq!(RobotSpec::parse(&long_chain(12), LABEL).unwrap().chain.dof(), 12);
+    let text = long_chain(13);
+    let e = RobotSpec::parse(&text, LABEL).unwrap_err();
+    assert_eq!(e.line, line_of(&text, "<joint name=\"j13\""), "{e}");
+    assert!(e.field.ends_with("joint[@name=\"j13\"]") && e.message.contains("more than 12"), "{e}");
+}
+
+#[test]
+fn the_tip_is_chosen_or_the_candidates_are_listed() {
+    // Without a tip the finger's chain (j1, finger) ties with the tool's (j1, j2); a
+    // fixed finger unties them.
+    let untied = edit(
+        BASE,
+        "type=\"prismatic\">\n    <parent link=\"l1\"/>\n    <child link=\"finger_link\"",
+        "type=\"fixed\">\n    <parent link=\"l1\"/>\n    <child link=\"finger_link\"",
+    );
+    assert_eq!(RobotSpec::parse(&untied, LABEL).unwrap().info.tip, "tool");
+    let e = RobotSpec::parse_with_tip(BASE, LABEL, Some("nope")).unwrap_err();
+    assert!(e.message.contains("`nope` is not defined"), "{e}");
+    assert_eq!(RobotSpec::parse_with_tip(BASE, LABEL, Some("finger_link")).unwrap().chain.dof(), 2);
+}
+
+#[test]
+fn an_ambiguous_tip_lists_the_candidates() {
+    let e = RobotSpec::parse(BASE, LABEL).unwrap_err();
+    assert!(e.message.contains("`tool`") && e.message.contains("`finger_link`") && e.message.contains("--tip"), "{e}");
+}
+
+#[test]
+fn a_tip_for_a_toml_robot_is_an_error() {
+    let text = std::fs::read_to_string(format!("{}/../config/robots/arm.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let e = RobotSpec::parse_with_tip(&text, "arm.toml", Some("tool")).unwrap_err();
+    assert!(e.message.contains("URDF"), "{e}");
+}
+
+/// FK of the chain of [`BASE`] (an axis along y of a turned frame, a prismatic joint
+/// along x) against the product of the URDF's own transforms.
+#[test]
+fn any_axis_gives_the_product_of_the_urdf_transforms() {
+    let spec = RobotSpec::parse_with_tip(BASE, LABEL, Some("tool")).unwrap();
+    let m: Model<2> = spec.chain.into_model().unwrap();
+    let mut d = Data::new(&m);
+    let mut rng = Rng::new(7);
+    for _ in 0..20 {
+        let q = JVec::<2>::new(rng.uniform(-1.5, 1.5), rng.uniform(0.0, 0.3));
+        let t = forward_kinematics(&m, &mut d, &q);
+        // base -> j1 origin -> Ry(q1) -> j2 origin -> Tx(q2) -> tool.
+        let r0 = robot::spatial::rot_from_rpy(0.1, 0.2, 0.3);
+        let r1 = r0 * glam::DMat3::from_rotation_y(q[0]);
+        let p =
+            DVec3::new(0.0, 0.0, 0.5) + r1 * (DVec3::new(0.4, 0.0, 0.0) + DVec3::X * q[1] + DVec3::new(0.1, 0.0, 0.0));
+        assert!((t.pos - p).length() < 1e-14, "{:?} vs {p:?}", t.pos);
+        assert!((t.rot - r1).abs_diff_eq(glam::DMat3::ZERO, 1e-14));
+    }
+}
+
+#[test]
+fn lumped_masses_give_the_hand_computed_gravity_torque() {
+    // At q = 0, j1 (axis y of its frame) carries l1 (2 kg at 0.2 m along x, turned
+    // inertial frame), the finger (0.5 kg at (0.1, 0.05 + 0.02) m) and l2 (1 kg at
+    // 0.4 m): g_1 = -g . (a x sum m (c - o)) with everything in j1's frame.
+    let spec = RobotSpec::parse_with_tip(BASE, LABEL, Some("tool")).unwrap();
+    let m: Model<2> = spec.chain.into_model().unwrap();
+    let mut d = Data::new(&m);
+    let g = gravity(&m, &mut d, &JVec::zeros());
+    let r0 = robot::spatial::rot_from_rpy(0.1, 0.2, 0.3);
+    let moment = DVec3::new(0.2, 0.0, 0.0) * 2.0 + DVec3::new(0.1, 0.07, 0.0) * 0.5 + DVec3::new(0.4, 0.0, 0.0) * 1.0;
+    let expect = -DVec3::new(0.0, 0.0, -9.81).dot((r0 * DVec3::Y).cross(r0 * moment));
+    assert_close(g[0], expect, 1e-12, "g_1");
+    // The prismatic joint along x of j1's frame carries l2: g_2 = -g . x m.
+    assert_close(g[1], 9.81 * (r0 * DVec3::X).z * 1.0, 1e-12, "g_2");
+    // Total mass: 2 + 0.5 + 1 (the base has none).
+    assert_close(m.total_mass_kg(), 3.5, 1e-15, "mass");
+    assert!(crba(&m, &mut d, &JVec::zeros()).cholesky().is_some());
+}
+
+#[test]
+fn the_seed_arm_round_trips_through_urdf_hash_for_hash() {
+    let text = std::fs::read_to_string(format!("{}/../config/robots/arm.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let toml = RobotSpec::parse(&text, "arm.toml").unwrap();
+    let urdf_text = to_urdf(&toml).unwrap();
+    let back = RobotSpec::parse(&urdf_text, "arm.urdf").unwrap();
+    let (a, b): (Model<3>, Model<3>) = (toml.chain.into_model().unwrap(), back.chain.into_model().unwrap());
+    assert_eq!(a.hash, b.hash);
+    assert_eq!(a.hash, 0x0afb_b848_46be_acdc, "the seed arm's hash of before joint kinds existed");
+    // The shipped arm.urdf is that export.
+    let shipped = std::fs::read_to_string(format!("{}/../config/robots/arm.urdf", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    assert_eq!(shipped, urdf_text, "config/robots/arm.urdf is stale: rtbot export urdf config/robots/arm.toml");
+    assert_eq!(arm().hash, b.hash);
+}
+
+#[test]
+fn shipped_urdf_robots_load() {
+    let m = ur5();
+    assert_eq!(m.joints.iter().filter(|j| j.kind == JointKind::Revolute).count(), 6);
+    let p = panda();
+    assert!(
+        p.joints[4].limit.lower_rad.is_infinite() && p.joints[6].limit.upper_rad.is_infinite(),
+        "continuous 5 and 7"
+    );
+    assert_eq!(panda_finger().joints[7].kind, JointKind::Prismatic);
+    // The SCARA's quill moves the tool down by q3 (axis -z).
+    let s = scara();
+    let mut d = Data::new(&s);
+    let z0 = forward_kinematics(&s, &mut d, &JVec::<3>::new(0.3, -0.2, 0.0)).pos.z;
+    let z1 = forward_kinematics(&s, &mut d, &JVec::<3>::new(0.3, -0.2, 0.15)).pos.z;
+    assert_close(z0 - z1, 0.15, 1e-14, "quill stroke");
+    assert_eq!(d.joint_axis(2), DVec3::new(0.0, 0.0, -1.0));
+}
