@@ -56,6 +56,8 @@ enum Command {
     Chaos(cmd::chaos::Args),
     /// Export the robot for other tools: `export mjcf ROBOT_FILE` writes the MuJoCo model.
     Export(cmd::export::Args),
+    /// What the stack makes of a robot file: `robot info FILE [--tip LINK]`.
+    Robot(cmd::robot::Args),
 }
 
 fn main() -> Result<ExitCode> {
@@ -77,5 +79,6 @@ fn main() -> Result<ExitCode> {
         Some(Command::BenchPong(a)) => cmd::bench::pong(a),
         Some(Command::Chaos(a)) => cmd::chaos::run(a),
         Some(Command::Export(a)) => cmd::export::run(a).map(|()| ExitCode::SUCCESS),
+        Some(Command::Robot(a)) => cmd::robot::run(a).map(|()| ExitCode::SUCCESS),
     }
 }

@@ -17,6 +17,11 @@
 //! - `gravity`: `g(q)` (N m);
 //! - `tau`: `M qdd + C qd + g + J^T w` (N m, RNEA).
 //!
+//! The robot is a TOML (DH) or URDF file (by its extension); for a URDF the chain runs
+//! from the root link to `--tip LINK` (or the automatic tip, see `robot::spec::urdf`),
+//! and the joint order is along the chain from the root. `fk` is then the tip link's
+//! frame, and the Jacobian and wrench refer to its origin.
+//!
 //! A malformed line gets `{"line": N, "error": "..."}` and the following lines are
 //! still answered. A robot file that does not load ends the command with its
 //! `file:line:column` message on stderr and exit status 2. The parsing and evaluation
@@ -34,6 +39,10 @@ pub struct Args {
     /// Robot description file.
     #[arg(long, default_value = "config/robots/arm.toml")]
     pub robot: PathBuf,
+    /// URDF only: the link that ends the chain (default: the only leaf, or the leaf
+    /// with the most movable joints).
+    #[arg(long, value_name = "LINK")]
+    pub tip: Option<String>,
 }
 
 /// Run the command on stdin and stdout.
@@ -41,7 +50,7 @@ pub fn run(args: Args) -> Result<()> {
     let label = args.robot.display().to_string();
     let spec = match std::fs::read_to_string(&args.robot) {
         Err(e) => Err(format!("cannot read robot file {label}: {e}")),
-        Ok(text) => RobotSpec::parse(&text, &label).map_err(|e| e.to_string()),
+        Ok(text) => RobotSpec::parse_with_tip(&text, &label, args.tip.as_deref()).map_err(|e| e.to_string()),
     };
     // A bad robot file is the user's mistake, not a crash: one clear line, no backtrace.
     let spec = spec.unwrap_or_else(|msg| {

@@ -1,5 +1,9 @@
-//! `rtbot export mjcf ROBOT_FILE [--scenario FILE] [--out FILE]`: the MuJoCo model
-//! (MJCF) of a robot file, generated from the same [`robot::Model`] the controller and
+//! `rtbot export urdf FILE.toml [--out FILE]`: the URDF of a TOML (DH) robot, exact to
+//! the last bit (reading it back gives the same model hash; [`robot::spec::urdf_write`]).
+//!
+//! `rtbot export mjcf ROBOT_FILE [--tip LINK] [--scenario FILE] [--out FILE]`: the MuJoCo model
+//! (MJCF) of a robot file (TOML or URDF; revolute joints only, as the MuJoCo driver's
+//! hash check expects), generated from the same [`robot::Model`] the controller and
 //! the simulator compute with, so that the MuJoCo driver (`drivers/mujoco/`) and this
 //! project cannot drift apart.
 //!
@@ -45,7 +49,6 @@
 use anyhow::{Context, Result, bail};
 use contract::scenario::Scenario;
 use glam::{DMat3, DVec3};
-use robot::spec::RobotSpec;
 use robot::{Model, Pose};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -69,13 +72,28 @@ pub struct Args {
 pub enum What {
     /// The MuJoCo model (MJCF XML) of a robot file.
     Mjcf(MjcfArgs),
+    /// The URDF of a TOML robot (same model hash when read back).
+    Urdf(UrdfArgs),
+}
+
+/// Options of `rtbot export urdf`.
+#[derive(clap::Args, Debug)]
+pub struct UrdfArgs {
+    /// Robot file (TOML).
+    pub robot: PathBuf,
+    /// Write here instead of stdout.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// Options of `rtbot export mjcf`.
 #[derive(clap::Args, Debug)]
 pub struct MjcfArgs {
-    /// Robot file (TOML).
+    /// Robot file (TOML or URDF).
     pub robot: PathBuf,
+    /// URDF only: the link that ends the chain.
+    #[arg(long, value_name = "LINK")]
+    pub tip: Option<String>,
     /// Scenario: the wall, the time step (rate and substeps), the start keyframe and the
     /// hardware settings. Its robot must be the same model as ROBOT.
     #[arg(long)]
@@ -89,23 +107,34 @@ pub struct MjcfArgs {
 pub fn run(a: Args) -> Result<()> {
     match a.what {
         What::Mjcf(m) => run_mjcf(m),
+        What::Urdf(u) => run_urdf(u),
+    }
+}
+
+fn run_urdf(a: UrdfArgs) -> Result<()> {
+    let spec = super::robot::load(&a.robot, None)?;
+    let xml = robot::spec::urdf_write::to_urdf(&spec).with_context(|| format!("exporting {}", a.robot.display()))?;
+    write_out(a.out.as_deref(), &xml)
+}
+
+fn write_out(out: Option<&std::path::Path>, text: &str) -> Result<()> {
+    match out {
+        Some(p) => std::fs::write(p, text).with_context(|| format!("writing {}", p.display())),
+        None => {
+            print!("{text}");
+            Ok(())
+        }
     }
 }
 
 fn run_mjcf(a: MjcfArgs) -> Result<()> {
-    let text =
-        std::fs::read_to_string(&a.robot).with_context(|| format!("reading robot file {}", a.robot.display()))?;
-    let spec = RobotSpec::parse(&text, &a.robot.display().to_string())?;
+    let spec = super::robot::load(&a.robot, a.tip.as_deref())?;
     let scenario = match &a.scenario {
         Some(p) => Some(Scenario::load(p).with_context(|| format!("loading scenario {}", p.display()))?),
         None => None,
     };
     let xml = robot::dispatch(spec.chain, Visit { scenario: scenario.as_ref() })??;
-    match &a.out {
-        Some(p) => std::fs::write(p, xml).with_context(|| format!("writing {}", p.display()))?,
-        None => print!("{xml}"),
-    }
-    Ok(())
+    write_out(a.out.as_deref(), &xml)
 }
 
 struct Visit<'a> {
@@ -142,33 +171,7 @@ fn fullinertia(i: &DMat3) -> String {
 
 /// The 64-bit words [`robot::Model::hash`] feeds to FNV-1a, in its order (-0.0 as 0.0).
 pub fn hash_words<const N: usize>(m: &Model<N>) -> Vec<u64> {
-    fn num(w: &mut Vec<u64>, x: f64) {
-        w.push(if x == 0.0 { 0.0f64 } else { x }.to_bits());
-    }
-    fn vec(w: &mut Vec<u64>, v: DVec3) {
-        for x in [v.x, v.y, v.z] {
-            num(w, x);
-        }
-    }
-    fn pose(w: &mut Vec<u64>, p: &Pose) {
-        for c in [p.rot.x_axis, p.rot.y_axis, p.rot.z_axis, p.pos] {
-            vec(w, c);
-        }
-    }
-    let mut w = vec![N as u64];
-    for (j, l) in m.joints.iter().zip(&m.links) {
-        pose(&mut w, &j.placement);
-        for x in [j.limit.lower_rad, j.limit.upper_rad, j.limit.velocity_rad_s, j.limit.effort_nm, l.mass_kg] {
-            num(&mut w, x);
-        }
-        vec(&mut w, l.com_m);
-        for c in [l.inertia_kg_m2.x_axis, l.inertia_kg_m2.y_axis, l.inertia_kg_m2.z_axis] {
-            vec(&mut w, c);
-        }
-    }
-    pose(&mut w, &m.tool);
-    vec(&mut w, m.gravity);
-    w
+    m.hash_words()
 }
 
 /// 64-bit FNV-1a over the little-endian bytes of `words`.
@@ -190,6 +193,13 @@ fn xml_escape(s: &str) -> String {
 /// The MJCF document of `m` (with the wall, time step, keyframe and hardware settings of
 /// `scenario`, when given).
 pub fn mjcf<const N: usize>(m: &Model<N>, scenario: Option<&Scenario>) -> Result<String> {
+    if let Some(j) = m.joints.iter().find(|j| j.kind != robot::JointKind::Revolute) {
+        bail!(
+            "joint `{}` is {}: the MJCF export (and the MuJoCo driver's hash words) covers revolute joints only",
+            j.name,
+            j.kind.name()
+        );
+    }
     let words = hash_words(m);
     if fnv1a(&words) != m.hash {
         bail!("internal: the exported hash words do not reproduce robot::Model::hash (model.rs changed?)");

@@ -6,6 +6,7 @@ pub mod eval;
 pub mod export;
 pub mod operator;
 pub mod plan;
+pub mod robot;
 pub mod run;
 pub mod snake;
 pub mod workspace;
