@@ -2,10 +2,10 @@
 //! workspace distance; the figures are real files.
 
 use glam::DVec3;
-use robot::ik::elbow::ElbowIk;
+use robot::arms::elbow::ElbowIk;
+use robot::arms::workspace::ElbowWorkspace;
 use robot::kinematics::forward_kinematics;
 use robot::spec::RobotSpec;
-use robot::workspace::ElbowWorkspace;
 use robot::{Data, JVec, Model};
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -5,6 +5,13 @@
 //! The joint count `N` is a const generic so that every vector and matrix is a
 //! fixed-size stack value: no algorithm allocates after `Data::new`.
 //!
+//! Scoped like Pinocchio: the general algorithms for any serial chain (models from TOML
+//! DH tables or URDF files in [`spec`]; [`kinematics`], [`dynamics`], [`ik`],
+//! [`trajectory`], [`preflight`], [`workspace`], [`query`]) at the top, the seed's task
+//! code where its name says so: [`arms`] (the elbow arm's closed-form IK, exact
+//! workspace and the seed's own method) and [`snake`] (gaits, head IVK, locomotion).
+//! `ERRATA n` in the docs and comments is item `n` of `docs/errata.md`.
+//!
 //! ```
 //! use robot::{spec::RobotSpec, Data, JVec, kinematics::forward_kinematics};
 //! let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/robots/arm.toml")).unwrap();
@@ -15,15 +22,15 @@
 //! assert!((ee.x - 1.70711).abs() < 1e-5 && (ee.z - 1.90711).abs() < 1e-5);
 //! ```
 
+pub mod arms;
 pub mod data;
 pub mod dynamics;
-pub mod gaits;
 pub mod ik;
 pub mod kinematics;
-pub mod locomotion;
 pub mod model;
 pub mod preflight;
 pub mod query;
+pub mod snake;
 pub mod spatial;
 pub mod spec;
 pub mod trajectory;

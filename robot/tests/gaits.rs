@@ -1,6 +1,6 @@
 //! Snake gaits, clamping and snake inverse velocity kinematics (seed Question 3).
 
-use robot::gaits::*;
+use robot::snake::gaits::*;
 use robot::spec::RobotSpec;
 use robot::{JVec, Model};
 use std::f64::consts::{FRAC_PI_4, PI};

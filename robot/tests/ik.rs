@@ -3,13 +3,13 @@
 mod common;
 use common::*;
 use glam::{DMat3, DVec3};
+use robot::arms::elbow::ElbowIk;
+use robot::arms::seed_method::seed_step;
+use robot::arms::workspace::ElbowWorkspace;
 use robot::ik::IkError;
 use robot::ik::dls::{Clik, Damping, Task, dls_solve};
-use robot::ik::elbow::ElbowIk;
-use robot::ik::seed_method::seed_step;
 use robot::kinematics::forward_kinematics;
 use robot::trajectory::{Line, Profile, Trajectory};
-use robot::workspace::ElbowWorkspace;
 use robot::{Data, JVec};
 
 fn seed_line() -> Line {

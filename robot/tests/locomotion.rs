@@ -1,8 +1,8 @@
 //! Planar snake with anisotropic viscous friction (Liljeback, ch. 2).
 
 use glam::DVec2;
-use robot::gaits::Serpenoid;
-use robot::locomotion::{LocomotionError, SnakeParams, SnakeSim, simulate};
+use robot::snake::gaits::Serpenoid;
+use robot::snake::locomotion::{LocomotionError, SnakeParams, SnakeSim, simulate};
 
 const DT: f64 = 2e-4;
 

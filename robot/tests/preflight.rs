@@ -4,10 +4,10 @@ mod common;
 use common::*;
 use glam::DVec3;
 use robot::JVec;
-use robot::ik::elbow::ElbowIk;
+use robot::arms::elbow::ElbowIk;
+use robot::arms::workspace::ElbowWorkspace;
 use robot::preflight::{PreflightError, PreflightOptions, preflight};
 use robot::trajectory::{Line, Profile, Trajectory};
-use robot::workspace::ElbowWorkspace;
 
 fn start_q(p: DVec3) -> JVec<3> {
     ElbowIk::from_model(&arm()).unwrap().solve(p, &JVec::<3>::new(0.0, 0.8, -0.8), |_| 0.0).unwrap()

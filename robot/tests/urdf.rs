@@ -312,3 +312,38 @@ fn shipped_urdf_robots_load() {
     assert_close(z0 - z1, 0.15, 1e-14, "quill stroke");
     assert_eq!(d.joint_axis(2), DVec3::new(0.0, 0.0, -1.0));
 }
+
+#[test]
+fn the_fuzz_corpus_loads_or_is_refused_at_a_line_of_its_text() {
+    let dir = format!("{}/../fuzz/corpus/robot_urdf", env!("CARGO_MANIFEST_DIR"));
+    let mut files = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let bytes = std::fs::read(entry.unwrap().path()).unwrap();
+        let Ok(text) = std::str::from_utf8(&bytes) else { continue };
+        files += 1;
+        if let Err(e) = RobotSpec::parse(text, "corpus.urdf") {
+            assert!(e.line >= 1 && e.line <= text.split('\n').count(), "{e}");
+        }
+    }
+    assert!(files >= 6, "the corpus has the shipped robots and the test texts");
+}
+
+#[test]
+fn sampled_workspace_of_the_scara_lies_in_its_reach() {
+    // Arms of 0.325 m and 0.275 m about z at height 0.4 m; the tool is 0.05 m below
+    // the quill's end, which strokes 0 to 0.2 m down.
+    let s = scara();
+    let pts = robot::workspace::sample_tip_positions(&s, 2000, 3).unwrap();
+    let (mut r_max, mut z_min, mut z_max) = (0.0f64, f64::INFINITY, f64::NEG_INFINITY);
+    for p in &pts {
+        r_max = r_max.max(p.x.hypot(p.y));
+        z_min = z_min.min(p.z);
+        z_max = z_max.max(p.z);
+    }
+    assert!(r_max <= 0.6 + 1e-12 && r_max > 0.55, "{r_max}");
+    assert!(z_max <= 0.35 + 1e-12 && z_min >= 0.15 - 1e-12 && z_max - z_min > 0.18, "{z_min} {z_max}");
+    // An unlimited prismatic joint has no sampled range.
+    let mut m = s.clone();
+    m.joints[2].limit.upper_rad = f64::INFINITY;
+    assert!(robot::workspace::sample_tip_positions(&m, 10, 3).is_none());
+}

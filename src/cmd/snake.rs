@@ -9,23 +9,23 @@
 //!   planar variant of the snake (the same links with every joint axis vertical). Every
 //!   command is clamped to the +/- 45 deg actuator limits and clamped samples are marked.
 //! * Inverse velocity kinematics of the head for the seed's velocity
-//!   (`x_dot = 0.5/8 m/s`, `z_dot = pi cos(2 pi t) m/s`, `robot::gaits::track_point`).
+//!   (`x_dot = 0.5/8 m/s`, `z_dot = pi cos(2 pi t) m/s`, `robot::snake::gaits::track_point`).
 //! * Locomotion on the ground with anisotropic viscous friction (Liljeback's model,
-//!   `robot::locomotion`): CM path and body snapshots for a straight and a steered
+//!   `robot::snake::locomotion`): CM path and body snapshots for a straight and a steered
 //!   (offset gamma) serpenoid, and the isotropic case that must not progress.
 //!   Numbers go to `snake.json`.
 
 use crate::figures::{self, Figure, LinePlot, Series};
 use crate::rundir::create_run_dir;
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use glam::DVec2;
 use plotters::style::RGBColor;
-use robot::gaits::{
+use robot::kinematics::skeleton;
+use robot::snake::gaits::{
     ClampStats, Gait, HiroseParams, IvkParams, SeedHeadVelocity, SeedSinusoid, Serpenoid, sample_clamped,
     seed_snake_start, tool_point, track_point,
 };
-use robot::kinematics::skeleton;
-use robot::locomotion::{SnakeParams, Trajectory as SnakeRun, simulate};
+use robot::snake::locomotion::{SnakeParams, Trajectory as SnakeRun, simulate};
 use robot::spec::RobotSpec;
 use robot::{Data, JVec, Model};
 use serde_json::json;
@@ -41,6 +41,9 @@ pub struct Args {
     /// Snake robot file (10 joints).
     #[arg(long, default_value = "config/robots/snake.toml")]
     pub robot: PathBuf,
+    /// URDF only: the link that ends the chain.
+    #[arg(long, value_name = "LINK")]
+    pub tip: Option<String>,
     /// Duration of each locomotion simulation (s).
     #[arg(long, default_value_t = 20.0)]
     pub duration: f64,
@@ -75,9 +78,9 @@ pub fn run(a: Args) -> Result<()> {
     }
     let text =
         std::fs::read_to_string(&a.robot).with_context(|| format!("reading robot file {}", a.robot.display()))?;
-    let spec = RobotSpec::parse(&text, &a.robot.display().to_string())?;
+    let spec = RobotSpec::parse_with_tip(&text, &a.robot.display().to_string(), a.tip.as_deref())?;
     let model: Model<N> = spec.chain.into_model::<N>().context("the snake command needs the 10-joint snake")?;
-    let planar = planar_variant(&model)?;
+    let planar = robot::snake::planar_model(&model)?;
     let dir = create_run_dir(a.out.as_deref(), "snake")?;
     let mut files = Vec::new();
 
@@ -218,33 +221,6 @@ pub fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
-/// The snake with every joint axis vertical (base y): a fixed row turns z onto y, then
-/// ten joint rows of a = 0.1 m with the seed's limits and links.
-fn planar_variant(model: &Model<N>) -> Result<Model<N>> {
-    let mut t = String::from(
-        "name = \"seed-snake-10-planar\"\ngravity_m_s2 = [0.0, -9.81, 0.0]\n\n[[dh]]\nframe = \"0-p\"\na_m = 0.0\n\
-         alpha_deg = -90.0\ntheta_deg = 0.0\nd_m = 0.0\n",
-    );
-    for (i, j) in model.joints.iter().enumerate() {
-        let (lo, hi) = (j.limit.lower_rad.to_degrees(), j.limit.upper_rad.to_degrees());
-        if !(lo.is_finite() && hi.is_finite()) {
-            bail!("the snake's joint {} has no finite position limits", i + 1);
-        }
-        t.push_str(&format!(
-            "\n[[dh]]\nframe = \"{i}-{}\"\na_m = 0.1\nalpha_deg = 0.0\ntheta_deg = 0.0\nd_m = 0.0\n\
-             joint = {{ name = \"theta{}\", lower_deg = {lo}, upper_deg = {hi}, velocity_limit_rad_s = {}, effort_limit_nm = {} }}\n\
-             link = {{ solid_cylinder = {{ radius_m = 0.03, mass_kg = {} }} }}\n",
-            i + 1,
-            i + 1,
-            j.limit.velocity_rad_s,
-            j.limit.effort_nm,
-            model.links[i].mass_kg.max(1e-6),
-        ));
-    }
-    let spec = RobotSpec::parse(&t, "planar snake (generated)").map_err(|e| anyhow!("{e}"))?;
-    Ok(spec.chain.into_model::<N>()?)
-}
-
 /// Joint-angle and body-shape figures of one gait over `duration` (s); returns the clamp counts.
 #[allow(clippy::too_many_arguments)]
 fn gait_figures<G: Gait>(
@@ -335,7 +311,7 @@ fn gait_figures<G: Gait>(
     Ok(stats)
 }
 
-fn ivk_figures(dir: &Path, model: &Model<N>, run: &robot::gaits::IvkRun<N>) -> Result<Vec<PathBuf>> {
+fn ivk_figures(dir: &Path, model: &Model<N>, run: &robot::snake::gaits::IvkRun<N>) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
     let mut p = LinePlot::new(
         "Snake head IVK for the seed's velocity (x' = 0.5/8 m/s, z' = π cos 2πt m/s): joint angles",
@@ -361,7 +337,7 @@ fn ivk_figures(dir: &Path, model: &Model<N>, run: &robot::gaits::IvkRun<N>) -> R
     }
     files.extend(figures::save(dir, "ivk_joints", (1300, 700), &Figure::Plot(p))?);
 
-    let req = |f: fn(&robot::gaits::IvkSample<N>) -> f64| run.samples.iter().map(|s| (s.t_s, f(s))).collect();
+    let req = |f: fn(&robot::snake::gaits::IvkSample<N>) -> f64| run.samples.iter().map(|s| (s.t_s, f(s))).collect();
     let px = LinePlot::new("Head x vs time", "t (s)", "x (m)")
         .with(Series::dashed("requested", req(|s| s.requested_m.x)))
         .with(Series::line("tracked (FK)", req(|s| s.reached_m.x)));

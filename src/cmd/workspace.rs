@@ -12,10 +12,10 @@ use anyhow::{Context, Result, bail};
 use glam::DVec3;
 use plotters::style::RGBColor;
 use robot::JVec;
-use robot::ik::elbow::ElbowIk;
+use robot::arms::elbow::ElbowIk;
+use robot::arms::workspace::ElbowWorkspace;
 use robot::kinematics::forward_kinematics;
 use robot::spec::RobotSpec;
-use robot::workspace::ElbowWorkspace;
 use robot::{Data, Model};
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -26,6 +26,9 @@ pub struct Args {
     /// Robot file (an elbow arm).
     #[arg(long, default_value = "config/robots/arm.toml")]
     pub robot: PathBuf,
+    /// URDF only: the link that ends the chain.
+    #[arg(long, value_name = "LINK")]
+    pub tip: Option<String>,
     /// Answer whether this point (m, base frame) is reachable, instead of drawing.
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
     pub point: Option<String>,
@@ -44,7 +47,7 @@ pub struct Args {
 pub fn run(a: Args) -> Result<()> {
     let text =
         std::fs::read_to_string(&a.robot).with_context(|| format!("reading robot file {}", a.robot.display()))?;
-    let spec = RobotSpec::parse(&text, &a.robot.display().to_string())?;
+    let spec = RobotSpec::parse_with_tip(&text, &a.robot.display().to_string(), a.tip.as_deref())?;
     let model: Model<3> = spec.chain.into_model::<3>().context("the workspace command needs the 3-joint elbow arm")?;
     let ik = ElbowIk::from_model(&model)?;
     let ws = ElbowWorkspace::new(ik.clone())?;

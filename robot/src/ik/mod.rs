@@ -1,9 +1,7 @@
-//! Inverse kinematics: closed form for the elbow arm ([`elbow`]) and damped
-//! least-squares resolved-rate IK with error feedback for any chain ([`dls`]).
+//! Inverse kinematics for any chain: damped least-squares resolved-rate IK with error
+//! feedback ([`dls`]). The seed elbow arm's closed form is in [`crate::arms::elbow`].
 
 pub mod dls;
-pub mod elbow;
-pub mod seed_method;
 
 use glam::DVec3;
 

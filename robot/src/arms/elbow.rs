@@ -6,9 +6,9 @@
 //! `cos q3 = (r^2 + h^2 - l2^2 - l3^2) / (2 l2 l3)` and
 //! `q2 = atan2(h, r) - atan2(l3 sin q3, l2 + l3 cos q3)`.
 
-use super::{IkError, LimitViolation};
 use crate::JVec;
 use crate::data::Data;
+use crate::ik::{IkError, LimitViolation};
 use crate::kinematics::forward_kinematics;
 use crate::model::Model;
 use glam::DVec3;
@@ -131,7 +131,7 @@ impl ElbowIk {
 
     /// The solution within the limits closest to `q_near` (rad, Euclidean), or why
     /// there is none. `distance_m` in errors comes from `distance`, the distance to the
-    /// workspace under the joint limits (see [`crate::workspace`]).
+    /// workspace under the joint limits (see [`crate::arms::workspace`]).
     pub fn solve(&self, target: DVec3, q_near: &JVec<3>, distance: impl Fn(DVec3) -> f64) -> Result<JVec<3>, IkError> {
         if !target.is_finite() {
             return Err(IkError::Unreachable { target, distance_m: f64::INFINITY });

@@ -36,7 +36,7 @@
 //! Joint torques come from a PD controller on the joint angles,
 //! `tau_k = k_p (phi_ref_k - phi_k) + k_d (phi_ref_dot_k - phi_dot_k)`, saturated at
 //! `max_torque_nm`, towards a [`Gait`] reference (normally the serpenoid time form
-//! [`crate::gaits::Serpenoid::time_form`] with offset `gamma` for steering) clamped to
+//! [`crate::snake::gaits::Serpenoid::time_form`] with offset `gamma` for steering) clamped to
 //! `+/- joint_limit_rad`. Integration: classic fixed-step RK4 (the PD torque is evaluated
 //! at every stage). All buffers are allocated in [`SnakeSim::new`]; `step` does not allocate.
 //!
@@ -48,7 +48,7 @@
 //! `gamma` bends the body so that `theta_k > theta_{k+1}` on average and the heading
 //! (mean link angle) turns clockwise (decreases).
 
-use crate::gaits::{ClampStats, Gait, GaitError};
+use super::gaits::{ClampStats, Gait, GaitError};
 use glam::DVec2;
 
 /// Why a snake simulation could not be built or stepped.

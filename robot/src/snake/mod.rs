@@ -1,0 +1,10 @@
+//! The seed's snake (Question 3): joint-space gaits and the head's inverse velocity
+//! kinematics on the snake's chain model ([`gaits`], the `Model<10>` of
+//! `config/robots/snake.toml` and its planar variant [`planar_model`]), and planar
+//! locomotion with anisotropic ground friction ([`locomotion`]).
+
+pub mod gaits;
+pub mod locomotion;
+mod planar;
+
+pub use planar::{PlanarError, planar_model};
