@@ -131,6 +131,10 @@ struct FileSpec {
     name: String,
     #[allow(dead_code)]
     robot: String,
+    /// URDF robots: the link that ends the chain (read by `peek_robot`).
+    #[allow(dead_code)]
+    #[serde(default)]
+    tip: Option<String>,
     #[serde(default)]
     description: Option<String>,
     rate_hz: Spanned<f64>,
@@ -300,7 +304,7 @@ impl Scenario {
         let text =
             std::fs::read_to_string(path).map_err(|e| ScenarioError::Io { path: path.to_path_buf(), source: e })?;
         let label = path.display().to_string();
-        let (robot_rel, robot_at) = peek_robot(&text, &label)?;
+        let (robot_rel, robot_at, tip) = peek_robot(&text, &label)?;
         let robot_path = path.parent().unwrap_or(Path::new(".")).join(&robot_rel);
         let robot_text = std::fs::read_to_string(&robot_path).map_err(|e| {
             let cx = Cx { src: &text, file: &label };
@@ -310,7 +314,7 @@ impl Scenario {
                 format!("cannot read robot file {}: {e}", robot_path.display()),
             ))
         })?;
-        let robot = RobotSpec::parse(&robot_text, &robot_path.display().to_string())?;
+        let robot = RobotSpec::parse_with_tip(&robot_text, &robot_path.display().to_string(), tip.as_deref())?;
         Ok(Scenario::parse(&text, &label, path, robot_path, robot)?)
     }
 
@@ -511,17 +515,19 @@ impl Scenario {
     }
 }
 
-/// The `robot = "..."` entry and its offset, before the full parse (which needs the robot).
-fn peek_robot(text: &str, label: &str) -> Result<(String, usize), SpecError> {
+/// The `robot = "..."` entry and its offset, and the optional `tip = "LINK"` of a URDF
+/// robot, before the full parse (which needs the robot).
+fn peek_robot(text: &str, label: &str) -> Result<(String, usize, Option<String>), SpecError> {
     #[derive(Deserialize)]
     struct Peek {
         robot: Option<Spanned<String>>,
+        tip: Option<String>,
     }
     let cx = Cx { src: text, file: label };
     let p: Peek = toml::from_str(text)
         .map_err(|e| cx.err(e.span().map_or(0, |s| s.start), "(syntax)", e.message().to_string()))?;
     match p.robot {
-        Some(r) => Ok((r.get_ref().clone(), r.span().start)),
+        Some(r) => Ok((r.get_ref().clone(), r.span().start, p.tip)),
         None => Err(cx.err(0, "robot", "missing field `robot` (the robot file, relative to this scenario)")),
     }
 }

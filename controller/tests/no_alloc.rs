@@ -9,8 +9,14 @@ use contract::senders::SenderLedger;
 use contract::wire::{CommandSample, Expect, Header, Ranges, StateSample, TelemetrySample, kind, mode};
 use controller::setup::prepare;
 use controller::step::Measured;
-use glam::DVec3;
-use robot::JVec;
+use glam::{DMat3, DVec3};
+use robot::dynamics::Wrench;
+use robot::dynamics::rnea::rnea_from_fk;
+use robot::ik::dls::{Clik, Damping, Task};
+use robot::kinematics::forward_kinematics;
+use robot::spec::RobotSpec;
+use robot::trajectory::{Line, Profile, Trajectory};
+use robot::{Data, JVec, Model};
 use rtsys::pool::{self, PoolAllocator, ThreadCounts};
 use std::path::Path;
 
@@ -134,4 +140,80 @@ fn ipc_tick_never_calls_the_system_allocator() {
     assert!(c.pool <= 3 * 5000, "{c:?}");
     assert_eq!(c.pool, c.deallocs, "every pool block came back: {c:?}");
     assert_eq!(state_senders.records().map(|r| r.accepted).sum::<u64>(), 5200, "every state judged and accepted");
+}
+
+/// A scenario for a URDF arm: a 5 cm line down from the tip's position at `q_hint`,
+/// soft gains, no wall, no wrench.
+fn urdf_scenario<const N: usize>(file: &str, tip: Option<&str>, q_hint: [f64; N]) -> (Scenario, Model<N>) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let robot_path = root.join("config/robots").join(file);
+    let text = std::fs::read_to_string(&robot_path).unwrap();
+    let spec = RobotSpec::parse_with_tip(&text, &robot_path.display().to_string(), tip).unwrap();
+    let model: Model<N> = spec.chain.clone().into_model().unwrap();
+    let mut data = Data::new(&model);
+    let p = forward_kinematics(&model, &mut data, &JVec::<N>::from_column_slice(&q_hint)).pos;
+    let list = |v: f64| vec![format!("{v:?}"); N].join(", ");
+    let hint: Vec<String> = q_hint.iter().map(|q| format!("{:?}", q.to_degrees())).collect();
+    let sc = format!(
+        "name = \"urdf-noalloc\"\nrobot = \"{file}\"\nrate_hz = 1000.0\nduration_s = 30.0\n\
+         [start]\npoint_m = [{:?}, {:?}, {:?}]\nq_hint_deg = [{}]\n\
+         [trajectory]\nkind = \"back_and_forth\"\ndirection = [0.0, 0.0, -1.0]\nlength_m = 0.05\nleg_duration_s = 2.0\nprofile = \"quintic\"\n\
+         [wrench]\nforce_n = [0.0, 0.0, 0.0]\nmoment_nm = [0.0, 0.0, 0.0]\n\
+         [controller]\nmode = \"torque\"\nclik_gain_per_s = 50.0\nkp_nm_per_rad = [{}]\nkd_nm_s_per_rad = [{}]\n\
+         spin_us = 100\ndeadline_periods = 1.0\nstate_timeout_periods = 20\napproach_speed_m_s = 0.05\n\
+         force_gain_m_per_n_s = 0.0\nauto_resume = true\nfifo_priority = 80\n\
+         [hardware]\nsubsteps = 10\nwatchdog_periods = 20\ntorque_rate_limit_nm_per_s = 200000.0\nnoise_q_rad = 0.0\n\
+         noise_qd_rad_s = 0.0\ntransport_delay_periods = 0\nfifo_priority = 70\n\
+         [wall]\nenabled = false\nx_m = 5.0\nstiffness_n_per_m = 100000.0\ndamping_n_s_per_m = 300.0\n",
+        p.x,
+        p.y,
+        p.z,
+        hint.join(", "),
+        list(400.0),
+        list(40.0)
+    );
+    let sc_path = root.join("config/robots/urdf-noalloc.toml");
+    (Scenario::parse(&sc, "urdf-noalloc.toml", &sc_path, robot_path, spec).unwrap(), model)
+}
+
+/// The controller's tick on a URDF arm, and the full-pose tick compute (trajectory
+/// sample, pose CLIK, RNEA feed-forward, PD), allocate nothing.
+fn urdf_tick_allocates_nothing<const N: usize>(file: &str, tip: Option<&str>, q_hint: [f64; N]) {
+    let (sc, model) = urdf_scenario::<N>(file, tip, q_hint);
+    let mut p = prepare(model.clone(), &sc, false).unwrap();
+    let mut m = Measured { q: p.q_start, qd: JVec::zeros(), force: DVec3::ZERO, safe_stop: false };
+    for k in 0..100 {
+        let o = p.controller.step(k as f64 * 1e-3, Some(&m));
+        m.q = o.q_d;
+    }
+    let mut data = Box::new(Data::new(&model));
+    let start = forward_kinematics(&model, &mut data, &p.q_start);
+    let clik = Clik { gain_per_s: 50.0, damping: Damping::default(), task: Task::Pose, enforce_limits: true };
+    let line =
+        Line { start: start.pos, direction: -DVec3::Z, length_m: 0.05, duration_s: 2.0, profile: Profile::Quintic };
+    let traj = Trajectory::BackAndForth(line);
+    let orientation: DMat3 = start.rot;
+    let mut q_d = p.q_start;
+    let before = ThreadCounts::now();
+    let mut sum = 0.0;
+    for k in 100..20_100 {
+        let o = p.controller.step(k as f64 * 1e-3, Some(&m));
+        m.q = o.q_d;
+        m.qd = o.qd_d;
+        sum += o.tau_ff[1];
+        let step = clik.step(&model, &mut data, &mut q_d, &traj.sample(k as f64 * 1e-3), &orientation, 1e-3);
+        let tau = rnea_from_fk(&model, &mut data, &step.qd, &step.qdd, &Wrench::ZERO, true) + (step.q - m.q) * 400.0;
+        sum += tau[0];
+    }
+    let c = ThreadCounts::since(&before);
+    assert!(sum.is_finite() && sum.abs() > 0.0);
+    assert_eq!(c, ThreadCounts::default(), "{file}: the tick allocated: {c:?}");
+    assert_eq!(p.controller.phase(), contract::wire::phase::RUNNING, "{file}: it ran the trajectory");
+}
+
+#[test]
+fn urdf_arm_ticks_allocate_nothing() {
+    urdf_tick_allocates_nothing::<6>("ur5-like.urdf", None, [0.0, -1.0, 1.6, -2.2, -1.57, 0.3]);
+    urdf_tick_allocates_nothing::<7>("panda-like.urdf", Some("panda_hand_tcp"), [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8]);
+    urdf_tick_allocates_nothing::<3>("scara-like.urdf", None, [0.3, 0.8, 0.1]);
 }
