@@ -63,6 +63,13 @@ fn load<const N: usize>(name: &str) -> Model<N> {
     RobotSpec::parse(&text, &path).expect("valid robot file").chain.into_model::<N>().expect("joint count")
 }
 
+fn load_tip<const N: usize>(name: &str, tip: &str) -> Model<N> {
+    let path = format!("{}/config/robots/{name}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).expect("robot file");
+    let spec = RobotSpec::parse_with_tip(&text, &path, Some(tip)).expect("valid robot file");
+    spec.chain.into_model::<N>().expect("joint count")
+}
+
 /// A random serial chain of `N` revolute joints: DH-like placements (a 0.05-0.3 m,
 /// d 0-0.2 m, twist 0 or +/-90 deg or random) and rod-like links (1-5 kg, COM halfway
 /// along the link).
@@ -114,6 +121,8 @@ fn bench_robot<const N: usize>(c: &mut Criterion, group_name: &str, model: &Mode
 fn robots(c: &mut Criterion) {
     bench_robot(c, "arm", &load::<3>("arm.toml"));
     bench_robot(c, "snake", &load::<10>("snake.toml"));
+    bench_robot(c, "ur5", &load::<6>("ur5-like.urdf"));
+    bench_robot(c, "panda", &load_tip::<7>("panda-like.urdf", "panda_hand_tcp"));
 }
 
 /// RNEA and CRBA of one generated chain into the "cost vs number of joints" group.

@@ -18,7 +18,13 @@ use controller::step::{Controller, Measured};
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::{DMat3, DVec3};
 use hardware_sim::plant::{Plant, PlantConfig};
-use robot::{Data, JVec};
+use robot::dynamics::Wrench;
+use robot::dynamics::rnea::rnea_from_fk;
+use robot::ik::dls::{Clik, Damping, Task};
+use robot::kinematics::forward_kinematics;
+use robot::spec::RobotSpec;
+use robot::trajectory::{Line, Profile, Trajectory};
+use robot::{Data, JVec, Model};
 use std::hint::black_box;
 use std::path::Path;
 
@@ -136,7 +142,110 @@ fn bench_sample(c: &mut Criterion) {
     });
 }
 
+/// The tick's compute for a URDF arm, composed from the calls the controller's tick
+/// makes (the controller itself holds a position task): sample the trajectory, one
+/// full-pose CLIK step (qd and qdd = J^+ (a - Jdot qd)), RNEA feed-forward with that
+/// qdd, and PD on the measured state.
+struct PoseTick<const N: usize> {
+    model: Model<N>,
+    data: Box<Data<N>>,
+    clik: Clik,
+    traj: Trajectory,
+    orientation: DMat3,
+    q_d: JVec<N>,
+    kp: JVec<N>,
+    kd: JVec<N>,
+}
+
+impl<const N: usize> PoseTick<N> {
+    /// Start at `q0`, tracking a 0.1 m line along -z from the tip's start point and holding
+    /// the start orientation.
+    fn new(model: Model<N>, q0: JVec<N>) -> Self {
+        let mut data = Box::new(Data::new(&model));
+        let start = forward_kinematics(&model, &mut data, &q0);
+        let line = Line {
+            start: start.pos,
+            direction: DVec3::new(0.0, 0.0, -1.0),
+            length_m: 0.1,
+            duration_s: 2.0,
+            profile: Profile::Quintic,
+        };
+        let clik = Clik { gain_per_s: 50.0, damping: Damping::default(), task: Task::Pose, enforce_limits: true };
+        let (kp, kd) = (JVec::<N>::from_element(400.0), JVec::<N>::from_element(40.0));
+        let traj = Trajectory::BackAndForth(line);
+        PoseTick { model, data, clik, traj, orientation: start.rot, q_d: q0, kp, kd }
+    }
+
+    /// One tick at `t_s` from the measured `q`, `qd`: the torque command (N m).
+    #[inline]
+    fn tick(&mut self, t_s: f64, dt_s: f64, q: &JVec<N>, qd: &JVec<N>) -> (JVec<N>, JVec<N>, JVec<N>) {
+        let target = self.traj.sample(t_s);
+        let step = self.clik.step(&self.model, &mut self.data, &mut self.q_d, &target, &self.orientation, dt_s);
+        let tau_ff = rnea_from_fk(&self.model, &mut self.data, &step.qd, &step.qdd, &Wrench::ZERO, true);
+        let tau = tau_ff + self.kp.component_mul(&(step.q - q)) + self.kd.component_mul(&(step.qd - qd));
+        (tau, step.q, step.qd)
+    }
+}
+
+fn urdf<const N: usize>(name: &str, tip: Option<&str>) -> Model<N> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/robots").join(name);
+    let text = std::fs::read_to_string(&p).expect("robot file");
+    let spec = RobotSpec::parse_with_tip(&text, &p.display().to_string(), tip).expect("robot");
+    spec.chain.into_model::<N>().expect("joint count")
+}
+
+/// The whole tick compute and RNEA alone for a URDF arm, tracking perfectly.
+fn bench_pose_tick<const N: usize>(c: &mut Criterion, group: &str, model: Model<N>, q0: JVec<N>) {
+    let dt = 1e-3;
+    let mut t = PoseTick::new(model.clone(), q0);
+    let (mut q, mut qd) = (q0, JVec::<N>::zeros());
+    let mut k = 0u64;
+    let mut g = c.benchmark_group(group);
+    g.bench_function("pose_tick", |b| {
+        b.iter(|| {
+            let (tau, q_d, qd_d) = t.tick(black_box(k as f64 * dt), dt, &q, &qd);
+            (q, qd) = (q_d, qd_d);
+            k += 1;
+            tau
+        })
+    });
+    let mut data = Box::new(Data::new(&model));
+    let (qd1, qdd1) = (JVec::<N>::from_element(0.3), JVec::<N>::from_element(-0.2));
+    // The parts of the tick: FK + Jacobian, the 6 x 6 DLS factor and two solves, Jdot qd.
+    g.bench_function("part_fk_jacobian", |b| {
+        b.iter(|| *robot::kinematics::jacobian(&model, &mut data, black_box(&q0)))
+    });
+    let jac = *robot::kinematics::jacobian(&model, &mut data, &q0);
+    let rhs = nalgebra::Vector6::new(0.1, 0.2, -0.1, 0.01, 0.02, 0.0);
+    g.bench_function("part_dls6_two_solves", |b| {
+        b.iter(|| {
+            let f = robot::ik::dls::DlsFactor::new(black_box(&jac), &Damping::default());
+            f.solve(&rhs) + f.solve(&(rhs * 2.0))
+        })
+    });
+    g.bench_function("part_jdot_qd", |b| b.iter(|| robot::kinematics::jdot_qd_from_fk(&data, black_box(&qd1))));
+    g.bench_function("rnea_with_fk", |b| {
+        b.iter(|| {
+            robot::dynamics::rnea::rnea(
+                &model,
+                &mut data,
+                black_box(&q0),
+                black_box(&qd1),
+                black_box(&qdd1),
+                &Wrench::ZERO,
+            )
+        })
+    });
+    g.finish();
+}
+
 fn ticks(c: &mut Criterion) {
+    let ur5 = urdf::<6>("ur5-like.urdf", None);
+    let q_ur5 = JVec::<6>::from_column_slice(&[0.0, -1.0, 1.6, -2.2, -1.57, 0.3]);
+    bench_pose_tick(c, "ur5", ur5, q_ur5);
+    let panda = urdf::<7>("panda-like.urdf", Some("panda_hand_tcp"));
+    let q_panda = JVec::<7>::from_column_slice(&[0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8]);
+    bench_pose_tick(c, "panda", panda, q_panda);
     let arm = scenario("default.toml");
     let snake = scenario("snake-bench.toml");
     bench_tick::<3>(c, "arm", &arm);

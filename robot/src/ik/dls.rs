@@ -60,7 +60,11 @@ pub fn dls_solve<const M: usize, const N: usize>(
 /// right-hand sides (velocity, then acceleration).
 pub struct DlsFactor<'j, const M: usize, const N: usize> {
     j: &'j SMatrix<f64, M, N>,
+    /// `(J J^T + lambda^2 I)^-1`, closed form, for `M = 3`.
     inv: Option<SMatrix<f64, M, M>>,
+    /// The Cholesky factor of `J J^T + lambda^2 I` for other `M` (two triangular solves
+    /// per right-hand side instead of an explicit inverse).
+    chol: Option<Chol<M>>,
     /// Manipulability `sqrt(det(J J^T))`.
     pub manipulability: f64,
     /// Damping used (`lambda^2`).
@@ -71,8 +75,8 @@ impl<'j, const M: usize, const N: usize> DlsFactor<'j, M, N> {
     /// Factor `J J^T + lambda^2 I` with the damping of `damping`.
     #[inline]
     pub fn new(j: &'j SMatrix<f64, M, N>, damping: &Damping) -> Self {
-        let jjt = j * j.transpose();
         if M == 3 {
+            let jjt = j * j.transpose();
             // Closed form for position tasks: the adjugate of a symmetric 3x3.
             let det = |a: &SMatrix<f64, M, M>| {
                 a[(0, 0)] * (a[(1, 1)] * a[(2, 2)] - a[(1, 2)] * a[(2, 1)])
@@ -102,35 +106,104 @@ impl<'j, const M: usize, const N: usize> DlsFactor<'j, M, N> {
             } else {
                 None
             };
-            return DlsFactor { j, inv, manipulability: w, lambda_sq: l2 };
+            return DlsFactor { j, inv, chol: None, manipulability: w, lambda_sq: l2 };
         }
-        let chol = jjt.cholesky();
-        let w = chol.as_ref().map_or(0.0, |c| {
-            let l = c.l_dirty();
-            (0..M).map(|i| l[(i, i)]).product::<f64>().abs()
-        });
+        let jjt = symmetric_product(j);
+        let chol = Chol::factor(&jjt, 0.0);
+        let w = chol.as_ref().map_or(0.0, |c| (0..M).map(|i| c.l[i][i]).product::<f64>().abs());
         let l2 = damping.lambda_sq(w);
         let chol = match chol {
             Some(c) if l2 == 0.0 => Some(c),
-            _ => {
-                let mut a = jjt;
-                let d = l2.max(1e-12);
-                for i in 0..M {
-                    a[(i, i)] += d;
-                }
-                a.cholesky()
-            }
+            _ => Chol::factor(&jjt, l2.max(1e-12)),
         };
-        DlsFactor { j, inv: chol.map(|c| c.inverse()), manipulability: w, lambda_sq: l2 }
+        DlsFactor { j, inv: None, chol, manipulability: w, lambda_sq: l2 }
     }
 
     /// `x = J^T (J J^T + lambda^2 I)^-1 b`.
     #[inline]
     pub fn solve(&self, b: &SVector<f64, M>) -> SVector<f64, N> {
-        match &self.inv {
-            Some(inv) => self.j.transpose() * (inv * b),
-            None => SVector::zeros(),
+        match (&self.inv, &self.chol) {
+            (Some(inv), _) => self.j.transpose() * (inv * b),
+            (None, Some(c)) => self.j.tr_mul(&c.solve(b)),
+            (None, None) => SVector::zeros(),
         }
+    }
+}
+
+/// `J J^T` (`M x M`), column by column of `J` (contiguous in memory).
+#[inline]
+fn symmetric_product<const M: usize, const N: usize>(j: &SMatrix<f64, M, N>) -> [[f64; M]; M] {
+    let js = j.as_slice();
+    let mut a = [[0.0; M]; M];
+    for k in 0..N {
+        let col = &js[k * M..(k + 1) * M];
+        for r in 0..M {
+            for c in 0..=r {
+                a[r][c] += col[r] * col[c];
+            }
+        }
+    }
+    for r in 0..M {
+        for c in 0..r {
+            a[c][r] = a[r][c];
+        }
+    }
+    a
+}
+
+/// A fixed-size Cholesky factor `L L^T` (lower triangle, row-major), unrolled by the
+/// compiler for the task sizes (3 and 6).
+#[derive(Clone, Copy, Debug)]
+struct Chol<const M: usize> {
+    l: [[f64; M]; M],
+}
+
+impl<const M: usize> Chol<M> {
+    /// The factor of `a + d I`, or `None` when that is not positive definite.
+    #[inline]
+    fn factor(a: &[[f64; M]; M], d: f64) -> Option<Chol<M>> {
+        let mut l = [[0.0; M]; M];
+        for j in 0..M {
+            let mut diag = a[j][j] + d;
+            for k in 0..j {
+                diag -= l[j][k] * l[j][k];
+            }
+            if !diag.is_finite() || diag <= 0.0 {
+                return None;
+            }
+            let ljj = diag.sqrt();
+            l[j][j] = ljj;
+            for i in j + 1..M {
+                let mut s = a[i][j];
+                for k in 0..j {
+                    s -= l[i][k] * l[j][k];
+                }
+                l[i][j] = s / ljj;
+            }
+        }
+        Some(Chol { l })
+    }
+
+    /// `x` with `L L^T x = b`.
+    #[inline]
+    fn solve(&self, b: &SVector<f64, M>) -> SVector<f64, M> {
+        let l = &self.l;
+        let mut y = *b;
+        for i in 0..M {
+            let mut s = y[i];
+            for k in 0..i {
+                s -= l[i][k] * y[k];
+            }
+            y[i] = s / l[i][i];
+        }
+        for i in (0..M).rev() {
+            let mut s = y[i];
+            for k in i + 1..M {
+                s -= l[k][i] * y[k];
+            }
+            y[i] = s / l[i][i];
+        }
+        y
     }
 }
 
