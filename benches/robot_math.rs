@@ -25,6 +25,19 @@
 //! pass plus the quadratic N(N+1)/2 entry loop, which dominates from ~30 joints on
 //! (x8 from 30 to 100 joints against x3.3 for RNEA).
 //!
+//! URDF arms (`ur5` = `config/robots/ur5-like.urdf`, 6 joints; `panda` =
+//! `panda-like.urdf` to `panda_hand_tcp`, 7 joints), medians of the quietest runs of
+//! issue 12 (the VM shared with other builds; loaded runs read up to x2):
+//!
+//! | robot | FK     | Jacobian | RNEA         | CRBA         | forward dynamics |
+//! |-------|--------|----------|--------------|--------------|------------------|
+//! | ur5   | 166 ns | 176 ns   | 0.26-0.29 us | 0.35-0.76 us | 0.69-0.75 us     |
+//! | panda | 131-172 ns | 166-196 ns | 0.33-0.47 us | 0.60 us  | 0.82-0.92 us     |
+//!
+//! Pinocchio 4.1 on a 7-joint Panda-like arm, this machine: RNEA 0.80 us, CRBA
+//! 0.39 us, ABA 1.65 us, frame Jacobian 0.36 us (issue 12's targets: RNEA at most
+//! 0.35 us for 6 joints and 0.40 us for 7; `docs/robots.md`).
+//!
 //! For comparison, Pinocchio (C++, -O3 -march=native) measured on this machine:
 //! arm RNEA 360-480 ns, snake RNEA about 1.24 us. Target: snake RNEA below 1 us
 //! (met: 441 ns).

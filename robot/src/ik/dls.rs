@@ -132,6 +132,7 @@ impl<'j, const M: usize, const N: usize> DlsFactor<'j, M, N> {
 
 /// `J J^T` (`M x M`), column by column of `J` (contiguous in memory).
 #[inline]
+#[allow(clippy::needless_range_loop)] // matrix index loops read as the formulas
 fn symmetric_product<const M: usize, const N: usize>(j: &SMatrix<f64, M, N>) -> [[f64; M]; M] {
     let js = j.as_slice();
     let mut a = [[0.0; M]; M];
@@ -151,18 +152,22 @@ fn symmetric_product<const M: usize, const N: usize>(j: &SMatrix<f64, M, N>) -> 
     a
 }
 
-/// A fixed-size Cholesky factor `L L^T` (lower triangle, row-major), unrolled by the
-/// compiler for the task sizes (3 and 6).
+/// A fixed-size Cholesky factor `L L^T` (lower triangle, row-major) with the
+/// reciprocals of its diagonal (one division per row, not one per use), unrolled by the
+/// compiler for the task sizes.
 #[derive(Clone, Copy, Debug)]
 struct Chol<const M: usize> {
     l: [[f64; M]; M],
+    inv_diag: [f64; M],
 }
 
+#[allow(clippy::needless_range_loop)] // matrix index loops read as the formulas
 impl<const M: usize> Chol<M> {
     /// The factor of `a + d I`, or `None` when that is not positive definite.
     #[inline]
     fn factor(a: &[[f64; M]; M], d: f64) -> Option<Chol<M>> {
         let mut l = [[0.0; M]; M];
+        let mut inv_diag = [0.0; M];
         for j in 0..M {
             let mut diag = a[j][j] + d;
             for k in 0..j {
@@ -172,16 +177,18 @@ impl<const M: usize> Chol<M> {
                 return None;
             }
             let ljj = diag.sqrt();
+            let inv = 1.0 / ljj;
             l[j][j] = ljj;
+            inv_diag[j] = inv;
             for i in j + 1..M {
                 let mut s = a[i][j];
                 for k in 0..j {
                     s -= l[i][k] * l[j][k];
                 }
-                l[i][j] = s / ljj;
+                l[i][j] = s * inv;
             }
         }
-        Some(Chol { l })
+        Some(Chol { l, inv_diag })
     }
 
     /// `x` with `L L^T x = b`.
@@ -194,14 +201,14 @@ impl<const M: usize> Chol<M> {
             for k in 0..i {
                 s -= l[i][k] * y[k];
             }
-            y[i] = s / l[i][i];
+            y[i] = s * self.inv_diag[i];
         }
         for i in (0..M).rev() {
             let mut s = y[i];
             for k in i + 1..M {
                 s -= l[k][i] * y[k];
             }
-            y[i] = s / l[i][i];
+            y[i] = s * self.inv_diag[i];
         }
         y
     }
