@@ -52,6 +52,8 @@ enum Command {
     Chaos(cmd::chaos::Args),
     /// Export the robot for other tools: `export mjcf ROBOT_FILE` writes the MuJoCo model.
     Export(cmd::export::Args),
+    /// What the stack makes of a robot file: `robot info FILE [--tip LINK]`.
+    Robot(cmd::robot::Args),
     /// Install what a hardware kind written in Python needs (`setup mujoco`: a venv the launcher finds by itself).
     Setup(SetupArgs),
 }
@@ -98,6 +100,7 @@ fn main() -> Result<ExitCode> {
         Some(Command::BenchPong(a)) => cmd::bench::pong(a),
         Some(Command::Chaos(a)) => cmd::chaos::run(a),
         Some(Command::Export(a)) => cmd::export::run(a).map(|()| ExitCode::SUCCESS),
+        Some(Command::Robot(a)) => cmd::robot::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Setup(a)) => {
             let kind = registry::find(&a.kind).expect("clap checked the name");
             rtbot::launch::python::setup(kind).map(|()| ExitCode::SUCCESS)
