@@ -36,6 +36,10 @@ use robot::spec::RobotSpec;
 use robot::trajectory::{Line, Profile, Trajectory};
 use robot::{Data, JVec, Model};
 use std::hint::black_box;
+
+/// The snake's scenario is a compute workload only: its torques are beyond its servos'
+/// limits (the real processes refuse it), so that check is lifted here.
+const COMPUTE_ONLY: controller::setup::Lifted = controller::setup::Lifted { joint_limits: false, effort_limits: true };
 use std::path::Path;
 
 #[global_allocator]
@@ -49,7 +53,7 @@ fn scenario(name: &str) -> Scenario {
 /// The controller as the process builds it, `measure_ee` off, and its start.
 fn controller<const N: usize>(sc: &Scenario) -> (Controller<N>, JVec<N>) {
     let model = sc.robot.chain.clone().into_model::<N>().expect("joint count");
-    let prepared = controller::setup::prepare(model.clone(), sc, false).expect("preflight");
+    let prepared = controller::setup::prepare_with(model.clone(), sc, COMPUTE_ONLY).expect("preflight");
     let cfg = controller::setup::step_config::<N>(sc, true);
     (Controller::new(model, cfg, sc.trajectory, prepared.q_start), prepared.q_start)
 }

@@ -76,7 +76,18 @@ fn command_line() -> clap::Command {
     })
 }
 
-fn main() -> Result<ExitCode> {
+/// Errors are printed once, their causes joined (`a: b: c`), and exit 1.
+fn main() -> ExitCode {
+    match run() {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("rtbot: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<ExitCode> {
     let matches = command_line().get_matches();
     if let Some((name, sub)) = matches.subcommand()
         && let Some(kind) = registry::by_subcommand(name)

@@ -8,5 +8,6 @@
 pub mod node;
 pub mod setup;
 pub mod step;
+pub mod timescale;
 
 pub use node::{ControllerArgs, run};

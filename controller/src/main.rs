@@ -12,6 +12,12 @@ struct Cli {
     args: controller::ControllerArgs,
 }
 
-fn main() -> anyhow::Result<std::process::ExitCode> {
-    controller::run(Cli::parse().args)
+fn main() -> std::process::ExitCode {
+    match controller::run(Cli::parse().args) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("controller: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
 }

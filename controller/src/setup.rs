@@ -22,7 +22,7 @@ pub enum SetupError {
     },
     /// The trajectory is infeasible.
     #[error("preflight refused the scenario: {0}")]
-    Preflight(#[from] PreflightError),
+    Preflight(PreflightError),
 }
 
 /// The start configuration: position IK of the scenario's start point from its hint.
@@ -74,6 +74,15 @@ pub struct Prepared<const N: usize> {
     pub mode: ControlMode,
 }
 
+/// Limits the preflight check may lift.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Lifted {
+    /// Joint position limits (for the seed's own line).
+    pub joint_limits: bool,
+    /// Effort and torque-rate limits.
+    pub effort_limits: bool,
+}
+
 /// Build and check. With `ignore_joint_limits` the model's position limits are lifted
 /// (for the seed's own line).
 pub fn prepare<const N: usize>(
@@ -81,14 +90,81 @@ pub fn prepare<const N: usize>(
     scenario: &Scenario,
     ignore_joint_limits: bool,
 ) -> Result<Prepared<N>, SetupError> {
-    let model = if ignore_joint_limits { model.without_position_limits() } else { model };
+    prepare_with(model, scenario, Lifted { joint_limits: ignore_joint_limits, effort_limits: false })
+}
+
+/// [`prepare`] with the limits `lifted`.
+pub fn prepare_with<const N: usize>(
+    model: Model<N>,
+    scenario: &Scenario,
+    lifted: Lifted,
+) -> Result<Prepared<N>, SetupError> {
+    let model = if lifted.joint_limits { model.without_position_limits() } else { model };
     let q_start = start_configuration(&model, scenario)?;
     let report = check(&model, scenario, &q_start)?;
-    let cfg = step_config::<N>(scenario, !ignore_joint_limits);
-    Ok(Prepared {
-        controller: Controller::new(model, cfg, scenario.trajectory, q_start),
-        q_start,
-        preflight: report,
-        mode: scenario.controller.mode,
-    })
+    let cfg = step_config::<N>(scenario, !lifted.joint_limits);
+    let controller = Controller::new(model, cfg, scenario.trajectory, q_start);
+    if !lifted.effort_limits {
+        efforts(&controller, scenario, &q_start)?;
+    }
+    Ok(Prepared { controller, q_start, preflight: report, mode: scenario.controller.mode })
+}
+
+/// Replay the controller offline along one period of the trajectory, the arm following
+/// its reference exactly and pressing with the commanded force (so the force loop stays
+/// still): the feed-forward torque `RNEA + J^T w` of every tick, as the loop will
+/// command it, against each joint's effort limit, and its change per period against
+/// the hardware's torque-rate limit. The first violation, with its instant and joint.
+pub fn efforts<const N: usize>(
+    controller: &Controller<N>,
+    scenario: &Scenario,
+    q_start: &JVec<N>,
+) -> Result<(), SetupError> {
+    let mut ctl = controller.clone();
+    let dt = 1.0 / scenario.rate_hz;
+    let rate = scenario.hardware.torque_rate_limit_nm_per_s * dt;
+    let f = scenario.wrench;
+    let mut m =
+        crate::step::Measured { q: *q_start, qd: JVec::zeros(), force: DVec3::new(f[0], f[1], f[2]), safe_stop: false };
+    let horizon = match scenario.trajectory {
+        Trajectory::Once(l) => l.duration_s,
+        Trajectory::BackAndForth(l) => 2.0 * l.duration_s,
+    };
+    let model = ctl.model().clone();
+    let mut prev: Option<JVec<N>> = None;
+    for k in 0..=(horizon / dt).ceil() as usize {
+        let t_s = k as f64 * dt;
+        let out = ctl.step(t_s, Some(&m));
+        (m.q, m.qd) = (out.q_d, out.qd_d);
+        let tau = out.tau_ff;
+        for (i, j) in model.joints.iter().enumerate() {
+            let name = j.name.clone();
+            if tau[i].abs() > j.limit.effort_nm {
+                return Err(PreflightError::EffortLimit {
+                    t_s,
+                    joint: i,
+                    name,
+                    tau_nm: tau[i],
+                    limit_nm: j.limit.effort_nm,
+                }
+                .into());
+            }
+            // The first command after a hold is not rate-checked (the hardware does not).
+            if let Some(p) = prev
+                && (tau[i] - p[i]).abs() > rate
+            {
+                let jump_nm = (tau[i] - p[i]).abs();
+                return Err(PreflightError::TorqueRate { t_s, joint: i, name, jump_nm, limit_nm: rate }.into());
+            }
+        }
+        prev = Some(tau);
+    }
+    Ok(())
+}
+
+// The message shows the cause, so it is not also a `source` (printed once in a chain).
+impl From<PreflightError> for SetupError {
+    fn from(e: PreflightError) -> Self {
+        SetupError::Preflight(e)
+    }
 }

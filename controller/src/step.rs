@@ -6,6 +6,7 @@
 //! `tau_ff = RNEA(q_d, qd_d, qdd_d) + J^T w`, and a PD term on the measured state
 //! `tau_fb = Kp (q_d - q) + Kd (qd_d - qd)`.
 
+use crate::timescale::TimeScale;
 use contract::wire::{StateSample, Status, phase};
 use glam::{DMat3, DQuat, DVec3};
 use robot::dynamics::Wrench;
@@ -100,9 +101,12 @@ struct Dyn<const N: usize> {
     q_d: JVec<N>,
     phase: u32,
     approach: Option<(Line, f64)>,
-    paused_at: Option<f64>,
+    /// The trajectory's clock: slowed to rest by a hold, brought back by a resume.
+    scale: TimeScale,
+    /// The trajectory stopped where the hardware was lost; it continues from there
+    /// when the arm is back where it was.
+    lost: bool,
     last_ref: DVec3,
-    t_run0: f64,
     t_last: Option<f64>,
     force_shift_m: f64,
     needs_approach: bool,
@@ -110,7 +114,12 @@ struct Dyn<const N: usize> {
     operator_hold: bool,
 }
 
+/// How long a hold takes to bring the reference to rest, and a resume to bring it back
+/// to full speed (s).
+pub const HOLD_RAMP_S: f64 = 0.5;
+
 /// The controller's algorithm state. Build once; `step` never allocates.
+#[derive(Clone)]
 pub struct Controller<const N: usize> {
     model: Model<N>,
     data: Data<N>,
@@ -133,9 +142,9 @@ impl<const N: usize> Controller<N> {
                 q_d: q_start,
                 phase: phase::WAITING,
                 approach: None,
-                paused_at: None,
+                scale: TimeScale::new(HOLD_RAMP_S),
+                lost: false,
                 last_ref: DVec3::ZERO,
-                t_run0: 0.0,
                 t_last: None,
                 force_shift_m: 0.0,
                 needs_approach: true,
@@ -165,14 +174,16 @@ impl<const N: usize> Controller<N> {
         &self.model
     }
 
-    /// An operator asks to go on: leave an operator hold, and ask the hardware to leave
-    /// its safe stop (needed when `auto_resume` is off).
+    /// An operator asks to go on: leave an operator hold (the reference accelerates
+    /// back along its path), and ask the hardware to leave its safe stop (needed when
+    /// `auto_resume` is off).
     pub fn request_resume(&mut self) {
         self.d.resume_requested = true;
         self.d.operator_hold = false;
     }
 
-    /// An operator asks to hold: the trajectory pauses and the hardware holds until
+    /// An operator asks to hold: the reference decelerates to rest along its path
+    /// ([`HOLD_RAMP_S`]) and the arm is held there, under control, until
     /// [`Controller::request_resume`].
     pub fn request_hold(&mut self) {
         self.d.operator_hold = true;
@@ -191,93 +202,101 @@ impl<const N: usize> Controller<N> {
             None => 0.0,
         };
         self.d.t_last = Some(t_s);
-        let Some(m) = measured else {
-            // Hardware lost: hold the last reference and pause the trajectory; continue
-            // from there when it comes back where it was, else approach again.
-            if self.d.phase == phase::RUNNING && self.d.paused_at.is_none() {
-                self.d.paused_at = Some(t_s - self.d.t_run0);
-            }
-            if self.d.phase != phase::WAITING {
-                self.d.phase = phase::HOLDING;
-            }
-            self.d.needs_approach = true;
-            return self.hold_output(false);
-        };
+        let Some(m) = measured else { return self.on_lost() };
         if m.safe_stop {
-            self.d.phase = phase::HOLDING;
-            self.d.needs_approach = true;
-            self.d.paused_at = None;
-            self.d.q_d = m.q;
-            let resume = self.cfg.auto_resume || std::mem::take(&mut self.d.resume_requested);
-            return self.hold_output(resume);
-        }
-        if self.d.operator_hold {
-            if self.d.phase == phase::RUNNING && self.d.paused_at.is_none() {
-                self.d.paused_at = Some(t_s - self.d.t_run0);
-            }
-            self.d.phase = phase::HOLDING;
-            self.d.needs_approach = true;
-            self.d.q_d = m.q;
-            return self.hold_output(false);
+            return self.on_safe_stop(m);
         }
         if self.d.needs_approach {
-            self.d.needs_approach = false;
-            self.d.q_d = m.q;
-            let p_now = forward_kinematics(&self.model, &mut self.data, &m.q).pos;
-            let resume_at = self.d.paused_at.take();
-            let back_where_paused = (self.d.last_ref - p_now).length() < 5e-3;
-            self.d.force_shift_m = if resume_at.is_some() && back_where_paused { self.d.force_shift_m } else { 0.0 };
-            let target = self.traj.sample(0.0).p;
-            let dist = (target - p_now).length();
-            if let Some(tp) = resume_at.filter(|_| back_where_paused) {
-                // Back where it paused: continue the trajectory from there.
-                self.d.t_run0 = t_s - tp;
-                self.d.phase = phase::RUNNING;
-            } else if dist < 1e-4 {
-                self.d.t_run0 = t_s;
-                self.d.phase = phase::RUNNING;
-            } else {
-                // A straight, minimum-jerk move of the end effector to the start.
-                let duration = (dist / self.cfg.approach_speed_m_s * 1.875).max(0.5);
-                let line = Line {
-                    start: p_now,
-                    direction: (target - p_now) / dist,
-                    length_m: dist,
-                    duration_s: duration,
-                    profile: Profile::Quintic,
-                };
-                self.d.approach = Some((line, t_s));
-                self.d.phase = phase::APPROACH;
-            }
+            self.attach(t_s, m);
         }
-        if let Some((line, t0)) = self.d.approach {
-            let ta = t_s - t0;
-            if ta >= line.duration_s {
-                self.d.approach = None;
-                self.d.t_run0 = t_s;
-                self.d.phase = phase::RUNNING;
-            } else {
-                let target = line.sample(ta);
-                let step =
-                    self.cfg.clik.step(&self.model, &mut self.data, &mut self.d.q_d, &target, &DMat3::IDENTITY, dt);
-                let tau_ff = rnea_from_fk(&self.model, &mut self.data, &step.qd, &step.qdd, &Wrench::ZERO, true);
-                return self.finish(
-                    m,
-                    step.q,
-                    step.qd,
-                    step.qdd,
-                    tau_ff,
-                    Wrench::ZERO,
-                    target.p,
-                    0.0,
-                    step.limit_violation.is_some(),
-                );
-            }
+        if let Some(out) = self.approach_step(t_s, dt, m) {
+            return out;
         }
-        // Running: the trajectory through CLIK.
-        let t_traj = t_s - self.d.t_run0;
-        let mut target: CartesianSample = self.traj.sample(t_traj);
-        let ramp = if self.cfg.wrench_ramp_s > 0.0 { (t_traj / self.cfg.wrench_ramp_s).clamp(0.0, 1.0) } else { 1.0 };
+        self.running_step(t_s, dt, m)
+    }
+
+    /// Hardware lost: hold, stop the trajectory's clock where it is; it continues from
+    /// there when the arm comes back where it was, else it approaches again.
+    fn on_lost(&mut self) -> Output<N> {
+        if self.d.phase == phase::RUNNING {
+            self.d.lost = true;
+            self.d.scale.freeze();
+        }
+        if self.d.phase != phase::WAITING {
+            self.d.phase = phase::HOLDING;
+        }
+        self.d.needs_approach = true;
+        self.hold_output(false)
+    }
+
+    /// The hardware is in safe stop: hold, ask it to resume (automatically, or on an
+    /// operator's request), and approach the trajectory's start afterwards.
+    fn on_safe_stop(&mut self, m: &Measured<N>) -> Output<N> {
+        self.d.phase = phase::HOLDING;
+        self.d.needs_approach = true;
+        self.d.lost = false;
+        self.d.q_d = m.q;
+        let resume = self.cfg.auto_resume || std::mem::take(&mut self.d.resume_requested);
+        self.hold_output(resume)
+    }
+
+    /// A fresh state after start-up, a loss or a safe stop: continue where the
+    /// trajectory stopped if the arm is there, start at once if it is at the start,
+    /// else approach the start along a straight minimum-jerk line.
+    fn attach(&mut self, t_s: f64, m: &Measured<N>) {
+        self.d.needs_approach = false;
+        self.d.q_d = m.q;
+        let p_now = forward_kinematics(&self.model, &mut self.data, &m.q).pos;
+        let back_where_stopped = self.d.lost && (self.d.last_ref - p_now).length() < 5e-3;
+        self.d.lost = false;
+        if back_where_stopped {
+            self.d.phase = phase::RUNNING;
+            return;
+        }
+        self.d.force_shift_m = 0.0;
+        let target = self.traj.sample(0.0).p;
+        let dist = (target - p_now).length();
+        if dist < 1e-4 {
+            self.d.scale.restart(0.0);
+            self.d.phase = phase::RUNNING;
+            return;
+        }
+        let duration = (dist / self.cfg.approach_speed_m_s * 1.875).max(0.5);
+        let line = Line {
+            start: p_now,
+            direction: (target - p_now) / dist,
+            length_m: dist,
+            duration_s: duration,
+            profile: Profile::Quintic,
+        };
+        self.d.approach = Some((line, t_s));
+        self.d.phase = phase::APPROACH;
+    }
+
+    /// During an approach: one CLIK step along its line (no wrench). `None` once it is
+    /// over (the trajectory then starts).
+    fn approach_step(&mut self, t_s: f64, dt: f64, m: &Measured<N>) -> Option<Output<N>> {
+        let (line, t0) = self.d.approach?;
+        let ta = t_s - t0;
+        if ta >= line.duration_s {
+            self.d.approach = None;
+            self.d.scale.restart(0.0);
+            self.d.phase = phase::RUNNING;
+            return None;
+        }
+        let target = line.sample(ta);
+        let step = self.cfg.clik.step(&self.model, &mut self.data, &mut self.d.q_d, &target, &DMat3::IDENTITY, dt);
+        let tau_ff = rnea_from_fk(&self.model, &mut self.data, &step.qd, &step.qdd, &Wrench::ZERO, true);
+        let clamped = step.limit_violation.is_some();
+        Some(self.finish(m, step.q, step.qd, step.qdd, tau_ff, Wrench::ZERO, target.p, 0.0, clamped))
+    }
+
+    /// Running: the trajectory at the time scale's pace, the force loop, CLIK, RNEA.
+    fn running_step(&mut self, t_s: f64, dt: f64, m: &Measured<N>) -> Output<N> {
+        self.d.scale.ramp_to(if self.d.operator_hold { 0.0 } else { 1.0 }, t_s);
+        let tau = self.d.scale.advance(t_s, dt);
+        let mut target: CartesianSample = self.d.scale.scale(self.traj.sample(tau));
+        let ramp = if self.cfg.wrench_ramp_s > 0.0 { (tau / self.cfg.wrench_ramp_s).clamp(0.0, 1.0) } else { 1.0 };
         let wrench = Wrench { force: self.cfg.wrench.force * ramp, moment: self.cfg.wrench.moment * ramp };
         // Force loop: shift the reference along the wrench direction until the measured
         // force equals the one to exert (an admittance on top of position control).
@@ -290,10 +309,11 @@ impl<const N: usize> Controller<N> {
             target.p += dir * self.d.force_shift_m;
         }
         self.d.last_ref = target.p;
+        self.d.phase = if self.d.operator_hold && self.d.scale.at_rest() { phase::HOLDING } else { phase::RUNNING };
         let step = self.cfg.clik.step(&self.model, &mut self.data, &mut self.d.q_d, &target, &DMat3::IDENTITY, dt);
         // `data` holds FK at step.q: reuse it for RNEA.
         let tau_ff = rnea_from_fk(&self.model, &mut self.data, &step.qd, &step.qdd, &wrench, true);
-        self.finish(m, step.q, step.qd, step.qdd, tau_ff, wrench, target.p, t_traj, step.limit_violation.is_some())
+        self.finish(m, step.q, step.qd, step.qdd, tau_ff, wrench, target.p, tau, step.limit_violation.is_some())
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -343,7 +363,7 @@ impl<const N: usize> Controller<N> {
             wrench: Wrench::ZERO,
             ee_ref,
             ee_ref_rot,
-            t_traj_s: self.d.paused_at.unwrap_or(0.0),
+            t_traj_s: self.d.scale.tau_s,
             phase: self.d.phase,
             limit_clamped: false,
         }

@@ -12,6 +12,12 @@ struct Cli {
     args: hardware_sim::HardwareArgs,
 }
 
-fn main() -> anyhow::Result<std::process::ExitCode> {
-    hardware_sim::run(Cli::parse().args)
+fn main() -> std::process::ExitCode {
+    match hardware_sim::run(Cli::parse().args) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("hardware-sim: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
 }

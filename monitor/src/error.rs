@@ -21,7 +21,7 @@ pub enum MonitorError {
     },
     /// A histogram could not be created (bad bounds).
     #[error("cannot create a histogram: {0}")]
-    Histogram(#[from] hdrhistogram::CreationError),
+    Histogram(hdrhistogram::CreationError),
     /// A histogram could not be serialised into an interval log.
     #[error("{}: cannot write an interval histogram: {message}", path.display())]
     IntervalLog {
@@ -32,7 +32,7 @@ pub enum MonitorError {
     },
     /// The report could not be encoded as JSON.
     #[error("cannot encode the report as JSON: {0}")]
-    Json(#[from] serde_json::Error),
+    Json(serde_json::Error),
     /// The scenario's robot has a joint count the contract cannot carry.
     #[error("the robot has {dof} joints; the wire contract carries at most {max}")]
     TooManyJoints {
@@ -53,5 +53,19 @@ impl MonitorError {
     /// An I/O error on `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         MonitorError::Io { path: path.into(), error: source }
+    }
+}
+
+// The message shows the cause, so it is not also a `source` (printed once in a chain).
+impl From<hdrhistogram::CreationError> for MonitorError {
+    fn from(e: hdrhistogram::CreationError) -> Self {
+        MonitorError::Histogram(e)
+    }
+}
+
+// The message shows the cause, so it is not also a `source` (printed once in a chain).
+impl From<serde_json::Error> for MonitorError {
+    fn from(e: serde_json::Error) -> Self {
+        MonitorError::Json(e)
     }
 }

@@ -90,13 +90,13 @@ pub enum KeptDeflateError {
     V2(V2SerializeError),
     /// The zlib stream failed.
     #[error("zlib: {0}")]
-    Zlib(#[from] flate2::CompressError),
+    Zlib(flate2::CompressError),
     /// The zlib stream did not end (it cannot, with room for the whole input and more).
     #[error("zlib stream did not end")]
     Unfinished,
     /// Writing the encoded histogram.
     #[error("write: {0}")]
-    Io(#[from] io::Error),
+    Io(io::Error),
 }
 
 impl Default for KeptDeflateSerializer {
@@ -197,5 +197,19 @@ impl<W: Write> IntervalLog<W> {
     /// The underlying writer.
     pub fn into_inner(self) -> W {
         self.out
+    }
+}
+
+// The message shows the cause, so it is not also a `source` (printed once in a chain).
+impl From<flate2::CompressError> for KeptDeflateError {
+    fn from(e: flate2::CompressError) -> Self {
+        KeptDeflateError::Zlib(e)
+    }
+}
+
+// The message shows the cause, so it is not also a `source` (printed once in a chain).
+impl From<io::Error> for KeptDeflateError {
+    fn from(e: io::Error) -> Self {
+        KeptDeflateError::Io(e)
     }
 }

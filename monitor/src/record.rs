@@ -94,6 +94,7 @@ pub struct CsvRecorder<W: Write> {
     out: W,
     n: usize,
     rows: u64,
+    bytes: u64,
     line: String,
     scratch: String,
 }
@@ -103,7 +104,15 @@ impl<W: Write> CsvRecorder<W> {
         out.write_all(header.as_bytes())?;
         out.write_all(b"\n")?;
         let n = n.min(contract::wire::MAX_JOINTS);
-        Ok(CsvRecorder { out, n, rows: 0, line: String::with_capacity(2048), scratch: String::with_capacity(32) })
+        let bytes = header.len() as u64 + 1;
+        Ok(CsvRecorder {
+            out,
+            n,
+            rows: 0,
+            bytes,
+            line: String::with_capacity(2048),
+            scratch: String::with_capacity(32),
+        })
     }
 
     /// A `samples.csv` recorder for `n` joints (writes the header).
@@ -120,6 +129,7 @@ impl<W: Write> CsvRecorder<W> {
         self.line.push('\n');
         self.out.write_all(self.line.as_bytes())?;
         self.rows += 1;
+        self.bytes += self.line.len() as u64;
         Ok(())
     }
 
@@ -181,6 +191,11 @@ impl<W: Write> CsvRecorder<W> {
             let _ = write!(l, "{}", s.command_receive_ns - s.command_publish_ns);
         }
         self.emit()
+    }
+
+    /// Bytes written, the header included.
+    pub fn bytes(&self) -> u64 {
+        self.bytes
     }
 
     /// Rows written (without the header).

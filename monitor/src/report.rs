@@ -45,7 +45,6 @@ use contract::wire::{ProcessInfo, Reject, stop_cause};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Operator requests kept in the report (all are seen; later ones are not listed).
@@ -672,11 +671,8 @@ pub fn write_partial_report(dir: &Path, report: &Report, buf: &mut Vec<u8>) -> R
     buf.clear();
     serde_json::to_writer_pretty(&mut *buf, report)?;
     let p = partial_report_path(dir);
-    let tmp = dir.join("report.partial.json.tmp");
-    let mut f = std::fs::File::create(&tmp).map_err(|e| MonitorError::io(&tmp, e))?;
     // On disk before the rename, so that a machine crash leaves a complete file.
-    f.write_all(buf).and_then(|()| f.sync_all()).map_err(|e| MonitorError::io(&tmp, e))?;
-    std::fs::rename(&tmp, &p).map_err(|e| MonitorError::io(&p, e))
+    rtsys::files::write_atomic(&p, buf, true).map_err(|e| MonitorError::io(&p, e))
 }
 
 /// Serialize `report` with each of its bounded lists at its bound, into `buf`, and
@@ -801,13 +797,20 @@ pub fn read(dir: &Path) -> Result<Report, MonitorError> {
 }
 
 /// The launcher's findings folded into the report of `dir`: how each process ended
-/// (`processes`) and what went wrong (`reasons`, each a verdict reason: any makes the
-/// verdict fail). `report.json` and `report.md` are rewritten atomically. Returns the
+/// (`processes`), what went wrong (`reasons`, each a verdict reason: any makes the
+/// verdict fail) and files that are missing (`problems`, into `recording`). `report.json` and `report.md` are rewritten atomically. Returns the
 /// amended report.
-pub fn amend(dir: &Path, reasons: &[String], processes: &[(String, String)]) -> Result<Report, MonitorError> {
+pub fn amend(
+    dir: &Path,
+    reasons: &[String],
+    processes: &[(String, String)],
+    problems: &[String],
+) -> Result<Report, MonitorError> {
     let p = report_path(dir);
     let mut report = read(dir)?;
     report.processes = processes.iter().cloned().collect();
+    report.recording.problems.extend_from_slice(problems);
+    report.recording.complete = report.recording.problems.is_empty();
     for r in reasons {
         if !report.verdict_reasons.contains(r) {
             report.verdict_reasons.push(r.clone());

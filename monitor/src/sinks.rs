@@ -46,16 +46,31 @@ pub struct CsvSink {
     path: PathBuf,
     rec: CsvRecorder<Buffered>,
     states: bool,
+    /// The file stops at this size (bytes).
+    limit: u64,
 }
 
 impl CsvSink {
-    /// Create `dir/name` (never over an existing file) with the header for `n` joints.
-    pub fn create(dir: &Path, name: &str, n: usize, states: bool) -> Result<Self, crate::MonitorError> {
+    /// Create `dir/name` (never over an existing file) with the header for `n` joints;
+    /// it stops (a failure of its own) when it reaches `limit` bytes.
+    pub fn create(dir: &Path, name: &str, n: usize, states: bool, limit: u64) -> Result<Self, crate::MonitorError> {
         let path = dir.join(name);
         let w = BufWriter::with_capacity(1 << 16, create_new(&path)?);
         let rec = if states { CsvRecorder::states(w, n) } else { CsvRecorder::samples(w, n) };
         let rec = rec.map_err(|e| crate::MonitorError::io(&path, e))?;
-        Ok(CsvSink { path, rec, states })
+        Ok(CsvSink { path, rec, states, limit })
+    }
+}
+
+impl CsvSink {
+    fn within_limit(&self) -> io::Result<()> {
+        if self.rec.bytes() < self.limit {
+            return Ok(());
+        }
+        let mb = self.limit as f64 / 1e6;
+        Err(io::Error::other(format!(
+            "it reached its size limit of {mb} MB (--max-csv-mb); the rows after are not recorded"
+        )))
     }
 }
 
@@ -64,10 +79,10 @@ impl Sink for CsvSink {
         &self.path
     }
     fn telemetry(&mut self, s: &TelemetrySample) -> io::Result<()> {
-        if self.states { Ok(()) } else { self.rec.telemetry(s) }
+        if self.states { Ok(()) } else { self.rec.telemetry(s).and_then(|()| self.within_limit()) }
     }
     fn state(&mut self, s: &StateSample, t0_ns: u64) -> io::Result<()> {
-        if self.states { self.rec.state(s, t0_ns) } else { Ok(()) }
+        if self.states { self.rec.state(s, t0_ns).and_then(|()| self.within_limit()) } else { Ok(()) }
     }
     fn flush(&mut self) -> io::Result<()> {
         self.rec.flush()

@@ -19,7 +19,7 @@ pub enum PreflightError {
         distance_m: f64,
     },
     /// A joint passes a position limit.
-    #[error("joint {joint_number} ({name}) passes its limit {:.2} deg at t = {t_s:.3} s (it would reach {:.2} deg by the end)", limit_rad.to_degrees(), worst_rad.to_degrees(), joint_number = joint + 1)]
+    #[error("joint {joint_number} ({name}) passes its limit {:.2} deg at t = {t_s:.3} s (it would reach {:.2} deg by the end; --ignore-joint-limits runs it anyway)", limit_rad.to_degrees(), worst_rad.to_degrees(), joint_number = joint + 1)]
     JointLimit {
         /// When it crosses (s).
         t_s: f64,
@@ -55,6 +55,34 @@ pub enum PreflightError {
         point: DVec3,
         /// Distance to the workspace (m); the IK residual when no exact distance is known.
         distance_m: f64,
+    },
+    /// A joint needs more torque than its effort limit.
+    #[error("joint {joint_number} ({name}) needs {tau_nm:.3} N m at t = {t_s:.3} s, beyond its effort limit {limit_nm} N m (the feed-forward RNEA + J^T w the controller will command; --ignore-effort-limits runs it anyway)", joint_number = joint + 1)]
+    EffortLimit {
+        /// When (s).
+        t_s: f64,
+        /// Joint index (0-based).
+        joint: usize,
+        /// Joint name.
+        name: String,
+        /// The torque needed (N m).
+        tau_nm: f64,
+        /// The limit (N m).
+        limit_nm: f64,
+    },
+    /// A joint's torque changes faster than the hardware takes.
+    #[error("joint {joint_number} ({name})'s torque changes by {jump_nm:.3} N m in one period at t = {t_s:.3} s, beyond the hardware's rate limit {limit_nm:.3} N m per period (--ignore-effort-limits runs it anyway)", joint_number = joint + 1)]
+    TorqueRate {
+        /// When (s).
+        t_s: f64,
+        /// Joint index (0-based).
+        joint: usize,
+        /// Joint name.
+        name: String,
+        /// The change in one period (N m).
+        jump_nm: f64,
+        /// The allowed change in one period (N m).
+        limit_nm: f64,
     },
     /// The trajectory passes too close to a singularity.
     #[error(

@@ -48,6 +48,10 @@ pub struct Args {
     /// Compute even if a joint passes its position limit (reproduces the seed's figures).
     #[arg(long)]
     pub ignore_joint_limits: bool,
+    /// Compute even if a joint needs more torque than its effort limit (marked on the
+    /// torque figure either way).
+    #[arg(long)]
+    pub ignore_effort_limits: bool,
     /// Also integrate the seed's method (open-loop Euler, 6x3 pseudo-inverse, dt 0.05 s).
     #[arg(long)]
     pub compare_seed_method: bool,
@@ -81,7 +85,7 @@ pub fn run(a: Args) -> Result<()> {
         Ok(()) => Ok(()),
         Err(PlanError::Refused(msg)) => {
             eprintln!("rtbot plan: {}: refused by the preflight check: {msg}", a.scenario.display());
-            eprintln!("(run with --ignore-joint-limits to compute it anyway, as the seed did)");
+            eprintln!("(--ignore-joint-limits or --ignore-effort-limits compute it anyway, as the seed did)");
             std::process::exit(EXIT_REFUSED);
         }
         Err(PlanError::Other(e)) => Err(e),
@@ -109,6 +113,22 @@ struct Planner<'a> {
     sc: &'a Scenario,
     args: &'a Args,
     elbow: Option<ElbowIk>,
+}
+
+/// The first instant a joint needs more than its effort limit (the plan's RNEA + J^T w,
+/// the controller's feed-forward).
+fn effort_violation<const N: usize>(model: &Model<N>, rows: &[Row<N>]) -> Option<PreflightError> {
+    rows.iter().find_map(|r| {
+        model.joints.iter().enumerate().find(|(i, j)| r.tau[*i].abs() > j.limit.effort_nm).map(|(i, j)| {
+            PreflightError::EffortLimit {
+                t_s: r.t,
+                joint: i,
+                name: j.name.clone(),
+                tau_nm: r.tau[i],
+                limit_nm: j.limit.effort_nm,
+            }
+        })
+    })
 }
 
 /// A joint limit crossed (with `--ignore-joint-limits`).
@@ -242,6 +262,12 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
             deviation_m: traj.distance_from_line(s.position),
             error_m: s.error_m,
         });
+    }
+
+    if !a.ignore_effort_limits
+        && let Some(e) = effort_violation(&ik_model, &rows)
+    {
+        return Err(PlanError::Refused(e.to_string()));
     }
 
     // The seed's method.
@@ -439,6 +465,19 @@ fn draw<const N: usize>(
     );
     p.series = series_per_joint(rows, "tau", 1.0, |r| &r.tau);
     p.notes = notes.clone();
+    for (i, j) in model.joints.iter().enumerate().filter(|(_, j)| j.limit.effort_nm.is_finite()) {
+        let near = rows.iter().map(|r| r.tau[i].abs()).fold(0.0, f64::max) >= 0.5 * j.limit.effort_nm;
+        if near {
+            for sign in [1.0, -1.0] {
+                let label = if sign > 0.0 {
+                    format!("{} effort limit {} N m", j.name, j.limit.effort_nm)
+                } else {
+                    String::new()
+                };
+                p.hlines.push(RefLine { value: sign * j.limit.effort_nm, label, color: RGBColor(200, 0, 0) });
+            }
+        }
+    }
     files.extend(figures::save(dir, "joint_torques", figures::SIZE, &Figure::Plot(p))?);
 
     // Deviation from the straight line.

@@ -99,6 +99,7 @@ fn start(args: &Args, c: &Checked, run_dir: &Path, view: monitor::ViewMode) -> R
         _ => "none",
     };
     let mut mon = vec!["--view".into(), view_name.into(), "--exit-code-from-verdict".into()];
+    mon.extend(["--max-csv-mb".into(), args.max_csv_mb.to_string()]);
     mon.extend(["--duration".into(), (c.duration_s + 30.0).to_string()]);
     if let Some(f) = args.max_miss_fraction {
         mon.extend(["--max-miss-fraction".into(), f.to_string()]);
@@ -122,6 +123,9 @@ fn start(args: &Args, c: &Checked, run_dir: &Path, view: monitor::ViewMode) -> R
         plan.spawn(Role::Hardware, &rt(c.cpus.get(1)), &log(Role::Hardware)).context("starting the hardware side")?;
     let mut ctl = rt(c.cpus.first());
     ctl.extend(["--duration".into(), c.duration_s.to_string()]);
+    if args.ignore_effort_limits {
+        ctl.push("--ignore-effort-limits".into());
+    }
     let controller = plan.spawn(Role::Controller, &ctl, &log(Role::Controller)).context("starting the controller")?;
     Ok(Procs { monitor, hardware, controller, started: Instant::now() })
 }
@@ -206,7 +210,12 @@ impl Procs {
 
 /// Fold the launcher's findings into the report, draw the figures, say the verdict.
 fn conclude(args: &Args, run_dir: &Path, o: &Outcome) -> Result<ExitCode> {
-    let report = match monitor::report::amend(run_dir, &o.reasons, &o.processes) {
+    let missing: Vec<String> = ["controller.json", "hardware.json"]
+        .iter()
+        .filter(|f| !run_dir.join(f).is_file())
+        .map(|f| format!("{f} was not written (its process's log says why)"))
+        .collect();
+    let report = match monitor::report::amend(run_dir, &o.reasons, &o.processes, &missing) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("rtbot run: no report: {e}");
@@ -224,6 +233,9 @@ fn conclude(args: &Args, run_dir: &Path, o: &Outcome) -> Result<ExitCode> {
         }
     }
     println!("rtbot run: report {}", monitor::report::report_path(run_dir).display());
+    if !report.recording.complete {
+        println!("rtbot run: the recording is incomplete: {}", report.recording.problems.join("; "));
+    }
     println!(
         "rtbot run: verdict {}{}",
         report.verdict.as_str().to_uppercase(),

@@ -33,6 +33,10 @@ pub struct RunArgs {
     /// Run the scenario even if it passes a joint limit.
     #[arg(long)]
     pub ignore_joint_limits: bool,
+    /// Run the scenario even if its feed-forward torque passes an effort or torque-rate
+    /// limit (the hardware still refuses such commands).
+    #[arg(long)]
+    pub ignore_effort_limits: bool,
     /// Run folder (default `runs/<timestamp>-run/`; never an existing, non-empty one).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -52,6 +56,10 @@ pub struct RunArgs {
     /// Do not draw the run's figures.
     #[arg(long)]
     pub no_figures: bool,
+    /// Largest size of samples.csv and of states.csv (MB; about 2.4 and 1.2 GB per hour
+    /// at 1 kHz for the 3-joint arm).
+    #[arg(long, default_value_t = 2000.0)]
+    pub max_csv_mb: f64,
 }
 
 impl Default for RunArgs {
@@ -64,12 +72,14 @@ impl Default for RunArgs {
             prefix: None,
             hardware: "sim".into(),
             ignore_joint_limits: false,
+            ignore_effort_limits: false,
             out: None,
             view: ViewMode::Auto,
             max_miss_fraction: None,
             no_rt: false,
             cpus: None,
             no_figures: false,
+            max_csv_mb: 2000.0,
         }
     }
 }
@@ -116,13 +126,18 @@ pub fn check(args: &RunArgs) -> Result<Checked, Refused> {
     let prefix = args.prefix.clone().unwrap_or_else(|| format!("run{}", std::process::id()));
     contract::names::Prefix::new(&prefix).map_err(refuse)?;
     let cpus = cpus(args.cpus.as_deref())?;
+    if !(args.max_csv_mb.is_finite() && args.max_csv_mb > 0.0) {
+        return Err(Refused(format!("--max-csv-mb must be a positive number of MB, got {}", args.max_csv_mb)));
+    }
     let kind =
         registry::find(&args.hardware).ok_or_else(|| Refused(format!("unknown --hardware {}", args.hardware)))?;
     python::check(kind).map_err(refuse)?;
     if let Some(out) = &args.out {
         fresh_folder(out)?;
     }
-    preflight(&scenario, args.ignore_joint_limits)?;
+    let lifted =
+        controller::setup::Lifted { joint_limits: args.ignore_joint_limits, effort_limits: args.ignore_effort_limits };
+    preflight(&scenario, lifted)?;
     Ok(Checked { scenario, scenario_path, rate_hz, duration_s, prefix, kind, cpus })
 }
 
@@ -155,17 +170,14 @@ fn fresh_folder(out: &Path) -> Result<(), Refused> {
 }
 
 /// The controller's own preflight (and the start configuration the hardware needs).
-fn preflight(scenario: &Scenario, ignore: bool) -> Result<(), Refused> {
-    struct V<'a>(&'a Scenario, bool);
+fn preflight(scenario: &Scenario, lifted: controller::setup::Lifted) -> Result<(), Refused> {
+    struct V<'a>(&'a Scenario, controller::setup::Lifted);
     impl robot::DofVisitor for V<'_> {
         type Output = Result<(), String>;
         fn visit<const N: usize>(self, model: robot::Model<N>) -> Self::Output {
-            controller::setup::prepare(model, self.0, self.1).map(|_| ()).map_err(|e| e.to_string())
+            controller::setup::prepare_with(model, self.0, self.1).map(|_| ()).map_err(|e| e.to_string())
         }
     }
-    let r = robot::dispatch(scenario.robot.chain.clone(), V(scenario, ignore)).map_err(refuse)?;
-    r.map_err(|e| {
-        let hint = if ignore { "" } else { "; pass --ignore-joint-limits to run it with the limits lifted" };
-        Refused(format!("{e}; refusing to move{hint}"))
-    })
+    let r = robot::dispatch(scenario.robot.chain.clone(), V(scenario, lifted)).map_err(refuse)?;
+    r.map_err(|e| Refused(format!("{e}; refusing to move")))
 }

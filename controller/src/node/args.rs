@@ -24,6 +24,10 @@ pub struct ControllerArgs {
     /// Run the scenario even if it passes a joint limit (the seed's own line).
     #[arg(long)]
     pub ignore_joint_limits: bool,
+    /// Run the scenario even if its feed-forward torque passes an effort or torque-rate
+    /// limit (the hardware still refuses such commands).
+    #[arg(long)]
+    pub ignore_effort_limits: bool,
     /// Core to pin to.
     #[arg(long)]
     pub cpu: Option<usize>,

@@ -29,7 +29,7 @@ mod tracking;
 pub use args::ControllerArgs;
 pub use contract::scenario::ClockMode;
 
-use crate::setup::{SetupError, prepare};
+use crate::setup::{Lifted, SetupError, prepare_with};
 use crate::step::{Controller, Measured, Output};
 use anyhow::{Context, Result};
 use contract::names::Prefix;
@@ -154,11 +154,11 @@ impl<const N: usize> ControllerNode<N> {
         let expect = Expect::for_model(&model);
         let limits_model = if args.ignore_joint_limits { model.without_position_limits() } else { model.clone() };
         let ranges = Ranges::from_model(&limits_model, 0.2, 3.0);
-        let prepared = match prepare(model, scenario, args.ignore_joint_limits) {
+        let lifted = Lifted { joint_limits: args.ignore_joint_limits, effort_limits: args.ignore_effort_limits };
+        let prepared = match prepare_with(model, scenario, lifted) {
             Ok(p) => p,
             Err(e @ SetupError::Preflight(_)) => {
-                eprintln!("controller: {e}");
-                eprintln!("controller: refusing to move; pass --ignore-joint-limits to run it with the limits lifted");
+                eprintln!("controller: {e}; refusing to move");
                 return Ok(Configured::Refused(ExitCode::from(2)));
             }
             Err(e) => return Err(e.into()),
@@ -424,7 +424,7 @@ impl<const N: usize> ControllerNode<N> {
                 granted: self.granted.as_ref().map(|g| g.to_string()).unwrap_or_default(),
                 preflight: &self.preflight,
             };
-            report::write(dir, &report::document(&cx, &self.counters, &self.hist))?;
+            report::write(dir, &report::document(&cx, &self.counters, &self.hist));
         }
         Ok(ExitCode::SUCCESS)
     }

@@ -13,6 +13,12 @@ struct Cli {
     args: hardware_sim::HardwareArgs,
 }
 
-fn main() -> anyhow::Result<std::process::ExitCode> {
-    hardware_sim::run_hardware(Cli::parse().args, hardware_sim::PositionFactory)
+fn main() -> std::process::ExitCode {
+    match hardware_sim::run_hardware(Cli::parse().args, hardware_sim::PositionFactory) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("position-driver: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
 }

@@ -432,7 +432,7 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
         if let Some(dir) = &self.args.run_dir {
             let granted = self.granted.as_ref().map(|g| g.to_string()).unwrap_or_default();
             let doc = report::document(name, c, self.sup.safe_stop_events, &bad, &self.info, &granted);
-            report::write(dir, &doc)?;
+            report::write(dir, &doc);
         }
         Ok(ExitCode::SUCCESS)
     }

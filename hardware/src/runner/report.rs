@@ -2,7 +2,6 @@
 //! the run folder (only with `--run-dir`).
 
 use super::counters::Counters;
-use anyhow::Context;
 use contract::senders::SenderReport;
 use contract::wire::{ProcessInfo, Reject};
 use std::path::Path;
@@ -32,9 +31,14 @@ pub(crate) fn document(
     })
 }
 
-/// Write `hardware.json` into `dir`.
-pub(crate) fn write(dir: &Path, doc: &serde_json::Value) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).ok();
+/// Write `hardware.json` into `dir`, atomically (whole or absent). A failure (a full disk)
+/// is said once and does not change the process's result: the run's outcome notes the
+/// missing file.
+pub(crate) fn write(dir: &Path, doc: &serde_json::Value) {
     let path = dir.join("hardware.json");
-    std::fs::write(&path, serde_json::to_string_pretty(doc)?).with_context(|| format!("writing {}", path.display()))
+    let text = serde_json::to_string_pretty(doc).unwrap_or_default();
+    let result = std::fs::create_dir_all(dir).and_then(|()| rtsys::files::write_atomic(&path, text.as_bytes(), true));
+    if let Err(e) = result {
+        eprintln!("hardware: cannot write {}: {e}; the run's report says it is missing", path.display());
+    }
 }

@@ -53,6 +53,11 @@ pub struct MonitorArgs {
     /// Do not record samples.csv and states.csv.
     #[arg(long)]
     pub no_samples: bool,
+    /// Largest size of samples.csv and of states.csv (MB; about 2.4 and 1.2 GB per hour
+    /// at 1 kHz for the 3-joint arm): a file that reaches it stops there, and the report
+    /// says so.
+    #[arg(long, default_value_t = 2000.0)]
+    pub max_csv_mb: f64,
     /// Sleep between drains (ms, 1..=100).
     #[arg(long, default_value_t = 10)]
     pub poll_ms: u64,
@@ -83,6 +88,7 @@ impl Default for MonitorArgs {
             cpu: None,
             ignore_joint_limits: false,
             no_samples: false,
+            max_csv_mb: 2000.0,
             poll_ms: 10,
             no_lock_memory: false,
         }

@@ -180,6 +180,10 @@ impl MonitorNode {
             ..Default::default()
         };
         self.partial.prewarm(&Report::build(&self.agg, &self.meta(String::new(), 0)));
+        // The final files: report.json and report.md at worst, the .hgrm files.
+        if !partial::reserve(&self.run_dir, self.partial.worst + 64 * 1024) {
+            eprintln!("monitor: cannot keep disk space for the final files; the report may not fit on a full disk");
+        }
         self.write_partial(now);
         if self.view == ViewMode::Tui {
             self.tui = Some(Tui::start().context("cannot start the live view")?);
@@ -192,9 +196,9 @@ impl MonitorNode {
             self.sinks.push(Box::new(HlogSink::create(&self.run_dir, k, self.start_wall)?));
         }
         if !self.args.no_samples {
-            let n = self.agg.check().joints();
-            self.sinks.push(Box::new(CsvSink::create(&self.run_dir, "samples.csv", n, false)?));
-            self.sinks.push(Box::new(CsvSink::create(&self.run_dir, "states.csv", n, true)?));
+            let (n, limit) = (self.agg.check().joints(), (self.args.max_csv_mb * 1e6) as u64);
+            self.sinks.push(Box::new(CsvSink::create(&self.run_dir, "samples.csv", n, false, limit)?));
+            self.sinks.push(Box::new(CsvSink::create(&self.run_dir, "states.csv", n, true, limit)?));
         }
         Ok(())
     }
@@ -434,6 +438,7 @@ impl MonitorNode {
         }
         rep.recording.problems = self.sinks.failures.clone();
         rep.operator_requests = self.operators.clone();
+        let _ = std::fs::remove_file(partial::reserve_path(&self.run_dir));
         rep.recording.complete = rep.recording.problems.is_empty();
         let written = report::write_report(&self.run_dir, &rep, &self.agg)
             .with_context(|| format!("cannot write the report into {}", self.run_dir.display()))?;
@@ -491,6 +496,9 @@ fn check_options(args: &MonitorArgs) -> Result<()> {
     }
     if !(1..=100).contains(&args.poll_ms) {
         bail!("--poll-ms must be in 1..=100, got {}", args.poll_ms);
+    }
+    if !(args.max_csv_mb.is_finite() && args.max_csv_mb > 0.0) {
+        bail!("--max-csv-mb must be a positive number of MB, got {}", args.max_csv_mb);
     }
     Ok(())
 }

@@ -12,19 +12,40 @@ pub(super) fn reason(elapsed_ns: u64) -> String {
     )
 }
 
+/// Space kept on the run folder's disk for the final files, from the start of the run:
+/// a recording that fills the disk cannot leave the run without its report.
+pub(super) fn reserve_path(dir: &Path) -> std::path::PathBuf {
+    dir.join(".final-files.reserve")
+}
+
+/// Keep `bytes` of the disk for the final files (written, synced); `false` if the disk
+/// cannot give them.
+pub(super) fn reserve(dir: &Path, bytes: usize) -> bool {
+    use std::io::Write;
+    let p = reserve_path(dir);
+    let ok = std::fs::File::create(&p).and_then(|mut f| f.write_all(&vec![0u8; bytes]).and_then(|()| f.sync_all()));
+    if ok.is_err() {
+        let _ = std::fs::remove_file(&p);
+    }
+    ok.is_ok()
+}
+
 /// The writer, with its buffer kept from one write to the next.
 #[derive(Default)]
 pub(super) struct PartialReport {
     buf: Vec<u8>,
     failed: bool,
+    /// The report's largest size (bytes), from the prewarm.
+    pub worst: usize,
 }
 
 impl PartialReport {
     /// Size the buffer for the worst case at start-up (see
     /// [`report::prewarm_partial_report`]).
     pub fn prewarm(&mut self, rep: &Report) {
-        if let Err(e) = report::prewarm_partial_report(rep.clone(), &mut self.buf) {
-            eprintln!("monitor: cannot size the partial report's buffer ({e}); recording goes on");
+        match report::prewarm_partial_report(rep.clone(), &mut self.buf) {
+            Ok(worst) => self.worst = worst,
+            Err(e) => eprintln!("monitor: cannot size the partial report's buffer ({e}); recording goes on"),
         }
     }
 

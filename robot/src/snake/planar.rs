@@ -15,7 +15,7 @@ pub enum PlanarError {
     },
     /// The generated table did not load (a bug, reported rather than hidden).
     #[error("the planar snake's table does not load: {0}")]
-    Spec(#[from] SpecError),
+    Spec(SpecError),
 }
 
 /// The snake `model` with every joint axis vertical (base y): a fixed DH row turns z
@@ -44,4 +44,11 @@ pub fn planar_model<const N: usize>(model: &Model<N>) -> Result<Model<N>, Planar
     }
     let spec = RobotSpec::parse(&t, "planar snake (generated)")?;
     Ok(spec.chain.into_model::<N>().expect("one row per joint of the N-joint model"))
+}
+
+// The message shows the cause, so it is not also a `source` (printed once in a chain).
+impl From<SpecError> for PlanarError {
+    fn from(e: SpecError) -> Self {
+        PlanarError::Spec(e)
+    }
 }

@@ -21,6 +21,10 @@ use hdrhistogram::Histogram;
 use rtsys::clock::now_ns;
 use std::hint::black_box;
 
+/// The snake's scenario is a compute workload only: its torques are beyond its servos'
+/// limits (the real processes refuse it), so that check is lifted here.
+const COMPUTE_ONLY: controller::setup::Lifted = controller::setup::Lifted { joint_limits: false, effort_limits: true };
+
 /// The three compute histograms and the cost of a clock read.
 pub struct Compute {
     /// Arm tick (ns).
@@ -38,7 +42,7 @@ pub struct Compute {
 fn controller_for<const N: usize>(scenario: &Scenario) -> Result<(Controller<N>, robot::JVec<N>)> {
     let model =
         scenario.robot.chain.clone().into_model::<N>().map_err(|e| anyhow!("{}: {e}", scenario.path.display()))?;
-    let prepared = controller::setup::prepare(model.clone(), scenario, false)
+    let prepared = controller::setup::prepare_with(model.clone(), scenario, COMPUTE_ONLY)
         .with_context(|| format!("preparing {}", scenario.path.display()))?;
     let cfg = controller::setup::step_config::<N>(scenario, true);
     Ok((Controller::new(model, cfg, scenario.trajectory, prepared.q_start), prepared.q_start))
