@@ -76,6 +76,12 @@ pub struct ControllerArgs {
     /// Write controller.json (histograms and counters) into this folder at the end.
     #[arg(long)]
     pub run_dir: Option<PathBuf>,
+    /// The hardware side is on another machine, over `rtbot bridge` (needs `--clock
+    /// hardware`): its timestamps are in its own clock and are never compared with this
+    /// one's (freshness and timings from each state's arrival here; commands only in
+    /// answer to a fresh state, released at its publish time).
+    #[arg(long)]
+    pub remote_hardware: bool,
     /// Test hook: publish a wrong model hash (to test that peers refuse it).
     #[arg(long, hide = true)]
     pub test_wrong_model_hash: bool,
@@ -165,6 +171,11 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
     let duration = args.duration.unwrap_or(scenario.duration_s);
     let period_ns = (1e9 / rate).round() as u64;
     let prefix = Prefix::new(&args.prefix)?;
+    let remote_hw = args.remote_hardware;
+    if remote_hw && args.clock != ClockMode::Hardware {
+        eprintln!("controller: --remote-hardware needs --clock hardware (a remote hardware side owns time)");
+        return Ok(ExitCode::from(2));
+    }
     let mut expect = Expect::for_model(&model);
     let ranges = if args.ignore_joint_limits {
         Ranges::from_model(&model.without_position_limits(), 0.2, 3.0)
@@ -232,6 +243,8 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
         last_delivery_ns: 0,
         state_senders: SenderLedger::default(),
         operator_senders: SenderLedger::default(),
+        newest_arrival_ns: 0,
+        remote_hw,
     };
     let start_ns = now_ns() + 2 * period_ns;
     let end_ns = start_ns + (duration * 1e9) as u64;
@@ -291,10 +304,15 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
             | std::mem::take(&mut pending_flags);
         let state_tick = loop_state.newest.as_ref().map_or(0, |s| s.header.tick);
         let (measured, state_pub, state_seq) = match &loop_state.newest {
-            // Fresh: published at most `state_timeout` ago, and not from the future.
+            // Fresh: published at most `state_timeout` ago, and not from the future (remote
+            // hardware, whose clock is another: arrived here at most `state_timeout` ago).
             Some(s)
-                if wake.saturating_sub(s.header.publish_time_ns) <= state_timeout_ns
-                    && s.header.publish_time_ns <= wake.saturating_add(period_ns) =>
+                if if remote_hw {
+                    wake.saturating_sub(loop_state.newest_arrival_ns) <= state_timeout_ns
+                } else {
+                    wake.saturating_sub(s.header.publish_time_ns) <= state_timeout_ns
+                        && s.header.publish_time_ns <= wake.saturating_add(period_ns)
+                } =>
             {
                 let m = Measured {
                     q: JVec::<N>::from_fn(|i, _| s.q[i]),
@@ -309,9 +327,12 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
         if measured.is_none() {
             counters.stale_ticks += 1;
         }
+        // The state's time in this process's clock: its publish time, or (remote hardware)
+        // its arrival here.
+        let state_t = if remote_hw && state_pub > 0 { loop_state.newest_arrival_ns } else { state_pub };
         if args.clock == ClockMode::Hardware {
             // The hardware's publish time is this tick's release.
-            release = if state_pub > 0 { state_pub.min(wake) } else { wake };
+            release = if state_t > 0 { state_t.min(wake) } else { wake };
         }
         let mut out: Output<N> = ctl.step(t_s, measured.as_ref());
         let compute_done = now_ns();
@@ -324,38 +345,44 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
             loop_state.seq_cmd
         };
         let mut stamped = now_ns();
-        let _ = publish_in_place(&ports.command, |c| {
-            c.header = Header::new(kind::COMMAND, &expect, sender);
-            c.header.model_hash = published_hash;
-            c.header.sequence = seq;
-            c.header.tick = tick;
-            c.mode = if out.hold {
-                mode::HOLD
-            } else if hw_position {
-                mode::POSITION
-            } else {
-                cmd_mode
-            };
-            c.flags = if out.resume { command_flags::RESUME } else { 0 };
-            c.release_time_ns = release;
-            c.deadline_ns = release + deadline_ns;
-            c.answers_state_sequence = state_seq;
-            c.answers_state_publish_ns = state_pub;
-            for i in 0..N {
-                c.q_d[i] = out.q_d[i];
-                c.qd_d[i] = out.qd_d[i];
-                c.qdd_d[i] = out.qdd_d[i];
-                c.tau_ff[i] = out.tau_ff[i];
-                c.tau_fb[i] = if hw_position { 0.0 } else { out.tau_fb[i] };
-                c.kp[i] = kp[i];
-                c.kd[i] = kd[i];
-            }
-            c.wrench_ff = out.wrench.to_array();
-            let t = now_ns();
-            c.header.publish_time_ns = t;
-            stamped = t;
-        });
-        let _ = ports.command_ready.notify();
+        // A remote hardware side gets commands only in answer to a fresh state.
+        let answer = !(remote_hw && state_pub == 0);
+        if answer {
+            let _ = publish_in_place(&ports.command, |c| {
+                c.header = Header::new(kind::COMMAND, &expect, sender);
+                c.header.model_hash = published_hash;
+                c.header.sequence = seq;
+                c.header.tick = tick;
+                c.mode = if out.hold {
+                    mode::HOLD
+                } else if hw_position {
+                    mode::POSITION
+                } else {
+                    cmd_mode
+                };
+                c.flags = if out.resume { command_flags::RESUME } else { 0 };
+                // Remote hardware: released at the answered state's publish time, in the clock
+                // of the hardware that checks it; the deadline stays in this clock.
+                c.release_time_ns = if remote_hw { state_pub } else { release };
+                c.deadline_ns = release + deadline_ns;
+                c.answers_state_sequence = state_seq;
+                c.answers_state_publish_ns = state_pub;
+                for i in 0..N {
+                    c.q_d[i] = out.q_d[i];
+                    c.qd_d[i] = out.qd_d[i];
+                    c.qdd_d[i] = out.qdd_d[i];
+                    c.tau_ff[i] = out.tau_ff[i];
+                    c.tau_fb[i] = if hw_position { 0.0 } else { out.tau_fb[i] };
+                    c.kp[i] = kp[i];
+                    c.kd[i] = kd[i];
+                }
+                c.wrench_ff = out.wrench.to_array();
+                let t = now_ns();
+                c.header.publish_time_ns = t;
+                stamped = t;
+            });
+            let _ = ports.command_ready.notify();
+        }
         // The command's publish time (as the contract defines it) decides the deadline.
         let published = stamped;
         // After the command is out: the measured end-effector position, and the tracking
@@ -391,8 +418,8 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
         }
         let wake_latency = wake.saturating_sub(release);
         let compute = compute_done.saturating_sub(wake);
-        let state_age = if state_pub > 0 { wake.saturating_sub(state_pub) } else { 0 };
-        let round_trip = if state_pub > 0 { published.saturating_sub(state_pub) } else { 0 };
+        let state_age = if state_t > 0 { wake.saturating_sub(state_t) } else { 0 };
+        let round_trip = if state_t > 0 { published.saturating_sub(state_t) } else { 0 };
         hist.wake.saturating_record(wake_latency.max(1));
         hist.compute.saturating_record(compute.max(1));
         if state_pub > 0 {
@@ -473,6 +500,12 @@ fn run_n<const N: usize>(args: ControllerArgs, scenario: Scenario, model: robot:
         let t = now_ns();
         c.release_time_ns = t;
         c.deadline_ns = t + deadline_ns;
+        if remote_hw && let Some(s) = &loop_state.newest {
+            // Remote hardware: the final hold answers the newest state, in its clock.
+            c.release_time_ns = s.header.publish_time_ns;
+            c.answers_state_sequence = s.header.sequence;
+            c.answers_state_publish_ns = s.header.publish_time_ns;
+        }
         c.header.publish_time_ns = t;
     });
     let _ = ports.command_ready.notify();
@@ -573,6 +606,10 @@ struct LoopState<const N: usize> {
     /// Publishers of states and of operator requests; a run of bad samples gets one ignored.
     state_senders: SenderLedger,
     operator_senders: SenderLedger,
+    /// When the newest valid state was taken, in this process's clock.
+    newest_arrival_ns: u64,
+    /// The hardware is remote: its clock is another (`--remote-hardware`).
+    remote_hw: bool,
 }
 
 impl<const N: usize> LoopState<N> {
@@ -592,7 +629,9 @@ impl<const N: usize> LoopState<N> {
         drain_from(sub, |origin, s| match senders.judge(origin, now_ns, || s.validate(expect, ranges)) {
             Ok(()) => {
                 self.tracker.observe(&s.header);
-                if s.command_sequence > 0 && s.command_receive_ns >= s.command_publish_ns {
+                self.newest_arrival_ns = now_ns;
+                // Receipt minus publish is a delivery time only within one clock.
+                if !self.remote_hw && s.command_sequence > 0 && s.command_receive_ns >= s.command_publish_ns {
                     self.last_delivery_ns = s.command_receive_ns - s.command_publish_ns;
                 }
                 self.newest = Some(*s);

@@ -219,6 +219,11 @@ fn run_n<const N: usize, F: HardwareFactory>(
     // for 20 periods at 1 kHz), also when `--rate` runs the loop faster.
     let watchdog_ns = scenario.hardware.watchdog_periods * (1e9 / scenario.rate_hz).round() as u64;
     let poll_ns = (args.poll_us * 1000).min(period_ns / 4);
+    // A command's validity: released at most 1 s ago; in hardware-clock mode (released at
+    // the publish time of the state it answers, in this clock) at most a watchdog time
+    // ago: an older one would be applied after the watchdog should have stopped the arm
+    // (a link that delivers late, a bridge across machines).
+    let max_command_age_ns = if args.clock == ClockMode::Hardware { watchdog_ns } else { 1_000_000_000 };
     let start = now_ns();
     let end = args.duration.map(|d| start + (d * 1e9) as u64);
     let mut last_cmd_recv = 0u64;
@@ -284,7 +289,7 @@ fn run_n<const N: usize, F: HardwareFactory>(
         // more: this loop may have been preempted between taking `now` and draining (a
         // 1-hour soak had 4 such false rejects without this).
         let release_ok = |r: u64| {
-            r.saturating_add(1_000_000_000) >= now
+            r.saturating_add(max_command_age_ns) >= now
                 && (r <= now.saturating_add(2 * period_ns) || r <= now_ns().saturating_add(2 * period_ns))
         };
         drain_from(&commands, |origin, cmd| {
