@@ -33,8 +33,8 @@ enum Command {
     HardwareSim(hardware_sim::HardwareArgs),
     /// A position-controlled arm (first-order servo) behind the contract: `run --hardware position`.
     PositionDriver(hardware_sim::HardwareArgs),
-    /// The monitor process (normally started by `run`).
-    Monitor(monitor::MonitorArgs),
+    /// The monitor process (normally started by `run`); `--remote ENDPOINT` watches another machine's loop.
+    Monitor(cmd::remote::MonitorCmd),
     /// Send a request to a running controller: resume, hold or stop.
     Operator(cmd::operator::Args),
     /// Evaluate kinematics and dynamics for JSON lines on stdin.
@@ -54,6 +54,8 @@ enum Command {
     BenchPong(cmd::bench::PongArgs),
     /// Fault injection: kill, restart and freeze the processes of a run at seeded instants, check safety.
     Chaos(cmd::chaos::Args),
+    /// Forward a prefix's streams to other machines over Zenoh (TLS, access control); `bridge certs` makes certificates.
+    Bridge(cmd::bridge::Args),
     /// Export the robot for other tools: `export mjcf ROBOT_FILE` writes the MuJoCo model.
     Export(cmd::export::Args),
 }
@@ -66,7 +68,7 @@ fn main() -> Result<ExitCode> {
         Some(Command::Controller(a)) => controller::run(a),
         Some(Command::HardwareSim(a)) => hardware_sim::run(a),
         Some(Command::PositionDriver(a)) => hardware_sim::run_hardware(a, hardware_sim::PositionFactory),
-        Some(Command::Monitor(a)) => monitor::run(a),
+        Some(Command::Monitor(a)) => cmd::remote::monitor(a),
         Some(Command::Operator(a)) => cmd::operator::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Eval(a)) => cmd::eval::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Plan(a)) => cmd::plan::run(a).map(|()| ExitCode::SUCCESS),
@@ -76,6 +78,7 @@ fn main() -> Result<ExitCode> {
         Some(Command::Bench(a)) => cmd::bench::run(a),
         Some(Command::BenchPong(a)) => cmd::bench::pong(a),
         Some(Command::Chaos(a)) => cmd::chaos::run(a),
+        Some(Command::Bridge(a)) => cmd::bridge::run(a),
         Some(Command::Export(a)) => cmd::export::run(a).map(|()| ExitCode::SUCCESS),
     }
 }

@@ -1,11 +1,13 @@
 //! One module per command.
 
 pub mod bench;
+pub mod bridge;
 pub mod chaos;
 pub mod eval;
 pub mod export;
 pub mod operator;
 pub mod plan;
+pub mod remote;
 pub mod run;
 pub mod snake;
 pub mod workspace;

@@ -68,6 +68,16 @@ pub struct Args {
     /// Do not draw the run's figures.
     #[arg(long)]
     pub no_figures: bool,
+    /// The hardware side is on another machine: reach it through the `rtbot bridge` at
+    /// this endpoint (`tls/<host>:<port>`) instead of starting one here; hardware clock.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub remote_hardware: Option<String>,
+    /// With --remote-hardware: folder with `ca.pem`, `<name>.pem`, `<name>.key`.
+    #[arg(long, default_value = "certs")]
+    pub tls_dir: PathBuf,
+    /// With --remote-hardware: this machine's name, its certificate's common name (default: the host name).
+    #[arg(long)]
+    pub name: Option<String>,
 }
 
 impl Default for Args {
@@ -86,6 +96,9 @@ impl Default for Args {
             no_rt: false,
             cpus: None,
             no_figures: false,
+            remote_hardware: None,
+            tls_dir: PathBuf::from("certs"),
+            name: None,
         }
     }
 }
@@ -162,6 +175,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let rate = args.rate.unwrap_or(scenario.rate_hz);
     let duration = args.duration.unwrap_or(scenario.duration_s);
     let clock = match args.clock {
+        // A remote hardware side owns time.
+        _ if args.remote_hardware.is_some() => "hardware",
         controller::node::ClockMode::Controller => "controller",
         controller::node::ClockMode::Hardware => "hardware",
     };
@@ -217,10 +232,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if args.ignore_joint_limits {
         hw_args.push("--ignore-joint-limits".into());
     }
-    let mut hardware = match args.hardware {
-        HardwareKind::Sim => spawn("hardware-sim", &exe, &hw_args, run_dir.join("hardware.log"), false)?,
-        HardwareKind::Position => spawn("position-driver", &exe, &hw_args, run_dir.join("hardware.log"), false)?,
-        HardwareKind::Mujoco => {
+    let mut hardware = match (&args.remote_hardware, args.hardware) {
+        (Some(endpoint), _) => spawn_bridge(&exe, endpoint, &args, &prefix, &run_dir)?,
+        (None, HardwareKind::Sim) => spawn("hardware-sim", &exe, &hw_args, run_dir.join("hardware.log"), false)?,
+        (None, HardwareKind::Position) => spawn("position-driver", &exe, &hw_args, run_dir.join("hardware.log"), false)?,
+        (None, HardwareKind::Mujoco) => {
             let script = mujoco_driver()?;
             let python = std::env::var_os("RTBOT_PYTHON").unwrap_or_else(|| "python3".into());
             let mut cmd = Command::new(&python);
@@ -241,6 +257,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     if args.ignore_joint_limits {
         ctl_args.push("--ignore-joint-limits".into());
+    }
+    if args.remote_hardware.is_some() {
+        ctl_args.push("--remote-hardware".into());
     }
     let mut ctl = spawn("controller", &exe, &ctl_args, run_dir.join("controller.log"), false)?;
     if let Some(l) = first_line(&ctl.log, Duration::from_secs(5)) {
@@ -295,6 +314,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
     }
     let report = run_dir.join("report.json");
+    if args.remote_hardware.is_some()
+        && let Err(e) = crate::cmd::remote::network_share(&run_dir)
+    {
+        eprintln!("rtbot run: the network's share of the round trip not added to the report: {e:#}");
+    }
     let text = std::fs::read_to_string(&report).with_context(|| format!("reading {}", report.display()))?;
     let doc: serde_json::Value =
         serde_json::from_str(&text).with_context(|| format!("parsing {}", report.display()))?;
@@ -304,9 +328,21 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if verdict == "pass" { Ok(ExitCode::SUCCESS) } else { Ok(ExitCode::from(3)) }
 }
 
+/// The bridge to a remote hardware side, in the place of the hardware side.
+fn spawn_bridge(exe: &Path, endpoint: &str, args: &Args, prefix: &str, run_dir: &Path) -> Result<Proc> {
+    let mut a: Vec<String> = ["--role", "controller", "--connect", endpoint, "--prefix", prefix].map(String::from).to_vec();
+    a.extend(["--scenario".into(), args.scenario.display().to_string(), "--tls-dir".into()]);
+    a.push(args.tls_dir.display().to_string());
+    if let Some(n) = &args.name {
+        a.extend(["--name".into(), n.clone()]);
+    }
+    a.extend(["--run-dir".into(), run_dir.display().to_string()]);
+    spawn("bridge", exe, &a, run_dir.join("bridge.log"), false)
+}
+
 /// The MuJoCo driver script: `drivers/mujoco/driver.py` under the current folder, else
 /// under the source tree this binary was built from.
-fn mujoco_driver() -> Result<PathBuf> {
+pub(crate) fn mujoco_driver() -> Result<PathBuf> {
     let rel = Path::new("drivers/mujoco/driver.py");
     for p in [rel.to_path_buf(), Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)] {
         if p.is_file() {

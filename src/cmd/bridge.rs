@@ -1,0 +1,283 @@
+//! `rtbot bridge`: forward a prefix's streams between this machine's iceoryx2 and Zenoh
+//! (the `bridge` crate; `docs/distributed.md`), and `rtbot bridge certs` to make
+//! certificates. With `--hardware` it also starts a hardware side here, in the hardware
+//! clock mode: the arm's computer in one command.
+
+use crate::cmd::remote::{expect_of, hostname};
+use crate::cmd::run::HardwareKind;
+use anyhow::{Context, Result};
+use bridge::certs::Machine;
+use bridge::{Access, Directions, NetConfig, Role, Service, TlsFiles};
+use contract::names::Prefix;
+use std::path::PathBuf;
+use std::process::{Child, Command, ExitCode, Stdio};
+use std::time::Duration;
+
+/// Options of `rtbot bridge`.
+#[derive(clap::Args, Clone, Debug)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct Args {
+    #[command(subcommand)]
+    pub sub: Option<Sub>,
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// `rtbot bridge certs`.
+#[derive(clap::Subcommand, Clone, Debug)]
+pub enum Sub {
+    /// Make a CA (kept if the folder has one) and a certificate per machine: NAME or NAME=SAN,SAN (DNS names, IPs).
+    Certs {
+        /// Output folder (`ca.pem`, `ca.key`, `<name>.pem`, `<name>.key`).
+        #[arg(long, default_value = "certs")]
+        out: PathBuf,
+        /// The machines.
+        #[arg(required = true)]
+        machines: Vec<String>,
+    },
+    /// The floor of a link: a plain UDP ping-pong of a state-sized payload (`--serve ADDR:PORT` echoes; `--to ADDR:PORT` measures).
+    Floor {
+        /// Echo datagrams received on this address until SIGINT/SIGTERM.
+        #[arg(long)]
+        serve: Option<String>,
+        /// Ping this echo server.
+        #[arg(long)]
+        to: Option<String>,
+        /// Pings, one per `--period-us`.
+        #[arg(long, default_value_t = 10_000)]
+        count: u64,
+        /// Time between pings (us): 1000 is the loop's 1 kHz.
+        #[arg(long, default_value_t = 1000)]
+        period_us: u64,
+        /// Payload (bytes): a state sample.
+        #[arg(long, default_value_t = 512)]
+        payload: usize,
+    },
+}
+
+/// Options of a running bridge.
+#[derive(clap::Args, Clone, Debug)]
+pub struct RunArgs {
+    /// Run prefix: forwards `rtbot/<prefix>/<service>`.
+    #[arg(long, default_value = "default")]
+    pub prefix: String,
+    /// What this machine is, for the default lists: loop (export command,state,telemetry; import operator), hardware, controller, observe, operate.
+    #[arg(long, value_enum, default_value_t = Role::Loop)]
+    pub role: Role,
+    /// Services to export (iceoryx2 to Zenoh), comma-separated; default from the role.
+    #[arg(long)]
+    pub export: Option<String>,
+    /// Services to import (Zenoh to iceoryx2), comma-separated; default from the role.
+    #[arg(long)]
+    pub import: Option<String>,
+    /// Listen here (`tls/<addr>:<port>`, repeatable): this bridge is then a Zenoh router with access control.
+    #[arg(long)]
+    pub listen: Vec<String>,
+    /// Connect here (`tls/<host>:<port>`, repeatable).
+    #[arg(long)]
+    pub connect: Vec<String>,
+    /// Folder with `ca.pem`, `<name>.pem`, `<name>.key`.
+    #[arg(long, default_value = "certs")]
+    pub tls_dir: PathBuf,
+    /// This machine's name: its certificate's common name (default: the host name).
+    #[arg(long)]
+    pub name: Option<String>,
+    /// Common names that may publish commands and telemetry (controllers), comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    pub commanders: Vec<String>,
+    /// Common names that may publish states (hardware sides), comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    pub hardware_peers: Vec<String>,
+    /// Common names that may publish operator requests, comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    pub operators: Vec<String>,
+    /// Scenario file (the model hash arriving samples must carry).
+    #[arg(long, default_value = "config/scenarios/default.toml")]
+    pub scenario: PathBuf,
+    /// Also start this hardware side here (hardware clock), and stop when it stops.
+    #[arg(long, value_enum)]
+    pub hardware: Option<HardwareKind>,
+    /// With --hardware: pass --no-rt to it.
+    #[arg(long)]
+    pub no_rt: bool,
+    /// Stop after this long (s); default: until SIGINT/SIGTERM.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Write bridge.json (counters, histograms, the other bridges' figures) here at the end.
+    #[arg(long)]
+    pub run_dir: Option<PathBuf>,
+    /// Print the Zenoh configuration (JSON; for a stand-alone zenohd router) and exit.
+    #[arg(long)]
+    pub print_config: bool,
+}
+
+/// Run the command.
+pub fn run(args: Args) -> Result<ExitCode> {
+    match args.sub {
+        Some(Sub::Certs { out, machines }) => {
+            let ms = machines.iter().map(|m| Machine::parse(m)).collect::<Result<Vec<_>, _>>()?;
+            for f in bridge::certs::generate(&out, "rtbot-ca", &ms)? {
+                println!("{}", f.display());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Some(Sub::Floor { serve, to, count, period_us, payload }) => floor(serve, to, count, period_us, payload),
+        None => serve(args.run),
+    }
+}
+
+/// `rtbot bridge floor`: UDP echo server or pinger; the pinger prints the round trip's
+/// percentiles as JSON (`{count, lost, p50_ns, ...}`).
+fn floor(serve: Option<String>, to: Option<String>, count: u64, period_us: u64, payload: usize) -> Result<ExitCode> {
+    use std::net::UdpSocket;
+    let mut buf = vec![0u8; payload.max(16)];
+    if let Some(addr) = serve {
+        let sock = UdpSocket::bind(&addr).with_context(|| format!("binding {addr}"))?;
+        sock.set_read_timeout(Some(Duration::from_millis(100)))?;
+        rtsys::signals::install();
+        println!("bridge floor: echoing on {addr}");
+        while !rtsys::signals::stop_requested() {
+            if let Ok((n, from)) = sock.recv_from(&mut buf) {
+                let _ = sock.send_to(&buf[..n], from);
+            }
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    let addr = to.context("give --serve ADDR:PORT or --to ADDR:PORT")?;
+    let sock = UdpSocket::bind("0.0.0.0:0")?;
+    sock.connect(&addr).with_context(|| format!("connecting to {addr}"))?;
+    sock.set_read_timeout(Some(Duration::from_millis(200)))?;
+    let mut h = bridge::stats::histogram();
+    let mut lost = 0u64;
+    for i in 0..count {
+        let t0 = rtsys::clock::now_ns();
+        buf[..8].copy_from_slice(&i.to_le_bytes());
+        sock.send(&buf)?;
+        loop {
+            match sock.recv(&mut buf) {
+                Ok(n) if n >= 8 && buf[..8] == i.to_le_bytes() => {
+                    h.saturating_record((rtsys::clock::now_ns() - t0).max(1));
+                    break;
+                }
+                Ok(_) => continue,
+                Err(_) => {
+                    lost += 1;
+                    break;
+                }
+            }
+        }
+        rtsys::clock::sleep_until_ns(t0 + period_us * 1000);
+    }
+    let mut v = bridge::stats::summary(&h);
+    v["lost"] = lost.into();
+    println!("{v}");
+    Ok(ExitCode::SUCCESS)
+}
+
+fn directions(a: &RunArgs) -> Result<Directions> {
+    let d = a.role.directions();
+    let export = a.export.as_deref().map(Service::parse_list).transpose()?.unwrap_or(d.export);
+    let import = a.import.as_deref().map(Service::parse_list).transpose()?.unwrap_or(d.import);
+    Ok(Directions::new(export, import)?)
+}
+
+fn serve(a: RunArgs) -> Result<ExitCode> {
+    let name = a.name.clone().unwrap_or_else(hostname);
+    let net = NetConfig {
+        listen: a.listen.clone(),
+        connect: a.connect.clone(),
+        tls: TlsFiles::in_dir(&a.tls_dir, &name),
+        access: Access { commanders: a.commanders.clone(), hardware: a.hardware_peers.clone(), operators: a.operators.clone() },
+    };
+    if a.print_config {
+        println!("{}", serde_json::to_string_pretty(&net.to_json()?)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    let prefix = Prefix::new(&a.prefix)?;
+    let directions = directions(&a)?;
+    bridge::refusals::install(&name);
+    rtsys::signals::install();
+    let opts = bridge::Options {
+        prefix: prefix.clone(),
+        name: name.clone(),
+        directions: directions.clone(),
+        expect: expect_of(&a.scenario)?,
+        net,
+        ping_every_ms: 0,
+    };
+    let b = bridge::Bridge::start(opts).context("starting the bridge")?;
+    let names = |l: &[Service]| l.iter().map(|s| s.name()).collect::<Vec<_>>().join(",");
+    println!(
+        "bridge: prefix {}, {} as {name}, {}{}; export [{}], import [{}]",
+        prefix.as_str(),
+        a.role.name(),
+        if a.listen.is_empty() { String::new() } else { format!("listening on {} ", a.listen.join(" ")) },
+        if a.connect.is_empty() { String::new() } else { format!("connected to {}", a.connect.join(" ")) },
+        names(&directions.export),
+        names(&directions.import)
+    );
+    let mut hw = a.hardware.map(|k| start_hardware(k, &a)).transpose()?;
+    let end = a.duration.map(|d| std::time::Instant::now() + Duration::from_secs_f64(d));
+    loop {
+        if rtsys::signals::stop_requested() || end.is_some_and(|e| std::time::Instant::now() >= e) {
+            break;
+        }
+        if let Some(c) = &mut hw
+            && let Ok(Some(s)) = c.try_wait()
+        {
+            eprintln!("bridge: the hardware side exited ({s})");
+            hw = None;
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    if let Some(mut c) = hw {
+        // SAFETY: kill(2) on our own child.
+        unsafe { libc::kill(c.id() as i32, libc::SIGINT) };
+        let _ = c.wait();
+    }
+    let peers = b.peer_stats(Duration::from_millis(500));
+    let mut stats = b.stop();
+    stats["peers"] = peers.into();
+    let (tls, access) = bridge::refusals::counts();
+    println!(
+        "bridge: {} samples refused on arrival, {tls} TLS connections refused, {access} messages denied by access control",
+        stats["refusals"]["samples_refused_on_arrival"]
+    );
+    if let Some(dir) = &a.run_dir {
+        std::fs::create_dir_all(dir).ok();
+        let p = dir.join("bridge.json");
+        std::fs::write(&p, serde_json::to_string_pretty(&stats)?).with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn start_hardware(kind: HardwareKind, a: &RunArgs) -> Result<Child> {
+    let exe = std::env::current_exe().context("finding this executable")?;
+    let mut cmd = match kind {
+        HardwareKind::Sim => {
+            let mut c = Command::new(&exe);
+            c.arg("hardware-sim");
+            c
+        }
+        HardwareKind::Position => {
+            let mut c = Command::new(&exe);
+            c.arg("position-driver");
+            c
+        }
+        HardwareKind::Mujoco => {
+            let python = std::env::var_os("RTBOT_PYTHON").unwrap_or_else(|| "python3".into());
+            let mut c = Command::new(python);
+            c.arg(crate::cmd::run::mujoco_driver()?).env("RTBOT_BIN", &exe);
+            c
+        }
+    };
+    cmd.args(["--clock", "hardware", "--prefix", &a.prefix, "--scenario"]).arg(&a.scenario);
+    if a.no_rt {
+        cmd.arg("--no-rt");
+    }
+    if let Some(d) = &a.run_dir {
+        cmd.arg("--run-dir").arg(d);
+    }
+    cmd.stdin(Stdio::null()).spawn().context("starting the hardware side")
+}
