@@ -78,11 +78,17 @@ impl Lab {
         let lab = Lab { a, b, dir: PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("lab-{id}-{tag}")) };
         let (da, db) = (&lab.a.dev, &lab.b.dev);
         assert!(
-            sh(&format!("ip link add {da} type veth peer name {db} && ip link set {da} netns {} && ip link set {db} netns {}", lab.a.pid, lab.b.pid)),
+            sh(&format!(
+                "ip link add {da} type veth peer name {db} && ip link set {da} netns {} && ip link set {db} netns {}",
+                lab.a.pid, lab.b.pid
+            )),
             "making the veth pair"
         );
         for (h, addr) in [(&lab.a, ADDR_A), (&lab.b, ADDR_B)] {
-            assert!(lab.ns_sh(h, &format!("ip addr add {addr}/24 dev {0} && ip link set {0} up", h.dev)), "addressing the veth");
+            assert!(
+                lab.ns_sh(h, &format!("ip addr add {addr}/24 dev {0} && ip link set {0} up", h.dev)),
+                "addressing the veth"
+            );
         }
         let _ = std::fs::remove_dir_all(&lab.dir);
         std::fs::create_dir_all(&lab.dir).unwrap();
@@ -95,7 +101,8 @@ impl Lab {
         assert!(out.status.success(), "certs: {}", String::from_utf8_lossy(&out.stderr));
         // Another CA's certificate under a listed name: TLS must refuse it.
         let other = lab.dir.join("other-ca");
-        let out = Command::new(exe()).args(["bridge", "certs", "--out", other.to_str().unwrap(), "op"]).output().unwrap();
+        let out =
+            Command::new(exe()).args(["bridge", "certs", "--out", other.to_str().unwrap(), "op"]).output().unwrap();
         assert!(out.status.success());
         std::fs::copy(lab.certs().join("ca.pem"), other.join("ca.pem")).unwrap();
         Some(lab)
@@ -171,8 +178,21 @@ fn loop_bridge(lab: &Lab, p: &str, sc: &str, dir: &Path) -> Proc {
     let b = lab.spawn(
         &lab.a,
         &[
-            "bridge", "--prefix", p, "--listen", &format!("tls/{ADDR_A}:7447"), "--tls-dir", &lab.tls(), "--name",
-            "host-a", "--operators", "op", "--scenario", sc, "--run-dir", dir.to_str().unwrap(),
+            "bridge",
+            "--prefix",
+            p,
+            "--listen",
+            &format!("tls/{ADDR_A}:7447"),
+            "--tls-dir",
+            &lab.tls(),
+            "--name",
+            "host-a",
+            "--operators",
+            "op",
+            "--scenario",
+            sc,
+            "--run-dir",
+            dir.to_str().unwrap(),
         ],
         &log,
     );
@@ -189,7 +209,18 @@ fn a_remote_monitor_sees_the_same_run_as_a_local_one() {
     let _hw = lab.spawn(&lab.a, &["hardware-sim", "--scenario", &sc, "--prefix", &p, "--no-rt"], &dir.join("hw.log"));
     let (ra, rb) = (dir.join("mon-a"), dir.join("mon-b"));
     let mon = |h: &Host, run: &Path, extra: &[&str], log: &str| {
-        let mut a = vec!["monitor", "--scenario", &sc, "--prefix", &p, "--view", "none", "--no-lock-memory", "--duration", "30"];
+        let mut a = vec![
+            "monitor",
+            "--scenario",
+            &sc,
+            "--prefix",
+            &p,
+            "--view",
+            "none",
+            "--no-lock-memory",
+            "--duration",
+            "30",
+        ];
         let r = run.display().to_string();
         a.extend(["--run-dir", &r]);
         a.extend_from_slice(extra);
@@ -198,9 +229,17 @@ fn a_remote_monitor_sees_the_same_run_as_a_local_one() {
     let mut local = mon(&lab.a, &ra, &[], "mon-a.log");
     let remote_args = ["--remote", &format!("tls/{ADDR_A}:7447"), "--tls-dir", &lab.tls(), "--name", "host-b"];
     let mut remote = mon(&lab.b, &rb, &remote_args, "mon-b.log");
-    assert!(wait_for(&dir.join("mon-b.log"), "over Zenoh", Duration::from_secs(20)), "{}", log_of(&dir.join("mon-b.log")));
+    assert!(
+        wait_for(&dir.join("mon-b.log"), "over Zenoh", Duration::from_secs(20)),
+        "{}",
+        log_of(&dir.join("mon-b.log"))
+    );
     std::thread::sleep(Duration::from_millis(500));
-    let mut ctl = lab.spawn(&lab.a, &["controller", "--scenario", &sc, "--prefix", &p, "--duration", "3", "--no-rt"], &dir.join("ctl.log"));
+    let mut ctl = lab.spawn(
+        &lab.a,
+        &["controller", "--scenario", &sc, "--prefix", &p, "--duration", "3", "--no-rt"],
+        &dir.join("ctl.log"),
+    );
     assert!(ctl.wait_exit(Duration::from_secs(30)).is_some_and(|s| s.success()), "{}", log_of(&dir.join("ctl.log")));
     assert!(local.wait_exit(Duration::from_secs(15)).is_some(), "local monitor");
     assert!(remote.wait_exit(Duration::from_secs(15)).is_some(), "remote monitor: {}", log_of(&dir.join("mon-b.log")));
@@ -228,7 +267,20 @@ fn a_remote_monitor_sees_the_same_run_as_a_local_one() {
 fn operator(lab: &Lab, p: &str, sc: &str, request: &str, name: &str, tls: &str, log: &Path) -> (bool, String) {
     let mut o = lab.spawn(
         &lab.b,
-        &["operator", request, "--prefix", p, "--scenario", sc, "--remote", &format!("tls/{ADDR_A}:7447"), "--tls-dir", tls, "--name", name],
+        &[
+            "operator",
+            request,
+            "--prefix",
+            p,
+            "--scenario",
+            sc,
+            "--remote",
+            &format!("tls/{ADDR_A}:7447"),
+            "--tls-dir",
+            tls,
+            "--name",
+            name,
+        ],
         log,
     );
     let s = o.wait_exit(Duration::from_secs(30)).expect("the operator ends");
@@ -245,7 +297,18 @@ fn a_remote_operator_holds_and_stops_and_a_peer_without_the_right_credentials_is
     let ctl_dir = dir.join("ctl");
     let mut ctl = lab.spawn(
         &lab.a,
-        &["controller", "--scenario", &sc, "--prefix", &p, "--duration", "40", "--no-rt", "--run-dir", ctl_dir.to_str().unwrap()],
+        &[
+            "controller",
+            "--scenario",
+            &sc,
+            "--prefix",
+            &p,
+            "--duration",
+            "40",
+            "--no-rt",
+            "--run-dir",
+            ctl_dir.to_str().unwrap(),
+        ],
         &dir.join("ctl.log"),
     );
     std::thread::sleep(Duration::from_secs(1));
@@ -306,8 +369,23 @@ impl RemoteHw {
         let (lab, dir) = (&self.lab, self.lab.dir.join("hw"));
         let log = lab.dir.join(log);
         let mut a = vec![
-            "bridge", "--role", "hardware", "--prefix", &self.p, "--listen", "", "--tls-dir", "", "--name", "host-b",
-            "--commanders", "host-a", "--scenario", &self.sc, "--run-dir", dir.to_str().unwrap(),
+            "bridge",
+            "--role",
+            "hardware",
+            "--prefix",
+            &self.p,
+            "--listen",
+            "",
+            "--tls-dir",
+            "",
+            "--name",
+            "host-b",
+            "--commanders",
+            "host-a",
+            "--scenario",
+            &self.sc,
+            "--run-dir",
+            dir.to_str().unwrap(),
         ];
         let (listen, tls) = (format!("tls/{ADDR_B}:7447"), lab.tls());
         a[6] = &listen;
@@ -325,9 +403,25 @@ impl RemoteHw {
         let out = self.lab.dir.join("run");
         let _ = std::fs::remove_dir_all(&out);
         let a = [
-            "run", "--scenario", &self.sc, "--prefix", &self.p, "--duration", secs, "--no-rt", "--view", "none",
-            "--no-figures", "--out", out.to_str().unwrap(), "--remote-hardware", &format!("tls/{ADDR_B}:7447"),
-            "--tls-dir", &self.lab.tls(), "--name", "host-a",
+            "run",
+            "--scenario",
+            &self.sc,
+            "--prefix",
+            &self.p,
+            "--duration",
+            secs,
+            "--no-rt",
+            "--view",
+            "none",
+            "--no-figures",
+            "--out",
+            out.to_str().unwrap(),
+            "--remote-hardware",
+            &format!("tls/{ADDR_B}:7447"),
+            "--tls-dir",
+            &self.lab.tls(),
+            "--name",
+            "host-a",
         ];
         (self.lab.spawn(&self.lab.a, &a, &self.lab.dir.join("run.log")), out)
     }
@@ -354,7 +448,8 @@ fn a_remote_hardware_side_with_another_clock_tracks_the_line_and_reports_the_net
     assert!(rep["tracking"]["ee_error_max_m"].as_f64().unwrap() < 0.005, "{}", rep["tracking"]);
     let n = &rep["network"];
     assert!(n["hardware_round_trip"]["count"].as_u64().unwrap() > 3000, "{n}");
-    let (rt, ct) = (n["hardware_round_trip"]["p50_ns"].as_u64().unwrap(), n["controller_turnaround"]["p50_ns"].as_u64().unwrap());
+    let (rt, ct) =
+        (n["hardware_round_trip"]["p50_ns"].as_u64().unwrap(), n["controller_turnaround"]["p50_ns"].as_u64().unwrap());
     assert!(rt > ct && ct > 0, "the round trip at the hardware contains the controller's turnaround: {n}");
     assert_eq!(n["network_share_p50_ns"].as_u64().unwrap(), rt - ct);
 }

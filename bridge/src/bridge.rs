@@ -137,7 +137,11 @@ impl Bridge {
         Ok(())
     }
 
-    fn spawn(&mut self, name: String, f: impl FnOnce() -> Result<(), BridgeError> + Send + 'static) -> Result<(), BridgeError> {
+    fn spawn(
+        &mut self,
+        name: String,
+        f: impl FnOnce() -> Result<(), BridgeError> + Send + 'static,
+    ) -> Result<(), BridgeError> {
         let label = name.clone();
         let h = std::thread::Builder::new()
             .name(name)
@@ -339,7 +343,10 @@ fn import_loop<T: Wire>(
         flow.received.fetch_add(1, Ordering::Relaxed);
         let bytes = sample.payload().to_bytes();
         let Some(t) = from_bytes::<T>(&bytes) else {
-            refused(&flow.refused_size, format_args!("{} bytes, a {} sample has {}", bytes.len(), s.name(), s.sample_size()));
+            refused(
+                &flow.refused_size,
+                format_args!("{} bytes, a {} sample has {}", bytes.len(), s.name(), s.sample_size()),
+            );
             continue;
         };
         if let Err(r) = t.header().check(T::KIND, &ctx.expect) {

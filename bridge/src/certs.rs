@@ -67,7 +67,8 @@ fn make_err(name: &str) -> impl Fn(rcgen::Error) -> CertError + '_ {
 /// The CA of `dir` (`ca.pem`, `ca.key`), made if it does not exist yet.
 fn ca(dir: &Path, ca_name: &str) -> Result<Issuer<'static, KeyPair>, CertError> {
     let (cert_p, key_p) = (dir.join("ca.pem"), dir.join("ca.key"));
-    let read = |p: &Path| std::fs::read_to_string(p).map_err(|e| CertError::File { path: p.into(), message: e.to_string() });
+    let read =
+        |p: &Path| std::fs::read_to_string(p).map_err(|e| CertError::File { path: p.into(), message: e.to_string() });
     if cert_p.exists() && key_p.exists() {
         let key = KeyPair::from_pem(&read(&key_p)?).map_err(make_err("ca"))?;
         return Issuer::from_ca_cert_pem(&read(&cert_p)?, key).map_err(make_err("ca"));

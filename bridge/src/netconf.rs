@@ -100,14 +100,18 @@ fn check_endpoint(e: &str) -> Result<(), ConfigError> {
 /// queryables, receive samples and ask the bridges' ping and stats; only the listed
 /// common names may put commands/telemetry, states, operator requests.
 pub fn access_json(a: &Access) -> Value {
-    let rule = |id: &str, flows: &[&str], messages: &[&str], keys: &[&str]| {
-        json!({"id": id, "permission": "allow", "flows": flows, "messages": messages, "key_exprs": keys})
-    };
+    let rule = |id: &str, flows: &[&str], messages: &[&str], keys: &[&str]| json!({"id": id, "permission": "allow", "flows": flows, "messages": messages, "key_exprs": keys});
     let rules = vec![
         rule(
             "observe",
             &["ingress", "egress"],
-            &["declare_subscriber", "declare_queryable", "liveliness_token", "declare_liveliness_subscriber", "liveliness_query"],
+            &[
+                "declare_subscriber",
+                "declare_queryable",
+                "liveliness_token",
+                "declare_liveliness_subscriber",
+                "liveliness_query",
+            ],
             &["rtbot/**"],
         ),
         rule("deliver", &["egress"], &["put"], &["rtbot/**"]),

@@ -1,8 +1,8 @@
 //! Refusals, counted and logged: peers Zenoh refused (a TLS handshake that failed, a
 //! message its access control denied) and samples the bridge refused on arrival.
 //!
-//! Zenoh 1.10 reports its refusals only through `tracing` (the TLS listener at debug level,
-//! "Can not accept TLS connection"; the access control at trace level, "... is
+//! Zenoh 1.10 reports its refusals only through `tracing` (the TLS listener: "invalid peer
+//! certificate ..." at warn, "Can not accept TLS connection" at debug; the access control at trace level, "... is
 //! unauthorized to ..."); [`install`] sets a `tracing` layer that listens to exactly these
 //! two targets, counts the refusals and prints them (the first ones in full, then a count
 //! per second), and passes Zenoh's own warnings and errors to stderr.
@@ -37,7 +37,10 @@ pub enum Refusal {
 
 /// Classify a Zenoh log event by its target and message.
 pub fn classify(target: &str, message: &str) -> Option<Refusal> {
-    if target.starts_with(TLS_TARGET) && message.starts_with("Can not accept TLS connection") {
+    let tls_refusal = message.starts_with("Can not accept TLS connection")
+        || message.contains("invalid peer certificate")
+        || message.contains("peer sent no certificates");
+    if target.starts_with(TLS_TARGET) && tls_refusal {
         Some(Refusal::Tls)
     } else if target.starts_with(ACL_TARGET) && message.contains(" is unauthorized to ") {
         Some(Refusal::Access)
@@ -95,7 +98,8 @@ impl<S: tracing::Subscriber> Layer<S> for Counter {
 /// Install the counting layer (and Zenoh's warnings to stderr) as this process's
 /// `tracing` subscriber. A second call, or another subscriber already set, is harmless.
 pub fn install(role: &str) {
-    let counted = Targets::new().with_target(TLS_TARGET, LevelFilter::DEBUG).with_target(ACL_TARGET, LevelFilter::TRACE);
+    let counted =
+        Targets::new().with_target(TLS_TARGET, LevelFilter::DEBUG).with_target(ACL_TARGET, LevelFilter::TRACE);
     let shown = Targets::new().with_default(LevelFilter::WARN);
     let _ = tracing_subscriber::registry()
         .with(Counter { role: role.to_string() }.with_filter(counted))
@@ -115,7 +119,10 @@ mod tests {
     #[test]
     fn zenoh_refusal_lines_are_recognised_and_others_are_not() {
         assert_eq!(
-            classify("zenoh_link_tls::unicast", "Can not accept TLS connection: invalid peer certificate: UnknownIssuer"),
+            classify(
+                "zenoh_link_tls::unicast",
+                "Can not accept TLS connection: invalid peer certificate: UnknownIssuer"
+            ),
             Some(Refusal::Tls)
         );
         assert_eq!(
@@ -123,6 +130,14 @@ mod tests {
             Some(Refusal::Access)
         );
         assert_eq!(classify(ACL_TARGET, "3f2a on tls peers is authorized to Put on rtbot/arm1/state"), None);
+        // What zenoh 1.10.2's TLS listener logs (at warn) for a certificate of another CA.
+        assert_eq!(
+            classify(
+                "zenoh_link_tls::unicast",
+                "invalid peer certificate: BadSignature. Hint: increase the system open file limit."
+            ),
+            Some(Refusal::Tls)
+        );
         assert_eq!(classify("zenoh_link_tls::unicast", "Accepted TLS connection on ..."), None);
         assert_eq!(classify("zenoh::other", "x is unauthorized to y"), None);
     }

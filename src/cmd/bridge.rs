@@ -187,7 +187,11 @@ fn serve(a: RunArgs) -> Result<ExitCode> {
         listen: a.listen.clone(),
         connect: a.connect.clone(),
         tls: TlsFiles::in_dir(&a.tls_dir, &name),
-        access: Access { commanders: a.commanders.clone(), hardware: a.hardware_peers.clone(), operators: a.operators.clone() },
+        access: Access {
+            commanders: a.commanders.clone(),
+            hardware: a.hardware_peers.clone(),
+            operators: a.operators.clone(),
+        },
     };
     if a.print_config {
         println!("{}", serde_json::to_string_pretty(&net.to_json()?)?);
@@ -247,7 +251,8 @@ fn serve(a: RunArgs) -> Result<ExitCode> {
     if let Some(dir) = &a.run_dir {
         std::fs::create_dir_all(dir).ok();
         let p = dir.join("bridge.json");
-        std::fs::write(&p, serde_json::to_string_pretty(&stats)?).with_context(|| format!("writing {}", p.display()))?;
+        std::fs::write(&p, serde_json::to_string_pretty(&stats)?)
+            .with_context(|| format!("writing {}", p.display()))?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -104,6 +104,9 @@ fn remote(args: &Args, endpoint: &str, prefix: &Prefix, expect: &Expect) -> Resu
             }
         );
     }
-    println!("rtbot operator: {req:?} sent to prefix {} at {endpoint}, confirmed by the controller's telemetry", prefix.as_str());
+    println!(
+        "rtbot operator: {req:?} sent to prefix {} at {endpoint}, confirmed by the controller's telemetry",
+        prefix.as_str()
+    );
     Ok(())
 }

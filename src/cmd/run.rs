@@ -235,7 +235,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let mut hardware = match (&args.remote_hardware, args.hardware) {
         (Some(endpoint), _) => spawn_bridge(&exe, endpoint, &args, &prefix, &run_dir)?,
         (None, HardwareKind::Sim) => spawn("hardware-sim", &exe, &hw_args, run_dir.join("hardware.log"), false)?,
-        (None, HardwareKind::Position) => spawn("position-driver", &exe, &hw_args, run_dir.join("hardware.log"), false)?,
+        (None, HardwareKind::Position) => {
+            spawn("position-driver", &exe, &hw_args, run_dir.join("hardware.log"), false)?
+        }
         (None, HardwareKind::Mujoco) => {
             let script = mujoco_driver()?;
             let python = std::env::var_os("RTBOT_PYTHON").unwrap_or_else(|| "python3".into());
@@ -330,7 +332,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
 
 /// The bridge to a remote hardware side, in the place of the hardware side.
 fn spawn_bridge(exe: &Path, endpoint: &str, args: &Args, prefix: &str, run_dir: &Path) -> Result<Proc> {
-    let mut a: Vec<String> = ["--role", "controller", "--connect", endpoint, "--prefix", prefix].map(String::from).to_vec();
+    let mut a: Vec<String> =
+        ["--role", "controller", "--connect", endpoint, "--prefix", prefix].map(String::from).to_vec();
     a.extend(["--scenario".into(), args.scenario.display().to_string(), "--tls-dir".into()]);
     a.push(args.tls_dir.display().to_string());
     if let Some(n) = &args.name {
