@@ -7,7 +7,7 @@ use crate::bridge::BridgeError;
 use crate::netconf::NetConfig;
 use crate::services::{Wire, bytes_of, from_bytes};
 use contract::names::Prefix;
-use contract::wire::{Expect, OperatorSample, TelemetrySample, telemetry_flags};
+use contract::wire::{Expect, OperatorSample, TelemetryFlags, TelemetrySample};
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 use zenoh::qos::{CongestionControl, Priority};
@@ -65,7 +65,7 @@ pub fn send(
         {
             out.telemetry += 1;
             out.phase = Some(t.phase);
-            out.final_seen |= t.flags & telemetry_flags::FINAL != 0;
+            out.final_seen |= t.flags.contains(TelemetryFlags::FINAL);
             if done(&out) {
                 break;
             }

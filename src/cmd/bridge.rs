@@ -4,11 +4,11 @@
 //! clock mode: the arm's computer in one command.
 
 use crate::cmd::remote::{expect_of, hostname};
-use crate::cmd::run::HardwareKind;
 use anyhow::{Context, Result};
 use bridge::certs::Machine;
 use bridge::{Access, Directions, NetConfig, Role, Service, TlsFiles};
 use contract::names::Prefix;
+use hardware_sim::registry::{self, Launch};
 use std::path::PathBuf;
 use std::process::{Child, Command, ExitCode, Stdio};
 use std::time::Duration;
@@ -95,8 +95,8 @@ pub struct RunArgs {
     #[arg(long, default_value = "config/scenarios/default.toml")]
     pub scenario: PathBuf,
     /// Also start this hardware side here (hardware clock), and stop when it stops.
-    #[arg(long, value_enum)]
-    pub hardware: Option<HardwareKind>,
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(registry::names()))]
+    pub hardware: Option<String>,
     /// With --hardware: pass --no-rt to it.
     #[arg(long)]
     pub no_rt: bool,
@@ -220,7 +220,7 @@ fn serve(a: RunArgs) -> Result<ExitCode> {
         names(&directions.export),
         names(&directions.import)
     );
-    let mut hw = a.hardware.map(|k| start_hardware(k, &a)).transpose()?;
+    let mut hw = a.hardware.as_deref().map(|k| start_hardware(k, &a)).transpose()?;
     let end = a.duration.map(|d| std::time::Instant::now() + Duration::from_secs_f64(d));
     loop {
         if rtsys::signals::stop_requested() || end.is_some_and(|e| std::time::Instant::now() >= e) {
@@ -257,23 +257,19 @@ fn serve(a: RunArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn start_hardware(kind: HardwareKind, a: &RunArgs) -> Result<Child> {
+fn start_hardware(kind: &str, a: &RunArgs) -> Result<Child> {
     let exe = std::env::current_exe().context("finding this executable")?;
-    let mut cmd = match kind {
-        HardwareKind::Sim => {
+    let k = registry::find(kind).with_context(|| format!("unknown hardware kind `{kind}`"))?;
+    let mut cmd = match k.launch {
+        Launch::Subcommand { name, .. } => {
             let mut c = Command::new(&exe);
-            c.arg("hardware-sim");
+            c.arg(name);
             c
         }
-        HardwareKind::Position => {
-            let mut c = Command::new(&exe);
-            c.arg("position-driver");
-            c
-        }
-        HardwareKind::Mujoco => {
+        Launch::Python { script, .. } => {
             let python = std::env::var_os("RTBOT_PYTHON").unwrap_or_else(|| "python3".into());
             let mut c = Command::new(python);
-            c.arg(crate::cmd::run::mujoco_driver()?).env("RTBOT_BIN", &exe);
+            c.arg(crate::cmd::run::repo_file(script)?).env("RTBOT_BIN", &exe);
             c
         }
     };

@@ -82,9 +82,10 @@ pub fn monitor(cmd: MonitorCmd) -> Result<ExitCode> {
     let mut args = cmd.monitor;
     let run_dir = match &args.run_dir {
         Some(d) => d.clone(),
-        None => monitor::node::new_run_dir(Path::new("runs"))?,
+        None => rtsys::rundir::new_run_dir(Path::new("runs"), "run")?,
     };
     args.run_dir = Some(run_dir.clone());
+    args.other_clocks = true;
     bridge::refusals::install("monitor");
     let opts = bridge::Options {
         prefix: Prefix::new(&args.prefix)?,

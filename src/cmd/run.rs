@@ -10,21 +10,11 @@
 
 use anyhow::{Context, Result};
 use contract::scenario::Scenario;
+use hardware_sim::registry::{self, Launch};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitCode, Stdio};
 use std::time::{Duration, Instant};
-
-/// Which hardware side to start.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum HardwareKind {
-    /// The built-in simulator (`rtbot hardware-sim`).
-    Sim,
-    /// The position-controlled arm (`rtbot position-driver`).
-    Position,
-    /// MuJoCo, in Python (`drivers/mujoco/driver.py`; needs `pip install -r drivers/mujoco/requirements.txt`).
-    Mujoco,
-}
 
 /// Options of `rtbot run`.
 #[derive(clap::Args, Clone, Debug)]
@@ -44,9 +34,9 @@ pub struct Args {
     /// Run prefix for the services (default: unique per run).
     #[arg(long)]
     pub prefix: Option<String>,
-    /// The hardware side.
-    #[arg(long, value_enum, default_value_t = HardwareKind::Sim)]
-    pub hardware: HardwareKind,
+    /// The hardware side (`hardware_sim::registry`).
+    #[arg(long, default_value = "sim", value_parser = clap::builder::PossibleValuesParser::new(registry::names()))]
+    pub hardware: String,
     /// Run the scenario even if it passes a joint limit.
     #[arg(long)]
     pub ignore_joint_limits: bool,
@@ -88,7 +78,7 @@ impl Default for Args {
             duration: None,
             clock: controller::node::ClockMode::Controller,
             prefix: None,
-            hardware: HardwareKind::Sim,
+            hardware: "sim".into(),
             ignore_joint_limits: false,
             out: None,
             view: "auto".into(),
@@ -168,7 +158,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         eprintln!("rtbot run: refusing to move; pass --ignore-joint-limits to run it with the limits lifted");
         return Ok(ExitCode::from(2));
     }
-    let run_dir = crate::rundir::create_run_dir(args.out.as_deref(), "run")?;
+    let run_dir = rtsys::rundir::create_run_dir(args.out.as_deref(), "run")?;
     let prefix = args.prefix.clone().unwrap_or_else(|| format!("run{}", std::process::id()));
     contract::names::Prefix::new(&prefix)?;
     let exe = std::env::current_exe().context("finding this executable")?;
@@ -220,6 +210,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if args.no_rt {
         mon_args.push("--no-lock-memory".into());
     }
+    if args.remote_hardware.is_some() {
+        mon_args.push("--other-clocks".into());
+    }
     let mut monitor = spawn("monitor", &exe, &mon_args, run_dir.join("monitor.log"), true)?;
 
     let mut hw_args = common(&["--clock".into(), clock.into()]);
@@ -232,18 +225,16 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if args.ignore_joint_limits {
         hw_args.push("--ignore-joint-limits".into());
     }
-    let mut hardware = match (&args.remote_hardware, args.hardware) {
+    let kind = registry::find(&args.hardware).with_context(|| format!("unknown hardware kind `{}`", args.hardware))?;
+    let mut hardware = match (&args.remote_hardware, kind.launch) {
         (Some(endpoint), _) => spawn_bridge(&exe, endpoint, &args, &prefix, &run_dir)?,
-        (None, HardwareKind::Sim) => spawn("hardware-sim", &exe, &hw_args, run_dir.join("hardware.log"), false)?,
-        (None, HardwareKind::Position) => {
-            spawn("position-driver", &exe, &hw_args, run_dir.join("hardware.log"), false)?
-        }
-        (None, HardwareKind::Mujoco) => {
-            let script = mujoco_driver()?;
+        (None, Launch::Subcommand { name, .. }) => spawn(name, &exe, &hw_args, run_dir.join("hardware.log"), false)?,
+        (None, Launch::Python { script, .. }) => {
+            let script = repo_file(script)?;
             let python = std::env::var_os("RTBOT_PYTHON").unwrap_or_else(|| "python3".into());
             let mut cmd = Command::new(&python);
             cmd.arg(&script).env("RTBOT_BIN", &exe);
-            spawn_cmd("mujoco-driver", cmd, &hw_args, run_dir.join("hardware.log"), false)?
+            spawn_cmd(kind.name, cmd, &hw_args, run_dir.join("hardware.log"), false)?
         }
     };
     if let Some(l) = first_line(&hardware.log, Duration::from_secs(5)) {
@@ -343,16 +334,16 @@ fn spawn_bridge(exe: &Path, endpoint: &str, args: &Args, prefix: &str, run_dir: 
     spawn("bridge", exe, &a, run_dir.join("bridge.log"), false)
 }
 
-/// The MuJoCo driver script: `drivers/mujoco/driver.py` under the current folder, else
-/// under the source tree this binary was built from.
-pub(crate) fn mujoco_driver() -> Result<PathBuf> {
-    let rel = Path::new("drivers/mujoco/driver.py");
+/// A file of the repository (a driver script): under the current folder, else under
+/// the source tree this binary was built from.
+pub(crate) fn repo_file(rel: &str) -> Result<PathBuf> {
+    let rel = Path::new(rel);
     for p in [rel.to_path_buf(), Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)] {
         if p.is_file() {
             return Ok(p);
         }
     }
-    anyhow::bail!("drivers/mujoco/driver.py not found (run from the repository)")
+    anyhow::bail!("{} not found (run from the repository)", rel.display())
 }
 
 fn preflight(scenario: &Scenario, ignore: bool) -> std::result::Result<(), String> {
