@@ -4,8 +4,9 @@
 //! - **Export** (iceoryx2 to Zenoh): a subscriber of `rtbot/<prefix>/<service>` woken by
 //!   the service's event (`command-ready`, `state-ready`) or polled every millisecond
 //!   (telemetry, operator); each sample's bytes are put, unchanged, on the Zenoh key of the
-//!   same name (express, real-time priority for commands and states, dropped rather than
-//!   queued behind a congested link: a late command is worth nothing).
+//!   same name (express; commands and states at real-time priority, dropped rather than
+//!   queued behind a congested link, since a late command is worth nothing; telemetry and
+//!   operator requests never dropped).
 //! - **Import** (Zenoh to iceoryx2): each arriving payload must have the sample's exact
 //!   size and pass the header check (magic, contract version, kind, model hash, joint
 //!   count); commands and states must come from the stream's one live sender
@@ -180,7 +181,10 @@ impl Bridge {
         let publisher = self
             .session
             .declare_publisher(key.clone())
-            .congestion_control(CongestionControl::Drop)
+            // Commands and states are dropped rather than queued behind a congested link
+            // (late, they are worth nothing); telemetry and operator requests block the
+            // bridge's thread instead, so that a remote monitor misses nothing.
+            .congestion_control(if realtime { CongestionControl::Drop } else { CongestionControl::Block })
             .priority(if realtime { Priority::RealTime } else { Priority::Data })
             .express(true)
             .wait()
