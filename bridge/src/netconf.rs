@@ -115,10 +115,13 @@ pub fn access_json(a: &Access) -> Value {
             &["rtbot/**"],
         ),
         rule("deliver", &["egress"], &["put"], &["rtbot/**"]),
-        rule("bridge-queries", &["ingress", "egress"], &["query", "reply"], &["rtbot/*/bridge/**"]),
-        rule("put-command", &["ingress"], &["put"], &["rtbot/*/command", "rtbot/*/telemetry"]),
-        rule("put-state", &["ingress"], &["put"], &["rtbot/*/state"]),
-        rule("put-operator", &["ingress"], &["put"], &["rtbot/*/operator"]),
+        // Zenoh evaluates (and logs) every message kind when it caches a key's
+        // permissions: the bridges' own keys and the listed publishers' keys allow put and
+        // delete alike, so that only real refusals are counted.
+        rule("bridge-queries", &["ingress", "egress"], &["query", "reply", "put", "delete"], &["rtbot/*/bridge/**"]),
+        rule("put-command", &["ingress"], &["put", "delete"], &["rtbot/*/command", "rtbot/*/telemetry"]),
+        rule("put-state", &["ingress"], &["put", "delete"], &["rtbot/*/state"]),
+        rule("put-operator", &["ingress"], &["put", "delete"], &["rtbot/*/operator"]),
     ];
     let mut subjects = vec![json!({"id": "tls-peers", "link_protocols": ["tls"]})];
     let mut policies = vec![json!({"rules": ["observe", "deliver", "bridge-queries"], "subjects": ["tls-peers"]})];
