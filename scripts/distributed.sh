@@ -50,9 +50,11 @@ PB=$(cat "$OUT/b.pid")
 ip link add rtbdista type veth peer name rtbdistb
 ip link set rtbdista netns "$PA"
 ip link set rtbdistb netns "$PB"
-on() { local pid=$1; shift; nsenter -t "$pid" -n -m -T -- "$@"; }
-on "$PA" sh -c "ip addr add $A/24 dev rtbdista && ip link set rtbdista up"
-on "$PB" sh -c "ip addr add $B/24 dev rtbdistb && ip link set rtbdistb up"
+REPO=$PWD
+on() { local pid=$1; shift; exec nsenter -t "$pid" -n -m -T --wd="$REPO" -- "$@"; }
+fg() { (on "$@"); }
+fg "$PA" sh -c "ip addr add $A/24 dev rtbdista && ip link set rtbdista up"
+fg "$PB" sh -c "ip addr add $B/24 dev rtbdistb && ip link set rtbdistb up"
 "$BIN" bridge certs --out "$OUT/certs" "host-a=$A" "host-b=$B" > /dev/null
 TLS=(--tls-dir "$OUT/certs")
 bg() { # log cmd... (in the background, remembered for cleanup)
@@ -68,16 +70,16 @@ wait_line() { # file text
 echo "distributed: 1/4 UDP ping-pong floor across the veth (20000 pings at 1 kHz, 512 B)"
 bg "$OUT/floor-serve.log" on "$PB" "$BIN" bridge floor --serve "$B:7500"
 wait_line "$OUT/floor-serve.log" echoing
-on "$PA" "$BIN" bridge floor --to "$B:7500" --count 20000 > "$OUT/floor.json"
+fg "$PA" "$BIN" bridge floor --to "$B:7500" --count 20000 > "$OUT/floor.json"
 
 echo "distributed: 2/4 hardware clock, one host, ${D} s"
-on "$PA" "$BIN" run --clock hardware --duration "$D" --view none --no-figures --out "$OUT/local" > "$OUT/local.log" 2>&1 || true
+fg "$PA" "$BIN" run --clock hardware --duration "$D" --view none --no-figures --out "$OUT/local" > "$OUT/local.log" 2>&1 || true
 
 echo "distributed: 3/4 hardware side on the other host (clock 100000 s ahead), ${D} s"
 bg "$OUT/bridge-b.log" on "$PB" "$BIN" bridge --role hardware --hardware sim --prefix remote --listen "tls/$B:7447" \
   "${TLS[@]}" --name host-b --commanders host-a --run-dir "$OUT/remote-hw"
 wait_line "$OUT/bridge-b.log" "bridge: prefix"
-on "$PA" "$BIN" run --duration "$D" --view none --no-figures --out "$OUT/remote" --prefix remote \
+fg "$PA" "$BIN" run --duration "$D" --view none --no-figures --out "$OUT/remote" --prefix remote \
   --remote-hardware "tls/$B:7447" "${TLS[@]}" --name host-a > "$OUT/remote.log" 2>&1 || true
 kill -INT "${PIDS[-1]}"; wait "${PIDS[-1]}" 2>/dev/null || true
 

@@ -280,5 +280,14 @@ fn start_hardware(kind: &str, a: &RunArgs) -> Result<Child> {
     if let Some(d) = &a.run_dir {
         cmd.arg("--run-dir").arg(d);
     }
+    // It ends with this bridge, even one killed with SIGKILL: no orphan driving the arm.
+    // SAFETY: prctl is async-signal-safe and touches only the child's own settings.
+    unsafe {
+        use std::os::unix::process::CommandExt;
+        cmd.pre_exec(|| {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            Ok(())
+        });
+    }
     cmd.stdin(Stdio::null()).spawn().context("starting the hardware side")
 }
