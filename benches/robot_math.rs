@@ -25,6 +25,19 @@
 //! pass plus the quadratic N(N+1)/2 entry loop, which dominates from ~30 joints on
 //! (x8 from 30 to 100 joints against x3.3 for RNEA).
 //!
+//! URDF arms (`ur5` = `config/robots/ur5-like.urdf`, 6 joints; `panda` =
+//! `panda-like.urdf` to `panda_hand_tcp`, 7 joints), medians of the quietest runs of
+//! issue 12 (the VM shared with other builds; loaded runs read up to x2):
+//!
+//! | robot | FK     | Jacobian | RNEA         | CRBA         | forward dynamics |
+//! |-------|--------|----------|--------------|--------------|------------------|
+//! | ur5   | 166 ns | 176 ns   | 0.26-0.29 us | 0.35-0.76 us | 0.69-0.75 us     |
+//! | panda | 131-172 ns | 166-196 ns | 0.33-0.47 us | 0.60 us  | 0.82-0.92 us     |
+//!
+//! Pinocchio 4.1 on a 7-joint Panda-like arm, this machine: RNEA 0.80 us, CRBA
+//! 0.39 us, ABA 1.65 us, frame Jacobian 0.36 us (issue 12's targets: RNEA at most
+//! 0.35 us for 6 joints and 0.40 us for 7; `docs/robots.md`).
+//!
 //! For comparison, Pinocchio (C++, -O3 -march=native) measured on this machine:
 //! arm RNEA 360-480 ns, snake RNEA about 1.24 us. Target: snake RNEA below 1 us
 //! (met: 441 ns).
@@ -63,6 +76,13 @@ fn load<const N: usize>(name: &str) -> Model<N> {
     RobotSpec::parse(&text, &path).expect("valid robot file").chain.into_model::<N>().expect("joint count")
 }
 
+fn load_tip<const N: usize>(name: &str, tip: &str) -> Model<N> {
+    let path = format!("{}/config/robots/{name}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).expect("robot file");
+    let spec = RobotSpec::parse_with_tip(&text, &path, Some(tip)).expect("valid robot file");
+    spec.chain.into_model::<N>().expect("joint count")
+}
+
 /// A random serial chain of `N` revolute joints: DH-like placements (a 0.05-0.3 m,
 /// d 0-0.2 m, twist 0 or +/-90 deg or random) and rod-like links (1-5 kg, COM halfway
 /// along the link).
@@ -80,7 +100,7 @@ fn generated<const N: usize>(seed: u64) -> Model<N> {
             _ => rng.uniform(-3.0, 3.0),
         };
         let placement = if i == 0 { Pose::IDENTITY } else { Pose::dh(a, alpha, d, rng.uniform(-1.0, 1.0)) };
-        joints.push(Joint { name: format!("j{i}"), placement, limit: JointLimit::NONE });
+        joints.push(Joint::revolute(format!("j{i}"), placement, JointLimit::NONE));
         let m = rng.uniform(1.0, 5.0);
         let len = rng.uniform(0.1, 0.4);
         let axis = DVec3::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), 1.0);
@@ -114,6 +134,8 @@ fn bench_robot<const N: usize>(c: &mut Criterion, group_name: &str, model: &Mode
 fn robots(c: &mut Criterion) {
     bench_robot(c, "arm", &load::<3>("arm.toml"));
     bench_robot(c, "snake", &load::<10>("snake.toml"));
+    bench_robot(c, "ur5", &load::<6>("ur5-like.urdf"));
+    bench_robot(c, "panda", &load_tip::<7>("panda-like.urdf", "panda_hand_tcp"));
 }
 
 /// RNEA and CRBA of one generated chain into the "cost vs number of joints" group.

@@ -269,7 +269,8 @@ fn start_hardware(kind: &str, a: &RunArgs) -> Result<Child> {
         Launch::Python { script, .. } => {
             let python = std::env::var_os("RTBOT_PYTHON").unwrap_or_else(|| "python3".into());
             let mut c = Command::new(python);
-            c.arg(crate::cmd::run::repo_file(script)?).env("RTBOT_BIN", &exe);
+            let file = rtbot::launch::repo_file(script).with_context(|| format!("{script} not found"))?;
+            c.arg(file).env("RTBOT_BIN", &exe);
             c
         }
     };

@@ -8,6 +8,7 @@ pub mod export;
 pub mod operator;
 pub mod plan;
 pub mod remote;
+pub mod robot;
 pub mod run;
 pub mod snake;
 pub mod workspace;

@@ -4,6 +4,7 @@
 use anyhow::{Context, Result};
 use contract::names::Prefix;
 use contract::ports::{Ipc, publish_in_place};
+use contract::scenario::Scenario;
 use contract::wire::{Expect, Header, OperatorSample, kind, new_sender_id, operator_request, phase};
 use std::path::PathBuf;
 use std::time::Duration;
@@ -37,14 +38,30 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(args: Args) -> Result<()> {
-    let expect = crate::cmd::remote::expect_of(&args.scenario)?;
-    let prefix = Prefix::new(&args.prefix)?;
     if let Some(endpoint) = args.remote.remote.clone() {
-        return remote(&args, &endpoint, &prefix, &expect);
+        let expect = crate::cmd::remote::expect_of(&args.scenario)?;
+        return remote(&args, &endpoint, &Prefix::new(&args.prefix)?, &expect);
     }
+    let code = code(args.request);
+    send(&args.scenario, &args.prefix, code)?;
+    println!("rtbot operator: {:?} sent to prefix {}", args.request, args.prefix);
+    Ok(())
+}
+
+/// Send one operator request (`operator_request::*`) to the controller of `prefix`.
+pub fn send(scenario: &std::path::Path, prefix: &str, code: u32) -> Result<()> {
+    let scenario = Scenario::load(scenario).with_context(|| format!("loading scenario {}", scenario.display()))?;
+    struct V;
+    impl robot::DofVisitor for V {
+        type Output = Expect;
+        fn visit<const N: usize>(self, model: robot::Model<N>) -> Expect {
+            Expect::for_model(&model)
+        }
+    }
+    let expect = robot::dispatch(scenario.robot.chain.clone(), V)?;
+    let prefix = Prefix::new(prefix)?;
     let ipc = Ipc::new(&prefix, "operator")?;
     let publisher = ipc.operator_publisher()?;
-    let code = code(args.request);
     // Let the controller's subscriber connect to this new publisher first.
     std::thread::sleep(Duration::from_millis(100));
     let sender = new_sender_id();
@@ -60,7 +77,6 @@ pub fn run(args: Args) -> Result<()> {
     if sent == 0 {
         anyhow::bail!("no controller listens on prefix `{}`", prefix.as_str());
     }
-    println!("rtbot operator: {:?} sent to prefix {}", args.request, prefix.as_str());
     Ok(())
 }
 

@@ -3,6 +3,7 @@
 
 use super::stats::Counters;
 use crate::step::{Controller, Measured};
+use contract::ownership::Owner;
 use contract::ports::{Svc, drain_from};
 use contract::senders::SenderLedger;
 use contract::wire::{
@@ -36,6 +37,8 @@ pub(crate) struct StateIntake<const N: usize> {
     pub last_delivery_ns: u64,
     /// Publishers of states; a run of bad samples gets one ignored.
     pub senders: SenderLedger,
+    /// The one hardware side states are taken from ([`contract::ownership`]).
+    pub owner: Owner,
     expect: Expect,
     ranges: Ranges<N>,
     /// A state older than this is stale (ns).
@@ -55,6 +58,7 @@ impl<const N: usize> StateIntake<N> {
             tracker: SequenceTracker::default(),
             last_delivery_ns: 0,
             senders: SenderLedger::default(),
+            owner: Owner::new(timeout_ns),
             expect,
             ranges,
             timeout_ns,
@@ -74,11 +78,18 @@ impl<const N: usize> StateIntake<N> {
         now_ns: u64,
     ) -> TelemetryFlags {
         let mut flags = TelemetryFlags::empty();
-        let (senders, expect, ranges, remote) = (&mut self.senders, &self.expect, &self.ranges, self.remote);
-        // A remote hardware's publish times are in its clock: never "from the future" of ours.
-        let valid =
-            |s: &StateSample| if remote { s.validate(expect, ranges) } else { s.validate_at(expect, ranges, now_ns) };
-        drain_from(sub, |origin, s| match senders.judge(origin, now_ns, || valid(s)) {
+        let (senders, expect, ranges, owner) = (&mut self.senders, &self.expect, &self.ranges, &mut self.owner);
+        let remote = self.remote;
+        let mut check = |origin: u128, s: &StateSample| -> Result<(), Reject> {
+            // A remote hardware's publish times are in its clock: never "from the future" of ours.
+            if remote {
+                s.validate(expect, ranges)?
+            } else {
+                s.validate_at(expect, ranges, now_ns)?
+            }
+            owner.admit(origin, now_ns)
+        };
+        drain_from(sub, |origin, s| match senders.judge(origin, now_ns, || check(origin, s)) {
             Ok(()) => {
                 self.tracker.observe(&s.header);
                 self.arrival_ns = now_ns;

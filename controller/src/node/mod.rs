@@ -168,6 +168,14 @@ impl<const N: usize> ControllerNode<N> {
             Err(e) => return Err(e.into()),
         };
         let ipc = Ipc::new(&prefix, "controller")?;
+        // One commander per robot: a live controller on this prefix is named, and refused.
+        let command = match ipc.command_publisher() {
+            Err(e @ contract::ports::PortError::Owned { .. }) => {
+                eprintln!("controller: {e}");
+                return Ok(Configured::Refused(ExitCode::from(2)));
+            }
+            other => other?,
+        };
         let inbox = Inbox {
             state: ipc.state_subscriber(8)?,
             operator: ipc.operator_subscriber()?,
@@ -175,7 +183,7 @@ impl<const N: usize> ControllerNode<N> {
         };
         let c = &scenario.controller;
         let outbox = Outbox {
-            command: ipc.command_publisher()?,
+            command,
             telemetry: ipc.telemetry_publisher()?,
             command_ready: ipc.notifier(&prefix.command_event())?,
             expect,
@@ -201,6 +209,8 @@ impl<const N: usize> ControllerNode<N> {
             last_answered: None,
         };
         let states = StateIntake::new(expect, ranges, timing.state_timeout_ns, timing.period_ns, args.remote_hardware);
+        // Telemetry is the controller's too: one per prefix (the command service refused
+        // a second controller already; this catches a race between two starting).
         let period_ns = timing.period_ns;
         Ok(Configured::Ready(Box::new(ControllerNode {
             args,
@@ -473,7 +483,7 @@ fn timing(args: &ControllerArgs, scenario: &Scenario) -> Result<Timing> {
         spin_ns: (args.spin_us.unwrap_or(c.spin_us) * 1000).min(period_ns / 4),
         // A time, like the hardware's watchdog: periods of the scenario's own rate.
         state_timeout_ns: c.state_timeout_periods * (1e9 / scenario.rate_hz).round() as u64,
-        duration_s: args.duration.unwrap_or(scenario.duration_s),
+        duration_s: contract::scenario::check_duration(args.duration.unwrap_or(scenario.duration_s))?,
         clock: args.clock,
         warm_up: !args.no_warm_up,
         fifo_priority: c.fifo_priority,

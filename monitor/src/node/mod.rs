@@ -11,12 +11,13 @@ use crate::check::checker_for_chain;
 use crate::peers::Peers;
 use crate::report::{self, MachineInfo, Report, RunMeta, Verdict};
 use crate::sinks::{CsvSink, HlogSink, Sinks};
+use crate::verdict::VerdictRules;
 use crate::view::{LiveInfo, Tui, ViewMode, status_line};
 use anyhow::{Context, Result, bail};
 use contract::names::Prefix;
 use contract::ports::{Ipc, MONITOR_BUFFER, Svc, drain_from};
 use contract::scenario::Scenario;
-use contract::wire::{CommandSample, ProcessInfo, Reject, StateSample, TelemetrySample};
+use contract::wire::{CommandSample, OperatorSample, ProcessInfo, Reject, StateSample, TelemetrySample};
 use iceoryx2::port::subscriber::Subscriber;
 use partial::PartialReport;
 use rtsys::clock::now_ns;
@@ -59,6 +60,7 @@ struct Subscribers {
     telemetry: Subscriber<Svc, TelemetrySample, ()>,
     states: Subscriber<Svc, StateSample, ()>,
     commands: Subscriber<Svc, CommandSample, ()>,
+    operator: Subscriber<Svc, OperatorSample, ()>,
 }
 
 /// When the periodic duties are due (ns, CLOCK_MONOTONIC).
@@ -70,6 +72,7 @@ struct Timers {
     next_flush_ns: u64,
     last_ticks: u64,
     final_at_ns: Option<u64>,
+    signal_at_ns: Option<u64>,
     deadline_ns: Option<u64>,
 }
 
@@ -88,6 +91,8 @@ pub struct MonitorNode {
     sinks: Sinks,
     tui: Option<Tui>,
     partial: PartialReport,
+    /// Operator requests seen.
+    operators: Vec<report::OperatorNote>,
     timers: Timers,
     live: LiveInfo,
     start_wall: SystemTime,
@@ -124,6 +129,7 @@ impl MonitorNode {
             sinks: Sinks::default(),
             tui: None,
             partial: PartialReport::default(),
+            operators: Vec::new(),
             timers: Timers::default(),
             live,
             start_wall: SystemTime::now(),
@@ -159,6 +165,7 @@ impl MonitorNode {
             telemetry: ipc.telemetry_subscriber(MONITOR_BUFFER).context("cannot subscribe to telemetry")?,
             states: ipc.state_subscriber(MONITOR_BUFFER).context("cannot subscribe to states")?,
             commands: ipc.command_subscriber(MONITOR_BUFFER).context("cannot subscribe to commands")?,
+            operator: ipc.operator_subscriber().context("cannot subscribe to operator requests")?,
         };
         self.ipc = Some((ipc, subs));
         self.start_wall = SystemTime::now();
@@ -210,6 +217,23 @@ impl MonitorNode {
     }
 
     fn drain_all(&mut self) {
+        self.drain_subscriptions();
+        self.drain_operator();
+        for line in self.peers.take_notices() {
+            self.say(&line);
+        }
+    }
+
+    /// A line for the person watching: printed, or shown in the live view's log pane
+    /// while the view owns the terminal.
+    fn say(&mut self, line: &str) {
+        match &mut self.tui {
+            Some(t) => t.note(line),
+            None => println!("{line}"),
+        }
+    }
+
+    fn drain_subscriptions(&mut self) {
         let Some((ipc, subs)) = &self.ipc else { return };
         let (agg, peers, sinks) = (&mut self.agg, &mut self.peers, &mut self.sinks);
         let now = now_ns();
@@ -248,6 +272,37 @@ impl MonitorNode {
                 agg.ignored(StreamKind::Command, origin, &s.header, bad_in_a_row);
             }
         });
+    }
+
+    /// Operator requests: each one logged with its sender (node, pid) and time.
+    fn drain_operator(&mut self) {
+        let Some((ipc, subs)) = &self.ipc else { return };
+        let mut seen = Vec::new();
+        drain_from(&subs.operator, |origin, o| seen.push((origin, *o)));
+        let mut lines = Vec::new();
+        for (origin, o) in seen {
+            let who = ipc.describe_publisher::<OperatorSample>(&ipc.prefix.operator(), origin);
+            let valid = o.header.check(contract::wire::kind::OPERATOR, &self.agg.check().expect()).is_ok();
+            let t0 = self.agg.t0_ns().unwrap_or(o.header.publish_time_ns);
+            let note = report::OperatorNote {
+                time_s: o.header.publish_time_ns.saturating_sub(t0) as f64 * 1e-9,
+                request: contract::wire::operator_request::name(o.request).into(),
+                node: who.node_name.clone(),
+                pid: who.pid,
+                valid,
+            };
+            lines.push(format!(
+                "monitor: operator request `{}` from {who}{}",
+                note.request,
+                if valid { "" } else { " (invalid)" }
+            ));
+            if self.operators.len() < report::OPERATOR_NOTES_KEEP {
+                self.operators.push(note);
+            }
+        }
+        for l in lines {
+            self.say(&l);
+        }
     }
 
     /// The end of a one-second interval: interval histograms to the `.hlog` files, the
@@ -293,6 +348,14 @@ impl MonitorNode {
 
     fn stop_reason(&mut self, now: u64) -> Option<String> {
         if rtsys::signals::stop_requested() {
+            // Ctrl-C reaches the whole process group: the controller, also signalled,
+            // sends its closing sample at once. Wait for it (up to a second) while
+            // telemetry was flowing, so that the report says how the run ended.
+            let since = *self.timers.signal_at_ns.get_or_insert(now);
+            let flowing = self.agg.last_telemetry().is_some_and(|t| t.header.publish_time_ns + SECOND_NS / 10 >= since);
+            if !self.agg.final_seen() && flowing && now < since + SECOND_NS {
+                return None;
+            }
             return Some("the monitor received SIGINT or SIGTERM".into());
         }
         if self.timers.deadline_ns.is_some_and(|d| now >= d) {
@@ -320,7 +383,26 @@ impl MonitorNode {
             monitor_process: self.process,
             stop_reason: Some(stop_reason),
             monitor_elapsed_s: elapsed_ns as f64 * 1e-9,
-            max_miss_fraction: self.args.max_miss_fraction,
+            max_miss_fraction: self.rules().max_miss_fraction,
+            rules: Some(self.rules()),
+        }
+    }
+
+    /// The verdict's rules: the scenario's `[verdict]`, `--max-miss-fraction` over its
+    /// `max_miss_fraction`, the commanded contact force.
+    fn rules(&self) -> VerdictRules {
+        let sc = &self.scenario;
+        let f = sc.wrench;
+        let force = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+        VerdictRules {
+            settings: sc.verdict,
+            max_miss_fraction: self
+                .args
+                .max_miss_fraction
+                .or(sc.verdict.max_miss_fraction)
+                .unwrap_or(report::DEFAULT_MAX_MISS_FRACTION),
+            commanded_force_n: if sc.wall.enabled { force } else { 0.0 },
+            faults_expected: self.args.faults_expected,
         }
     }
 
@@ -331,6 +413,7 @@ impl MonitorNode {
         let mut rep = Report::build(&self.agg, &self.meta(why.clone(), elapsed));
         rep.incomplete = true;
         rep.incomplete_reason = Some(why);
+        rep.operator_requests = self.operators.clone();
         if let Some((ipc, _)) = &self.ipc {
             rep.safety.bad_senders = self.peers.reports(ipc);
         }
@@ -353,9 +436,19 @@ impl MonitorNode {
         if let Some((ipc, _)) = &self.ipc {
             rep.safety.bad_senders = self.peers.reports(ipc);
         }
-        report::write_report(&self.run_dir, &rep, &self.agg)
+        rep.recording.problems = self.sinks.failures.clone();
+        rep.operator_requests = self.operators.clone();
+        rep.recording.complete = rep.recording.problems.is_empty();
+        let written = report::write_report(&self.run_dir, &rep, &self.agg)
             .with_context(|| format!("cannot write the report into {}", self.run_dir.display()))?;
         let _ = std::fs::remove_file(report::partial_report_path(&self.run_dir));
+        let expected = LatencyKind::ALL.len() + 2;
+        if written.len() < expected {
+            eprintln!(
+                "monitor: {} of {expected} final files could not be written (report.json lists them)",
+                expected - written.len()
+            );
+        }
         print_summary(stop_reason, &rep, &self.run_dir);
         if self.args.exit_code_from_verdict && rep.verdict == Verdict::Fail {
             return Ok(ExitCode::from(EXIT_VERDICT_FAILED));
@@ -368,9 +461,8 @@ fn print_summary(stop_reason: &str, rep: &Report, run_dir: &Path) {
     let mut out = std::io::stdout().lock();
     let _ = writeln!(
         out,
-        "monitor: {} - verdict {}: {} deadline misses in {} ticks (allowed fraction {}), wake p99 {:.1} us, command delivery p50 {:.1} us; monitor missed {}, rejected {}{}",
+        "monitor: {} - {} deadline misses in {} ticks (allowed fraction {}), wake p99 {:.1} us, command delivery p50 {:.1} us; monitor missed {}, rejected {}{}",
         stop_reason,
-        rep.verdict.as_str().to_uppercase(),
         rep.deadline_misses,
         rep.ticks,
         rep.max_miss_fraction,
@@ -381,6 +473,13 @@ fn print_summary(stop_reason: &str, rep: &Report, run_dir: &Path) {
         if rep.incomplete { " (incomplete)" } else { "" }
     );
     let _ = writeln!(out, "monitor: report {}", report::report_path(run_dir).display());
+    let _ =
+        writeln!(out, "monitor: verdict {}{}", rep.verdict.as_str().to_uppercase(), reasons_text(&rep.verdict_reasons));
+}
+
+/// `: reason; reason` (empty for none).
+pub fn reasons_text(reasons: &[String]) -> String {
+    if reasons.is_empty() { String::new() } else { format!(": {}", reasons.join("; ")) }
 }
 
 fn check_options(args: &MonitorArgs) -> Result<()> {
