@@ -13,7 +13,7 @@
 
 mod common;
 
-use common::{Proc, exe, prefix, root, tolerant_scenario};
+use common::{Output, Proc, exe, prefix, root, tolerant_scenario};
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -128,18 +128,9 @@ impl Lab {
 
     /// `rtbot <args>` on host `h`, its output into `log`.
     fn spawn(&self, h: &Host, args: &[&str], log: &Path) -> Proc {
-        let f = std::fs::File::create(log).unwrap();
-        let child = Command::new("nsenter")
-            .args(["-t", &h.pid.to_string(), "-n", "-m", "-T", "--"])
-            .arg(exe())
-            .args(args)
-            .current_dir(root())
-            .stdin(Stdio::null())
-            .stdout(f.try_clone().unwrap())
-            .stderr(f)
-            .spawn()
-            .unwrap();
-        Proc(child)
+        let mut cmd = Command::new("nsenter");
+        cmd.args(["-t", &h.pid.to_string(), "-n", "-m", "-T", "--"]).arg(exe()).args(args).current_dir(root());
+        Proc::spawn(args[0], cmd, &Output::File(log.to_path_buf())).unwrap()
     }
 
     fn tls(&self) -> String {
@@ -247,9 +238,13 @@ fn a_remote_monitor_sees_the_same_run_as_a_local_one() {
         &["controller", "--scenario", &sc, "--prefix", &p, "--duration", "3", "--no-rt"],
         &dir.join("ctl.log"),
     );
-    assert!(ctl.wait_exit(Duration::from_secs(30)).is_some_and(|s| s.success()), "{}", log_of(&dir.join("ctl.log")));
-    assert!(local.wait_exit(Duration::from_secs(15)).is_some(), "local monitor");
-    assert!(remote.wait_exit(Duration::from_secs(15)).is_some(), "remote monitor: {}", log_of(&dir.join("mon-b.log")));
+    assert!(ctl.wait_timeout(Duration::from_secs(30)).is_some_and(|s| s.success()), "{}", log_of(&dir.join("ctl.log")));
+    assert!(local.wait_timeout(Duration::from_secs(15)).is_some(), "local monitor");
+    assert!(
+        remote.wait_timeout(Duration::from_secs(15)).is_some(),
+        "remote monitor: {}",
+        log_of(&dir.join("mon-b.log"))
+    );
     let (a, b) = (json(&ra.join("report.json")), json(&rb.join("report.json")));
     // The same samples, so the same figures: ticks, tracking, the controller's latencies.
     assert!(a["ticks"].as_u64().unwrap() > 2500, "ticks {}", a["ticks"]);
@@ -294,7 +289,7 @@ fn operator(lab: &Lab, p: &str, sc: &str, request: &str, name: &str, tls: &str, 
         ],
         log,
     );
-    let s = o.wait_exit(Duration::from_secs(30)).expect("the operator ends");
+    let s = o.wait_timeout(Duration::from_secs(30)).expect("the operator ends");
     (s.success(), log_of(log))
 }
 
@@ -337,10 +332,10 @@ fn a_remote_operator_holds_and_stops_and_a_peer_without_the_right_credentials_is
     let (ok, out) = operator(&lab, &p, &sc, "stop", "op", &lab.tls(), &dir.join("op-stop.log"));
     assert!(ok, "stop: {out}");
     let t0 = Instant::now();
-    assert!(ctl.wait_exit(Duration::from_secs(10)).is_some(), "the controller ends on stop");
+    assert!(ctl.wait_timeout(Duration::from_secs(10)).is_some(), "the controller ends on stop");
     assert!(t0.elapsed() < Duration::from_secs(10));
     bridge.signal(libc::SIGINT);
-    assert!(bridge.wait_exit(Duration::from_secs(10)).is_some());
+    assert!(bridge.wait_timeout(Duration::from_secs(10)).is_some());
     let stats = json(&dir.join("bridge.json"));
     let r = &stats["refusals"];
     assert!(r["access_denied_messages"].as_u64().unwrap() >= 1, "{r}");
@@ -443,7 +438,7 @@ impl RemoteHw {
 }
 
 fn finish(run: &mut Proc, out: &Path, log: &Path) -> Value {
-    assert!(run.wait_exit(Duration::from_secs(90)).is_some(), "the run ends: {}", log_of(log));
+    assert!(run.wait_timeout(Duration::from_secs(90)).is_some(), "the run ends: {}", log_of(log));
     json(&out.join("report.json"))
 }
 
@@ -483,8 +478,7 @@ fn link_down_loss_and_a_killed_bridge_stop_the_arm_safely_and_the_loop_resumes()
     assert!(r.lab.ns_sh(&r.lab.a, &format!("ip link set {} up", r.lab.a.dev)));
     std::thread::sleep(Duration::from_secs(3));
     // 2. The hardware's bridge killed with SIGKILL, and restarted 0.5 s later.
-    r.bridge.as_mut().unwrap().signal(libc::SIGKILL);
-    let _ = r.bridge.take().unwrap().0.wait();
+    r.bridge.take().unwrap().kill();
     std::thread::sleep(Duration::from_millis(500));
     r.bridge = Some(r.hardware_bridge("bridge-b2.log", false));
     // 3. Loss on the link for the rest of the run: netem where the kernel has it, else nftables.
