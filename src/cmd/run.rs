@@ -41,8 +41,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
         c.scenario_path.display(),
         c.rate_hz,
         c.duration_s,
-        args.clock.name(),
-        c.kind.name,
+        if args.remote_hardware.is_some() { "hardware" } else { args.clock.name() },
+        if args.remote_hardware.is_some() { "remote" } else { c.kind.name },
         c.prefix,
         run_dir.display()
     );
