@@ -29,8 +29,8 @@ enum Command {
     Run(cmd::run::Args),
     /// The controller process (normally started by `run`).
     Controller(controller::ControllerArgs),
-    /// The monitor process (normally started by `run`).
-    Monitor(monitor::MonitorArgs),
+    /// The monitor process (normally started by `run`); `--remote ENDPOINT` watches another machine's loop.
+    Monitor(cmd::remote::MonitorCmd),
     /// Send a request to a running controller: resume, hold or stop.
     Operator(cmd::operator::Args),
     /// Evaluate kinematics and dynamics for JSON lines on stdin.
@@ -50,6 +50,8 @@ enum Command {
     BenchPong(cmd::bench::PongArgs),
     /// Fault injection: kill, restart and freeze the processes of a run at seeded instants, check safety.
     Chaos(cmd::chaos::Args),
+    /// Forward a prefix's streams to other machines over Zenoh (TLS, access control); `bridge certs` makes certificates.
+    Bridge(cmd::bridge::Args),
     /// Export the robot for other tools: `export mjcf ROBOT_FILE` writes the MuJoCo model.
     Export(cmd::export::Args),
     /// What the stack makes of a robot file: `robot info FILE [--tip LINK]`.
@@ -100,7 +102,7 @@ fn run() -> Result<ExitCode> {
         None => cmd::run::run(cmd::run::Args::default()),
         Some(Command::Run(a)) => cmd::run::run(a),
         Some(Command::Controller(a)) => controller::run(a),
-        Some(Command::Monitor(a)) => monitor::run(a),
+        Some(Command::Monitor(a)) => cmd::remote::monitor(a),
         Some(Command::Operator(a)) => cmd::operator::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Eval(a)) => cmd::eval::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Plan(a)) => cmd::plan::run(a).map(|()| ExitCode::SUCCESS),
@@ -110,6 +112,7 @@ fn run() -> Result<ExitCode> {
         Some(Command::Bench(a)) => cmd::bench::run(a),
         Some(Command::BenchPong(a)) => cmd::bench::pong(a),
         Some(Command::Chaos(a)) => cmd::chaos::run(a),
+        Some(Command::Bridge(a)) => cmd::bridge::run(a),
         Some(Command::Export(a)) => cmd::export::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Robot(a)) => cmd::robot::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Setup(a)) => {

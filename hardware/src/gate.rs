@@ -11,7 +11,8 @@ use contract::wire::{CommandSample, Expect, Ranges, Reject};
 use iceoryx2::port::subscriber::Subscriber;
 use rtsys::clock::now_ns;
 
-/// A command released more than this long ago is refused (ns).
+/// A command released more than this long ago is refused (ns; in hardware clock mode the
+/// watchdog time instead: [`CommandGate::with_max_age`]).
 pub const RELEASE_MAX_AGE_NS: u64 = 1_000_000_000;
 
 /// What a command is checked against.
@@ -20,6 +21,7 @@ struct Checks<const N: usize> {
     expect: Expect,
     ranges: Ranges<N>,
     period_ns: u64,
+    max_age_ns: u64,
 }
 
 impl<const N: usize> Checks<N> {
@@ -30,7 +32,7 @@ impl<const N: usize> Checks<N> {
     #[inline]
     fn release_ok(&self, release_ns: u64, now: u64) -> bool {
         let ahead = 2 * self.period_ns;
-        release_ns.saturating_add(RELEASE_MAX_AGE_NS) >= now
+        release_ns.saturating_add(self.max_age_ns) >= now
             && (release_ns <= now.saturating_add(ahead) || release_ns <= now_ns().saturating_add(ahead))
     }
 
@@ -64,10 +66,19 @@ impl<const N: usize> CommandGate<N> {
     /// (the watchdog: by then the arm is in safe stop).
     pub fn new(expect: Expect, ranges: Ranges<N>, period_ns: u64, takeover_ns: u64) -> Self {
         CommandGate {
-            checks: Checks { expect, ranges, period_ns },
+            checks: Checks { expect, ranges, period_ns, max_age_ns: RELEASE_MAX_AGE_NS },
             senders: SenderLedger::default(),
             owner: Owner::new(takeover_ns),
         }
+    }
+
+    /// Refuse commands released more than `max_age_ns` ago. In hardware clock mode a
+    /// command is released at the publish time of the state it answers (this clock), and
+    /// one older than the watchdog time would be applied after the watchdog should have
+    /// stopped the arm (a link that delivers late, a bridge across machines).
+    pub fn with_max_age(mut self, max_age_ns: u64) -> Self {
+        self.checks.max_age_ns = max_age_ns;
+        self
     }
 
     /// Drain the subscriber: the newest valid command, each invalid one passed to

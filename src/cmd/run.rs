@@ -41,8 +41,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
         c.scenario_path.display(),
         c.rate_hz,
         c.duration_s,
-        args.clock.name(),
-        c.kind.name,
+        if args.remote_hardware.is_some() { "hardware" } else { args.clock.name() },
+        if args.remote_hardware.is_some() { "remote" } else { c.kind.name },
         c.prefix,
         run_dir.display()
     );
@@ -87,7 +87,9 @@ fn start(args: &Args, c: &Checked, run_dir: &Path, view: monitor::ViewMode) -> R
     let exe = std::env::current_exe().context("finding this executable")?;
     let d = run_dir.display().to_string();
     let mut common = vec!["--rate".into(), c.rate_hz.to_string(), "--run-dir".into(), d];
-    common.extend(["--clock".into(), args.clock.name().into()]);
+    // A remote hardware side owns time.
+    let clock = if args.remote_hardware.is_some() { "hardware" } else { args.clock.name() };
+    common.extend(["--clock".into(), clock.into()]);
     if args.ignore_joint_limits {
         common.push("--ignore-joint-limits".into());
     }
@@ -107,6 +109,9 @@ fn start(args: &Args, c: &Checked, run_dir: &Path, view: monitor::ViewMode) -> R
     if args.no_rt {
         mon.push("--no-lock-memory".into());
     }
+    if args.remote_hardware.is_some() {
+        mon.push("--other-clocks".into());
+    }
     let mon_out = if view == monitor::ViewMode::None { log(Role::Monitor) } else { Output::Inherit };
     let monitor = plan.spawn(Role::Monitor, &mon, &mon_out).context("starting the monitor")?;
     let rt = |cpu: Option<&usize>| -> Vec<String> {
@@ -119,9 +124,16 @@ fn start(args: &Args, c: &Checked, run_dir: &Path, view: monitor::ViewMode) -> R
         }
         v
     };
-    let hardware =
-        plan.spawn(Role::Hardware, &rt(c.cpus.get(1)), &log(Role::Hardware)).context("starting the hardware side")?;
+    let hardware = match &args.remote_hardware {
+        Some(endpoint) => spawn_bridge(&plan, endpoint, args, run_dir, &log(Role::Hardware))?,
+        None => plan
+            .spawn(Role::Hardware, &rt(c.cpus.get(1)), &log(Role::Hardware))
+            .context("starting the hardware side")?,
+    };
     let mut ctl = rt(c.cpus.first());
+    if args.remote_hardware.is_some() {
+        ctl.push("--remote-hardware".into());
+    }
     ctl.extend(["--duration".into(), c.duration_s.to_string()]);
     if args.ignore_effort_limits {
         ctl.push("--ignore-effort-limits".into());
@@ -226,6 +238,11 @@ fn conclude(args: &Args, run_dir: &Path, o: &Outcome) -> Result<ExitCode> {
             return Ok(ExitCode::from(1));
         }
     };
+    if args.remote_hardware.is_some()
+        && let Err(e) = crate::cmd::remote::network_share(run_dir)
+    {
+        eprintln!("rtbot run: the network's share of the round trip not added to the report: {e:#}");
+    }
     if !args.no_figures {
         match crate::figures::run_figures(run_dir) {
             Ok(files) => println!("rtbot run: {} figures", files.len()),
@@ -242,6 +259,18 @@ fn conclude(args: &Args, run_dir: &Path, o: &Outcome) -> Result<ExitCode> {
         monitor::node::reasons_text(&report.verdict_reasons)
     );
     Ok(if report.verdict == monitor::Verdict::Pass { ExitCode::SUCCESS } else { ExitCode::from(3) })
+}
+
+/// The bridge to a remote hardware side, in the place of the hardware side (its log is
+/// the hardware's).
+fn spawn_bridge(plan: &Plan, endpoint: &str, args: &Args, run_dir: &Path, out: &Output) -> Result<ChildProc> {
+    let mut cmd = std::process::Command::new(&plan.exe);
+    cmd.args(["bridge", "--role", "controller", "--connect", endpoint, "--prefix", &plan.prefix]);
+    cmd.arg("--scenario").arg(&plan.scenario).arg("--tls-dir").arg(&args.tls_dir).arg("--run-dir").arg(run_dir);
+    if let Some(n) = &args.name {
+        cmd.args(["--name", n]);
+    }
+    ChildProc::spawn("bridge", cmd, out).context("starting the bridge to the remote hardware side")
 }
 
 fn first_line(path: &PathBuf, timeout: Duration) -> Option<String> {

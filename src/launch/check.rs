@@ -60,6 +60,16 @@ pub struct RunArgs {
     /// at 1 kHz for the 3-joint arm).
     #[arg(long, default_value_t = 2000.0)]
     pub max_csv_mb: f64,
+    /// The hardware side is on another machine: reach it through the `rtbot bridge` at
+    /// this endpoint (`tls/<host>:<port>`) instead of starting one here; hardware clock.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub remote_hardware: Option<String>,
+    /// With --remote-hardware: folder with `ca.pem`, `<name>.pem`, `<name>.key`.
+    #[arg(long, default_value = "certs")]
+    pub tls_dir: PathBuf,
+    /// With --remote-hardware: this machine's name, its certificate's common name (default: the host name).
+    #[arg(long)]
+    pub name: Option<String>,
 }
 
 impl Default for RunArgs {
@@ -80,6 +90,9 @@ impl Default for RunArgs {
             cpus: None,
             no_figures: false,
             max_csv_mb: 2000.0,
+            remote_hardware: None,
+            tls_dir: PathBuf::from("certs"),
+            name: None,
         }
     }
 }

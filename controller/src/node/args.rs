@@ -43,6 +43,12 @@ pub struct ControllerArgs {
     /// Write controller.json (histograms and counters) into this folder at the end.
     #[arg(long)]
     pub run_dir: Option<PathBuf>,
+    /// The hardware side is on another machine, over `rtbot bridge` (needs `--clock
+    /// hardware`): its timestamps are in its own clock and are never compared with this
+    /// one's (freshness and timings from each state's arrival here; commands only in
+    /// answer to a fresh state, released at its publish time).
+    #[arg(long)]
+    pub remote_hardware: bool,
     /// Test hook: publish a wrong model hash (to test that peers refuse it).
     #[arg(long, hide = true)]
     pub test_wrong_model_hash: bool,

@@ -20,6 +20,9 @@ pub(crate) struct FreshState<const N: usize> {
     pub publish_ns: u64,
     /// Its sequence number.
     pub sequence: u64,
+    /// The state's time in this process's clock: its publish time, or (remote hardware,
+    /// whose clock is another) its arrival here (ns).
+    pub local_ns: u64,
     /// The instant the measurement describes (ns): its `measured_at_ns`, or its
     /// publish time from a driver that leaves it 0.
     pub measured_at_ns: u64,
@@ -42,10 +45,14 @@ pub(crate) struct StateIntake<const N: usize> {
     timeout_ns: u64,
     /// A state published more than this after the wake-up is from the future (ns).
     future_ns: u64,
+    /// The hardware is remote (`--remote-hardware`): its clock is another.
+    remote: bool,
+    /// When the newest valid state was taken, in this process's clock (ns).
+    arrival_ns: u64,
 }
 
 impl<const N: usize> StateIntake<N> {
-    pub fn new(expect: Expect, ranges: Ranges<N>, timeout_ns: u64, future_ns: u64) -> Self {
+    pub fn new(expect: Expect, ranges: Ranges<N>, timeout_ns: u64, future_ns: u64, remote: bool) -> Self {
         StateIntake {
             newest: None,
             tracker: SequenceTracker::default(),
@@ -56,6 +63,8 @@ impl<const N: usize> StateIntake<N> {
             ranges,
             timeout_ns,
             future_ns,
+            remote,
+            arrival_ns: 0,
         }
     }
 
@@ -70,14 +79,22 @@ impl<const N: usize> StateIntake<N> {
     ) -> TelemetryFlags {
         let mut flags = TelemetryFlags::empty();
         let (senders, expect, ranges, owner) = (&mut self.senders, &self.expect, &self.ranges, &mut self.owner);
+        let remote = self.remote;
         let mut check = |origin: u128, s: &StateSample| -> Result<(), Reject> {
-            s.validate_at(expect, ranges, now_ns)?;
+            // A remote hardware's publish times are in its clock: never "from the future" of ours.
+            if remote {
+                s.validate(expect, ranges)?
+            } else {
+                s.validate_at(expect, ranges, now_ns)?
+            }
             owner.admit(origin, now_ns)
         };
         drain_from(sub, |origin, s| match senders.judge(origin, now_ns, || check(origin, s)) {
             Ok(()) => {
                 self.tracker.observe(&s.header);
-                if s.command_sequence > 0 && s.command_receive_ns >= s.command_publish_ns {
+                self.arrival_ns = now_ns;
+                // Receipt minus publish is a delivery time only within one clock.
+                if !remote && s.command_sequence > 0 && s.command_receive_ns >= s.command_publish_ns {
                     self.last_delivery_ns = s.command_receive_ns - s.command_publish_ns;
                 }
                 self.newest = Some(*s);
@@ -96,12 +113,24 @@ impl<const N: usize> StateIntake<N> {
     pub fn fresh(&self, wake_ns: u64) -> Option<FreshState<N>> {
         let s = self.newest.as_ref()?;
         let t = s.header.publish_time_ns;
-        let fresh = wake_ns.saturating_sub(t) <= self.timeout_ns && t <= wake_ns.saturating_add(self.future_ns);
         let measured_at_ns = if s.measured_at_ns > 0 { s.measured_at_ns } else { t };
+        let (fresh, local_ns, measured_at_ns) = if self.remote {
+            // Remote hardware: arrived at most the timeout ago; its measurement instant
+            // moved into this clock by the arrival, keeping its distance to the publish.
+            let a = self.arrival_ns;
+            (wake_ns.saturating_sub(a) <= self.timeout_ns, a, a.saturating_sub(t.saturating_sub(measured_at_ns)))
+        } else {
+            (
+                wake_ns.saturating_sub(t) <= self.timeout_ns && t <= wake_ns.saturating_add(self.future_ns),
+                t,
+                measured_at_ns,
+            )
+        };
         fresh.then(|| FreshState {
             measured: Measured::from(s),
             publish_ns: t,
             sequence: s.header.sequence,
+            local_ns,
             measured_at_ns,
         })
     }

@@ -151,6 +151,10 @@ impl<const N: usize> ControllerNode<N> {
     pub fn configure(args: ControllerArgs, scenario: &Scenario, model: robot::Model<N>) -> Result<Configured<N>> {
         let timing = timing(&args, scenario)?;
         let prefix = Prefix::new(&args.prefix)?;
+        if args.remote_hardware && args.clock != ClockMode::Hardware {
+            eprintln!("controller: --remote-hardware needs --clock hardware (a remote hardware side owns time)");
+            return Ok(Configured::Refused(ExitCode::from(2)));
+        }
         let expect = Expect::for_model(&model);
         let limits_model = if args.ignore_joint_limits { model.without_position_limits() } else { model.clone() };
         let ranges = Ranges::from_model(&limits_model, 0.2, 3.0);
@@ -201,8 +205,10 @@ impl<const N: usize> ControllerNode<N> {
             rate_hz: timing.rate_hz,
             planned_duration_s: timing.duration_s,
             info: ProcessInfo::default(),
+            remote_hw: args.remote_hardware,
+            last_answered: None,
         };
-        let states = StateIntake::new(expect, ranges, timing.state_timeout_ns, timing.period_ns);
+        let states = StateIntake::new(expect, ranges, timing.state_timeout_ns, timing.period_ns, args.remote_hardware);
         // Telemetry is the controller's too: one per prefix (the command service refused
         // a second controller already; this catches a race between two starting).
         let period_ns = timing.period_ns;
@@ -274,13 +280,18 @@ impl<const N: usize> ControllerNode<N> {
         }
         // Hardware clock: the hardware's publish time is this tick's release.
         let release = match (self.timing.clock, &fresh) {
-            (ClockMode::Hardware, Some(f)) => f.publish_ns.min(wake),
+            (ClockMode::Hardware, Some(f)) => f.local_ns.min(wake),
             (ClockMode::Hardware, None) => wake,
             (ClockMode::Controller, _) => release,
         };
         let out = self.ctl.step(t_s, fresh.as_ref().map(|f| &f.measured));
         let compute_done = now_ns();
-        let published = self.outbox.send_command(&out, tick, release, fresh.as_ref(), self.states.position_hardware());
+        // A remote hardware side gets commands only in answer to a fresh state.
+        let published = if self.outbox.remote_hw && fresh.is_none() {
+            now_ns()
+        } else {
+            self.outbox.send_command(&out, tick, release, fresh.as_ref(), self.states.position_hardware())
+        };
         let m = self.measure(&out, wake, fresh.as_ref());
         self.last_measured = fresh.map(|f| f.measured);
         let record = self.account(&out, &m, tick, state_flags, (release, wake, compute_done, published), fresh);
@@ -364,7 +375,7 @@ impl<const N: usize> ControllerNode<N> {
                 _ => c.tracking_unknown_ticks += 1,
             }
         }
-        let state_pub = fresh.map_or(0, |f| f.publish_ns);
+        let state_pub = fresh.map_or(0, |f| f.local_ns);
         let wake_latency_ns = wake.saturating_sub(release);
         let compute_ns = compute_done.saturating_sub(wake);
         let state_age_ns = if state_pub > 0 { wake.saturating_sub(state_pub) } else { 0 };

@@ -72,6 +72,11 @@ pub(crate) struct Outbox<const N: usize> {
     pub rate_hz: f64,
     pub planned_duration_s: f64,
     pub info: ProcessInfo,
+    /// The hardware is remote (`--remote-hardware`): commands are released at the
+    /// answered state's publish time, in the clock of the hardware that checks it.
+    pub remote_hw: bool,
+    /// The newest answered state: (sequence, publish time in the hardware's clock).
+    pub last_answered: Option<(u64, u64)>,
 }
 
 impl<const N: usize> Outbox<N> {
@@ -97,6 +102,15 @@ impl<const N: usize> Outbox<N> {
             self.cmd_mode
         };
         let (expect, kp, kd) = (&self.expect, &self.kp, &self.kd);
+        if let Some(f) = answers {
+            self.last_answered = Some((f.sequence, f.publish_ns));
+        }
+        // Remote hardware: released at the answered state's publish time (its clock); the
+        // deadline stays in this clock (the monitor compares it with the publish time).
+        let release_hw = match (self.remote_hw, answers) {
+            (true, Some(f)) => f.publish_ns,
+            _ => release_ns,
+        };
         let mut stamped = now_ns();
         let _ = publish_in_place(&self.command, |c| {
             c.header = Header::new(kind::COMMAND, expect, sender);
@@ -105,7 +119,7 @@ impl<const N: usize> Outbox<N> {
             c.header.tick = tick;
             c.mode = cmd_mode;
             c.flags = if out.resume { CommandFlags::RESUME } else { CommandFlags::empty() };
-            c.release_time_ns = release_ns;
+            c.release_time_ns = release_hw;
             c.deadline_ns = release_ns + deadline;
             c.answers_state_sequence = answers.map_or(0, |f| f.sequence);
             c.answers_state_publish_ns = answers.map_or(0, |f| f.publish_ns);
@@ -194,6 +208,7 @@ impl<const N: usize> Outbox<N> {
         self.seq_cmd += 1;
         let (seq, hash, sender, deadline, expect) =
             (self.seq_cmd, self.published_hash, self.sender, self.deadline_ns, &self.expect);
+        let answered = if self.remote_hw { self.last_answered } else { None };
         let _ = publish_in_place(&self.command, |c| {
             c.header = Header::new(kind::COMMAND, expect, sender);
             c.header.model_hash = hash;
@@ -204,6 +219,12 @@ impl<const N: usize> Outbox<N> {
             let t = now_ns();
             c.release_time_ns = t;
             c.deadline_ns = t + deadline;
+            if let Some((s, p)) = answered {
+                // Remote hardware: the final hold answers the newest state, in its clock.
+                c.release_time_ns = p;
+                c.answers_state_sequence = s;
+                c.answers_state_publish_ns = p;
+            }
             c.header.publish_time_ns = t;
         });
         let _ = self.command_ready.notify();

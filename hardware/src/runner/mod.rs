@@ -20,7 +20,7 @@ mod report;
 pub use args::HardwareArgs;
 
 use crate::command::{CommandMode, JointCommand};
-use crate::gate::CommandGate;
+use crate::gate::{CommandGate, RELEASE_MAX_AGE_NS};
 use crate::interface::{Hardware, HardwareFactory};
 use crate::supervision::Supervision;
 use anyhow::{Context, Result};
@@ -196,7 +196,10 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
             } else {
                 expect.model_hash
             },
-            gate: CommandGate::new(expect, ranges, period_ns, watchdog_ns),
+            gate: CommandGate::new(expect, ranges, period_ns, watchdog_ns).with_max_age(match args.clock {
+                ClockMode::Hardware => watchdog_ns,
+                ClockMode::Controller => RELEASE_MAX_AGE_NS,
+            }),
             sup: Supervision::new(watchdog_ns),
             counters: Counters::default(),
             expect,

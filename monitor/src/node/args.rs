@@ -70,6 +70,10 @@ pub struct MonitorArgs {
     /// otherwise, or on a refusal, it says so and runs unlocked.
     #[arg(long)]
     pub no_lock_memory: bool,
+    /// The samples come from machines with other clocks (over `rtbot bridge`): publish
+    /// times ahead of this machine's clock are not refused as from the future.
+    #[arg(long)]
+    pub other_clocks: bool,
 }
 
 impl Default for MonitorArgs {
@@ -91,6 +95,7 @@ impl Default for MonitorArgs {
             max_csv_mb: 2000.0,
             poll_ms: 10,
             no_lock_memory: false,
+            other_clocks: false,
         }
     }
 }

@@ -241,7 +241,11 @@ impl MonitorNode {
         let Some((ipc, subs)) = &self.ipc else { return };
         let (agg, peers, sinks) = (&mut self.agg, &mut self.peers, &mut self.sinks);
         let now = now_ns();
-        agg.set_clock(now);
+        // Publish times from the future of this clock are refused, unless they come from
+        // machines with other clocks.
+        if !self.args.other_clocks {
+            agg.set_clock(now);
+        }
         drain_from(&subs.telemetry, |origin, s| {
             let r = peers.judge(ipc, StreamKind::Telemetry, origin, now, || agg.on_telemetry_from(origin, s));
             match r {
