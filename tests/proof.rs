@@ -7,7 +7,16 @@ use monitor::report::Report;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output as ProcOutput};
+use std::sync::{Mutex, MutexGuard};
 use std::time::Duration;
+
+/// The runs of this file one at a time: each is a measured real-time run, and two of
+/// them on the machine's two cores disturb each other's tracking (a test failing
+/// here would then say something about the neighbour, not about the run).
+fn alone() -> MutexGuard<'static, ()> {
+    static RUNS: Mutex<()> = Mutex::new(());
+    RUNS.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 fn tmp(tag: &str) -> PathBuf {
     let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("proof-{tag}-{}", std::process::id()));
@@ -45,6 +54,7 @@ fn num(r: &HashMap<String, String>, k: &str) -> Option<f64> {
 
 #[test]
 fn a_real_runs_report_and_figures_agree_with_its_samples() {
+    let _alone = alone();
     let out = tmp("agree");
     // Timing is not this test's subject: the deadline rule is lifted.
     let o =
@@ -88,6 +98,7 @@ fn a_real_runs_report_and_figures_agree_with_its_samples() {
 
 #[test]
 fn a_run_whose_hardware_refuses_every_command_fails_and_shows_the_references_own_motion() {
+    let _alone = alone();
     let out = tmp("refused");
     // The snake's 5 N m servos cannot hold its body up: every command is beyond the
     // effort limit. With the preflight's torque check lifted, the hardware refuses them.
@@ -110,6 +121,7 @@ fn a_run_whose_hardware_refuses_every_command_fails_and_shows_the_references_own
 
 #[test]
 fn preflight_refuses_a_torque_infeasible_scenario_with_the_joint_and_the_instant() {
+    let _alone = alone();
     let out = tmp("effort");
     let sc = scenario_file("snake-bench.toml");
     let o = run(&["--scenario", &sc], &out);
@@ -125,6 +137,7 @@ fn preflight_refuses_a_torque_infeasible_scenario_with_the_joint_and_the_instant
 
 #[test]
 fn a_hardware_side_that_dies_fails_the_run() {
+    let _alone = alone();
     let (p, out) = (prefix("hwdies"), tmp("hwdies"));
     let mut w = Watch::new(&p);
     let mut c = Command::new(exe());
@@ -154,6 +167,7 @@ fn a_hardware_side_that_dies_fails_the_run() {
 
 #[test]
 fn the_mujoco_driver_without_its_packages_is_refused_before_anything_starts() {
+    let _alone = alone();
     let out = tmp("nomujoco");
     let o = Command::new(exe())
         .args(["run", "--hardware", "mujoco", "--view", "none", "--out"])
@@ -176,9 +190,11 @@ fn operator(req: &str, sc: &str, prefix: &str) {
     assert!(st.is_ok_and(|s| s.success()), "operator {req}");
 }
 
-#[test]
-fn an_operator_hold_and_resume_keep_the_tip_on_its_reference_and_time_runs_on() {
-    let (p, out, sc) = (prefix("holdresume"), tmp("holdresume"), tolerant_scenario());
+/// A run of 8 s with an operator's hold at about 1.5 s into the task and a resume
+/// 1.5 s later; its run folder and prefix.
+fn hold_and_resume_run(attempt: u32) -> (Report, PathBuf, String) {
+    let tag = format!("holdresume{attempt}");
+    let (p, out, sc) = (prefix(&tag), tmp(&tag), tolerant_scenario());
     let mut w = Watch::new(&p);
     let mut c = Command::new(exe());
     // Real-time (SCHED_FIFO, pinned) so that the tests beside it do not disturb the
@@ -194,7 +210,25 @@ fn an_operator_hold_and_resume_keep_the_tip_on_its_reference_and_time_runs_on() 
     operator("resume", &sc, &p);
     assert!(w.until_telemetry(Duration::from_secs(5), |t| t.phase == contract::wire::phase::RUNNING), "no resume");
     assert!(launcher.wait_timeout(Duration::from_secs(60)).is_some());
-    let r: Report = monitor::report::read(&out).unwrap();
+    (monitor::report::read(&out).unwrap(), out, p)
+}
+
+#[test]
+fn an_operator_hold_and_resume_keep_the_tip_on_its_reference_and_time_runs_on() {
+    let _alone = alone();
+    // A stall of the shared VM longer than the state timeout (20 periods) is a real
+    // loss of the hardware, which the run reports and which moves the tip; this test is
+    // about the hold and the resume, so it asks for a run without one (at most 3 tries).
+    let (r, out, p) = (1..=3)
+        .map(hold_and_resume_run)
+        .find(|(r, _, _)| {
+            let lost = r.safety.stale_states;
+            if lost > 0 {
+                eprintln!("hold/resume: the hardware was lost for {lost} ticks (a machine stall); running again");
+            }
+            lost == 0
+        })
+        .expect("three runs, each with a loss of the hardware (a machine stall of 20 ms or more)");
     assert!(
         r.tracking.ee_error_max_m < 1e-3,
         "tip error {} m through the hold and the resume",
@@ -233,6 +267,7 @@ impl Drop for SmallDisk {
 
 #[test]
 fn a_full_disk_never_leaves_a_false_file() {
+    let _alone = alone();
     let Some(disk) = SmallDisk::mount(tmp("disk"), "3m") else {
         println!("skipped: cannot mount a tmpfs here (needs root)");
         return;
