@@ -53,22 +53,7 @@ use robot::spec::RobotSpec;
 use robot::{Chain, Data, Joint, JointLimit, LinkInertia, Model, Pose};
 use std::hint::black_box;
 
-/// Deterministic xorshift numbers.
-struct Rng(u64);
-
-impl Rng {
-    /// Uniform in [lo, hi).
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
-    }
-
-    fn jvec<const N: usize>(&mut self, scale: f64) -> robot::JVec<N> {
-        robot::JVec::<N>::from_fn(|_, _| self.uniform(-scale, scale))
-    }
-}
+use robot::rng::XorShift as Rng;
 
 fn load<const N: usize>(name: &str) -> Model<N> {
     let path = format!("{}/config/robots/{name}", env!("CARGO_MANIFEST_DIR"));
@@ -87,7 +72,7 @@ fn load_tip<const N: usize>(name: &str, tip: &str) -> Model<N> {
 /// d 0-0.2 m, twist 0 or +/-90 deg or random) and rod-like links (1-5 kg, COM halfway
 /// along the link).
 fn generated<const N: usize>(seed: u64) -> Model<N> {
-    let mut rng = Rng(seed | 1);
+    let mut rng = Rng::from_state(seed | 1);
     let mut joints = Vec::with_capacity(N);
     let mut links = Vec::with_capacity(N);
     for i in 0..N {
@@ -113,8 +98,8 @@ fn generated<const N: usize>(seed: u64) -> Model<N> {
 
 /// FK, Jacobian, RNEA, CRBA and forward dynamics of one robot.
 fn bench_robot<const N: usize>(c: &mut Criterion, group_name: &str, model: &Model<N>) {
-    let mut rng = Rng(0x5eed);
-    let (q, qd, qdd) = (rng.jvec::<N>(1.0), rng.jvec::<N>(1.0), rng.jvec::<N>(1.0));
+    let mut rng = Rng::from_state(0x5eed);
+    let (q, qd, qdd) = (rng.vec::<N>(1.0), rng.vec::<N>(1.0), rng.vec::<N>(1.0));
     let w = Wrench { force: DVec3::new(10.0, 0.0, 0.0), moment: DVec3::ZERO };
     let mut data = Box::new(Data::new(model));
     let tau = rnea(model, &mut data, &q, &qd, &qdd, &w);
@@ -141,8 +126,8 @@ fn robots(c: &mut Criterion) {
 /// RNEA and CRBA of one generated chain into the "cost vs number of joints" group.
 fn scaling_point<const N: usize>(g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>) {
     let model = generated::<N>(N as u64 * 7919);
-    let mut rng = Rng(N as u64);
-    let (q, qd, qdd) = (rng.jvec::<N>(1.0), rng.jvec::<N>(1.0), rng.jvec::<N>(1.0));
+    let mut rng = Rng::from_state(N as u64);
+    let (q, qd, qdd) = (rng.vec::<N>(1.0), rng.vec::<N>(1.0), rng.vec::<N>(1.0));
     // Data<100> holds a 100 x 100 mass matrix (80 kB): keep it on the heap.
     let mut data = Box::new(Data::new(&model));
     g.bench_with_input(BenchmarkId::new("rnea", N), &N, |b, _| {

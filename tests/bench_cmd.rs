@@ -136,8 +136,13 @@ fn bench_quick_writes_the_table_json_markdown_and_histograms() {
     // Each system run keeps its own folder with the monitor's report and histograms.
     for c in ["controller", "hardware"] {
         let d = out.join(format!("system/1000hz-{c}"));
-        assert!(d.join("report.json").is_file(), "{}", d.display());
+        let r = monitor::report::read(&d).unwrap_or_else(|e| panic!("{}: {e}", d.display()));
         hgrm(&d, "wake.hgrm");
+        // bench.json carries each run's verdict and reasons as its report gives them.
+        let e = system.iter().find(|e| e["clock"] == c).unwrap();
+        assert_eq!(e["verdict"], r.verdict.as_str(), "{c}");
+        assert_eq!(e["verdict_reasons"], serde_json::json!(r.verdict_reasons), "{c}");
+        assert!(md.contains(&format!("verdict {}", r.verdict.as_str())), "bench.md names the verdict:\n{md}");
     }
     let _ = std::fs::remove_dir_all(&out);
 }

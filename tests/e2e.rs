@@ -252,12 +252,10 @@ fn an_operator_holds_resumes_and_stops_the_run() {
     };
     op("hold");
     assert!(w.until_telemetry(Duration::from_secs(5), |t| t.phase == phase::HOLDING), "no hold");
-    let held = w.telemetry_log.last().unwrap().1.t_s;
     w.pump(Duration::from_millis(300));
     assert!(w.telemetry_log.iter().rev().take(100).all(|(_, t)| t.phase == phase::HOLDING));
     op("resume");
     assert!(w.until_telemetry(Duration::from_secs(5), |t| t.phase == phase::RUNNING), "no resume");
-    let _ = held;
     op("stop");
     let st = ctl.wait_timeout(Duration::from_secs(30));
     assert!(st.is_some_and(|s| s.success()), "the controller did not stop: {st:?}");

@@ -52,19 +52,9 @@ fn matrix(v: &Value, key: &str) -> Vec<Vec<f64>> {
     rows.iter().map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()).collect()
 }
 
-/// Deterministic xorshift numbers in [-scale, scale).
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self, scale: f64) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        scale * (2.0 * (self.0 >> 11) as f64 / (1u64 << 53) as f64 - 1.0)
-    }
-    fn vec(&mut self, n: usize, scale: f64) -> Vec<f64> {
-        (0..n).map(|_| self.next(scale)).collect()
-    }
+/// `n` deterministic numbers in [-scale, scale).
+fn draw(rng: &mut robot::rng::XorShift, n: usize, scale: f64) -> Vec<f64> {
+    (0..n).map(|_| rng.uniform(-scale, scale)).collect()
 }
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
@@ -99,11 +89,12 @@ fn default_robot_is_the_arm() {
 /// `tau` from RNEA equals `M qdd + c + g + J^T w` assembled from the other answers,
 /// and the Christoffel `C(q, qd)` times `qd` equals RNEA's `c`.
 fn check_tau_against_parts(file: &str, n: usize, seed: u64) {
-    let mut rng = Rng(seed);
+    let mut rng = robot::rng::XorShift::from_state(seed);
     let mut input = String::new();
     let mut queries = Vec::new();
     for _ in 0..20 {
-        let (q, qd, qdd, w) = (rng.vec(n, 1.5), rng.vec(n, 2.0), rng.vec(n, 3.0), rng.vec(6, 10.0));
+        let (q, qd, qdd, w) =
+            (draw(&mut rng, n, 1.5), draw(&mut rng, n, 2.0), draw(&mut rng, n, 3.0), draw(&mut rng, 6, 10.0));
         let line = serde_json::json!({ "q": q, "qd": qd, "qdd": qdd, "wrench": w });
         input.push_str(&format!("{line}\n"));
         queries.push((qd, qdd, w));

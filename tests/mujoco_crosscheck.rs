@@ -29,16 +29,7 @@ fn mujoco_available() -> bool {
     Command::new(python()).args(["-c", "import mujoco"]).output().map(|o| o.status.success()).unwrap_or(false)
 }
 
-struct Rng(u64);
-
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
+use robot::rng::XorShift as Rng;
 
 /// Largest relative residual of (M, bias) over the cases, as (mass, bias).
 fn crosscheck<const N: usize>(model: &Model<N>, robot_file: &str, scenario: Option<&str>, tag: &str) -> (f64, f64) {
@@ -53,7 +44,7 @@ fn crosscheck<const N: usize>(model: &Model<N>, robot_file: &str, scenario: Opti
     let out = export.output().unwrap();
     assert!(out.status.success(), "rtbot export mjcf failed: {}", String::from_utf8_lossy(&out.stderr));
 
-    let mut rng = Rng(0x9E37_79B9_7F4A_7C15 ^ N as u64);
+    let mut rng = Rng::from_state(0x9E37_79B9_7F4A_7C15 ^ N as u64);
     let mut data = Data::new(model);
     let mut states = Vec::new();
     let mut expected = Vec::new();

@@ -29,20 +29,11 @@ fn pinocchio_available() -> bool {
     Command::new(python()).args(["-c", "import pinocchio"]).output().map(|o| o.status.success()).unwrap_or(false)
 }
 
-struct Rng(u64);
-
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
+use robot::rng::XorShift as Rng;
 
 /// Random states within the joint limits (+/- pi where a joint has none).
 fn cases(spec: &RobotSpec, seed: u64) -> Vec<serde_json::Value> {
-    let mut rng = Rng(seed | 1);
+    let mut rng = Rng::from_state(seed | 1);
     (0..CASES)
         .map(|_| {
             let q: Vec<f64> = spec

@@ -60,30 +60,7 @@ pub const OPERATOR_NOTES_KEEP: usize = 200;
 /// (a slow tick, a wrong priority, a busy-spinning peer). Pass 0 for a hard check.
 pub const DEFAULT_MAX_MISS_FRACTION: f64 = 0.005;
 
-/// Pass or fail against the deadline.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Verdict {
-    /// Misses within the allowed fraction, and the run had ticks.
-    Pass,
-    /// Too many misses, or no tick at all.
-    Fail,
-}
-
-impl Verdict {
-    /// `"pass"` or `"fail"`.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Verdict::Pass => "pass",
-            Verdict::Fail => "fail",
-        }
-    }
-}
-
-/// The verdict: pass iff `ticks > 0` and `misses <= max_miss_fraction * ticks`.
-pub fn verdict(ticks: u64, misses: u64, max_miss_fraction: f64) -> Verdict {
-    if ticks > 0 && (misses as f64) <= max_miss_fraction * ticks as f64 { Verdict::Pass } else { Verdict::Fail }
-}
+pub use crate::verdict::{Verdict, verdict};
 
 /// The machine the run ran on.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

@@ -26,9 +26,35 @@
 //! operator's stop (not a signal), and keep its deadlines.
 
 use crate::aggregate::Aggregator;
-use crate::report::Verdict;
 use contract::scenario::VerdictSettings;
 use contract::wire::stop_cause;
+use serde::{Deserialize, Serialize};
+
+/// Pass or fail.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Verdict {
+    /// Every rule held (for a deadline verdict: misses within the allowed fraction,
+    /// and the run had ticks).
+    Pass,
+    /// A rule did not hold.
+    Fail,
+}
+
+impl Verdict {
+    /// `"pass"` or `"fail"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Pass => "pass",
+            Verdict::Fail => "fail",
+        }
+    }
+}
+
+/// The deadline verdict: pass iff `ticks > 0` and `misses <= max_miss_fraction * ticks`.
+pub fn verdict(ticks: u64, misses: u64, max_miss_fraction: f64) -> Verdict {
+    if ticks > 0 && (misses as f64) <= max_miss_fraction * ticks as f64 { Verdict::Pass } else { Verdict::Fail }
+}
 
 /// The rules of one run.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -106,7 +132,7 @@ pub fn judge(agg: &Aggregator, rules: &VerdictRules, rate_hz: f64, stop_reason: 
     let ticks = agg.ticks();
     completeness(agg, rules, rate_hz, stop_reason, &mut reasons);
     let misses = agg.deadline_misses();
-    let deadline_verdict = crate::report::verdict(ticks, misses, rules.max_miss_fraction);
+    let deadline_verdict = verdict(ticks, misses, rules.max_miss_fraction);
     if ticks > 0 && deadline_verdict == Verdict::Fail {
         reasons.push(format!(
             "{misses} of {ticks} ticks missed their deadline ({:.3} %), above the allowed {} %",

@@ -30,6 +30,7 @@ pub mod kinematics;
 pub mod model;
 pub mod preflight;
 pub mod query;
+pub mod rng;
 pub mod snake;
 pub mod spatial;
 pub mod spec;

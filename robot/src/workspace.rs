@@ -24,17 +24,11 @@ pub fn sample_tip_positions<const N: usize>(model: &Model<N>, n: usize, seed: u6
     if ranges.iter().any(|(lo, hi)| !(lo.is_finite() && hi.is_finite())) {
         return None;
     }
-    let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-    let mut uniform = |lo: f64, hi: f64| {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        lo + (hi - lo) * ((state >> 11) as f64 / (1u64 << 53) as f64)
-    };
+    let mut rng = crate::rng::XorShift::new(seed);
     let mut data = Data::new(model);
     let mut out = Vec::with_capacity(n);
     for _ in 0..n {
-        let q = JVec::<N>::from_fn(|i, _| uniform(ranges[i].0, ranges[i].1));
+        let q = JVec::<N>::from_fn(|i, _| rng.uniform(ranges[i].0, ranges[i].1));
         out.push(forward_kinematics(model, &mut data, &q).pos);
     }
     Some(out)

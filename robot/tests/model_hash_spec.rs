@@ -24,7 +24,9 @@ fn documented_words<const N: usize>(m: &Model<N>) -> Vec<u64> {
     };
     for (j, l) in m.joints.iter().zip(&m.links) {
         pose(&mut w, &j.placement, &mut push3);
-        w.extend([j.limit.lower_rad, j.limit.upper_rad, j.limit.velocity_rad_s, j.limit.effort_nm, l.mass_kg].map(bits));
+        w.extend(
+            [j.limit.lower_rad, j.limit.upper_rad, j.limit.velocity_rad_s, j.limit.effort_nm, l.mass_kg].map(bits),
+        );
         push3(&mut w, l.com_m);
         for c in [l.inertia_kg_m2.x_axis, l.inertia_kg_m2.y_axis, l.inertia_kg_m2.z_axis] {
             push3(&mut w, c);
@@ -40,13 +42,19 @@ fn documented_words<const N: usize>(m: &Model<N>) -> Vec<u64> {
 
 /// FNV-1a, 64 bit, over the little-endian bytes of the words.
 fn fnv1a(words: &[u64]) -> u64 {
-    words.iter().flat_map(|w| w.to_le_bytes()).fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
+    words
+        .iter()
+        .flat_map(|w| w.to_le_bytes())
+        .fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
 }
 
 /// The `0x...` value the docs give after "worked example".
 fn documented_example() -> (u64, usize) {
     let doc = std::fs::read_to_string(root().join("docs/contract.md")).unwrap();
-    let line = doc.lines().find(|l| l.to_lowercase().contains("worked example:")).expect("docs/contract.md has a worked example");
+    let line = doc
+        .lines()
+        .find(|l| l.to_lowercase().contains("worked example:"))
+        .expect("docs/contract.md has a worked example");
     let hex = line.split('`').find(|s| s.starts_with("0x")).expect("a `0x...` hash on the worked example's line");
     let words = line.split_whitespace().find_map(|s| s.strip_suffix("-word").and_then(|n| n.parse().ok()));
     (u64::from_str_radix(&hex[2..], 16).unwrap(), words.expect("the word count (`N-word`) on that line"))

@@ -30,7 +30,7 @@
 //! | `floor.ipc_event_round_trip` | iceoryx2 round trip, both sides woken by events (figure) |
 //! | `floor.uds_round_trip` | Unix-domain socket round trip, blocking reads (figure) |
 //! | `compute.arm_tick`, `compute.snake_tick`, `compute.arm_sim_step` | figures |
-//! | `system` | list, one per rate and clock: `{rate_hz, clock, ticks, deadline_misses, miss_fraction, overruns, exit_code, run_dir, error, wake, command_delivery, round_trip, compute}` (the last four figures, from the run's report.json) |
+//! | `system` | list, one per rate and clock: `{rate_hz, clock, ticks, deadline_misses, miss_fraction, overruns, exit_code, run_dir, error, verdict, verdict_reasons, wake, command_delivery, round_trip, compute}` (the run's verdict by the same rule as `rtbot run`, and the last four figures, from the run's report.json) |
 //! | `ratios.wake_vs_floor` | list `{rate_hz, clock, p50, p90, p99, p999, p9999, max}`: system wake / floor wake at the same rate (null without a floor) |
 //! | `ratios.command_delivery_vs_half_event_round_trip` | list `{rate_hz, clock, p50}`: command delivery p50 / (event round trip p50 / 2) |
 //! | `ratios.uds_over_ipc_poll_p50`, `ratios.uds_over_ipc_event_p50` | UDS round trip p50 / iceoryx2 round trip p50 (how many times faster iceoryx2 is) |
@@ -410,6 +410,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
             "exit_code": r.exit_code,
             "run_dir": r.dir.display().to_string(),
             "error": r.error,
+            "verdict": r.verdict.as_str(),
+            "verdict_reasons": r.verdict_reasons,
             "wake": r.wake,
             "command_delivery": r.command_delivery,
             "round_trip": r.round_trip,
@@ -505,7 +507,14 @@ pub fn run(args: Args) -> Result<ExitCode> {
         rows.push(Row {
             name: format!("system {tag}: wake"),
             fig: r.wake,
-            misses: format!("{} / {} ({:.3} %)", r.deadline_misses, r.ticks, 100.0 * miss_fraction(r)),
+            misses: format!(
+                "{} / {} ({:.3} %), verdict {}{}",
+                r.deadline_misses,
+                r.ticks,
+                100.0 * miss_fraction(r),
+                r.verdict.as_str(),
+                monitor::node::reasons_text(&r.verdict_reasons)
+            ),
             ratio: wake_ratio,
         });
         rows.push(Row {

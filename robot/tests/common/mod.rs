@@ -2,8 +2,8 @@
 //! random source (xorshift), so every test is reproducible.
 #![allow(dead_code)]
 
+use robot::Model;
 use robot::spec::RobotSpec;
-use robot::{JVec, Model};
 
 pub fn load(name: &str) -> RobotSpec {
     let path = format!("{}/../config/robots/{name}", env!("CARGO_MANIFEST_DIR"));
@@ -46,28 +46,8 @@ pub fn scara() -> Model<3> {
     urdf("scara-like.urdf", None)
 }
 
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
-    }
-    pub fn next_u64(&mut self) -> u64 {
-        let mut x = self.0;
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
-        self.0 = x;
-        x
-    }
-    /// Uniform in [lo, hi).
-    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * ((self.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
-    }
-    pub fn vec<const N: usize>(&mut self, scale: f64) -> JVec<N> {
-        JVec::<N>::from_fn(|_, _| self.uniform(-scale, scale))
-    }
-}
+#[allow(unused_imports)]
+pub use robot::rng::XorShift as Rng;
 
 pub fn assert_close(a: f64, b: f64, tol: f64, what: &str) {
     assert!((a - b).abs() <= tol * (1.0 + b.abs()), "{what}: {a} vs {b} (tol {tol})");

@@ -32,21 +32,12 @@ pub struct SystemRun {
     pub round_trip: LatencySummary,
     /// Tick compute as the controller measured it.
     pub compute: LatencySummary,
+    /// The run's verdict (`pass` or `fail`; `fail` without a report).
+    pub verdict: monitor::Verdict,
+    /// Why it failed, in the report's own sentences.
+    pub verdict_reasons: Vec<String>,
     /// What went wrong, if the report is missing.
     pub error: Option<String>,
-}
-
-fn summary(v: &serde_json::Value) -> LatencySummary {
-    let g = |k: &str| v.get(k).and_then(|x| x.as_u64()).unwrap_or(0);
-    LatencySummary {
-        count: g("count"),
-        p50_ns: g("p50_ns"),
-        p90_ns: g("p90_ns"),
-        p99_ns: g("p99_ns"),
-        p999_ns: g("p999_ns"),
-        p9999_ns: g("p9999_ns"),
-        max_ns: g("max_ns"),
-    }
 }
 
 /// Run `rtbot run` once into `base/<rate>hz-<clock>/`.
@@ -109,36 +100,34 @@ pub fn run_once(
         command_delivery: LatencySummary::default(),
         round_trip: LatencySummary::default(),
         compute: LatencySummary::default(),
+        verdict: monitor::Verdict::Fail,
+        verdict_reasons: Vec::new(),
         error: None,
     };
-    let report = dir.join("report.json");
-    match std::fs::read_to_string(&report)
-        .map_err(anyhow::Error::from)
-        .and_then(|t| Ok(serde_json::from_str::<serde_json::Value>(&t)?))
-    {
-        Ok(doc) => {
-            r.ticks = doc["ticks"].as_u64().unwrap_or(0);
-            r.deadline_misses = doc["deadline_misses"].as_u64().unwrap_or(0);
-            r.overruns = doc["overruns"].as_u64().unwrap_or(0);
-            r.wake = summary(&doc["latency"]["wake"]);
-            r.command_delivery = summary(&doc["latency"]["command_delivery"]);
-            r.round_trip = summary(&doc["latency"]["round_trip"]);
-            r.compute = summary(&doc["latency"]["compute"]);
+    match monitor::report::read(&dir) {
+        Ok(rep) => {
+            (r.ticks, r.deadline_misses, r.overruns) = (rep.ticks, rep.deadline_misses, rep.overruns);
+            let l = &rep.latency;
+            (r.wake, r.command_delivery, r.round_trip, r.compute) =
+                (l.wake, l.command_delivery, l.round_trip, l.compute);
+            (r.verdict, r.verdict_reasons) = (rep.verdict, rep.verdict_reasons);
         }
         Err(e) => {
             r.error = Some(format!(
-                "no report ({}): {e:#}; rtbot run exit {:?}, see {}",
-                report.display(),
-                exit_code,
+                "no report in {}: {e}; rtbot run exit {exit_code:?}, see {}",
+                dir.display(),
                 log.display()
-            ))
+            ));
+            r.verdict_reasons.push("the run wrote no report".into());
         }
     }
     bar.finish(&format!(
-        "{} ticks, {} misses, wake p99 {:.1} us",
+        "{} ticks, {} misses, wake p99 {:.1} us, verdict {}{}",
         r.ticks,
         r.deadline_misses,
-        r.wake.p99_ns as f64 / 1e3
+        r.wake.p99_ns as f64 / 1e3,
+        r.verdict.as_str(),
+        monitor::node::reasons_text(&r.verdict_reasons)
     ));
     Ok(r)
 }
