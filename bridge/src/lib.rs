@@ -14,6 +14,7 @@
 //! - [`certs`]: a CA and per-machine certificates (for tests and labs).
 //! - [`refusals`]: refused peers (TLS, access control) counted and logged.
 //! - [`stats`]: counters and latency histograms.
+#![warn(missing_docs)]
 
 pub mod bridge;
 pub mod certs;

@@ -9,6 +9,7 @@
 //! - [`ownership`]: one controller and one hardware side per run prefix.
 //!
 //! `docs/contract.md` describes the same contract for implementers in other languages.
+#![warn(missing_docs)]
 
 pub mod names;
 pub mod ownership;

@@ -3,6 +3,7 @@
 //! - [`plant`]: the simulated torque-controlled arm (`Plant::step`, pure) and its factory;
 //! - [`position`]: a position-controlled arm (first-order servo) and its factory;
 //! - [`registry`]: every hardware kind the launcher, the command line and the tests know.
+#![warn(missing_docs)]
 
 pub mod plant;
 pub mod position;

@@ -12,6 +12,7 @@
 //!
 //! The simulators live in `hardware-sim/`; a driver for a real arm is a [`Hardware`]
 //! implementation and a factory. `docs/drivers.md` has the walk-through.
+#![warn(missing_docs)]
 
 pub mod command;
 pub mod gate;

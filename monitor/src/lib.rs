@@ -17,6 +17,7 @@
 //! Files of a run folder: `report.json`, `report.md`, `<latency>.hgrm`,
 //! `<latency>.hlog` for `wake`, `compute`, `command_delivery`, `round_trip`,
 //! `state_age`, and `samples.csv`, `states.csv`.
+#![warn(missing_docs)]
 
 pub mod aggregate;
 pub mod check;

@@ -21,6 +21,7 @@
 //! let ee = forward_kinematics(&model, &mut data, &q).pos;
 //! assert!((ee.x - 1.70711).abs() < 1e-5 && (ee.z - 1.90711).abs() < 1e-5);
 //! ```
+#![warn(missing_docs)]
 
 pub mod arms;
 pub mod data;

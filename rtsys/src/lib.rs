@@ -13,6 +13,7 @@
 //! - [`rundir`]: fresh run folders (`runs/<YYYYmmdd-HHMMSS>-<command>/`), never over an
 //!   earlier run.
 //! - [`signals`]: SIGINT/SIGTERM as a stop request the loops poll.
+#![warn(missing_docs)]
 
 pub mod child;
 pub mod clock;
