@@ -47,7 +47,9 @@
 mod compute;
 mod floor;
 mod ipc;
+mod stages;
 mod stats;
+mod summary;
 mod system;
 
 pub use floor::FloorTool;
@@ -56,13 +58,12 @@ pub use ipc::{PongArgs, pong};
 use anyhow::{Context, Result, bail};
 use contract::scenario::Scenario;
 use monitor::LatencySummary;
-use rtsys::setup::RtRequest;
-use serde_json::{Value, json};
-use stats::{figure, ratio, us, write_hgrm};
+use serde_json::Value;
+use stats::us;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::{Instant, SystemTime, UNIX_EPOCH};
+use std::time::Instant;
 
 /// The stages of the suite.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -124,421 +125,71 @@ struct FloorRate {
     f: floor::Floor,
 }
 
+/// The options, checked, with their defaults resolved.
+struct Plan {
+    duration_s: f64,
+    compute_ticks: u64,
+    round_trips: u64,
+    cpus: Vec<usize>,
+    arm: Scenario,
+    snake: Scenario,
+}
+
+impl Plan {
+    fn new(args: &Args) -> Result<Plan> {
+        for &r in &args.rates {
+            let r = r as f64;
+            if !(contract::scenario::MIN_RATE_HZ..=contract::scenario::MAX_RATE_HZ).contains(&r) {
+                bail!("--rates: {r} Hz is outside 100..=10000 Hz");
+            }
+        }
+        if args.rates.is_empty() {
+            bail!("--rates: give at least one rate");
+        }
+        let duration_s = args.duration.unwrap_or(if args.quick { 2.0 } else { 15.0 });
+        if !(duration_s > 0.0 && duration_s.is_finite()) {
+            bail!("--duration must be positive");
+        }
+        let ncpu = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let load = |p: &Path| Scenario::load(p).with_context(|| format!("loading {}", p.display()));
+        Ok(Plan {
+            duration_s,
+            compute_ticks: args.compute_ticks.unwrap_or(if args.quick { 100_000 } else { 1_000_000 }).max(1),
+            round_trips: args.round_trips.unwrap_or(if args.quick { 2_000 } else { 20_000 }).max(1),
+            cpus: args.cpus.clone().unwrap_or_else(|| if ncpu >= 2 { vec![ncpu - 1, ncpu - 2] } else { vec![0] }),
+            arm: load(&args.scenario)?,
+            snake: load(&args.snake_scenario)?,
+        })
+    }
+
+    fn ctl_cpu(&self) -> Option<usize> {
+        self.cpus.first().copied()
+    }
+
+    fn hw_cpu(&self) -> Option<usize> {
+        self.cpus.get(1).copied()
+    }
+}
+
 /// Run the suite.
 pub fn run(args: Args) -> Result<ExitCode> {
     let t_start = Instant::now();
-    for &r in &args.rates {
-        let r = r as f64;
-        if !(contract::scenario::MIN_RATE_HZ..=contract::scenario::MAX_RATE_HZ).contains(&r) {
-            bail!("--rates: {r} Hz is outside 100..=10000 Hz");
-        }
-    }
-    if args.rates.is_empty() {
-        bail!("--rates: give at least one rate");
-    }
-    let duration = args.duration.unwrap_or(if args.quick { 2.0 } else { 15.0 });
-    if !(duration > 0.0 && duration.is_finite()) {
-        bail!("--duration must be positive");
-    }
-    let compute_ticks = args.compute_ticks.unwrap_or(if args.quick { 100_000 } else { 1_000_000 }).max(1);
-    let round_trips = args.round_trips.unwrap_or(if args.quick { 2_000 } else { 20_000 }).max(1);
-    let ncpu = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let cpus: Vec<usize> =
-        args.cpus.clone().unwrap_or_else(|| if ncpu >= 2 { vec![ncpu - 1, ncpu - 2] } else { vec![0] });
-    let ctl_cpu = cpus.first().copied();
-    let hw_cpu = cpus.get(1).copied();
-    let arm = Scenario::load(&args.scenario).with_context(|| format!("loading {}", args.scenario.display()))?;
-    let snake =
-        Scenario::load(&args.snake_scenario).with_context(|| format!("loading {}", args.snake_scenario.display()))?;
+    let plan = Plan::new(&args)?;
     let dir = rtsys::rundir::create_run_dir(args.out.as_deref(), "bench")?;
-    let on = |s: Stage| args.stages.contains(&s);
     println!(
-        "rtbot bench: rates {:?} Hz, {duration} s per floor rate and per system run, cores {:?}, folder {}",
+        "rtbot bench: rates {:?} Hz, {} s per floor rate and per system run, cores {:?}, folder {}",
         args.rates,
-        cpus,
+        plan.duration_s,
+        plan.cpus,
         dir.display()
     );
-
-    // Hold /dev/cpu_dma_latency at 0 during the floor, IPC and compute stages, as the
-    // controller does during its runs.
-    let dma = rtsys::setup::apply(&RtRequest { hold_dma_latency: true, ..Default::default() });
-    let dma_held = dma.dma_latency.is_some();
-    if !dma_held {
-        eprintln!("rtbot bench: /dev/cpu_dma_latency not held: {}", dma.refused.join("; "));
-    }
-
-    // 1. OS floor.
-    let mut floors = Vec::new();
-    if on(Stage::Floor) {
-        for &rate in &args.rates {
-            let f = floor::measure(args.floor_tool, rate, duration, ctl_cpu, &dir)?;
-            if let Some(n) = &f.note {
-                eprintln!("rtbot bench: floor {rate} Hz by the timer loop: {n}");
-            }
-            write_hgrm(&dir, &format!("floor-wake-{rate}hz.hgrm"), &f.hist)?;
-            floors.push(FloorRate { rate_hz: rate, f });
-        }
-    }
-
-    // 2. IPC floor.
-    let mut ipc_res: [Option<ipc::PingPong>; 3] = [None, None, None];
-    if on(Stage::Ipc) {
-        for (i, (mode, n)) in [
-            (ipc::PongMode::Poll, round_trips * 5),
-            (ipc::PongMode::Event, round_trips),
-            (ipc::PongMode::Uds, round_trips),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            let r = ipc::measure(mode, n, (ctl_cpu, hw_cpu), &dir)?;
-            let name = ["ipc-poll-round-trip", "ipc-event-round-trip", "uds-round-trip"][i];
-            write_hgrm(&dir, &format!("{name}.hgrm"), &r.round_trip)?;
-            ipc_res[i] = Some(r);
-        }
-    }
-
-    // 3. Compute, pinned to the controller's core (on a thread: children spawned later
-    // must not inherit the pinning).
-    let comp = if on(Stage::Compute) {
-        let (a, s) = (arm.clone(), snake.clone());
-        let c = std::thread::Builder::new()
-            .name("bench-compute".into())
-            .spawn(move || {
-                let _g = rtsys::setup::apply(&RtRequest { core: ctl_cpu, ..Default::default() });
-                compute::measure(&a, &s, compute_ticks)
-            })?
-            .join()
-            .map_err(|_| anyhow::anyhow!("the compute thread panicked"))??;
-        write_hgrm(&dir, "arm-tick.hgrm", &c.arm_tick)?;
-        write_hgrm(&dir, "snake-tick.hgrm", &c.snake_tick)?;
-        write_hgrm(&dir, "arm-sim-step.hgrm", &c.arm_sim_step)?;
-        Some(c)
-    } else {
-        None
-    };
-    drop(dma);
-
-    // 4. System.
-    let mut runs = Vec::new();
-    if on(Stage::System) {
-        let base = dir.join("system");
-        std::fs::create_dir_all(&base).with_context(|| format!("creating {}", base.display()))?;
-        for &rate in &args.rates {
-            for clock in ["controller", "hardware"] {
-                let r = system::run_once(&args.scenario, rate, clock, duration, args.cpus.as_deref(), &base)?;
-                if let Some(e) = &r.error {
-                    eprintln!("rtbot bench: {rate} Hz {clock} clock: {e}");
-                }
-                runs.push(r);
-            }
-        }
-    }
-
-    // Figures, ratios, criteria.
-    let zero = LatencySummary::default();
-    let ipc_fig = |i: usize| ipc_res[i].as_ref().map_or(zero, |r| figure(&r.round_trip));
-    let ipc_one = |i: usize| ipc_res[i].as_ref().map_or(zero, |r| figure(&r.one_way));
-    let (poll, event, uds) = (ipc_fig(0), ipc_fig(1), ipc_fig(2));
-    let comp_fig =
-        |f: fn(&compute::Compute) -> &hdrhistogram::Histogram<u64>| comp.as_ref().map_or(zero, |c| figure(f(c)));
-    let arm_tick = comp_fig(|c| &c.arm_tick);
-    let snake_tick = comp_fig(|c| &c.snake_tick);
-    let sim_step = comp_fig(|c| &c.arm_sim_step);
-    let clock_read = comp_fig(|c| &c.clock_read);
-    let floor_of = |rate: u32| floors.iter().find(|f| f.rate_hz == rate);
-    let late_fraction = |f: &FloorRate| if f.f.hist.is_empty() { 0.0 } else { f.f.late as f64 / f.f.hist.len() as f64 };
-    let miss_fraction =
-        |r: &system::SystemRun| if r.ticks > 0 { r.deadline_misses as f64 / r.ticks as f64 } else { 0.0 };
-    let half_event = event.p50_ns as f64 / 2.0;
-
-    let wake_ratios: Vec<Value> = runs
-        .iter()
-        .map(|r| {
-            let fl = floor_of(r.rate_hz).map(|f| figure(&f.f.hist));
-            let q = |a: u64, b: Option<u64>| b.and_then(|b| ratio(a, b as f64));
-            json!({
-                "rate_hz": r.rate_hz, "clock": r.clock,
-                "p50": q(r.wake.p50_ns, fl.map(|f| f.p50_ns)),
-                "p90": q(r.wake.p90_ns, fl.map(|f| f.p90_ns)),
-                "p99": q(r.wake.p99_ns, fl.map(|f| f.p99_ns)),
-                "p999": q(r.wake.p999_ns, fl.map(|f| f.p999_ns)),
-                "p9999": q(r.wake.p9999_ns, fl.map(|f| f.p9999_ns)),
-                "max": q(r.wake.max_ns, fl.map(|f| f.max_ns)),
-            })
-        })
-        .collect();
-    let delivery_ratios: Vec<Value> = runs
-        .iter()
-        .map(|r| json!({"rate_hz": r.rate_hz, "clock": r.clock, "p50": ratio(r.command_delivery.p50_ns, half_event)}))
-        .collect();
-    let miss_ratios: Vec<Value> = runs
-        .iter()
-        .map(|r| {
-            json!({"rate_hz": r.rate_hz, "clock": r.clock, "miss_fraction": miss_fraction(r),
-                   "floor_late_fraction": floor_of(r.rate_hz).map(late_fraction)})
-        })
-        .collect();
-    let uds_over_poll = if poll.count > 0 && uds.count > 0 { ratio(uds.p50_ns, poll.p50_ns as f64) } else { None };
-    let uds_over_event = if event.count > 0 && uds.count > 0 { ratio(uds.p50_ns, event.p50_ns as f64) } else { None };
-
-    // The criteria.
-    let mut criteria: Vec<(String, Option<bool>, String)> = Vec::new();
-    {
-        let ctl_runs: Vec<&system::SystemRun> =
-            runs.iter().filter(|r| r.clock == "controller" && r.wake.count > 0).collect();
-        let mut held = None;
-        let mut detail = String::new();
-        for r in &ctl_runs {
-            if let Some(f) = floor_of(r.rate_hz) {
-                let fl = figure(&f.f.hist);
-                let ok = r.wake.p99_ns <= fl.p99_ns && r.wake.p999_ns <= fl.p999_ns;
-                held = Some(held.unwrap_or(true) && ok);
-                let _ = write!(
-                    detail,
-                    "{} Hz: p99 {} vs {} us, p99.9 {} vs {} us ({}); ",
-                    r.rate_hz,
-                    us(r.wake.p99_ns),
-                    us(fl.p99_ns),
-                    us(r.wake.p999_ns),
-                    us(fl.p999_ns),
-                    if ok { "ok" } else { "worse" }
-                );
-            }
-        }
-        criteria.push((
-            format!("controller wake-up p99 and p99.9 no worse than {} at the same rate", tool_name(&floors)),
-            held,
-            detail.trim_end_matches("; ").to_string(),
-        ));
-        let mut held = None;
-        let mut detail = String::new();
-        if event.count > 0 {
-            for r in ctl_runs.iter().filter(|r| r.command_delivery.count > 0) {
-                let x = r.command_delivery.p50_ns as f64 / half_event.max(1.0);
-                held = Some(held.unwrap_or(true) && x <= 1.5);
-                let _ = write!(
-                    detail,
-                    "{} Hz: {} us vs {} us ({x:.2}x); ",
-                    r.rate_hz,
-                    us(r.command_delivery.p50_ns),
-                    us(half_event as u64)
-                );
-            }
-        }
-        criteria.push((
-            "command delivery p50 within 1.5x of the iceoryx2 event round trip p50 / 2 (controller clock)".into(),
-            held,
-            detail.trim_end_matches("; ").to_string(),
-        ));
-        criteria.push((
-            "iceoryx2 event-woken round trip at least 5x faster than the Unix socket at p50".into(),
-            uds_over_event.map(|x| x >= 5.0),
-            uds_over_event.map_or(String::new(), |x| {
-                format!("UDS {} us / iceoryx2 event {} us = {x:.2}x", us(uds.p50_ns), us(event.p50_ns))
-            }),
-        ));
-        criteria.push((
-            "iceoryx2 busy-polling round trip at least 5x faster than the Unix socket at p50".into(),
-            uds_over_poll.map(|x| x >= 5.0),
-            uds_over_poll.map_or(String::new(), |x| {
-                format!("UDS {} us / iceoryx2 poll {} us = {x:.2}x", us(uds.p50_ns), us(poll.p50_ns))
-            }),
-        ));
-        let r1k = runs.iter().find(|r| r.rate_hz == 1000 && r.clock == "controller" && r.ticks > 0);
-        let f1k = floor_of(1000);
-        criteria.push((
-            format!(
-                "deadline-miss fraction at 1 kHz no higher than the fraction of {} wake-ups later than one period",
-                tool_name(&floors)
-            ),
-            match (r1k, f1k) {
-                (Some(r), Some(f)) => Some(miss_fraction(r) <= late_fraction(f)),
-                _ => None,
-            },
-            match (r1k, f1k) {
-                (Some(r), Some(f)) => format!(
-                    "{} misses in {} ticks ({:.4} %) vs {} late of {} ({:.4} %)",
-                    r.deadline_misses,
-                    r.ticks,
-                    100.0 * miss_fraction(r),
-                    f.f.late,
-                    f.f.hist.len(),
-                    100.0 * late_fraction(f)
-                ),
-                _ => "needs 1000 in --rates and the floor and system stages".into(),
-            },
-        ));
-        criteria.push((
-            "arm tick compute median below 300 ns".into(),
-            (arm_tick.count > 0).then_some(arm_tick.p50_ns < 300),
-            format!("{} ns (includes one clock read, about {} ns)", arm_tick.p50_ns, clock_read.p50_ns),
-        ));
-        criteria.push((
-            "10-joint snake tick compute median below 1 us".into(),
-            (snake_tick.count > 0).then_some(snake_tick.p50_ns < 1000),
-            format!("{} ns", snake_tick.p50_ns),
-        ));
-    }
-
-    let (cpu_model, cores, kernel) = rtsys::setup::machine_description();
-    let started = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs()) - t_start.elapsed().as_secs();
-    let doc = json!({
-        "floor": {
-            "wake": floors.iter().map(|f| json!({
-                "rate_hz": f.rate_hz,
-                "period_ns": (1e9 / f.rate_hz as f64).round() as u64,
-                "tool": f.f.tool,
-                "command": f.f.command,
-                "note": f.f.note,
-                "late_count": f.f.late,
-                "late_fraction": late_fraction(f),
-                "latency": figure(&f.f.hist),
-            })).collect::<Vec<_>>(),
-            "ipc_poll_round_trip": poll,
-            "ipc_event_round_trip": event,
-            "uds_round_trip": uds,
-        },
-        "compute": { "arm_tick": arm_tick, "snake_tick": snake_tick, "arm_sim_step": sim_step },
-        "system": runs.iter().map(|r| json!({
-            "rate_hz": r.rate_hz,
-            "clock": r.clock,
-            "ticks": r.ticks,
-            "deadline_misses": r.deadline_misses,
-            "miss_fraction": miss_fraction(r),
-            "overruns": r.overruns,
-            "exit_code": r.exit_code,
-            "run_dir": r.dir.display().to_string(),
-            "error": r.error,
-            "verdict": r.verdict.as_str(),
-            "verdict_reasons": r.verdict_reasons,
-            "wake": r.wake,
-            "command_delivery": r.command_delivery,
-            "round_trip": r.round_trip,
-            "compute": r.compute,
-        })).collect::<Vec<_>>(),
-        "ratios": {
-            "wake_vs_floor": wake_ratios,
-            "command_delivery_vs_half_event_round_trip": delivery_ratios,
-            "uds_over_ipc_poll_p50": uds_over_poll,
-            "uds_over_ipc_event_p50": uds_over_event,
-            "miss_fraction_vs_floor_late_fraction": miss_ratios,
-        },
-        "criteria": criteria.iter().map(|(n, h, d)| json!({"name": n, "held": h, "detail": d})).collect::<Vec<_>>(),
-        "extra": {
-            "ipc_poll_one_way": ipc_one(0),
-            "ipc_event_one_way": ipc_one(1),
-            "uds_one_way": ipc_one(2),
-            "clock_read": clock_read,
-        },
-        "meta": {
-            "cpu": cpu_model, "cores": cores, "kernel": kernel,
-            "sched_rt_runtime_us": read_trim("/proc/sys/kernel/sched_rt_runtime_us"),
-            "started_unix_s": started,
-            "elapsed_s": t_start.elapsed().as_secs_f64(),
-            "quick": args.quick,
-            "duration_s": duration,
-            "rates_hz": args.rates,
-            "cpus": cpus,
-            "stages": args.stages.iter().map(|s| format!("{s:?}").to_lowercase()).collect::<Vec<_>>(),
-            "compute_ticks": compute_ticks,
-            "round_trips": {"poll": round_trips * 5, "event": round_trips, "uds": round_trips},
-            "ipc_lost": ipc_res.iter().map(|r| r.as_ref().map_or(0, |r| r.lost)).collect::<Vec<_>>(),
-            "ipc_ping_granted": ipc_res.iter().map(|r| r.as_ref().map(|r| r.granted.clone())).collect::<Vec<_>>(),
-            "dma_latency_held": dma_held,
-            "scenario": args.scenario.display().to_string(),
-            "snake_scenario": args.snake_scenario.display().to_string(),
-            "floor_tool_requested": format!("{:?}", args.floor_tool).to_lowercase(),
-        },
-    });
-
-    // The table.
-    let mut rows: Vec<Row> = Vec::new();
-    for f in &floors {
-        rows.push(Row {
-            name: format!("floor wake {} Hz ({})", f.rate_hz, f.f.tool),
-            fig: figure(&f.f.hist),
-            misses: format!("{} late ({:.3} %)", f.f.late, 100.0 * late_fraction(f)),
-            ratio: String::new(),
-        });
-    }
-    if on(Stage::Ipc) {
-        let x = |v: Option<f64>| v.map_or(String::new(), |v| format!("UDS / this = {v:.1}x"));
-        rows.push(Row {
-            name: "iceoryx2 round trip, busy-poll".into(),
-            fig: poll,
-            misses: String::new(),
-            ratio: x(uds_over_poll),
-        });
-        rows.push(Row {
-            name: "iceoryx2 round trip, event-woken".into(),
-            fig: event,
-            misses: String::new(),
-            ratio: x(uds_over_event),
-        });
-        rows.push(Row { name: "Unix-socket round trip".into(), fig: uds, misses: String::new(), ratio: String::new() });
-    }
-    if comp.is_some() {
-        rows.push(Row { name: "arm tick compute".into(), fig: arm_tick, misses: String::new(), ratio: String::new() });
-        rows.push(Row {
-            name: "snake tick compute (10 joints)".into(),
-            fig: snake_tick,
-            misses: String::new(),
-            ratio: String::new(),
-        });
-        rows.push(Row {
-            name: "arm simulator step".into(),
-            fig: sim_step,
-            misses: String::new(),
-            ratio: String::new(),
-        });
-    }
-    for r in &runs {
-        let fl = floor_of(r.rate_hz).map(|f| figure(&f.f.hist));
-        let wake_ratio = match fl {
-            Some(f) => format!(
-                "p99 {} / p99.9 {} of floor",
-                fmt_x(ratio(r.wake.p99_ns, f.p99_ns as f64)),
-                fmt_x(ratio(r.wake.p999_ns, f.p999_ns as f64))
-            ),
-            None => String::new(),
-        };
-        let tag = format!("{} Hz {}", r.rate_hz, r.clock);
-        rows.push(Row {
-            name: format!("system {tag}: wake"),
-            fig: r.wake,
-            misses: format!(
-                "{} / {} ({:.3} %), verdict {}{}",
-                r.deadline_misses,
-                r.ticks,
-                100.0 * miss_fraction(r),
-                r.verdict.as_str(),
-                monitor::node::reasons_text(&r.verdict_reasons)
-            ),
-            ratio: wake_ratio,
-        });
-        rows.push(Row {
-            name: format!("system {tag}: command delivery"),
-            fig: r.command_delivery,
-            misses: String::new(),
-            ratio: if event.count > 0 {
-                format!("p50 {} of event RTT/2", fmt_x(ratio(r.command_delivery.p50_ns, half_event)))
-            } else {
-                String::new()
-            },
-        });
-        rows.push(Row {
-            name: format!("system {tag}: round trip"),
-            fig: r.round_trip,
-            misses: String::new(),
-            ratio: String::new(),
-        });
-    }
-    let table = text_table(&rows);
-    println!("\n{table}");
-    let crit_text = criteria_text(&criteria);
-    println!("{crit_text}");
-
+    let res = stages::measure(&args, &plan, &dir)?;
+    let fig = summary::Figures::of(&res);
+    let criteria = summary::criteria(&res, &fig);
+    let doc = summary::document(&args, &plan, &res, &fig, &criteria, t_start);
+    let rows = summary::rows(&args, &res, &fig);
+    println!("\n{}", text_table(&rows));
+    println!("{}", criteria_text(&criteria));
     std::fs::write(dir.join("bench.json"), serde_json::to_string_pretty(&doc)?).context("writing bench.json")?;
     std::fs::write(dir.join("bench.md"), markdown(&rows, &criteria, &doc, &dir)).context("writing bench.md")?;
     println!(
@@ -620,7 +271,7 @@ fn text_table(rows: &[Row]) -> String {
     out
 }
 
-fn criteria_text(c: &[(String, Option<bool>, String)]) -> String {
+fn criteria_text(c: &[summary::Criterion]) -> String {
     let mut s = String::from("What the suite must show:\n");
     for (name, held, detail) in c {
         let mark = match held {
@@ -634,7 +285,7 @@ fn criteria_text(c: &[(String, Option<bool>, String)]) -> String {
     s
 }
 
-fn markdown(rows: &[Row], criteria: &[(String, Option<bool>, String)], doc: &Value, dir: &Path) -> String {
+fn markdown(rows: &[Row], criteria: &[summary::Criterion], doc: &Value, dir: &Path) -> String {
     let mut m = String::new();
     let meta = &doc["meta"];
     let _ = writeln!(m, "# rtbot bench\n");

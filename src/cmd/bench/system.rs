@@ -68,25 +68,7 @@ pub fn run_once(
     cmd.stdin(Stdio::null()).stdout(f.try_clone()?).stderr(f);
     let mut child = cmd.spawn().context("starting rtbot run")?;
     let mut bar = Progress::new(format!("system: {rate_hz} Hz, {clock} clock, {duration_s} s"));
-    let t0 = Instant::now();
-    // Start-up, the monitor's report and the shutdown take a few seconds.
-    let expected = duration_s + 2.0;
-    let limit = Duration::from_secs_f64(duration_s + 90.0);
-    let status = loop {
-        if let Some(s) = child.try_wait()? {
-            break Some(s);
-        }
-        if t0.elapsed() > limit {
-            // SAFETY: kill(2) on our own child: SIGINT lets the launcher stop its children.
-            unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
-            std::thread::sleep(Duration::from_secs(5));
-            let _ = child.kill();
-            let _ = child.wait();
-            break None;
-        }
-        bar.set(t0.elapsed().as_secs_f64() / expected);
-        std::thread::sleep(Duration::from_millis(100));
-    };
+    let status = wait_or_stop(&mut child, duration_s, &mut bar)?;
     let exit_code = status.and_then(|s| s.code());
     let mut r = SystemRun {
         rate_hz,
@@ -130,4 +112,32 @@ pub fn run_once(
         monitor::node::reasons_text(&r.verdict_reasons)
     ));
     Ok(r)
+}
+
+/// Wait for `rtbot run` to end, showing progress; past its duration + 90 s, stop it
+/// (SIGINT, then SIGKILL 5 s later): `None` then.
+fn wait_or_stop(
+    child: &mut std::process::Child,
+    duration_s: f64,
+    bar: &mut Progress,
+) -> Result<Option<std::process::ExitStatus>> {
+    let t0 = Instant::now();
+    // Start-up, the monitor's report and the shutdown take a few seconds.
+    let expected = duration_s + 2.0;
+    let limit = Duration::from_secs_f64(duration_s + 90.0);
+    loop {
+        if let Some(s) = child.try_wait()? {
+            return Ok(Some(s));
+        }
+        if t0.elapsed() > limit {
+            // SAFETY: kill(2) on our own child: SIGINT lets the launcher stop its children.
+            unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+            std::thread::sleep(Duration::from_secs(5));
+            let _ = child.kill();
+            let _ = child.wait();
+            return Ok(None);
+        }
+        bar.set(t0.elapsed().as_secs_f64() / expected);
+        std::thread::sleep(Duration::from_millis(100));
+    }
 }
