@@ -299,207 +299,301 @@ fn service_files(prefix: &str) -> Vec<PathBuf> {
         .collect()
 }
 
+/// The time budgets of the checks.
+struct Budgets {
+    watchdog_ms: f64,
+    slack_ms: f64,
+    state_timeout_ms: f64,
+    /// For a process to be seen gone (safe stop, hold).
+    gone: Duration,
+    /// For the loop to be back.
+    back: Duration,
+    /// How long a SIGSTOP lasts.
+    freeze: Duration,
+}
+
+impl Budgets {
+    fn new(args: &Args, sc: &Scenario) -> Budgets {
+        let period_ns = 1e9 / sc.rate_hz;
+        let watchdog_ms = sc.hardware.watchdog_periods as f64 * period_ns * 1e-6;
+        let state_timeout_ms = sc.controller.state_timeout_periods as f64 * period_ns * 1e-6;
+        Budgets {
+            watchdog_ms,
+            // Three periods: the watchdog is checked every half period, the safe stop
+            // shows in the next state, and hardware time advances in whole periods.
+            slack_ms: args.safe_stop_slack_ms.unwrap_or(3.0 * period_ns * 1e-6),
+            state_timeout_ms,
+            gone: Duration::from_secs(5),
+            back: Duration::from_secs(30),
+            freeze: Duration::from_millis((watchdog_ms.max(state_timeout_ms) * 5.0).max(100.0) as u64),
+        }
+    }
+}
+
+/// One event's line and what went wrong in it.
+struct Event {
+    line: String,
+    problems: Vec<String>,
+}
+
+impl Event {
+    fn say(&mut self, what: impl AsRef<str>) {
+        self.line.push_str(what.as_ref());
+    }
+    fn fail(&mut self, what: String) {
+        self.line.push_str(&format!(" VIOLATION: {what};"));
+        self.problems.push(what);
+    }
+}
+
+/// A chaos run in progress: the processes, the watcher, what went wrong so far.
+struct Chaos {
+    l: Launcher,
+    prefix: String,
+    b: Budgets,
+    w: Watch,
+    mon: ChildProc,
+    mon_dir: PathBuf,
+    hw: ChildProc,
+    ctl: ChildProc,
+    violations: Vec<String>,
+}
+
 /// Run `rtbot chaos`.
 pub fn run(args: Args) -> Result<ExitCode> {
     if args.duration.is_nan() || args.duration <= 0.0 {
         bail!("--duration must be positive, got {}", args.duration);
     }
     contract::ports::quiet_iceoryx2_log();
-    let sc = Scenario::load(&args.scenario).context("cannot load the scenario")?;
-    let period_ns = 1e9 / sc.rate_hz;
-    let watchdog_ms = sc.hardware.watchdog_periods as f64 * period_ns * 1e-6;
-    // Three periods: the watchdog is checked every half period, the safe stop shows in
-    // the next state, and hardware time advances in whole periods.
-    let slack_ms = args.safe_stop_slack_ms.unwrap_or(3.0 * period_ns * 1e-6);
-    let state_timeout_ms = sc.controller.state_timeout_periods as f64 * period_ns * 1e-6;
-    let prefix_s = args.prefix.clone().unwrap_or_else(|| format!("chaos{}-{}", std::process::id(), args.seed));
-    let prefix = Prefix::new(&prefix_s)?;
-    let out = match &args.out {
-        Some(d) => d.clone(),
-        None => {
-            let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH)?.as_secs();
-            PathBuf::from("runs").join(format!("{stamp}-chaos-{}", args.seed))
-        }
-    };
-    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    let kind = hardware_sim::registry::find("sim").context("the simulator is in the registry")?;
-    let plan = Plan::new(std::env::current_exe()?, &contract::scenario::locate(&args.scenario), &prefix_s, kind);
-    let mut l = Launcher {
-        plan,
-        rt: args.rt,
-        out: out.clone(),
-        monitors: 0,
-        max_miss_fraction: args.max_miss_fraction,
-        pids: std::cell::RefCell::new(vec![std::process::id()]),
-    };
-    println!(
-        "chaos: seed {} prefix {prefix_s}, {} s, watchdog {watchdog_ms:.1} ms (+{slack_ms:.1} ms slack), state timeout {state_timeout_ms:.1} ms, run folders in {}",
-        args.seed,
-        args.duration,
-        out.display()
-    );
-    let mut violations: Vec<String> = Vec::new();
     let started_s = rtsys::clock::now_ns() / 1_000_000_000;
-    let mut w = Watch::new(&prefix)?;
-    let (mut mon, mut mon_dir) = l.monitor()?;
-    let mut hw = l.hardware()?;
-    let mut ctl = l.controller()?;
-    let up = Duration::from_secs(30);
-    match w.until_tel(up, running) {
-        Some(d) => println!("start: running after {:.2} s", d.as_secs_f64()),
-        None => bail!("the loop never reached RUNNING within {} s", up.as_secs()),
-    }
-
+    let mut c = Chaos::start(&args)?;
     let mut rng = Rng(args.seed);
     let t0 = Instant::now();
     let max_events = args.events.unwrap_or(usize::MAX);
-    let mut n = 0;
-    let mut counts = [0usize; FAULTS.len()];
-    // Checks and their budgets.
-    let gone = Duration::from_secs(5);
-    let back = Duration::from_secs(30);
-    let freeze = Duration::from_millis((watchdog_ms.max(state_timeout_ms) * 5.0).max(100.0) as u64);
+    let (mut n, mut counts) = (0, [0usize; FAULTS.len()]);
     while n < max_events && t0.elapsed().as_secs_f64() < args.duration {
         // A random instant: 0.5-3 s of normal running after the previous recovery.
-        w.idle(Duration::from_secs_f64(rng.uniform(0.5, 3.0)));
+        c.w.idle(Duration::from_secs_f64(rng.uniform(0.5, 3.0)));
         if t0.elapsed().as_secs_f64() >= args.duration {
             break;
         }
         let fault = if n < FAULTS.len() { FAULTS[n] } else { FAULTS[rng.below(FAULTS.len())] };
         n += 1;
         counts[FAULTS.iter().position(|f| *f == fault).unwrap()] += 1;
-        let at = t0.elapsed().as_secs_f64();
-        let mut line = format!("event {n:3} at {at:6.2} s: {fault:?}");
-        let mut fail = |line: &mut String, what: String| {
-            line.push_str(&format!(" VIOLATION: {what};"));
-            violations.push(format!("event {n} {fault:?}: {what}"));
+        let line = format!("event {n:3} at {:6.2} s: {fault:?}", t0.elapsed().as_secs_f64());
+        let mut ev = Event { line, problems: Vec::new() };
+        c.event(fault, &mut ev)?;
+        println!("{}", ev.line);
+        c.violations.extend(ev.problems.into_iter().map(|p| format!("event {n} {fault:?}: {p}")));
+    }
+    let violations = c.end(&args, started_s)?;
+    let summary: Vec<String> = FAULTS.iter().zip(counts).map(|(f, c)| format!("{f:?} {c}")).collect();
+    println!(
+        "summary: {n} events in {:.1} s ({}), {} violations",
+        t0.elapsed().as_secs_f64(),
+        summary.join(", "),
+        violations.len()
+    );
+    for v in &violations {
+        println!("  {v}");
+    }
+    Ok(if violations.is_empty() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+}
+
+impl Chaos {
+    /// Start the three processes and wait until the loop runs.
+    fn start(args: &Args) -> Result<Chaos> {
+        let sc = Scenario::load(&args.scenario).context("cannot load the scenario")?;
+        let b = Budgets::new(args, &sc);
+        let prefix = args.prefix.clone().unwrap_or_else(|| format!("chaos{}-{}", std::process::id(), args.seed));
+        let checked = Prefix::new(&prefix)?;
+        let out = match &args.out {
+            Some(d) => d.clone(),
+            None => {
+                let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH)?.as_secs();
+                PathBuf::from("runs").join(format!("{stamp}-chaos-{}", args.seed))
+            }
         };
-        match fault {
-            Fault::KillController | Fault::StopController => {
-                w.pump(|_| {}, |_| {});
-                let stop = fault == Fault::StopController;
-                ctl.signal(if stop { libc::SIGSTOP } else { libc::SIGKILL });
-                match w.until_state(gone, |s| s.status.contains(Status::SAFE_STOP)) {
-                    Some(s) => {
-                        let dt = s.hardware_time_ns.saturating_sub(w.last_cmd_hw_ns) as f64 * 1e-6;
-                        line.push_str(&format!(" safe stop {dt:.1} ms after the last command;"));
-                        if dt > watchdog_ms + slack_ms {
-                            fail(&mut line, format!("safe stop after {dt:.1} ms, watchdog {watchdog_ms:.1} ms"));
-                        }
-                        if !s.status.contains(Status::WATCHDOG) {
-                            fail(&mut line, "safe stop without the WATCHDOG flag".into());
-                        }
-                    }
-                    None => fail(&mut line, format!("no safe stop within {} s", gone.as_secs())),
-                }
-                if stop {
-                    w.idle(freeze);
-                    ctl.signal(libc::SIGCONT);
-                    line.push_str(&format!(" frozen {} ms, continued;", freeze.as_millis()));
-                } else {
-                    ctl.kill();
-                    ctl = l.controller()?;
-                    line.push_str(" restarted;");
-                }
-                match w.until_state(back, |s| !s.status.contains(Status::SAFE_STOP)) {
-                    Some(_) => line.push_str(" resumed;"),
-                    None => fail(&mut line, "the hardware never left the safe stop".into()),
-                }
-            }
-            Fault::KillHardware | Fault::StopHardware => {
-                let stop = fault == Fault::StopHardware;
-                hw.signal(if stop { libc::SIGSTOP } else { libc::SIGKILL });
-                let lost =
-                    |t: &TelemetrySample| t.flags.contains(TelemetryFlags::HARDWARE_LOST) && t.phase == phase::HOLDING;
-                match w.until_tel(gone, lost) {
-                    Some(d) => line.push_str(&format!(" controller holds after {:.0} ms;", d.as_secs_f64() * 1e3)),
-                    None => fail(&mut line, format!("the controller did not hold within {} s", gone.as_secs())),
-                }
-                if stop {
-                    w.idle(freeze);
-                    hw.signal(libc::SIGCONT);
-                    line.push_str(&format!(" frozen {} ms, continued;", freeze.as_millis()));
-                } else {
-                    hw.kill();
-                    hw = l.hardware()?;
-                    line.push_str(" restarted;");
-                }
-            }
-            Fault::KillMonitor => {
-                let csv = mon_dir.join("samples.csv");
-                let (before, _) = csv_rows(&csv);
-                // The newest state published before the kill (the monitor subscribes to
-                // the same stream).
-                w.pump(|_| {}, |_| {});
-                let newest_ns = w.last_state.map_or(0, |s| s.header.publish_time_ns);
-                mon.signal(libc::SIGKILL);
-                mon.wait_timeout(Duration::from_secs(5));
-                let (after, ok) = csv_rows(&csv);
-                line.push_str(&format!(" {after} rows on disk (saw {before} before the kill);"));
-                if after < before || !ok {
-                    fail(&mut line, format!("samples.csv lost rows or has broken rows ({before} -> {after}, ok {ok})"));
-                }
-                if after == 0 {
-                    fail(&mut line, "the monitor had recorded nothing".into());
-                }
-                // At most the last second is lost: the newest state on disk is at most
-                // 1 s older than the newest one published before the kill.
-                let on_disk_ns = csv_last_row(&mon_dir.join("states.csv"))
-                    .and_then(|r| r.get(1).and_then(|v| v.parse::<u64>().ok()))
-                    .unwrap_or(0);
-                let lost_s = newest_ns.saturating_sub(on_disk_ns) as f64 * 1e-9;
-                line.push_str(&format!(" last {lost_s:.2} s of states not on disk;"));
-                if lost_s > 1.0 {
-                    fail(&mut line, format!("the killed monitor lost the last {lost_s:.2} s of states (bound 1 s)"));
-                }
-                // The report so far is there, valid, and says it is incomplete.
-                let partial = std::fs::read_to_string(mon_dir.join("report.partial.json"))
-                    .ok()
-                    .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
-                match partial {
-                    Some(v) if v["incomplete"] == true && v["incomplete_reason"].is_string() => {
-                        line.push_str(&format!(" partial report ({} ticks, incomplete);", v["ticks"]))
-                    }
-                    Some(v) => {
-                        fail(&mut line, format!("the partial report does not say incomplete: {}", v["incomplete"]))
-                    }
-                    None => fail(&mut line, "no valid report.partial.json in the killed monitor's folder".into()),
-                }
-                (mon, mon_dir) = l.monitor()?;
-                let csv = mon_dir.join("samples.csv");
-                let t = Instant::now();
-                while csv_rows(&csv).0 == 0 && t.elapsed() < Duration::from_secs(10) {
-                    w.idle(Duration::from_millis(100));
-                }
-                match csv_rows(&csv).0 {
-                    0 => fail(&mut line, "the restarted monitor records nothing".into()),
-                    r => line.push_str(&format!(" new monitor recording ({r} rows);")),
-                }
-            }
+        std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+        let kind = hardware_sim::registry::find("sim").context("the simulator is in the registry")?;
+        let plan = Plan::new(std::env::current_exe()?, &contract::scenario::locate(&args.scenario), &prefix, kind);
+        let pids = std::cell::RefCell::new(vec![std::process::id()]);
+        let (rt, max_miss_fraction) = (args.rt, args.max_miss_fraction);
+        let mut l = Launcher { plan, rt, out: out.clone(), monitors: 0, max_miss_fraction, pids };
+        println!(
+            "chaos: seed {} prefix {prefix}, {} s, watchdog {:.1} ms (+{:.1} ms slack), state timeout {:.1} ms, run folders in {}",
+            args.seed,
+            args.duration,
+            b.watchdog_ms,
+            b.slack_ms,
+            b.state_timeout_ms,
+            out.display()
+        );
+        let mut w = Watch::new(&checked)?;
+        let (mon, mon_dir) = l.monitor()?;
+        let (hw, ctl) = (l.hardware()?, l.controller()?);
+        let up = Duration::from_secs(30);
+        match w.until_tel(up, running) {
+            Some(d) => println!("start: running after {:.2} s", d.as_secs_f64()),
+            None => bail!("the loop never reached RUNNING within {} s", up.as_secs()),
         }
-        // The loop runs again.
-        match w.until_tel(back, running) {
-            Some(d) => line.push_str(&format!(" RUNNING again after {:.2} s", d.as_secs_f64())),
-            None => fail(&mut line, format!("not RUNNING again within {} s", back.as_secs())),
-        }
-        println!("{line}");
+        Ok(Chaos { l, prefix, b, w, mon, mon_dir, hw, ctl, violations: Vec::new() })
     }
 
-    // End: an operator's stop ends the run (the controller sends its closing sample),
-    // the monitor writes the report; its verdict (faults expected), then leftovers,
-    // then a new run on the prefix.
-    if let Err(e) = super::operator::send(&args.scenario, &prefix_s, contract::wire::operator_request::STOP) {
-        violations.push(format!("the operator's stop was not sent: {e:#}"));
+    /// One fault, its checks, and the loop running again.
+    fn event(&mut self, fault: Fault, ev: &mut Event) -> Result<()> {
+        match fault {
+            Fault::KillController => self.controller_fault(false, ev)?,
+            Fault::StopController => self.controller_fault(true, ev)?,
+            Fault::KillHardware => self.hardware_fault(false, ev)?,
+            Fault::StopHardware => self.hardware_fault(true, ev)?,
+            Fault::KillMonitor => self.monitor_fault(ev)?,
+        }
+        match self.w.until_tel(self.b.back, running) {
+            Some(d) => ev.say(format!(" RUNNING again after {:.2} s", d.as_secs_f64())),
+            None => ev.fail(format!("not RUNNING again within {} s", self.b.back.as_secs())),
+        }
+        Ok(())
     }
-    if ctl.wait_timeout(Duration::from_secs(20)).is_none() {
-        violations.push("the controller did not end the run on the operator's stop".into());
-        ctl.stop(Duration::from_secs(10));
+
+    /// The controller SIGKILLed (and restarted) or SIGSTOPped (and continued): the
+    /// hardware is in safe stop within the watchdog, then leaves it.
+    fn controller_fault(&mut self, stop: bool, ev: &mut Event) -> Result<()> {
+        let b = &self.b;
+        self.w.pump(|_| {}, |_| {});
+        self.ctl.signal(if stop { libc::SIGSTOP } else { libc::SIGKILL });
+        match self.w.until_state(b.gone, |s| s.status.contains(Status::SAFE_STOP)) {
+            Some(s) => {
+                let dt = s.hardware_time_ns.saturating_sub(self.w.last_cmd_hw_ns) as f64 * 1e-6;
+                ev.say(format!(" safe stop {dt:.1} ms after the last command;"));
+                if dt > b.watchdog_ms + b.slack_ms {
+                    ev.fail(format!("safe stop after {dt:.1} ms, watchdog {:.1} ms", b.watchdog_ms));
+                }
+                if !s.status.contains(Status::WATCHDOG) {
+                    ev.fail("safe stop without the WATCHDOG flag".into());
+                }
+            }
+            None => ev.fail(format!("no safe stop within {} s", b.gone.as_secs())),
+        }
+        if stop {
+            self.w.idle(b.freeze);
+            self.ctl.signal(libc::SIGCONT);
+            ev.say(format!(" frozen {} ms, continued;", b.freeze.as_millis()));
+        } else {
+            self.ctl.kill();
+            self.ctl = self.l.controller()?;
+            ev.say(" restarted;");
+        }
+        match self.w.until_state(b.back, |s| !s.status.contains(Status::SAFE_STOP)) {
+            Some(_) => ev.say(" resumed;"),
+            None => ev.fail("the hardware never left the safe stop".into()),
+        }
+        Ok(())
     }
-    mon.wait_timeout(Duration::from_secs(15));
-    mon.stop(Duration::from_secs(15));
-    hw.stop(Duration::from_secs(10));
-    drop(w);
-    match monitor::report::read(&mon_dir) {
+
+    /// The hardware side SIGKILLed (and restarted) or SIGSTOPped (and continued): the
+    /// controller holds.
+    fn hardware_fault(&mut self, stop: bool, ev: &mut Event) -> Result<()> {
+        let b = &self.b;
+        self.hw.signal(if stop { libc::SIGSTOP } else { libc::SIGKILL });
+        let lost = |t: &TelemetrySample| t.flags.contains(TelemetryFlags::HARDWARE_LOST) && t.phase == phase::HOLDING;
+        match self.w.until_tel(b.gone, lost) {
+            Some(d) => ev.say(format!(" controller holds after {:.0} ms;", d.as_secs_f64() * 1e3)),
+            None => ev.fail(format!("the controller did not hold within {} s", b.gone.as_secs())),
+        }
+        if stop {
+            self.w.idle(b.freeze);
+            self.hw.signal(libc::SIGCONT);
+            ev.say(format!(" frozen {} ms, continued;", b.freeze.as_millis()));
+        } else {
+            self.hw.kill();
+            self.hw = self.l.hardware()?;
+            ev.say(" restarted;");
+        }
+        Ok(())
+    }
+
+    /// The monitor SIGKILLed: what it wrote is kept and valid, and a new one records.
+    fn monitor_fault(&mut self, ev: &mut Event) -> Result<()> {
+        let csv = self.mon_dir.join("samples.csv");
+        let (before, _) = csv_rows(&csv);
+        // The newest state published before the kill (the monitor subscribes to the
+        // same stream).
+        self.w.pump(|_| {}, |_| {});
+        let newest_ns = self.w.last_state.map_or(0, |s| s.header.publish_time_ns);
+        self.mon.signal(libc::SIGKILL);
+        self.mon.wait_timeout(Duration::from_secs(5));
+        let (after, ok) = csv_rows(&csv);
+        ev.say(format!(" {after} rows on disk (saw {before} before the kill);"));
+        if after < before || !ok {
+            ev.fail(format!("samples.csv lost rows or has broken rows ({before} -> {after}, ok {ok})"));
+        }
+        if after == 0 {
+            ev.fail("the monitor had recorded nothing".into());
+        }
+        check_killed_monitor_files(&self.mon_dir, newest_ns, ev);
+        (self.mon, self.mon_dir) = self.l.monitor()?;
+        let csv = self.mon_dir.join("samples.csv");
+        let t = Instant::now();
+        while csv_rows(&csv).0 == 0 && t.elapsed() < Duration::from_secs(10) {
+            self.w.idle(Duration::from_millis(100));
+        }
+        match csv_rows(&csv).0 {
+            0 => ev.fail("the restarted monitor records nothing".into()),
+            r => ev.say(format!(" new monitor recording ({r} rows);")),
+        }
+        Ok(())
+    }
+
+    /// End: an operator's stop ends the run (the controller sends its closing sample),
+    /// the monitor writes the report; its verdict (faults expected), then leftovers,
+    /// then a new run on the prefix. Returns every violation of the run.
+    fn end(mut self, args: &Args, started_s: u64) -> Result<Vec<String>> {
+        let stop = contract::wire::operator_request::STOP;
+        if let Err(e) = super::operator::send(&args.scenario, &self.prefix, stop) {
+            self.violations.push(format!("the operator's stop was not sent: {e:#}"));
+        }
+        if self.ctl.wait_timeout(Duration::from_secs(20)).is_none() {
+            self.violations.push("the controller did not end the run on the operator's stop".into());
+            self.ctl.stop(Duration::from_secs(10));
+        }
+        self.mon.wait_timeout(Duration::from_secs(15));
+        self.mon.stop(Duration::from_secs(15));
+        self.hw.stop(Duration::from_secs(10));
+        drop(self.w);
+        let mut v = self.violations;
+        check_verdict(&self.mon_dir, &mut v);
+        check_leftovers(&self.prefix, &self.l.pids.borrow(), started_s, &mut v);
+        check_new_run(&self.l, &self.prefix, &mut v)?;
+        Ok(v)
+    }
+}
+
+/// The killed monitor's files: at most the last second of states is missing from
+/// `states.csv` (against `newest_ns`, the newest state published before the kill), and
+/// `report.partial.json` is valid and says incomplete.
+fn check_killed_monitor_files(dir: &Path, newest_ns: u64, ev: &mut Event) {
+    let on_disk_ns =
+        csv_last_row(&dir.join("states.csv")).and_then(|r| r.get(1).and_then(|v| v.parse::<u64>().ok())).unwrap_or(0);
+    let lost_s = newest_ns.saturating_sub(on_disk_ns) as f64 * 1e-9;
+    ev.say(format!(" last {lost_s:.2} s of states not on disk;"));
+    if lost_s > 1.0 {
+        ev.fail(format!("the killed monitor lost the last {lost_s:.2} s of states (bound 1 s)"));
+    }
+    let partial = std::fs::read_to_string(dir.join("report.partial.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<monitor::Report>(&t).ok());
+    match partial {
+        Some(r) if r.incomplete && r.incomplete_reason.is_some() => {
+            ev.say(format!(" partial report ({} ticks, incomplete);", r.ticks))
+        }
+        Some(r) => ev.fail(format!("the partial report does not say incomplete: {}", r.incomplete)),
+        None => ev.fail("no valid report.partial.json in the killed monitor's folder".into()),
+    }
+}
+
+fn check_verdict(mon_dir: &Path, violations: &mut Vec<String>) {
+    match monitor::report::read(mon_dir) {
         Ok(r) => {
             println!(
                 "end: the run's verdict (the last monitor's report; faults expected: the chaos run ends it with an operator's stop, and coverage, lost hardware, safe stops, rejected commands, tracking and force are reported, not judged): {}{}",
@@ -512,18 +606,21 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
         Err(e) => violations.push(format!("the last monitor wrote no report: {e}")),
     }
-    let left = service_files(&prefix_s);
+}
+
+/// No iceoryx2 service of the prefix, and no shared memory or node file of any process
+/// the run started (killed ones too: iceoryx2 removes a dead node's resources when the
+/// next node is created).
+fn check_leftovers(prefix: &str, pids: &[u32], started_s: u64, violations: &mut Vec<String>) {
+    let left = service_files(prefix);
     if left.is_empty() {
-        println!("end: no iceoryx2 service of prefix {prefix_s} left");
+        println!("end: no iceoryx2 service of prefix {prefix} left");
     } else {
-        let what = format!("{} iceoryx2 service files of prefix {prefix_s} left: {left:?}", left.len());
+        let what = format!("{} iceoryx2 service files of prefix {prefix} left: {left:?}", left.len());
         println!("end: VIOLATION: {what}");
         violations.push(what);
     }
-    // Shared memory and node files of every process the run started, killed ones too
-    // (iceoryx2 removes a dead node's resources when the next node is created).
-    let pids = l.pids.borrow().clone();
-    let left = iceoryx2_leftovers(&pids, started_s);
+    let left = iceoryx2_leftovers(pids, started_s);
     if left.is_empty() {
         println!("end: no /dev/shm or node file of the run's {} processes left", pids.len());
     } else {
@@ -531,9 +628,14 @@ pub fn run(args: Args) -> Result<ExitCode> {
         println!("end: VIOLATION: {what}");
         violations.push(what);
     }
+}
+
+/// A new run on the same prefix starts at once.
+fn check_new_run(l: &Launcher, prefix: &str, violations: &mut Vec<String>) -> Result<()> {
     let t_new = Instant::now();
-    let mut w = Watch::new(&prefix)?;
-    let mut hw2 = l.hardware()?;
+    let w = Watch::new(&Prefix::new(prefix)?)?;
+    let mut w = w;
+    let mut hw = l.hardware()?;
     match w.until_state(Duration::from_secs(5), |_| true) {
         Some(_) => {
             println!("end: a new run on the prefix publishes after {:.0} ms", t_new.elapsed().as_secs_f64() * 1e3)
@@ -543,18 +645,6 @@ pub fn run(args: Args) -> Result<ExitCode> {
             violations.push("new run did not start".into());
         }
     }
-    hw2.stop(Duration::from_secs(10));
-    drop(w);
-
-    let summary: Vec<String> = FAULTS.iter().zip(counts).map(|(f, c)| format!("{f:?} {c}")).collect();
-    println!(
-        "summary: {n} events in {:.1} s ({}), {} violations",
-        t0.elapsed().as_secs_f64(),
-        summary.join(", "),
-        violations.len()
-    );
-    for v in &violations {
-        println!("  {v}");
-    }
-    Ok(if violations.is_empty() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+    hw.stop(Duration::from_secs(10));
+    Ok(())
 }
