@@ -65,8 +65,25 @@ const LOCO_BETA_DEG: f64 = 40.0;
 /// Speed along the body curve of the Hirose serpenoid figures (m/s).
 const SERPENOID_SPEED_M_S: f64 = 0.25;
 
-/// Run `rtbot snake`.
-pub fn run(a: Args) -> Result<()> {
+/// The three gaits' figures and clamp counts.
+struct Gaits {
+    seed: ClampStats,
+    hirose: Serpenoid,
+    hirose_stats: ClampStats,
+    as_written: Serpenoid,
+    written_stats: ClampStats,
+}
+
+/// The three locomotion runs.
+struct Locomotion {
+    params: SnakeParams,
+    dt: f64,
+    straight: SnakeRun,
+    steered: SnakeRun,
+    iso: SnakeRun,
+}
+
+fn check_args(a: &Args) -> Result<()> {
     if !(a.duration.is_finite() && a.duration > 0.0 && a.duration <= 600.0) {
         bail!("--duration {}: must be in (0, 600] s", a.duration);
     }
@@ -76,6 +93,12 @@ pub fn run(a: Args) -> Result<()> {
     if !(a.steer_deg.is_finite() && a.steer_deg.abs() <= 45.0) {
         bail!("--steer-deg {}: must be within +/- 45 deg", a.steer_deg);
     }
+    Ok(())
+}
+
+/// Run `rtbot snake`.
+pub fn run(a: Args) -> Result<()> {
+    check_args(&a)?;
     let text =
         std::fs::read_to_string(&a.robot).with_context(|| format!("reading robot file {}", a.robot.display()))?;
     let spec = RobotSpec::parse_with_tip(&text, &a.robot.display().to_string(), a.tip.as_deref())?;
@@ -83,34 +106,34 @@ pub fn run(a: Args) -> Result<()> {
     let planar = robot::snake::planar_model(&model)?;
     let dir = create_run_dir(a.out.as_deref(), "snake")?;
     let mut files = Vec::new();
+    let gaits = gaits(&dir, &model, &planar, &mut files)?;
+    // Inverse velocity kinematics of the head.
+    let q0 = seed_snake_start::<N>();
+    let reference = SeedHeadVelocity { start_m: tool_point(&model, &q0), scale: 1.0 };
+    let ivk = track_point(&model, &q0, &reference, &IvkParams { duration_s: a.ivk_duration, ..Default::default() })?;
+    files.extend(ivk_figures(&dir, &model, &ivk)?);
+    let loco = locomotion(&a)?;
+    files.extend(locomotion_figures(&dir, &loco.params, &loco.straight, &loco.steered, &loco.iso, a.steer_deg)?);
+    let summary = summary_json(&a, &gaits, &ivk, &loco, &files);
+    let path = dir.join("snake.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&summary).context("encoding snake.json")? + "\n")
+        .with_context(|| format!("writing {}", path.display()))?;
+    print_summary(&a, &gaits, &ivk, &loco);
+    println!("{}", dir.display());
+    Ok(())
+}
 
-    // 1. Gaits.
-    let seed = SeedSinusoid::seed();
-    let seed_stats = gait_figures(
-        &dir,
-        &model,
-        &seed,
-        "gait_seed",
-        "Seed gait: lifting wave on the pitch joints, sinusoid on the yaw joints",
-        8.0,
-        true,
-        &mut files,
-    )?;
+/// The seed's gait, Hirose's serpenoid, and the seed's serpenoid formula as written.
+fn gaits(dir: &Path, model: &Model<N>, planar: &Model<N>, files: &mut Vec<PathBuf>) -> Result<Gaits> {
+    let seed_title = "Seed gait: lifting wave on the pitch joints, sinusoid on the yaw joints";
+    let seed = gait_figures(dir, model, &SeedSinusoid::seed(), "gait_seed", seed_title, 8.0, true, files)?;
     let hirose = Serpenoid::hirose(&HiroseParams::seed(SERPENOID_SPEED_M_S))?;
+    let title = format!(
+        "Hirose serpenoid (alpha0 = 45°, Kn = 1, L = 1 m, n = 10, v = {SERPENOID_SPEED_M_S} m/s): A = {:.1}°",
+        hirose.amplitude_rad.to_degrees()
+    );
     let period = 2.0 * PI / hirose.omega_rad_s;
-    let hirose_stats = gait_figures(
-        &dir,
-        &planar,
-        &hirose,
-        "gait_serpenoid",
-        &format!(
-            "Hirose serpenoid (alpha0 = 45°, Kn = 1, L = 1 m, n = 10, v = {SERPENOID_SPEED_M_S} m/s): A = {:.1}°",
-            hirose.amplitude_rad.to_degrees()
-        ),
-        period,
-        false,
-        &mut files,
-    )?;
+    let hirose_stats = gait_figures(dir, planar, &hirose, "gait_serpenoid", &title, period, false, files)?;
     // The seed's formula as written: -2 alpha0 sin(Kn pi s / L + 2 Kn pi i / n), s = v t.
     let kn = 1.0;
     let as_written = Serpenoid {
@@ -121,24 +144,15 @@ pub fn run(a: Args) -> Result<()> {
         phase0_rad: 2.0 * kn * PI / N as f64 + PI,
         offset_rad: 0.0,
     };
-    let written_stats = gait_figures(
-        &dir,
-        &planar,
-        &as_written,
-        "gait_serpenoid_as_written",
-        "Seed's serpenoid formula as written: A = 2 alpha0 = 90°, clamped to the ±45° actuators",
-        2.0 * PI / as_written.omega_rad_s,
-        false,
-        &mut files,
-    )?;
+    let title = "Seed's serpenoid formula as written: A = 2 alpha0 = 90°, clamped to the ±45° actuators";
+    let period = 2.0 * PI / as_written.omega_rad_s;
+    let written_stats =
+        gait_figures(dir, planar, &as_written, "gait_serpenoid_as_written", title, period, false, files)?;
+    Ok(Gaits { seed, hirose, hirose_stats, as_written, written_stats })
+}
 
-    // 2. Inverse velocity kinematics of the head.
-    let q0 = seed_snake_start::<N>();
-    let reference = SeedHeadVelocity { start_m: tool_point(&model, &q0), scale: 1.0 };
-    let ivk = track_point(&model, &q0, &reference, &IvkParams { duration_s: a.ivk_duration, ..Default::default() })?;
-    files.extend(ivk_figures(&dir, &model, &ivk)?);
-
-    // 3. Locomotion.
+/// Liljeback's snake: straight, steered by `--steer-deg`, and with isotropic friction.
+fn locomotion(a: &Args) -> Result<Locomotion> {
     let params = SnakeParams::liljeback();
     let dt = params.stable_step_s().min(1e-3);
     let joints = params.links - 1;
@@ -156,29 +170,42 @@ pub fn run(a: Args) -> Result<()> {
     let steered = simulate(&params, gait(a.steer_deg)?, a.duration, dt, &snaps).context("steered gait")?;
     let iso_params = SnakeParams { c_n: params.c_t, ..params };
     let iso = simulate(&iso_params, gait(0.0)?, a.duration, dt, &snaps).context("isotropic friction")?;
-    files.extend(locomotion_figures(&dir, &params, &straight, &steered, &iso, a.steer_deg)?);
+    Ok(Locomotion { params, dt, straight, steered, iso })
+}
 
-    let clamps = |s: &ClampStats| json!({"samples": s.samples, "clamped_samples": s.clamped_samples, "clamped_values": s.clamped_values});
-    let summary = json!({
-        "forward_speed_m_s": straight.average_forward_speed_m_s,
-        "straight_displacement_m": straight.net_displacement_m.to_array(),
-        "straight_heading_change_rad": straight.heading_change_rad,
-        "steered_forward_speed_m_s": steered.average_forward_speed_m_s,
-        "steered_heading_change_rad": steered.heading_change_rad,
+fn clamps(s: &ClampStats) -> serde_json::Value {
+    json!({"samples": s.samples, "clamped_samples": s.clamped_samples, "clamped_values": s.clamped_values})
+}
+
+/// `snake.json`.
+fn summary_json(
+    a: &Args,
+    g: &Gaits,
+    ivk: &robot::snake::gaits::IvkRun<N>,
+    l: &Locomotion,
+    files: &[PathBuf],
+) -> serde_json::Value {
+    let p = &l.params;
+    json!({
+        "forward_speed_m_s": l.straight.average_forward_speed_m_s,
+        "straight_displacement_m": l.straight.net_displacement_m.to_array(),
+        "straight_heading_change_rad": l.straight.heading_change_rad,
+        "steered_forward_speed_m_s": l.steered.average_forward_speed_m_s,
+        "steered_heading_change_rad": l.steered.heading_change_rad,
         "steered_offset_deg": a.steer_deg,
-        "isotropic_displacement_m": iso.net_displacement_m.length(),
-        "isotropic_forward_speed_m_s": iso.average_forward_speed_m_s,
+        "isotropic_displacement_m": l.iso.net_displacement_m.length(),
+        "isotropic_forward_speed_m_s": l.iso.average_forward_speed_m_s,
         "locomotion": {
-            "duration_s": a.duration, "dt_s": dt, "links": params.links, "half_length_m": params.half_length_m,
-            "mass_kg": params.mass_kg, "c_t": params.c_t, "c_n": params.c_n, "kp": params.kp, "kd": params.kd,
+            "duration_s": a.duration, "dt_s": l.dt, "links": p.links, "half_length_m": p.half_length_m,
+            "mass_kg": p.mass_kg, "c_t": p.c_t, "c_n": p.c_n, "kp": p.kp, "kd": p.kd,
             "gait_amplitude_deg": LOCO_A_DEG, "gait_omega_deg_s": LOCO_OMEGA_DEG_S, "gait_beta_deg": LOCO_BETA_DEG,
         },
         "gaits": {
-            "seed_sinusoid_clamps": clamps(&seed_stats),
-            "hirose_serpenoid_amplitude_deg": hirose.amplitude_rad.to_degrees(),
-            "hirose_serpenoid_clamps": clamps(&hirose_stats),
-            "seed_formula_as_written_amplitude_deg": as_written.amplitude_rad.to_degrees(),
-            "seed_formula_as_written_clamps": clamps(&written_stats),
+            "seed_sinusoid_clamps": clamps(&g.seed),
+            "hirose_serpenoid_amplitude_deg": g.hirose.amplitude_rad.to_degrees(),
+            "hirose_serpenoid_clamps": clamps(&g.hirose_stats),
+            "seed_formula_as_written_amplitude_deg": g.as_written.amplitude_rad.to_degrees(),
+            "seed_formula_as_written_clamps": clamps(&g.written_stats),
         },
         "ivk": {
             "duration_s": a.ivk_duration,
@@ -188,18 +215,17 @@ pub fn run(a: Args) -> Result<()> {
             "clamps": clamps(&ivk.clamps),
         },
         "figures": files.iter().filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned())).collect::<Vec<_>>(),
-    });
-    let path = dir.join("snake.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&summary).context("encoding snake.json")? + "\n")
-        .with_context(|| format!("writing {}", path.display()))?;
+    })
+}
 
+fn print_summary(a: &Args, g: &Gaits, ivk: &robot::snake::gaits::IvkRun<N>, l: &Locomotion) {
     println!("snake:");
     println!(
         "  serpenoid amplitude {:.1}° (seed's formula as written: {:.0}°, {} of {} samples clamped)",
-        hirose.amplitude_rad.to_degrees(),
-        as_written.amplitude_rad.to_degrees(),
-        written_stats.clamped_samples,
-        written_stats.samples
+        g.hirose.amplitude_rad.to_degrees(),
+        g.as_written.amplitude_rad.to_degrees(),
+        g.written_stats.clamped_samples,
+        g.written_stats.samples
     );
     println!(
         "  head IVK over {} s: max error {:.2} mm, rms {:.2} mm, {} clamped steps",
@@ -212,13 +238,11 @@ pub fn run(a: Args) -> Result<()> {
         "  locomotion ({} s): forward speed {:.4} m/s straight, {:.4} m/s steered (heading change {:.1}°), \
          isotropic friction displacement {:.2e} m",
         a.duration,
-        straight.average_forward_speed_m_s,
-        steered.average_forward_speed_m_s,
-        steered.heading_change_rad.to_degrees(),
-        iso.net_displacement_m.length()
+        l.straight.average_forward_speed_m_s,
+        l.steered.average_forward_speed_m_s,
+        l.steered.heading_change_rad.to_degrees(),
+        l.iso.net_displacement_m.length()
     );
-    println!("{}", dir.display());
-    Ok(())
 }
 
 /// Joint-angle and body-shape figures of one gait over `duration` (s); returns the clamp counts.
