@@ -95,9 +95,18 @@ pub fn run_figures_with_rate(run_dir: &Path, fallback_rate_hz: Option<f64>) -> R
     let rate = read_rate(run_dir).or(fallback_rate_hz).filter(|r| r.is_finite() && *r > 0.0);
     let deadline_us = rate.map(|r| 1e6 / r);
     let t = tab.need("t_s")?;
-    let mut out = Vec::new();
+    let mut out = ee_path(run_dir, &tab, t)?;
+    out.extend(joint_and_task(run_dir, &tab, t)?);
+    out.extend(latencies(run_dir, &tab, rate, deadline_us)?);
+    if out.is_empty() {
+        bail!("{}: none of the known columns are present", csv_path.display());
+    }
+    Ok(out)
+}
 
-    // End-effector path against the reference.
+/// The tip's path against its reference (`rt_ee_path`).
+fn ee_path(run_dir: &Path, tab: &Table, t: &[f64]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
     if let (Some(rx), Some(rz), Some(ex), Some(ez)) =
         (tab.get("ee_ref_x"), tab.get("ee_ref_z"), tab.get("ee_x"), tab.get("ee_z"))
     {
@@ -126,8 +135,12 @@ pub fn run_figures_with_rate(run_dir: &Path, fallback_rate_hz: Option<f64>) -> R
             )?);
         }
     }
+    Ok(out)
+}
 
-    // Joint angles, desired and measured.
+/// Joint angles, torques, contact force and tracking error.
+fn joint_and_task(run_dir: &Path, tab: &Table, t: &[f64]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
     let n = tab.count("q_d").max(tab.count("q"));
     if n > 0 {
         let mut p = LinePlot::new("Joint angles: desired (dashed) and measured", "t (s)", "joint angle (deg)");
@@ -162,8 +175,12 @@ pub fn run_figures_with_rate(run_dir: &Path, fallback_rate_hz: Option<f64>) -> R
             .with(Series::line("tracking error", xy(t, e, 1e3)));
         out.extend(save(run_dir, "rt_tracking_error", SIZE, &Figure::Plot(p))?);
     }
+    Ok(out)
+}
 
-    // Latency percentile plots.
+/// Latency percentile plots, one per latency and all together, against the deadline.
+fn latencies(run_dir: &Path, tab: &Table, rate: Option<f64>, deadline_us: Option<f64>) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
     let lat = [
         ("wake_latency_ns", "wake-up latency", "rt_latency_wake"),
         ("compute_ns", "compute time", "rt_latency_compute"),
@@ -188,9 +205,6 @@ pub fn run_figures_with_rate(run_dir: &Path, fallback_rate_hz: Option<f64>) -> R
             p.notes.push(format!("{} samples at {r:.0} Hz", tab.rows));
         }
         out.extend(save(run_dir, "rt_latency_percentiles", (1200, 750), &Figure::Plot(p))?);
-    }
-    if out.is_empty() {
-        bail!("{}: none of the known columns are present", csv_path.display());
     }
     Ok(out)
 }
