@@ -102,9 +102,29 @@ fn pct(part: u64, whole: u64) -> f64 {
 
 /// Judge what `agg` has seen at `rate_hz`; `stop_reason` says why the monitor stopped.
 pub fn judge(agg: &Aggregator, rules: &VerdictRules, rate_hz: f64, stop_reason: Option<&str>) -> Judgement {
+    judge_as(agg, rules, rate_hz, Some(stop_reason), false)
+}
+
+/// The verdict so far of a run still going (the live view): every rule but those only
+/// the end can settle (rules 1 and 2: how the run ended, its coverage); a task that has
+/// not reached its running phase yet is not held against it. Once the controller's
+/// closing sample came, this is [`judge`].
+pub fn judge_so_far(agg: &Aggregator, rules: &VerdictRules, rate_hz: f64) -> Judgement {
+    if agg.final_seen() { judge(agg, rules, rate_hz, None) } else { judge_as(agg, rules, rate_hz, None, true) }
+}
+
+fn judge_as(
+    agg: &Aggregator,
+    rules: &VerdictRules,
+    rate_hz: f64,
+    stop_reason: Option<Option<&str>>,
+    so_far: bool,
+) -> Judgement {
     let mut reasons = Vec::new();
     let ticks = agg.ticks();
-    completeness(agg, rules, rate_hz, stop_reason, &mut reasons);
+    if let Some(stop) = stop_reason {
+        completeness(agg, rules, rate_hz, stop, &mut reasons);
+    }
     let misses = agg.deadline_misses();
     let deadline_verdict = crate::report::verdict(ticks, misses, rules.max_miss_fraction);
     if ticks > 0 && deadline_verdict == Verdict::Fail {
@@ -125,7 +145,7 @@ pub fn judge(agg: &Aggregator, rules: &VerdictRules, rate_hz: f64, stop_reason: 
     }
     if !rules.faults_expected && ticks > 0 {
         hardware(agg, rules, &mut reasons);
-        task(agg, rules, &mut reasons);
+        task(agg, rules, so_far, &mut reasons);
     }
     let verdict = if reasons.is_empty() { Verdict::Pass } else { Verdict::Fail };
     Judgement { verdict, reasons, deadline_verdict }
@@ -198,13 +218,15 @@ fn hardware(agg: &Aggregator, rules: &VerdictRules, out: &mut Vec<String>) {
 }
 
 /// Rules 7 and 8: the task ran, the tip tracked its reference, the force is right.
-fn task(agg: &Aggregator, rules: &VerdictRules, out: &mut Vec<String>) {
+fn task(agg: &Aggregator, rules: &VerdictRules, so_far: bool, out: &mut Vec<String>) {
     let s = &rules.settings;
     let tr = agg.tracking();
     let unknown = agg.tracking_unknown_ticks();
     let running = tr.n + unknown;
     if running == 0 {
-        out.push("the task never ran: no tick was in the running phase".into());
+        if !so_far {
+            out.push("the task never ran: no tick was in the running phase".into());
+        }
         return;
     }
     if unknown as f64 > s.max_stale_fraction * running as f64 {

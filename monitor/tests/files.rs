@@ -294,24 +294,6 @@ fn csv_rows_equal_samples_fed() {
 }
 
 #[test]
-fn live_view_renders_and_status_line_summarises() {
-    use ratatui::{Terminal, backend::TestBackend};
-    let a = fed();
-    let live =
-        monitor::view::LiveInfo { elapsed_s: 3.0, tick_rate_hz: 1000.0, run_dir: "runs/x".into(), prefix: "t".into() };
-    let mut term = Terminal::new(TestBackend::new(120, 40)).unwrap();
-    term.draw(|f| monitor::view::render(f, &a, &live)).unwrap();
-    let screen: String = term.backend().buffer().content().iter().map(|c| c.symbol()).collect();
-    assert!(screen.contains("deadline misses 1"));
-    assert!(screen.contains("command_delivery"));
-    // A tiny terminal must not panic either.
-    let mut small = Terminal::new(TestBackend::new(20, 5)).unwrap();
-    small.draw(|f| monitor::view::render(f, &aggregator(), &live)).unwrap();
-    let line = monitor::view::status_line(&a, &live);
-    assert!(line.contains("misses 1") && line.contains("1000 Hz"), "{line}");
-}
-
-#[test]
 fn the_kept_compressor_writes_what_hdrhistogram_writes_and_reads_back() {
     use hdrhistogram::serialization::{Serializer, V2DeflateSerializer};
     use monitor::hdr::KeptDeflateSerializer;

@@ -12,7 +12,8 @@ use crate::peers::Peers;
 use crate::report::{self, MachineInfo, Report, RunMeta, Verdict};
 use crate::sinks::{CsvSink, HlogSink, Sinks};
 use crate::verdict::VerdictRules;
-use crate::view::{LiveInfo, Tui, ViewMode, status_line};
+use crate::view::logs::Logs;
+use crate::view::{LiveInfo, Screen, Tui, ViewMode, status_line};
 use anyhow::{Context, Result, bail};
 use contract::names::Prefix;
 use contract::ports::{Ipc, MONITOR_BUFFER, Svc, drain_from};
@@ -90,6 +91,8 @@ pub struct MonitorNode {
     ipc: Option<(Ipc, Subscribers)>,
     sinks: Sinks,
     tui: Option<Tui>,
+    /// What the live view shows (with the view only).
+    screen: Option<Screen>,
     partial: PartialReport,
     /// Operator requests seen.
     operators: Vec<report::OperatorNote>,
@@ -128,6 +131,7 @@ impl MonitorNode {
             ipc: None,
             sinks: Sinks::default(),
             tui: None,
+            screen: None,
             partial: PartialReport::default(),
             operators: Vec::new(),
             timers: Timers::default(),
@@ -186,7 +190,10 @@ impl MonitorNode {
         }
         self.write_partial(now);
         if self.view == ViewMode::Tui {
-            self.tui = Some(Tui::start().context("cannot start the live view")?);
+            let rep = Report::build(&self.agg, &self.meta(String::new(), 0));
+            self.screen = Some(Screen::new(rep, Logs::of_run_dir(&self.run_dir)));
+            let log = self.run_dir.join(crate::view::tui::LOG_NAME);
+            self.tui = Some(Tui::start(&log).context("cannot start the live view")?);
         }
         Ok(())
     }
@@ -228,13 +235,10 @@ impl MonitorNode {
         }
     }
 
-    /// A line for the person watching: printed, or shown in the live view's log pane
-    /// while the view owns the terminal.
+    /// A line for the person watching: printed (while the live view owns the terminal,
+    /// stdout is `monitor.log`, shown in the view's log pane and printed at its end).
     fn say(&mut self, line: &str) {
-        match &mut self.tui {
-            Some(t) => t.note(line),
-            None => println!("{line}"),
-        }
+        println!("{line}");
     }
 
     fn drain_subscriptions(&mut self) {
@@ -312,6 +316,9 @@ impl MonitorNode {
     /// The end of a one-second interval: interval histograms to the `.hlog` files, the
     /// partial report, the tick rate, the status line.
     fn end_interval(&mut self, now: u64) {
+        if let Some(s) = &mut self.screen {
+            s.history.on_interval(&self.agg);
+        }
         let length = self.close_interval(now);
         self.write_partial(now);
         let t = &mut self.timers;
@@ -338,16 +345,26 @@ impl MonitorNode {
     }
 
     fn draw(&mut self, now: u64) {
-        if let Some(t) = &mut self.tui
-            && now >= self.timers.next_draw_ns
-        {
-            self.live.elapsed_s = (now - self.timers.start_ns) as f64 * 1e-9;
-            if let Err(e) = t.draw(&self.agg, &self.live) {
+        if self.tui.is_none() || now < self.timers.next_draw_ns {
+            return;
+        }
+        let elapsed = now - self.timers.start_ns;
+        self.live.elapsed_s = elapsed as f64 * 1e-9;
+        // The figures of the report as it stands, and the verdict so far.
+        let rep = Report::build(&self.agg, &self.meta(partial::reason(elapsed), elapsed));
+        let rules = self.rules();
+        let so_far = crate::verdict::judge_so_far(&self.agg, &rules, rep.rate_hz);
+        self.live.deadline_ns =
+            if rep.rate_hz > 0.0 { (self.scenario.controller.deadline_periods * 1e9 / rep.rate_hz) as u64 } else { 0 };
+        if let (Some(t), Some(s)) = (&mut self.tui, &mut self.screen) {
+            s.rules = Some(rules);
+            s.update(&self.agg, rep, so_far, &self.live);
+            if let Err(e) = t.draw(s) {
                 self.tui = None;
                 eprintln!("monitor: live view failed ({e}); continuing without it");
             }
-            self.timers.next_draw_ns = now + SECOND_NS / 4;
         }
+        self.timers.next_draw_ns = now + SECOND_NS / crate::view::screen::PLOT_HZ as u64;
     }
 
     fn stop_reason(&mut self, now: u64) -> Option<String> {

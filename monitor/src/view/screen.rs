@@ -1,0 +1,509 @@
+//! What the live screen shows and where. [`render`] is pure: it draws a [`Screen`]
+//! (the figures of the report as it stands, the verdict so far, the latest samples,
+//! short histories, the logs) into a ratatui frame of any size.
+//!
+//! Top to bottom: the header (run, phase and flags in words), the verdict so far with
+//! its reasons, what each process got (core, policy, memory lock, dma latency), the
+//! latencies (p50 .. p99.99, max, the max as a share of the deadline, and a sparkline of
+//! each second's max with the deadline at its top), the tip error and the contact force
+//! as time plots, the joints, and side by side the newest deadline misses with the
+//! safety counters and the log pane. A terminal too small for all of it drops the
+//! joints, then the plots, then the process lines, and says on its last line what is
+//! hidden; below [`MIN_WIDTH`] x [`MIN_HEIGHT`] only a short summary is shown.
+
+use super::logs::Logs;
+use super::{LiveInfo, phase_name, phase_words, status_words, telemetry_flag_words};
+use crate::aggregate::{Aggregator, LatencyKind, LatencySummary};
+use crate::report::{ProcessReport, Report, Verdict};
+use crate::verdict::{Judgement, VerdictRules};
+use contract::wire::{StateSample, TelemetrySample, phase};
+use ratatui::Frame;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::{Color, Modifier, Style};
+use ratatui::symbols::Marker;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Axis, Block, Borders, Cell, Chart, Dataset, GraphType, Paragraph, Row, Sparkline, Table, Wrap};
+use std::collections::VecDeque;
+
+/// Below this width (columns) only a summary is shown.
+pub const MIN_WIDTH: u16 = 72;
+/// Below this height (lines) only a summary is shown.
+pub const MIN_HEIGHT: u16 = 16;
+
+/// Seconds kept by the histories.
+pub const HISTORY_S: usize = 60;
+/// Samples per second of the time plots (one per redraw).
+pub const PLOT_HZ: usize = 4;
+
+const HEADER_H: u16 = 3;
+const VERDICT_H: u16 = 2;
+const PROCESSES_H: u16 = 3;
+const LATENCY_H: u16 = LatencyKind::ALL.len() as u16 + 3;
+const PLOTS_H: u16 = 9;
+const BOTTOM_MIN_H: u16 = 5;
+
+/// Short histories for the sparklines and the time plots.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct History {
+    /// Per latency (in [`LatencyKind::ALL`] order), the max of each one-second interval (ns).
+    pub latency_max_ns: [VecDeque<u64>; 5],
+    /// `(monitor time s, tip error mm)` of running ticks with a known error.
+    pub tip_error_mm: VecDeque<(f64, f64)>,
+    /// `(monitor time s, |f| N)` of the newest state.
+    pub force_n: VecDeque<(f64, f64)>,
+}
+
+fn keep<T>(q: &mut VecDeque<T>, v: T, n: usize) {
+    if q.len() >= n {
+        q.pop_front();
+    }
+    q.push_back(v);
+}
+
+impl History {
+    /// The end of a one-second interval: its max of each latency (before the reset).
+    pub fn on_interval(&mut self, agg: &Aggregator) {
+        for (i, k) in LatencyKind::ALL.iter().enumerate() {
+            let h = agg.interval_histogram(*k);
+            keep(&mut self.latency_max_ns[i], if h.is_empty() { 0 } else { h.max() }, HISTORY_S);
+        }
+    }
+
+    /// A redraw at `t_s`: the newest tip error (running, known) and contact force.
+    pub fn on_draw(&mut self, agg: &Aggregator, t_s: f64) {
+        let n = HISTORY_S * PLOT_HZ;
+        if let Some(t) = agg.last_telemetry()
+            && t.phase == phase::RUNNING
+            && !t.flags.contains(contract::wire::TelemetryFlags::TRACKING_UNKNOWN)
+        {
+            keep(&mut self.tip_error_mm, (t_s, t.tracking_error_m * 1e3), n);
+        }
+        if let Some(s) = agg.last_state() {
+            keep(&mut self.force_n, (t_s, norm(&s.wrench)), n);
+        }
+    }
+}
+
+fn norm(w: &[f64]) -> f64 {
+    (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt()
+}
+
+/// Everything one frame shows.
+pub struct Screen {
+    /// Run, time, rate, deadline.
+    pub live: LiveInfo,
+    /// The report as it stands: every figure shown is the one the report gives.
+    pub report: Report,
+    /// The verdict so far ([`crate::verdict::judge_so_far`]).
+    pub so_far: Judgement,
+    /// The verdict's rules (limits drawn on the plots).
+    pub rules: Option<VerdictRules>,
+    /// The newest tick's telemetry.
+    pub telemetry: Option<TelemetrySample>,
+    /// The newest state.
+    pub state: Option<StateSample>,
+    /// Joint names.
+    pub joint_names: Vec<String>,
+    /// The histories.
+    pub history: History,
+    /// The logs.
+    pub logs: Logs,
+}
+
+impl Screen {
+    /// A screen of `report` (before the first sample) with `logs`.
+    pub fn new(report: Report, logs: Logs) -> Screen {
+        Screen {
+            live: LiveInfo::default(),
+            report,
+            so_far: Judgement { verdict: Verdict::Fail, reasons: Vec::new(), deadline_verdict: Verdict::Fail },
+            rules: None,
+            telemetry: None,
+            state: None,
+            joint_names: Vec::new(),
+            history: History::default(),
+            logs,
+        }
+    }
+
+    /// Take the newest of `agg`, with the report and the verdict so far built from it.
+    pub fn update(&mut self, agg: &Aggregator, report: Report, so_far: Judgement, live: &LiveInfo) {
+        self.report = report;
+        self.so_far = so_far;
+        self.live = live.clone();
+        self.telemetry = agg.last_telemetry().copied();
+        self.state = agg.last_state().copied();
+        if self.joint_names.is_empty() {
+            self.joint_names = agg.check().joint_names().to_vec();
+        }
+        self.history.on_draw(agg, live.elapsed_s);
+        self.logs.poll();
+    }
+}
+
+/// A duration in us or ms.
+pub fn us(ns: u64) -> String {
+    let u = ns as f64 / 1e3;
+    if u >= 1000.0 { format!("{:.2}ms", u / 1e3) } else { format!("{u:.0}us") }
+}
+
+fn bold() -> Style {
+    Style::default().add_modifier(Modifier::BOLD)
+}
+
+fn red() -> Style {
+    Style::default().fg(Color::Red)
+}
+
+fn green() -> Style {
+    Style::default().fg(Color::Green)
+}
+
+/// The sections that may be left out, in the order they are dropped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Optional {
+    Joints,
+    Plots,
+    Processes,
+}
+
+impl Optional {
+    fn name(self) -> &'static str {
+        match self {
+            Optional::Joints => "joints",
+            Optional::Plots => "plots",
+            Optional::Processes => "process lines",
+        }
+    }
+}
+
+/// Draw `s` into `frame`.
+pub fn render(frame: &mut Frame, s: &Screen) {
+    let area = frame.area();
+    if area.width < MIN_WIDTH || area.height < MIN_HEIGHT {
+        return render_summary(frame, s, area);
+    }
+    let joints_h = s.joint_names.len() as u16 + 3;
+    let mut shown = vec![Optional::Processes, Optional::Plots, Optional::Joints];
+    let height = |shown: &[Optional], hidden_line: bool| {
+        let opt: u16 = shown
+            .iter()
+            .map(|o| match o {
+                Optional::Joints => joints_h,
+                Optional::Plots => PLOTS_H,
+                Optional::Processes => PROCESSES_H,
+            })
+            .sum();
+        HEADER_H + VERDICT_H + LATENCY_H + BOTTOM_MIN_H + opt + u16::from(hidden_line)
+    };
+    let full = height(&shown, false);
+    while height(&shown, shown.len() < 3) > area.height {
+        shown.pop();
+    }
+    let hidden: Vec<Optional> =
+        [Optional::Processes, Optional::Plots, Optional::Joints].into_iter().filter(|o| !shown.contains(o)).collect();
+    let on = |o| shown.contains(&o);
+    let mut c = vec![Constraint::Length(HEADER_H), Constraint::Length(VERDICT_H)];
+    c.push(Constraint::Length(if on(Optional::Processes) { PROCESSES_H } else { 0 }));
+    c.push(Constraint::Length(LATENCY_H));
+    c.push(Constraint::Length(if on(Optional::Plots) { PLOTS_H } else { 0 }));
+    c.push(Constraint::Length(if on(Optional::Joints) { joints_h } else { 0 }));
+    c.push(Constraint::Min(BOTTOM_MIN_H));
+    c.push(Constraint::Length(u16::from(!hidden.is_empty())));
+    let r = Layout::vertical(c).split(area);
+    header(frame, s, r[0]);
+    verdict(frame, s, r[1]);
+    if on(Optional::Processes) {
+        processes(frame, s, r[2]);
+    }
+    latency(frame, s, r[3]);
+    if on(Optional::Plots) {
+        plots(frame, s, r[4]);
+    }
+    if on(Optional::Joints) {
+        joints(frame, s, r[5]);
+    }
+    bottom(frame, s, r[6]);
+    if !hidden.is_empty() {
+        let names: Vec<&str> = hidden.iter().map(|o| o.name()).collect();
+        let text = format!(
+            "hidden (terminal {}x{}, the view needs {} lines): {}",
+            area.width,
+            area.height,
+            full,
+            names.join(", ")
+        );
+        frame.render_widget(Paragraph::new(text).style(Style::default().fg(Color::Yellow)), r[7]);
+    }
+}
+
+/// A terminal below the minimum: the essentials, and what to do.
+fn render_summary(frame: &mut Frame, s: &Screen, area: Rect) {
+    let rep = &s.report;
+    let ph = s.telemetry.map_or("no telemetry yet", |t| phase_name(t.phase));
+    let lines = vec![
+        Line::from(Span::styled("rtbot monitor", bold())),
+        Line::from(format!("{ph} · ticks {} · misses {}", rep.ticks, rep.deadline_misses)),
+        verdict_line(s),
+        Line::from(format!(
+            "terminal {}x{} is smaller than the view's {MIN_WIDTH}x{MIN_HEIGHT}: latencies, plots, processes, misses and logs are hidden; enlarge it to see them",
+            area.width, area.height
+        )),
+    ];
+    frame.render_widget(Paragraph::new(lines).wrap(Wrap { trim: true }), area);
+}
+
+fn header(frame: &mut Frame, s: &Screen, area: Rect) {
+    let (live, rep) = (&s.live, &s.report);
+    let (ph, words, t_s, flags) = match &s.telemetry {
+        Some(t) => (phase_name(t.phase), phase_words(t.phase), t.t_s, telemetry_flag_words(t.flags)),
+        None => ("-", "no telemetry yet", 0.0, "none".into()),
+    };
+    let hw = s.state.map_or_else(|| "no state yet".to_string(), |st| status_words(st.status));
+    let misses =
+        Span::styled(format!("misses {}", rep.deadline_misses), if rep.deadline_misses > 0 { red() } else { green() });
+    let lines = vec![
+        Line::from(vec![
+            Span::styled("rtbot monitor", bold()),
+            Span::raw(format!(
+                "  prefix {} · folder {} · up {:.0} s · Ctrl-C ends the run and writes the report",
+                live.prefix, live.run_dir, live.elapsed_s
+            )),
+        ]),
+        Line::from(vec![
+            Span::raw("phase "),
+            Span::styled(ph, bold()),
+            Span::raw(format!(
+                " ({words}) · t {t_s:.2} of {} s · ticks {} · {:.0} Hz · deadline {} · ",
+                rep.planned_duration_s,
+                rep.ticks,
+                live.tick_rate_hz,
+                us(live.deadline_ns)
+            )),
+            misses,
+            Span::raw(format!(" · overruns {}", rep.overruns)),
+        ]),
+        Line::from(format!("controller flags: {flags} · hardware: {hw}")),
+    ];
+    frame.render_widget(Paragraph::new(lines), area);
+}
+
+fn verdict_line(s: &Screen) -> Line<'static> {
+    let j = &s.so_far;
+    let final_seen = s.report.stop_cause.is_some();
+    let label = if final_seen { "verdict" } else { "so far" };
+    let (word, style) = match j.verdict {
+        Verdict::Pass => ("PASS", green().add_modifier(Modifier::BOLD)),
+        Verdict::Fail => ("FAIL", red().add_modifier(Modifier::BOLD)),
+    };
+    let tail = if !j.reasons.is_empty() {
+        format!(": {}", j.reasons.join("; "))
+    } else if final_seen {
+        " (the controller ended the run)".into()
+    } else {
+        " (how the run ends and its coverage are judged at its end)".into()
+    };
+    Line::from(vec![Span::raw(format!("{label} ")), Span::styled(word, style), Span::raw(tail)])
+}
+
+fn verdict(frame: &mut Frame, s: &Screen, area: Rect) {
+    frame.render_widget(Paragraph::new(verdict_line(s)).wrap(Wrap { trim: true }), area);
+}
+
+fn process_text(p: Option<&ProcessReport>) -> String {
+    let Some(p) = p else { return "not seen yet".into() };
+    let core = p.core.map_or("not pinned".to_string(), |c| format!("core {c}"));
+    let policy = if p.policy == "SCHED_FIFO" { format!("SCHED_FIFO {}", p.priority) } else { p.policy.clone() };
+    format!(
+        "pid {} · {core} · {policy} · memory {} · dma latency {}",
+        p.pid,
+        if p.memory_locked { "locked" } else { "not locked" },
+        if p.dma_latency_held { "held at 0" } else { "not held" }
+    )
+}
+
+fn processes(frame: &mut Frame, s: &Screen, area: Rect) {
+    let m = &s.report.machine;
+    let lines: Vec<Line> =
+        [("controller", m.controller.as_ref()), ("hardware", m.hardware.as_ref()), ("monitor", m.monitor.as_ref())]
+            .into_iter()
+            .map(|(name, p)| Line::from(vec![Span::styled(format!("{name:<11}"), bold()), Span::raw(process_text(p))]))
+            .collect();
+    frame.render_widget(Paragraph::new(lines), area);
+}
+
+/// Column layout of the latency rows: name, six figures, share of the deadline.
+const LAT_COLS: [usize; 8] = [17, 8, 8, 8, 8, 8, 8, 10];
+
+fn latency_row(cells: [String; 8]) -> String {
+    cells.iter().zip(LAT_COLS).map(|(c, w)| format!("{c:<w$}")).collect()
+}
+
+fn latency(frame: &mut Frame, s: &Screen, area: Rect) {
+    let d = s.live.deadline_ns;
+    let block = Block::default()
+        .borders(Borders::ALL)
+        .title(format!("latency (whole run) · chart: max of each second, its top the deadline {}", us(d)));
+    let inner = block.inner(area);
+    frame.render_widget(block, area);
+    let text_w = LAT_COLS.iter().sum::<usize>() as u16;
+    let [left, right] = Layout::horizontal([Constraint::Length(text_w), Constraint::Min(0)]).areas(inner);
+    let head = ["latency", "p50", "p90", "p99", "p99.9", "p99.99", "max", "max/dl"].map(String::from);
+    let mut lines = vec![Line::from(Span::styled(latency_row(head), bold()))];
+    for k in LatencyKind::ALL {
+        let l: &LatencySummary = s.report.latency(k);
+        let share =
+            if d > 0 && l.count > 0 { format!("{:.0} %", 100.0 * l.max_ns as f64 / d as f64) } else { "-".into() };
+        let row = latency_row([
+            k.name().into(),
+            us(l.p50_ns),
+            us(l.p90_ns),
+            us(l.p99_ns),
+            us(l.p999_ns),
+            us(l.p9999_ns),
+            us(l.max_ns),
+            share,
+        ]);
+        let over = d > 0 && l.max_ns > d && k != LatencyKind::StateAge;
+        lines.push(Line::from(Span::styled(row, if over { red() } else { Style::default() })));
+    }
+    frame.render_widget(Paragraph::new(lines), left);
+    for (i, h) in s.history.latency_max_ns.iter().enumerate() {
+        let row = Rect { y: right.y + 1 + i as u16, height: 1, ..right };
+        if row.y >= right.bottom() || row.width == 0 {
+            break;
+        }
+        let w = row.width as usize;
+        let data: Vec<u64> = h.iter().skip(h.len().saturating_sub(w)).map(|&v| v.min(d.max(1))).collect();
+        let over = h.iter().rev().take(w).any(|&v| d > 0 && v > d);
+        let spark = Sparkline::default().data(&data).max(d.max(1)).style(if over { red() } else { green() });
+        frame.render_widget(spark, row);
+    }
+}
+
+fn time_plot<'a>(title: String, points: &'a [(f64, f64)], t_now: f64, limit: Option<f64>, unit: &str) -> Chart<'a> {
+    let x0 = (t_now - HISTORY_S as f64).max(0.0);
+    let top = points.iter().map(|p| p.1).fold(limit.unwrap_or(0.0), f64::max).max(1e-9) * 1.1;
+    let ds = Dataset::default()
+        .data(points)
+        .graph_type(GraphType::Line)
+        .marker(Marker::Braille)
+        .style(Style::default().fg(Color::Cyan));
+    Chart::new(vec![ds])
+        .block(Block::default().borders(Borders::ALL).title(title))
+        .x_axis(
+            Axis::default()
+                .bounds([x0, x0 + HISTORY_S as f64])
+                .labels([format!("{x0:.0} s"), format!("{:.0} s", x0 + HISTORY_S as f64)]),
+        )
+        .y_axis(Axis::default().bounds([0.0, top]).labels(["0".to_string(), format!("{top:.2} {unit}")]))
+}
+
+fn plots(frame: &mut Frame, s: &Screen, area: Rect) {
+    let [l, r] = Layout::horizontal([Constraint::Percentage(50), Constraint::Percentage(50)]).areas(area);
+    let tr = &s.report.tracking;
+    let limit = s.rules.map(|r| r.settings.max_tip_error_m * 1e3);
+    let tip: Vec<(f64, f64)> = s.history.tip_error_mm.iter().copied().collect();
+    let title = format!(
+        "tip error (mm): max {:.3}, RMS {:.3}{}",
+        tr.ee_error_max_m * 1e3,
+        tr.ee_error_rms_m * 1e3,
+        limit.map(|l| format!(", limit {l}")).unwrap_or_default()
+    );
+    frame.render_widget(time_plot(title, &tip, s.live.elapsed_s, None, "mm"), l);
+    let cf = &s.report.contact_force;
+    let want = s.rules.map_or(0.0, |r| r.commanded_force_n);
+    let force: Vec<(f64, f64)> = s.history.force_n.iter().copied().collect();
+    let title = format!(
+        "contact force |f| (N): mean {:.3}, std {:.3} in contact{}",
+        cf.mean_n,
+        cf.std_n,
+        if want > 0.0 { format!(", commanded {want}") } else { String::new() }
+    );
+    frame.render_widget(time_plot(title, &force, s.live.elapsed_s, (want > 0.0).then_some(want), "N"), r);
+}
+
+fn joints(frame: &mut Frame, s: &Screen, area: Rect) {
+    let rows: Vec<Row> = s
+        .joint_names
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let (qd, q, tau) =
+                s.telemetry.map_or((0.0, 0.0, 0.0), |t| (t.q_d[i].to_degrees(), t.q[i].to_degrees(), t.tau[i]));
+            let applied = s.state.map_or(0.0, |st| st.tau_applied[i]);
+            Row::new(vec![
+                Cell::from(name.clone()),
+                Cell::from(format!("{qd:9.3}")),
+                Cell::from(format!("{q:9.3}")),
+                Cell::from(format!("{tau:9.2}")),
+                Cell::from(format!("{applied:9.2}")),
+            ])
+        })
+        .collect();
+    let w = [14, 12, 12, 12, 14].map(Constraint::Length);
+    let t = Table::new(rows, w)
+        .header(Row::new(vec!["joint", "q_d (deg)", "q (deg)", "tau (N m)", "applied (N m)"]).style(bold()))
+        .block(Block::default().borders(Borders::ALL).title("joints (newest tick)"));
+    frame.render_widget(t, area);
+}
+
+fn misses_and_safety(s: &Screen, rows: usize) -> Vec<Line<'static>> {
+    let rep = &s.report;
+    let d = s.live.deadline_ns;
+    let sf = &rep.safety;
+    let mut lines = vec![
+        Line::from(format!(
+            "safe stops {} · commands rejected {} · states rejected {} · stale states {}",
+            sf.safe_stop_events, sf.rejected_commands, sf.rejected_states, sf.stale_states
+        )),
+        Line::from(format!(
+            "monitor: rejected {} · missed {} · missed before attach {}",
+            sf.rejected_samples, sf.monitor_missed, sf.missed_before_attach
+        )),
+        Line::from(Span::styled(format!("deadline misses: {} (newest first)", rep.deadline_misses), bold())),
+    ];
+    let room = rows.saturating_sub(lines.len());
+    for m in rep.deadline_miss_ticks.iter().rev().take(room) {
+        let late = m.publish_after_release_ns.saturating_sub(d);
+        lines.push(Line::from(format!(
+            "tick {} at {:.3} s: late {} (release +{})",
+            m.tick,
+            m.t_s,
+            us(late),
+            us(m.publish_after_release_ns)
+        )));
+    }
+    if rep.deadline_miss_ticks.is_empty() {
+        lines.push(Line::from("none"));
+    }
+    lines
+}
+
+fn bottom(frame: &mut Frame, s: &Screen, area: Rect) {
+    let [l, r] = Layout::horizontal([Constraint::Percentage(45), Constraint::Percentage(55)]).areas(area);
+    let b = Block::default().borders(Borders::ALL).title("misses and safety");
+    let rows = b.inner(l).height as usize;
+    frame.render_widget(Paragraph::new(misses_and_safety(s, rows)).block(b), l);
+    let b =
+        Block::default().borders(Borders::ALL).title("log (newest lines of controller.log, hardware.log, monitor.log)");
+    let rows = b.inner(r).height as usize;
+    let lines: Vec<Line> = s
+        .logs
+        .newest(rows)
+        .map(|l| {
+            Line::from(vec![Span::styled(format!("{:<4}", source_tag(l.source)), bold()), Span::raw(l.text.clone())])
+        })
+        .collect();
+    frame.render_widget(Paragraph::new(lines).block(b), r);
+}
+
+/// The log pane's short name of a process.
+fn source_tag(source: &str) -> &'static str {
+    match source {
+        "controller" => "ctl",
+        "hardware" => "hw",
+        "monitor" => "mon",
+        _ => "?",
+    }
+}
