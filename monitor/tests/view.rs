@@ -134,19 +134,19 @@ fn the_labels_are_where_the_layout_puts_them_and_the_figures_are_the_reports() {
     assert!((tr.ee_error_max_m - 7.6e-4).abs() < 1e-12);
     let tip = format!("┌tip error (mm): max 0.760, RMS {:.3}, limit 1", tr.ee_error_rms_m * 1e3);
     assert!(row(&b, 16).starts_with(&tip), "{}", row(&b, 16));
-    assert_eq!(text_at(&b, 60, 16, 54), "┌contact force |f| (N): mean 10.000, std 0.000 in cont");
+    assert_eq!(text_at(&b, 60, 16, 58), "┌force |f| (N) in contact: mean 10.000, std 0.000, command");
     assert!(row(&b, 25).starts_with("┌joints (newest tick)"));
     assert!(row(&b, 26).starts_with("│joint          q_d (deg)    q (deg)      tau (N m)    applied (N m)"));
     assert!(row(&b, 28).starts_with("│q2                40.107       40.107         2.00         2.00"));
     // Misses and safety, the log pane.
     assert!(row(&b, 31).starts_with("┌misses and safety"));
     assert_eq!(text_at(&b, 54, 31, 20), "┌log (newest lines o");
-    assert_eq!(text_at(&b, 1, 32, 52), "safe stops 0 · commands rejected 0 · states rejected");
-    assert_eq!(text_at(&b, 1, 34, 33), "deadline misses: 1 (newest first)");
-    assert_eq!(
-        row(&b, 35)[..].split('│').nth(1).unwrap().trim_end(),
-        "tick 199 at 0.199 s: late 310us (release +1.31ms)"
-    );
+    let left = |y| row(&b, y).split('│').nth(1).unwrap().trim_end().to_string();
+    assert_eq!(left(32), "hardware: safe stops 0 · commands rejected 0");
+    assert_eq!(left(33), "controller: states rejected 0 · stale 0");
+    assert_eq!(left(34), "monitor: rejected 0 · missed 0 · before attach 0");
+    assert_eq!(left(35), "deadline misses: 1 (newest first)");
+    assert_eq!(left(36), "tick 199 at 0.199 s: late 310us (release +1.31ms)");
     assert_eq!(text_at(&b, 55, 32, 30), "ctl controller: 3 joints, 1000");
     assert_eq!(text_at(&b, 55, 33, 30), "mon monitor: operator request ");
     assert_eq!(row(&b, 39).chars().next(), Some('└'));

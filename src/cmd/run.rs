@@ -58,9 +58,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     let mut outcome = procs.wait_for_the_run();
     procs.finish(&mut outcome);
-    if !tui {
-        print_logs(&run_dir);
-    }
+    // The view is gone (the monitor restored the terminal): the hardware's and the
+    // controller's lines, from their start-up line when the view showed it.
+    print_logs(&run_dir, if tui { 0 } else { 1 });
     conclude(&args, &run_dir, &outcome)
 }
 
@@ -182,6 +182,12 @@ impl Procs {
             }
             std::thread::sleep(Duration::from_millis(50));
         }
+        // A Ctrl-C reaches the controller too, which may end before the loop saw it.
+        if rtsys::signals::stop_requested() && !o.interrupted {
+            o.interrupted = true;
+            o.reasons
+                .push(format!("the run was interrupted: the launcher got SIGINT or SIGTERM {:.1} s in", self.at()));
+        }
         o
     }
 
@@ -287,12 +293,12 @@ fn first_line(path: &PathBuf, timeout: Duration) -> Option<String> {
     None
 }
 
-/// The end-of-run lines of the hardware side and the controller (their first line was
-/// shown at the start).
-fn print_logs(run_dir: &Path) {
+/// The lines of the hardware side's and the controller's logs from line `skip` on (the
+/// first was printed at the start without the live view).
+fn print_logs(run_dir: &Path, skip: usize) {
     for r in [Role::Hardware, Role::Controller] {
         if let Ok(text) = std::fs::read_to_string(run_dir.join(r.log_name())) {
-            for l in text.lines().skip(1) {
+            for l in text.lines().skip(skip) {
                 println!("{l}");
             }
         }

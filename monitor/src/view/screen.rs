@@ -144,7 +144,13 @@ impl Screen {
 /// A duration in us or ms.
 pub fn us(ns: u64) -> String {
     let u = ns as f64 / 1e3;
-    if u >= 1000.0 { format!("{:.2}ms", u / 1e3) } else { format!("{u:.0}us") }
+    if u >= 1000.0 {
+        format!("{:.2}ms", u / 1e3)
+    } else if u >= 10.0 || ns == 0 {
+        format!("{u:.0}us")
+    } else {
+        format!("{u:.1}us")
+    }
 }
 
 fn bold() -> Style {
@@ -364,7 +370,10 @@ fn latency(frame: &mut Frame, s: &Screen, area: Rect) {
             us(l.max_ns),
             share,
         ]);
-        let over = d > 0 && l.max_ns > d && k != LatencyKind::StateAge;
+        // Wake-up and compute come before the publish the deadline bounds; the round
+        // trip and the state's age span a period by design.
+        let bound = matches!(k, LatencyKind::Wake | LatencyKind::Compute | LatencyKind::CommandDelivery);
+        let over = bound && d > 0 && l.max_ns > d;
         lines.push(Line::from(Span::styled(row, if over { red() } else { Style::default() })));
     }
     frame.render_widget(Paragraph::new(lines), left);
@@ -375,7 +384,8 @@ fn latency(frame: &mut Frame, s: &Screen, area: Rect) {
         }
         let w = row.width as usize;
         let data: Vec<u64> = h.iter().skip(h.len().saturating_sub(w)).map(|&v| v.min(d.max(1))).collect();
-        let over = h.iter().rev().take(w).any(|&v| d > 0 && v > d);
+        let bound = i < 3;
+        let over = bound && h.iter().rev().take(w).any(|&v| d > 0 && v > d);
         let spark = Sparkline::default().data(&data).max(d.max(1)).style(if over { red() } else { green() });
         frame.render_widget(spark, row);
     }
@@ -415,7 +425,7 @@ fn plots(frame: &mut Frame, s: &Screen, area: Rect) {
     let want = s.rules.map_or(0.0, |r| r.commanded_force_n);
     let force: Vec<(f64, f64)> = s.history.force_n.iter().copied().collect();
     let title = format!(
-        "contact force |f| (N): mean {:.3}, std {:.3} in contact{}",
+        "force |f| (N) in contact: mean {:.3}, std {:.3}{}",
         cf.mean_n,
         cf.std_n,
         if want > 0.0 { format!(", commanded {want}") } else { String::new() }
@@ -454,11 +464,12 @@ fn misses_and_safety(s: &Screen, rows: usize) -> Vec<Line<'static>> {
     let sf = &rep.safety;
     let mut lines = vec![
         Line::from(format!(
-            "safe stops {} · commands rejected {} · states rejected {} · stale states {}",
-            sf.safe_stop_events, sf.rejected_commands, sf.rejected_states, sf.stale_states
+            "hardware: safe stops {} · commands rejected {}",
+            sf.safe_stop_events, sf.rejected_commands
         )),
+        Line::from(format!("controller: states rejected {} · stale {}", sf.rejected_states, sf.stale_states)),
         Line::from(format!(
-            "monitor: rejected {} · missed {} · missed before attach {}",
+            "monitor: rejected {} · missed {} · before attach {}",
             sf.rejected_samples, sf.monitor_missed, sf.missed_before_attach
         )),
         Line::from(Span::styled(format!("deadline misses: {} (newest first)", rep.deadline_misses), bold())),
