@@ -105,7 +105,7 @@ fn run() -> Result<ExitCode> {
         Some(Command::Monitor(a)) => cmd::remote::monitor(a),
         Some(Command::Operator(a)) => cmd::operator::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Eval(a)) => cmd::eval::run(a).map(|()| ExitCode::SUCCESS),
-        Some(Command::Plan(a)) => cmd::plan::run(a).map(|()| ExitCode::SUCCESS),
+        Some(Command::Plan(a)) => cmd::plan::run(a),
         Some(Command::Workspace(a)) => cmd::workspace::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Snake(a)) => cmd::snake::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Figures(a)) => figures::run(a).map(|()| ExitCode::SUCCESS),

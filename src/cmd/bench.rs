@@ -53,9 +53,10 @@ mod system;
 pub use floor::FloorTool;
 pub use ipc::{PongArgs, pong};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use contract::scenario::Scenario;
 use monitor::LatencySummary;
+use rtbot::launch::check::{self, Refused};
 use rtsys::setup::RtRequest;
 use serde_json::{Value, json};
 use stats::{figure, ratio, us, write_hgrm};
@@ -86,7 +87,7 @@ pub struct Args {
     pub quick: bool,
     /// Length of each floor measurement and of each system run (s) [default: 15, or 2
     /// with --quick].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Tick rates (Hz), 100 to 10000.
     #[arg(long, value_delimiter = ',', default_value = "1000,2000,5000,10000")]
@@ -119,6 +120,44 @@ pub struct Args {
     pub round_trips: Option<u64>,
 }
 
+/// The options, checked.
+struct Checked {
+    duration: f64,
+    compute_ticks: u64,
+    round_trips: u64,
+    cpus: Vec<usize>,
+    arm: Scenario,
+    snake: Scenario,
+}
+
+/// Everything the suite or the processes of its system runs would refuse, before
+/// anything is measured or written (exit code 2, no folder made), with their messages.
+fn check(args: &Args) -> Result<Checked, Refused> {
+    if args.rates.is_empty() {
+        return Err(Refused("--rates: give at least one rate".into()));
+    }
+    for &r in &args.rates {
+        check::rate(r as f64)?;
+    }
+    let duration = check::duration(args.duration.unwrap_or(if args.quick { 2.0 } else { 15.0 }))?;
+    let positive = |v: Option<u64>, name: &str, quick: u64, full: u64| match v {
+        Some(0) => Err(Refused(format!("--{name} must be at least 1, got 0"))),
+        v => Ok(v.unwrap_or(if args.quick { quick } else { full })),
+    };
+    let compute_ticks = positive(args.compute_ticks, "compute-ticks", 100_000, 1_000_000)?;
+    let round_trips = positive(args.round_trips, "round-trips", 2_000, 20_000)?;
+    let cpus = check::cpus(args.cpus.as_deref())?;
+    let (arm, _) = check::scenario(&args.scenario)?;
+    let (snake, _) = check::scenario(&args.snake_scenario)?;
+    if args.stages.contains(&Stage::System) {
+        check::preflight(&arm, controller::setup::Lifted::default())?;
+    }
+    if let Some(out) = &args.out {
+        check::fresh_folder(out)?;
+    }
+    Ok(Checked { duration, compute_ticks, round_trips, cpus, arm, snake })
+}
+
 struct FloorRate {
     rate_hz: u32,
     f: floor::Floor,
@@ -127,29 +166,16 @@ struct FloorRate {
 /// Run the suite.
 pub fn run(args: Args) -> Result<ExitCode> {
     let t_start = Instant::now();
-    for &r in &args.rates {
-        let r = r as f64;
-        if !(contract::scenario::MIN_RATE_HZ..=contract::scenario::MAX_RATE_HZ).contains(&r) {
-            bail!("--rates: {r} Hz is outside 100..=10000 Hz");
+    let c = match check(&args) {
+        Ok(c) => c,
+        Err(r) => {
+            eprintln!("rtbot bench: {r}");
+            return Ok(ExitCode::from(2));
         }
-    }
-    if args.rates.is_empty() {
-        bail!("--rates: give at least one rate");
-    }
-    let duration = args.duration.unwrap_or(if args.quick { 2.0 } else { 15.0 });
-    if !(duration > 0.0 && duration.is_finite()) {
-        bail!("--duration must be positive");
-    }
-    let compute_ticks = args.compute_ticks.unwrap_or(if args.quick { 100_000 } else { 1_000_000 }).max(1);
-    let round_trips = args.round_trips.unwrap_or(if args.quick { 2_000 } else { 20_000 }).max(1);
-    let ncpu = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let cpus: Vec<usize> =
-        args.cpus.clone().unwrap_or_else(|| if ncpu >= 2 { vec![ncpu - 1, ncpu - 2] } else { vec![0] });
+    };
+    let Checked { duration, compute_ticks, round_trips, cpus, arm, snake } = c;
     let ctl_cpu = cpus.first().copied();
     let hw_cpu = cpus.get(1).copied();
-    let arm = Scenario::load(&args.scenario).with_context(|| format!("loading {}", args.scenario.display()))?;
-    let snake =
-        Scenario::load(&args.snake_scenario).with_context(|| format!("loading {}", args.snake_scenario.display()))?;
     let dir = rtsys::rundir::create_run_dir(args.out.as_deref(), "bench")?;
     let on = |s: Stage| args.stages.contains(&s);
     println!(

@@ -23,6 +23,7 @@ use contract::names::Prefix;
 use contract::ports::{Ipc, drain};
 use contract::scenario::Scenario;
 use contract::wire::{StateSample, Status, TelemetryFlags, TelemetrySample, phase};
+use rtbot::launch::check;
 use rtbot::launch::{Plan, Role};
 use rtsys::child::{ChildProc, Output};
 use std::path::{Path, PathBuf};
@@ -33,7 +34,7 @@ use std::time::{Duration, Instant};
 #[derive(clap::Args, Clone, Debug)]
 pub struct Args {
     /// Length of the fault phase (s).
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, allow_negative_numbers = true)]
     pub duration: f64,
     /// Seed of the event schedule.
     #[arg(long, default_value_t = 1)]
@@ -53,7 +54,7 @@ pub struct Args {
     /// Slack (ms) allowed beyond the watchdog for the safe stop, in the hardware's time
     /// (default: three periods). Without real-time scheduling on a loaded machine the
     /// hardware's loop itself can be late by a few milliseconds.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub safe_stop_slack_ms: Option<f64>,
     /// Ask for SCHED_FIFO etc. in the controller and the hardware (default: --no-rt).
     #[arg(long)]
@@ -299,13 +300,36 @@ fn service_files(prefix: &str) -> Vec<PathBuf> {
         .collect()
 }
 
+/// Everything chaos or its processes would refuse, before anything starts or any
+/// folder is made (exit code 2), with their messages.
+fn check(args: &Args) -> Result<(Scenario, PathBuf), check::Refused> {
+    check::duration(args.duration)?;
+    let (sc, path) = check::scenario(&args.scenario)?;
+    if let Some(p) = &args.prefix {
+        Prefix::new(p).map_err(|e| check::Refused(e.to_string()))?;
+    }
+    if let Some(s) = args.safe_stop_slack_ms
+        && !(s.is_finite() && s >= 0.0)
+    {
+        return Err(check::Refused(format!("--safe-stop-slack-ms must be a number of ms >= 0, got {s}")));
+    }
+    check::preflight(&sc, controller::setup::Lifted::default())?;
+    if let Some(out) = &args.out {
+        check::fresh_folder(out)?;
+    }
+    Ok((sc, path))
+}
+
 /// Run `rtbot chaos`.
 pub fn run(args: Args) -> Result<ExitCode> {
-    if args.duration.is_nan() || args.duration <= 0.0 {
-        bail!("--duration must be positive, got {}", args.duration);
-    }
+    let (sc, scenario_path) = match check(&args) {
+        Ok(c) => c,
+        Err(r) => {
+            eprintln!("rtbot chaos: {r}");
+            return Ok(ExitCode::from(2));
+        }
+    };
     contract::ports::quiet_iceoryx2_log();
-    let sc = Scenario::load(&args.scenario).context("cannot load the scenario")?;
     let period_ns = 1e9 / sc.rate_hz;
     let watchdog_ms = sc.hardware.watchdog_periods as f64 * period_ns * 1e-6;
     // Three periods: the watchdog is checked every half period, the safe stop shows in
@@ -323,7 +347,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     };
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let kind = hardware_sim::registry::find("sim").context("the simulator is in the registry")?;
-    let plan = Plan::new(std::env::current_exe()?, &contract::scenario::locate(&args.scenario), &prefix_s, kind);
+    let plan = Plan::new(std::env::current_exe()?, &scenario_path, &prefix_s, kind);
     let mut l = Launcher {
         plan,
         rt: args.rt,

@@ -131,7 +131,7 @@ fn write_out(out: Option<&std::path::Path>, text: &str) -> Result<()> {
 fn run_mjcf(a: MjcfArgs) -> Result<()> {
     let spec = super::robot::load(&a.robot, a.tip.as_deref())?;
     let scenario = match &a.scenario {
-        Some(p) => Some(Scenario::load(p).with_context(|| format!("loading scenario {}", p.display()))?),
+        Some(p) => Some(Scenario::load(p).context("cannot load the scenario")?),
         None => None,
     };
     let xml = robot::dispatch(spec.chain, Visit { scenario: scenario.as_ref() })??;

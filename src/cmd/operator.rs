@@ -50,7 +50,7 @@ pub fn run(args: Args) -> Result<()> {
 
 /// Send one operator request (`operator_request::*`) to the controller of `prefix`.
 pub fn send(scenario: &std::path::Path, prefix: &str, code: u32) -> Result<()> {
-    let scenario = Scenario::load(scenario).with_context(|| format!("loading scenario {}", scenario.display()))?;
+    let scenario = Scenario::load(scenario).context("cannot load the scenario")?;
     struct V;
     impl robot::DofVisitor for V {
         type Output = Expect;

@@ -18,7 +18,7 @@
 //! 0.05 s with the full 6x3 pseudo-inverse and zero angular velocity, ERRATA 3).
 
 use crate::figures::{self, Figure, LinePlot, Plot3d, RefLine, Series, Series3, Style};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use contract::scenario::Scenario;
 use glam::{DMat3, DVec3};
 use plotters::style::RGBColor;
@@ -32,10 +32,12 @@ use robot::kinematics::skeleton;
 use robot::preflight::{PreflightError, PreflightOptions, preflight};
 use robot::trajectory::Trajectory;
 use robot::{Data, DofVisitor, JVec, Model};
+use rtbot::launch::check::{self, Refused};
 use rtsys::rundir::create_run_dir;
 use serde_json::json;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 
 /// Options of `rtbot plan`.
 #[derive(clap::Args, Debug)]
@@ -43,7 +45,7 @@ pub struct Args {
     /// Scenario file (config/scenarios/*.toml).
     pub scenario: PathBuf,
     /// IK and dynamics step (s).
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
     pub dt: f64,
     /// Compute even if a joint passes its position limit (reproduces the seed's figures).
     #[arg(long)]
@@ -66,12 +68,28 @@ pub const EXIT_REFUSED: i32 = 2;
 /// The seed method's step (s).
 const SEED_DT_S: f64 = 0.05;
 
-/// Run `rtbot plan`.
-pub fn run(a: Args) -> Result<()> {
+/// Everything `rtbot plan` would refuse, before anything is computed or written: the
+/// step, the scenario, the output folder (exit code 2, nothing written).
+fn check(a: &Args) -> Result<Scenario, Refused> {
     if !(a.dt.is_finite() && a.dt > 0.0 && a.dt <= 0.1) {
-        bail!("--dt {}: must be in (0, 0.1] s", a.dt);
+        return Err(Refused(format!("--dt {}: must be in (0, 0.1] s", a.dt)));
     }
-    let sc = Scenario::load(&a.scenario).with_context(|| format!("loading scenario {}", a.scenario.display()))?;
+    let (sc, _) = check::scenario(&a.scenario)?;
+    if let Some(out) = &a.out {
+        check::fresh_folder(out)?;
+    }
+    Ok(sc)
+}
+
+/// Run `rtbot plan`.
+pub fn run(a: Args) -> Result<ExitCode> {
+    let sc = match check(&a) {
+        Ok(sc) => sc,
+        Err(r) => {
+            eprintln!("rtbot plan: {r}");
+            return Ok(ExitCode::from(EXIT_REFUSED as u8));
+        }
+    };
     let chain = sc.robot.chain.clone();
     // The elbow arm's start configuration in closed form; other robots by Newton from the hint.
     let elbow = if chain.dof() == 3 {
@@ -82,11 +100,11 @@ pub fn run(a: Args) -> Result<()> {
     let plan =
         robot::dispatch(chain, Planner { sc: &sc, args: &a, elbow }).context("dispatching on the joint count")?;
     match plan {
-        Ok(()) => Ok(()),
+        Ok(()) => Ok(ExitCode::SUCCESS),
         Err(PlanError::Refused(msg)) => {
             eprintln!("rtbot plan: {}: refused by the preflight check: {msg}", a.scenario.display());
             eprintln!("(--ignore-joint-limits or --ignore-effort-limits compute it anyway, as the seed did)");
-            std::process::exit(EXIT_REFUSED);
+            Ok(ExitCode::from(EXIT_REFUSED as u8))
         }
         Err(PlanError::Other(e)) => Err(e),
     }

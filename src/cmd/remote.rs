@@ -53,7 +53,7 @@ impl RemoteArgs {
 
 /// The header a scenario's robot gives every sample (model hash, joint count).
 pub fn expect_of(scenario: &Path) -> Result<Expect> {
-    let sc = Scenario::load(scenario).with_context(|| format!("loading scenario {}", scenario.display()))?;
+    let sc = Scenario::load(scenario).context("cannot load the scenario")?;
     struct V;
     impl robot::DofVisitor for V {
         type Output = Expect;

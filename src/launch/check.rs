@@ -1,6 +1,8 @@
 //! `rtbot run`'s options, and every check the processes would make, made before
 //! anything starts or any folder is made: a refusal has the process's own message,
-//! exit code 2, and nothing is written.
+//! exit code 2, and nothing is written. `rtbot plan`, `bench` and `chaos` make the same
+//! checks with the functions here ([`scenario`], [`cpus`], [`fresh_folder`],
+//! [`preflight`], [`rate`], [`duration`]).
 
 use super::python;
 use contract::scenario::{ClockMode, Scenario, check_duration, check_rate};
@@ -16,10 +18,10 @@ pub struct RunArgs {
     #[arg(long, default_value = "config/scenarios/default.toml")]
     pub scenario: PathBuf,
     /// Tick rate (Hz), 100 to 10000; default from the scenario.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub rate: Option<f64>,
     /// Run length (s); default from the scenario.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Who owns the clock.
     #[arg(long, value_enum, default_value_t = ClockMode::Controller)]
@@ -58,7 +60,7 @@ pub struct RunArgs {
     pub no_figures: bool,
     /// Largest size of samples.csv and of states.csv (MB; about 2.4 and 1.2 GB per hour
     /// at 1 kHz for the 3-joint arm).
-    #[arg(long, default_value_t = 2000.0)]
+    #[arg(long, default_value_t = 2000.0, allow_negative_numbers = true)]
     pub max_csv_mb: f64,
     /// The hardware side is on another machine: reach it through the `rtbot bridge` at
     /// this endpoint (`tls/<host>:<port>`) instead of starting one here; hardware clock.
@@ -130,12 +132,30 @@ fn refuse(e: impl std::fmt::Display) -> Refused {
     Refused(e.to_string())
 }
 
+/// The scenario file `path` (located as the processes locate it), loaded and checked
+/// as they load it; the message names the file, line and field.
+pub fn scenario(path: &Path) -> Result<(Scenario, PathBuf), Refused> {
+    let located = contract::scenario::locate(path);
+    let sc = Scenario::load(&located).map_err(refuse)?;
+    check_rate(sc.rate_hz).map_err(refuse)?;
+    Ok((sc, located))
+}
+
+/// A tick rate given on a command line (Hz), with the processes' message.
+pub fn rate(rate_hz: f64) -> Result<f64, Refused> {
+    check_rate(rate_hz).map_err(refuse)
+}
+
+/// A run length given on a command line (s), with the processes' message.
+pub fn duration(duration_s: f64) -> Result<f64, Refused> {
+    check_duration(duration_s).map_err(refuse)
+}
+
 /// Check everything the processes would refuse, in the order they would.
 pub fn check(args: &RunArgs) -> Result<Checked, Refused> {
-    let scenario_path = contract::scenario::locate(&args.scenario);
-    let scenario = Scenario::load(&scenario_path).map_err(refuse)?;
-    let rate_hz = check_rate(args.rate.unwrap_or(scenario.rate_hz)).map_err(refuse)?;
-    let duration_s = check_duration(args.duration.unwrap_or(scenario.duration_s)).map_err(refuse)?;
+    let (scenario, scenario_path) = self::scenario(&args.scenario)?;
+    let rate_hz = rate(args.rate.unwrap_or(scenario.rate_hz))?;
+    let duration_s = duration(args.duration.unwrap_or(scenario.duration_s))?;
     let prefix = args.prefix.clone().unwrap_or_else(|| format!("run{}", std::process::id()));
     contract::names::Prefix::new(&prefix).map_err(refuse)?;
     let cpus = cpus(args.cpus.as_deref())?;
@@ -155,7 +175,7 @@ pub fn check(args: &RunArgs) -> Result<Checked, Refused> {
 }
 
 /// `--cpus`: cores of this machine, at most two; default the last two.
-fn cpus(given: Option<&[usize]>) -> Result<Vec<usize>, Refused> {
+pub fn cpus(given: Option<&[usize]>) -> Result<Vec<usize>, Refused> {
     let n = std::thread::available_parallelism().map_or(1, |n| n.get());
     let Some(c) = given else { return Ok(if n >= 2 { vec![n - 1, n - 2] } else { vec![] }) };
     if c.len() > 2 {
@@ -168,7 +188,7 @@ fn cpus(given: Option<&[usize]>) -> Result<Vec<usize>, Refused> {
 }
 
 /// `--out` must be new or an empty folder (an earlier run is never overwritten).
-fn fresh_folder(out: &Path) -> Result<(), Refused> {
+pub fn fresh_folder(out: &Path) -> Result<(), Refused> {
     if !out.exists() {
         return Ok(());
     }
@@ -183,7 +203,7 @@ fn fresh_folder(out: &Path) -> Result<(), Refused> {
 }
 
 /// The controller's own preflight (and the start configuration the hardware needs).
-fn preflight(scenario: &Scenario, lifted: controller::setup::Lifted) -> Result<(), Refused> {
+pub fn preflight(scenario: &Scenario, lifted: controller::setup::Lifted) -> Result<(), Refused> {
     struct V<'a>(&'a Scenario, controller::setup::Lifted);
     impl robot::DofVisitor for V<'_> {
         type Output = Result<(), String>;

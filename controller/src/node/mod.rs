@@ -53,8 +53,7 @@ use tracking::{RefPoint, RefRing};
 
 /// Run the controller process: configure, activate, tick until the end, deactivate.
 pub fn run(args: ControllerArgs) -> Result<ExitCode> {
-    let scenario =
-        Scenario::load(&args.scenario).with_context(|| format!("loading scenario {}", args.scenario.display()))?;
+    let scenario = Scenario::load(&args.scenario).context("cannot load the scenario")?;
     let chain = scenario.robot.chain.clone();
     robot::dispatch(chain, Visit { args, scenario }).map_err(anyhow::Error::from)?
 }

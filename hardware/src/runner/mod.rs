@@ -41,8 +41,7 @@ use std::process::ExitCode;
 /// Load the scenario, build the hardware with `factory`, and serve it until SIGINT,
 /// SIGTERM or `--duration`.
 pub fn run_hardware<F: HardwareFactory>(args: HardwareArgs, factory: F) -> Result<ExitCode> {
-    let scenario =
-        Scenario::load(&args.scenario).with_context(|| format!("loading scenario {}", args.scenario.display()))?;
+    let scenario = Scenario::load(&args.scenario).context("cannot load the scenario")?;
     let chain = scenario.robot.chain.clone();
     robot::dispatch(chain, Visit { args, scenario, factory }).map_err(anyhow::Error::from)?
 }

@@ -1,0 +1,119 @@
+//! Every option and scenario value the processes would refuse is refused by `rtbot run`,
+//! `plan`, `bench` and `chaos` before anything starts or any folder is made: exit code
+//! 2, the process's own message (each cause once), nothing written.
+
+mod common;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// A folder of its own per case, the current folder of the command (its default
+/// `runs/` would appear there).
+fn work_dir(i: usize) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rtbot-bad-options-{}-{i}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn files_in(d: &Path) -> Vec<String> {
+    let mut v: Vec<String> = walk(d).into_iter().map(|p| p.strip_prefix(d).unwrap().display().to_string()).collect();
+    v.sort();
+    v
+}
+
+fn walk(d: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(d).unwrap().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        }
+        out.push(p);
+    }
+    out
+}
+
+#[test]
+fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
+    let root = common::root();
+    let scenario = |name: &str| root.join("config/scenarios").join(name).display().to_string();
+    let (default, seed_line) = (scenario("default.toml"), scenario("seed-line.toml"));
+    // Files every case finds in its folder: a malformed scenario, a used output folder.
+    let setup = |d: &Path| {
+        std::fs::write(d.join("bad.toml"), "name = \"x\"\nrate_hz = [1\n").unwrap();
+        std::fs::create_dir_all(d.join("used")).unwrap();
+        std::fs::write(d.join("used/report.json"), "{}").unwrap();
+    };
+    let missing = "missing.toml: cannot read: No such file or directory (os error 2)";
+    let malformed = "bad.toml:2:";
+    let preflight = "joint 3 (q3) passes its limit -60.00 deg at t = 5.859 s";
+    let rate = "--rate 50000 Hz is outside 100..=10000 Hz";
+    let dur = |v: &str| format!("--duration {v} s is not a positive number of seconds (at most 1e6)");
+    let cpus = "--cpus 99: this machine has";
+    let fraction = "invalid value '2' for '--max-miss-fraction <MAX_MISS_FRACTION>': must be in [0, 1], got 2";
+    let prefix = "run prefix `bad/x` is invalid";
+    let used = "the folder exists and is not empty; refusing to overwrite an earlier run";
+    let cases: Vec<(Vec<&str>, String)> = vec![
+        (vec!["run", "--rate", "50000"], rate.into()),
+        (vec!["run", "--duration", "0"], dur("0")),
+        (vec!["run", "--duration", "-1"], dur("-1")),
+        (vec!["run", "--cpus", "99"], cpus.into()),
+        (vec!["run", "--cpus", "0,1,0"], "--cpus takes at most two cores (controller, hardware), got 3".into()),
+        (vec!["run", "--scenario", "missing.toml"], missing.into()),
+        (vec!["run", "--scenario", "bad.toml"], malformed.into()),
+        (vec!["run", "--scenario", &seed_line], preflight.into()),
+        (vec!["run", "--max-miss-fraction", "2"], fraction.into()),
+        (vec!["run", "--hardware", "bogus"], "invalid value 'bogus' for '--hardware <HARDWARE>'".into()),
+        (vec!["run", "--max-csv-mb", "0"], "--max-csv-mb must be a positive number of MB, got 0".into()),
+        (vec!["run", "--prefix", "bad/x"], prefix.into()),
+        (vec!["run", "--out", "used"], used.into()),
+        (vec!["plan", "missing.toml"], missing.into()),
+        (vec!["plan", "bad.toml"], malformed.into()),
+        (vec!["plan", &default, "--dt", "0"], "--dt 0: must be in (0, 0.1] s".into()),
+        (vec!["plan", &default, "--dt", "-1"], "--dt -1: must be in (0, 0.1] s".into()),
+        (vec!["plan", &seed_line], preflight.into()),
+        (vec!["plan", &default, "--out", "used"], used.into()),
+        (vec!["bench", "--rates", "1000,50000"], rate.into()),
+        (vec!["bench", "--duration", "0"], dur("0")),
+        (vec!["bench", "--duration", "-1"], dur("-1")),
+        (vec!["bench", "--cpus", "99"], cpus.into()),
+        (vec!["bench", "--scenario", "missing.toml"], missing.into()),
+        (vec!["bench", "--snake-scenario", "bad.toml"], malformed.into()),
+        (vec!["bench", "--scenario", &seed_line], preflight.into()),
+        (vec!["bench", "--compute-ticks", "0"], "--compute-ticks must be at least 1, got 0".into()),
+        (vec!["bench", "--out", "used"], used.into()),
+        (vec!["chaos", "--duration", "0"], dur("0")),
+        (vec!["chaos", "--duration", "-1"], dur("-1")),
+        (vec!["chaos", "--scenario", "missing.toml"], missing.into()),
+        (vec!["chaos", "--scenario", "bad.toml"], malformed.into()),
+        (vec!["chaos", "--scenario", &seed_line], preflight.into()),
+        (vec!["chaos", "--max-miss-fraction", "2"], fraction.into()),
+        (
+            vec!["chaos", "--safe-stop-slack-ms", "-1"],
+            "--safe-stop-slack-ms must be a number of ms >= 0, got -1".into(),
+        ),
+        (vec!["chaos", "--prefix", "bad/x"], prefix.into()),
+        (vec!["chaos", "--out", "used"], used.into()),
+    ];
+    for (i, (args, want)) in cases.iter().enumerate() {
+        let d = work_dir(i);
+        setup(&d);
+        let before = files_in(&d);
+        // Every command but plan's positional case gets an --out of its own, which must not appear.
+        let mut full: Vec<&str> = args.clone();
+        if !args.contains(&"--out") {
+            full.extend(["--out", "out"]);
+        }
+        let o = Command::new(common::exe()).args(&full).current_dir(&d).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        let what = format!("rtbot {}", full.join(" "));
+        assert_eq!(o.status.code(), Some(2), "{what}: exit code 2\n{err}");
+        assert_eq!(err.matches(want.as_str()).count(), 1, "{what}: says {want:?} once:\n{err}");
+        assert!(!err.contains("panicked"), "{what}: {err}");
+        // The cause once: no line repeats the OS error of another.
+        assert!(err.matches("(os error").count() <= 1, "{what}: {err}");
+        assert!(!d.join("out").exists() && !d.join("runs").exists(), "{what}: no folder made");
+        assert_eq!(files_in(&d), before, "{what}: nothing written");
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+}
