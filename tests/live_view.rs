@@ -121,9 +121,9 @@ fn check_full_frame(c: &[String]) {
         assert!(c[y].starts_with(s), "row {y} should start with {s:?}:\n{screen}");
     }
     assert!(c[3].starts_with("so far ") || c[3].starts_with("verdict "), "row 3:\n{screen}");
-    for y in 9..=14 {
-        assert_eq!(c[y].chars().count(), 140, "row {y} is one frame's box row:\n{screen}");
-        assert!(c[y].ends_with('│'), "row {y} closed on the right:\n{screen}");
+    for (y, l) in c.iter().enumerate().take(15).skip(9) {
+        assert_eq!(l.chars().count(), 140, "row {y} is one frame's box row:\n{screen}");
+        assert!(l.ends_with('│'), "row {y} closed on the right:\n{screen}");
     }
     for label in
         ["rtbot monitor", "┌latency", "┌tip error", "┌joints", "┌misses and safety", "│wake ", "deadline misses:"]
