@@ -55,9 +55,10 @@ mod system;
 pub use floor::FloorTool;
 pub use ipc::{PongArgs, pong};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use contract::scenario::Scenario;
 use monitor::LatencySummary;
+use rtbot::launch::check::{self, Refused};
 use serde_json::Value;
 use stats::us;
 use std::fmt::Write as _;
@@ -87,7 +88,7 @@ pub struct Args {
     pub quick: bool,
     /// Length of each floor measurement and of each system run (s) [default: 15, or 2
     /// with --quick].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Tick rates (Hz), 100 to 10000.
     #[arg(long, value_delimiter = ',', default_value = "1000,2000,5000,10000")]
@@ -136,30 +137,32 @@ struct Plan {
 }
 
 impl Plan {
-    fn new(args: &Args) -> Result<Plan> {
-        for &r in &args.rates {
-            let r = r as f64;
-            if !(contract::scenario::MIN_RATE_HZ..=contract::scenario::MAX_RATE_HZ).contains(&r) {
-                bail!("--rates: {r} Hz is outside 100..=10000 Hz");
-            }
-        }
+    /// Everything the suite or the processes of its system runs would refuse, before
+    /// anything is measured or written (exit code 2, no folder made), with their messages.
+    fn new(args: &Args) -> Result<Plan, Refused> {
         if args.rates.is_empty() {
-            bail!("--rates: give at least one rate");
+            return Err(Refused("--rates: give at least one rate".into()));
         }
-        let duration_s = args.duration.unwrap_or(if args.quick { 2.0 } else { 15.0 });
-        if !(duration_s > 0.0 && duration_s.is_finite()) {
-            bail!("--duration must be positive");
+        for &r in &args.rates {
+            check::rate(r as f64)?;
         }
-        let ncpu = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let load = |p: &Path| Scenario::load(p).with_context(|| format!("loading {}", p.display()));
-        Ok(Plan {
-            duration_s,
-            compute_ticks: args.compute_ticks.unwrap_or(if args.quick { 100_000 } else { 1_000_000 }).max(1),
-            round_trips: args.round_trips.unwrap_or(if args.quick { 2_000 } else { 20_000 }).max(1),
-            cpus: args.cpus.clone().unwrap_or_else(|| if ncpu >= 2 { vec![ncpu - 1, ncpu - 2] } else { vec![0] }),
-            arm: load(&args.scenario)?,
-            snake: load(&args.snake_scenario)?,
-        })
+        let duration_s = check::duration(args.duration.unwrap_or(if args.quick { 2.0 } else { 15.0 }))?;
+        let positive = |v: Option<u64>, name: &str, quick: u64, full: u64| match v {
+            Some(0) => Err(Refused(format!("--{name} must be at least 1, got 0"))),
+            v => Ok(v.unwrap_or(if args.quick { quick } else { full })),
+        };
+        let compute_ticks = positive(args.compute_ticks, "compute-ticks", 100_000, 1_000_000)?;
+        let round_trips = positive(args.round_trips, "round-trips", 2_000, 20_000)?;
+        let cpus = check::cpus(args.cpus.as_deref())?;
+        let (arm, _) = check::scenario(&args.scenario)?;
+        let (snake, _) = check::scenario(&args.snake_scenario)?;
+        if args.stages.contains(&Stage::System) {
+            check::preflight(&arm, controller::setup::Lifted::default())?;
+        }
+        if let Some(out) = &args.out {
+            check::fresh_folder(out)?;
+        }
+        Ok(Plan { duration_s, compute_ticks, round_trips, cpus, arm, snake })
     }
 
     fn ctl_cpu(&self) -> Option<usize> {
@@ -174,7 +177,13 @@ impl Plan {
 /// Run the suite.
 pub fn run(args: Args) -> Result<ExitCode> {
     let t_start = Instant::now();
-    let plan = Plan::new(&args)?;
+    let plan = match Plan::new(&args) {
+        Ok(p) => p,
+        Err(r) => {
+            eprintln!("rtbot bench: {r}");
+            return Ok(ExitCode::from(2));
+        }
+    };
     let dir = rtsys::rundir::create_run_dir(args.out.as_deref(), "bench")?;
     println!(
         "rtbot bench: rates {:?} Hz, {} s per floor rate and per system run, cores {:?}, folder {}",
