@@ -70,6 +70,17 @@ pub struct VerdictRules {
 }
 
 impl VerdictRules {
+    /// Every rule with the scenario defaults of `[verdict]`, for a task that commands a
+    /// contact force of `commanded_force_n` (N; 0 for none).
+    pub fn defaults(max_miss_fraction: f64, commanded_force_n: f64) -> Self {
+        VerdictRules {
+            settings: VerdictSettings::default(),
+            max_miss_fraction,
+            commanded_force_n,
+            faults_expected: false,
+        }
+    }
+
     /// Only the deadline rule (and the run's completeness), for synthetic aggregations.
     pub fn deadline_only(max_miss_fraction: f64) -> Self {
         VerdictRules {

@@ -3,7 +3,6 @@
 
 mod common;
 use common::*;
-use contract::scenario::VerdictSettings;
 use contract::wire::{Status, TelemetryFlags, TelemetrySample, phase, stop_cause};
 use monitor::verdict::{VerdictRules, judge};
 use monitor::{Aggregator, Verdict};
@@ -12,12 +11,7 @@ const RATE: f64 = 1000.0;
 const TICKS: u64 = 2000;
 
 fn rules() -> VerdictRules {
-    VerdictRules {
-        settings: VerdictSettings::default(),
-        max_miss_fraction: 0.005,
-        commanded_force_n: 10.0,
-        faults_expected: false,
-    }
+    VerdictRules::defaults(0.005, 10.0)
 }
 
 /// A run of `TICKS` ticks planned for 2 s, in contact at 10 N, tracking 0.1 mm; `tel`

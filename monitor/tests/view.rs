@@ -4,7 +4,6 @@
 
 mod common;
 use common::*;
-use contract::scenario::VerdictSettings;
 use contract::wire::{ProcessInfo, TelemetryFlags};
 use monitor::report::{Report, RunMeta};
 use monitor::verdict::{VerdictRules, judge_so_far};
@@ -20,12 +19,7 @@ const TICKS: u64 = 375;
 const MISS_SEQ: u64 = 200;
 
 fn rules() -> VerdictRules {
-    VerdictRules {
-        settings: VerdictSettings::default(),
-        max_miss_fraction: 0.005,
-        commanded_force_n: 10.0,
-        faults_expected: false,
-    }
+    VerdictRules::defaults(0.005, 10.0)
 }
 
 /// 375 running ticks of a 0.5 s run (no closing sample yet), in contact at 10 N,
