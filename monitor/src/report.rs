@@ -354,6 +354,71 @@ pub struct Report {
     pub operator_requests: Vec<OperatorNote>,
 }
 
+impl LatencyReport {
+    /// Every latency of the run.
+    pub fn of(agg: &Aggregator) -> Self {
+        let s = |k| agg.summary(k);
+        LatencyReport {
+            wake: s(LatencyKind::Wake),
+            compute: s(LatencyKind::Compute),
+            command_delivery: s(LatencyKind::CommandDelivery),
+            round_trip: s(LatencyKind::RoundTrip),
+            state_age: s(LatencyKind::StateAge),
+        }
+    }
+}
+
+impl TrackingReport {
+    /// The tip against its reference while running.
+    pub fn of(agg: &Aggregator) -> Self {
+        TrackingReport {
+            ee_error_max_m: agg.tracking().max(),
+            ee_error_rms_m: agg.tracking().rms(),
+            orientation_error_max_rad: agg.orientation().max(),
+            orientation_error_rms_rad: agg.orientation().rms(),
+            joint_error_max_rad: agg.joint_error().max(),
+            samples: agg.tracking().n,
+            unknown_ticks: agg.tracking_unknown_ticks(),
+        }
+    }
+}
+
+impl SafetyReport {
+    /// The safety counters of the run (bad senders are added by the monitor).
+    pub fn of(agg: &Aggregator) -> Self {
+        let mut by_reason = BTreeMap::new();
+        for (i, n) in agg.rejected_by_code().iter().enumerate() {
+            by_reason.insert(Reject::CODE_NAMES[i].to_string(), *n);
+        }
+        SafetyReport {
+            safe_stop_events: agg.safe_stop_events(),
+            rejected_commands: agg.hardware_rejected_commands(),
+            rejected_samples: agg.rejected_samples(),
+            monitor_missed: agg.monitor_missed(),
+            missed_before_attach: agg.missed_before_attach(),
+            rejected_states: agg.controller_rejected_states(),
+            stale_states: agg.controller_stale_states(),
+            missed_commands: agg.hardware_missed_commands(),
+            rejected_by_reason: by_reason,
+            bad_senders: Vec::new(),
+        }
+    }
+}
+
+impl MachineReport {
+    /// The machine, and what each process got.
+    pub fn of(agg: &Aggregator, meta: &RunMeta) -> Self {
+        MachineReport {
+            cpu: meta.machine.cpu.clone(),
+            cores: meta.machine.cores,
+            kernel: meta.machine.kernel.clone(),
+            controller: agg.controller_process().map(ProcessReport::from),
+            hardware: agg.hardware_process().map(ProcessReport::from),
+            monitor: (meta.monitor_process.pid != 0).then(|| ProcessReport::from(meta.monitor_process)),
+        }
+    }
+}
+
 impl Report {
     /// Build the report of what `agg` has seen.
     pub fn build(agg: &Aggregator, meta: &RunMeta) -> Report {
@@ -366,11 +431,6 @@ impl Report {
         };
         let ticks = agg.ticks();
         let misses = agg.deadline_misses();
-        let s = |k| agg.summary(k);
-        let mut by_reason = BTreeMap::new();
-        for (i, n) in agg.rejected_by_code().iter().enumerate() {
-            by_reason.insert(Reject::CODE_NAMES[i].to_string(), *n);
-        }
         let incomplete = !agg.final_seen();
         let incomplete_reason = if incomplete {
             Some(match &meta.stop_reason {
@@ -396,47 +456,15 @@ impl Report {
             deadline_verdict: judgement.deadline_verdict,
             verdict_rule: rules.describe(),
             max_miss_fraction: rules.max_miss_fraction,
-            latency: LatencyReport {
-                wake: s(LatencyKind::Wake),
-                compute: s(LatencyKind::Compute),
-                command_delivery: s(LatencyKind::CommandDelivery),
-                round_trip: s(LatencyKind::RoundTrip),
-                state_age: s(LatencyKind::StateAge),
-            },
-            tracking: TrackingReport {
-                ee_error_max_m: agg.tracking().max(),
-                ee_error_rms_m: agg.tracking().rms(),
-                orientation_error_max_rad: agg.orientation().max(),
-                orientation_error_rms_rad: agg.orientation().rms(),
-                joint_error_max_rad: agg.joint_error().max(),
-                samples: agg.tracking().n,
-                unknown_ticks: agg.tracking_unknown_ticks(),
-            },
+            latency: LatencyReport::of(agg),
+            tracking: TrackingReport::of(agg),
             contact_force: ContactForceReport {
                 mean_n: agg.contact_force().mean(),
                 std_n: agg.contact_force().std(),
                 samples: agg.contact_force().n,
             },
-            safety: SafetyReport {
-                safe_stop_events: agg.safe_stop_events(),
-                rejected_commands: agg.hardware_rejected_commands(),
-                rejected_samples: agg.rejected_samples(),
-                monitor_missed: agg.monitor_missed(),
-                missed_before_attach: agg.missed_before_attach(),
-                rejected_states: agg.controller_rejected_states(),
-                stale_states: agg.controller_stale_states(),
-                missed_commands: agg.hardware_missed_commands(),
-                rejected_by_reason: by_reason,
-                bad_senders: Vec::new(),
-            },
-            machine: MachineReport {
-                cpu: meta.machine.cpu.clone(),
-                cores: meta.machine.cores,
-                kernel: meta.machine.kernel.clone(),
-                controller: agg.controller_process().map(ProcessReport::from),
-                hardware: agg.hardware_process().map(ProcessReport::from),
-                monitor: (meta.monitor_process.pid != 0).then(|| ProcessReport::from(meta.monitor_process)),
-            },
+            safety: SafetyReport::of(agg),
+            machine: MachineReport::of(agg, meta),
             deadline_miss_ticks: agg.deadline_miss_ticks().to_vec(),
             deadline_miss_ticks_truncated: agg.deadline_misses_seen() > DEADLINE_MISS_KEEP as u64
                 || misses > agg.deadline_miss_ticks().len() as u64,
@@ -503,7 +531,6 @@ impl Report {
     /// The human-readable report (Markdown).
     pub fn markdown(&self) -> String {
         let mut m = String::new();
-        let us = |ns: u64| format!("{:.1}", ns as f64 / 1e3);
         let _ = writeln!(m, "# Run report: {} ({})\n", self.scenario.name, self.prefix);
         self.verdict_section(&mut m);
         let _ = writeln!(
@@ -514,6 +541,17 @@ impl Report {
             self.overruns,
             self.clock.as_deref().unwrap_or("(not given)")
         );
+        self.latency_section(&mut m);
+        self.misses_section(&mut m);
+        self.task_section(&mut m);
+        self.safety_section(&mut m);
+        self.machine_section(&mut m);
+        m
+    }
+
+    /// The latency table and what each latency is.
+    fn latency_section(&self, m: &mut String) {
+        let us = |ns: u64| format!("{:.1}", ns as f64 / 1e3);
         let _ = writeln!(m, "## Latency (us)\n");
         let _ = writeln!(m, "| latency | count | p50 | p90 | p99 | p99.9 | p99.99 | max |");
         let _ = writeln!(m, "|---|---:|---:|---:|---:|---:|---:|---:|");
@@ -536,6 +574,11 @@ impl Report {
         for k in LatencyKind::ALL {
             let _ = writeln!(m, "- `{}`: {} (`{}.hgrm`, `{}.hlog`)", k.name(), k.description(), k.name(), k.name());
         }
+    }
+
+    /// The deadline misses, the first 50 with their ticks.
+    fn misses_section(&self, m: &mut String) {
+        let us = |ns: u64| format!("{:.1}", ns as f64 / 1e3);
         let _ = writeln!(m, "\n## Deadline misses\n");
         if self.deadline_miss_ticks.is_empty() {
             let _ = writeln!(m, "{} misses.", self.deadline_misses);
@@ -555,6 +598,10 @@ impl Report {
                 );
             }
         }
+    }
+
+    /// Tracking and contact force.
+    fn task_section(&self, m: &mut String) {
         let _ = writeln!(m, "\n## Task\n");
         let _ = writeln!(
             m,
@@ -571,6 +618,10 @@ impl Report {
             "- contact force (states in contact: {}): mean {:.3} N, std {:.3} N",
             self.contact_force.samples, self.contact_force.mean_n, self.contact_force.std_n
         );
+    }
+
+    /// The safety counters and the publishers of bad samples.
+    fn safety_section(&self, m: &mut String) {
         let s = &self.safety;
         let _ = writeln!(m, "\n## Safety and data integrity\n");
         let _ = writeln!(m, "| counter | value |\n|---|---:|");
@@ -597,6 +648,10 @@ impl Report {
                 let _ = writeln!(m, "- {}", b.line());
             }
         }
+    }
+
+    /// The machine and what each process got.
+    fn machine_section(&self, m: &mut String) {
         let mc = &self.machine;
         let _ = writeln!(m, "\n## Machine\n");
         let _ = writeln!(m, "{} ({} cores), kernel {}\n", mc.cpu, mc.cores, mc.kernel);
@@ -621,7 +676,6 @@ impl Report {
                 }
             }
         }
-        m
     }
 }
 
