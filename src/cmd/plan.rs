@@ -196,14 +196,34 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
     };
     let workspace = pl.elbow.clone().and_then(|ik| ElbowWorkspace::new(ik).ok());
     let distance = |p: DVec3| workspace.as_ref().map(|w| w.distance(p));
+    let q0 = start_configuration(&pl, &model, &distance)?;
+    let crossing = run_preflight(a, &model, &traj, &q0, horizon, &distance)?;
+    let ik_model = if a.ignore_joint_limits { model.without_position_limits() } else { model.clone() };
+    let rows = walk(a, sc, &ik_model, &q0, horizon)?;
+    let seed = a.compare_seed_method.then(|| seed_method(&ik_model, &traj, &q0, horizon));
+    let dir = create_run_dir(a.out.as_deref(), "plan")?;
+    write_csv(&dir.join("trajectory.csv"), &rows)?;
+    let files = draw(&dir, sc, &ik_model, &rows, seed.as_deref(), crossing.as_ref())?;
+    summarize(
+        &Outcome { sc, a, horizon, q0, rows: &rows, seed: seed.as_deref(), crossing: crossing.as_ref() },
+        &dir,
+        &files,
+    )
+}
 
-    // Start configuration.
+/// The start: the elbow arm's closed form (the branch of the hint), else DLS from the hint.
+fn start_configuration<const N: usize>(
+    pl: &Planner<'_>,
+    model: &Model<N>,
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+) -> Result<JVec<N>, PlanError> {
+    let (sc, a) = (pl.sc, pl.args);
     if sc.q_hint.len() != N && !sc.q_hint.is_empty() {
         return Err(anyhow::anyhow!("q_hint has {} values for a {N}-joint robot", sc.q_hint.len()).into());
     }
     let hint = JVec::<N>::from_fn(|i, _| sc.q_hint.get(i).copied().unwrap_or(0.0));
-    let start = traj.sample(0.0).p;
-    let q0: JVec<N> = match &pl.elbow {
+    let start = sc.trajectory.sample(0.0).p;
+    Ok(match &pl.elbow {
         Some(ik) => {
             let h3 = [hint[0], hint[1], hint[2]];
             let q = ik.solve(start, &JVec::<3>::from(h3), |p| distance(p).unwrap_or(f64::NAN));
@@ -212,8 +232,8 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
                 Err(e) if a.ignore_joint_limits => {
                     // Outside the limits at the start: the nearest solution regardless of limits.
                     let mut q = hint;
-                    let mut d = Data::new(&model);
-                    solve_position(&model, &mut d, &mut q, start, 1e-12, 100);
+                    let mut d = Data::new(model);
+                    solve_position(model, &mut d, &mut q, start, 1e-12, 100);
                     eprintln!("rtbot plan: warning: start configuration: {e}");
                     q
                 }
@@ -222,8 +242,8 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
         }
         None => {
             let mut q = hint;
-            let mut d = Data::new(&model);
-            let err = solve_position(&model, &mut d, &mut q, start, 1e-12, 200);
+            let mut d = Data::new(model);
+            let err = solve_position(model, &mut d, &mut q, start, 1e-12, 200);
             if err > 1e-6 {
                 return Err(PlanError::Refused(format!(
                     "no start configuration reaches the start point ({:.6} m off)",
@@ -232,24 +252,44 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
             }
             q
         }
-    };
+    })
+}
 
-    // Preflight.
+/// The preflight; with `--ignore-joint-limits`, the first limit crossing (and the rest
+/// checked without position limits).
+fn run_preflight<const N: usize>(
+    a: &Args,
+    model: &Model<N>,
+    traj: &Trajectory,
+    q0: &JVec<N>,
+    horizon: f64,
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+) -> Result<Option<Crossing>, PlanError> {
     let opts = PreflightOptions { dt_s: a.dt.min(1e-3), horizon_s: horizon, ..Default::default() };
     let mut crossing = None;
-    match preflight(&model, &traj, &q0, &opts, &distance) {
+    match preflight(model, traj, q0, &opts, distance) {
         Ok(_) => {}
         Err(PreflightError::JointLimit { t_s, joint, limit_rad, worst_rad, .. }) if a.ignore_joint_limits => {
             crossing = Some(Crossing { joint, t_s, limit_rad, worst_rad });
             let lifted = PreflightOptions { check_limits: false, ..opts };
-            preflight(&model.without_position_limits(), &traj, &q0, &lifted, &distance)
+            preflight(&model.without_position_limits(), traj, q0, &lifted, distance)
                 .map_err(|e| PlanError::Refused(e.to_string()))?;
         }
         Err(e) => return Err(PlanError::Refused(e.to_string())),
     }
 
-    // CLIK + RNEA along the trajectory.
-    let ik_model = if a.ignore_joint_limits { model.without_position_limits() } else { model.clone() };
+    Ok(crossing)
+}
+
+/// CLIK and RNEA along the whole task, one row per `--dt`.
+fn walk<const N: usize>(
+    a: &Args,
+    sc: &Scenario,
+    ik_model: &Model<N>,
+    q0: &JVec<N>,
+    horizon: f64,
+) -> Result<Vec<Row<N>>, PlanError> {
+    let traj = sc.trajectory;
     let clik = Clik {
         gain_per_s: sc.controller.clik_gain_per_s,
         task: Task::Position,
@@ -257,16 +297,16 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
         ..Default::default()
     };
     let wrench = Wrench::from_array(sc.wrench);
-    let mut data = Data::new(&ik_model);
-    let mut q = q0;
+    let mut data = Data::new(ik_model);
+    let mut q = *q0;
     let orientation = DMat3::IDENTITY;
     let steps = (horizon / a.dt).round() as usize;
     let mut rows: Vec<Row<N>> = Vec::with_capacity(steps + 1);
     for k in 0..=steps {
         let t = (k as f64 * a.dt).min(horizon);
         let target = traj.sample(t);
-        let s = clik.step(&ik_model, &mut data, &mut q, &target, &orientation, a.dt);
-        let tau = rnea(&ik_model, &mut data, &s.q, &s.qd, &s.qdd, &wrench);
+        let s = clik.step(ik_model, &mut data, &mut q, &target, &orientation, a.dt);
+        let tau = rnea(ik_model, &mut data, &s.q, &s.qd, &s.qdd, &wrench);
         if !(tau.iter().all(|v| v.is_finite()) && s.q.iter().all(|v| v.is_finite())) {
             return Err(anyhow::anyhow!("the IK diverged at t = {t:.3} s").into());
         }
@@ -281,37 +321,52 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
             error_m: s.error_m,
         });
     }
-
     if !a.ignore_effort_limits
-        && let Some(e) = effort_violation(&ik_model, &rows)
+        && let Some(e) = effort_violation(ik_model, &rows)
     {
         return Err(PlanError::Refused(e.to_string()));
     }
+    Ok(rows)
+}
 
-    // The seed's method.
-    let seed = a.compare_seed_method.then(|| {
-        let mut q = q0;
-        let mut d = Data::new(&ik_model);
-        let n = (horizon / SEED_DT_S).round() as usize;
-        (0..=n)
-            .map(|k| {
-                let t = k as f64 * SEED_DT_S;
-                let p = seed_step(&ik_model, &mut d, &mut q, traj.sample(t).v, SEED_DT_S);
-                (t, traj.distance_from_line(p), p)
-            })
-            .collect::<Vec<_>>()
-    });
+/// The seed's own method: open-loop Euler at 0.05 s with the 6x3 pseudo-inverse.
+fn seed_method<const N: usize>(
+    ik_model: &Model<N>,
+    traj: &Trajectory,
+    q0: &JVec<N>,
+    horizon: f64,
+) -> Vec<(f64, f64, DVec3)> {
+    let mut q = *q0;
+    let mut d = Data::new(ik_model);
+    let n = (horizon / SEED_DT_S).round() as usize;
+    (0..=n)
+        .map(|k| {
+            let t = k as f64 * SEED_DT_S;
+            let p = seed_step(ik_model, &mut d, &mut q, traj.sample(t).v, SEED_DT_S);
+            (t, traj.distance_from_line(p), p)
+        })
+        .collect()
+}
 
-    let dir = create_run_dir(a.out.as_deref(), "plan")?;
-    write_csv(&dir.join("trajectory.csv"), &rows)?;
-    let files = draw(&dir, sc, &ik_model, &rows, seed.as_deref(), crossing.as_ref())?;
+/// What a plan found, for its summary.
+struct Outcome<'a, const N: usize> {
+    sc: &'a Scenario,
+    a: &'a Args,
+    horizon: f64,
+    q0: JVec<N>,
+    rows: &'a [Row<N>],
+    seed: Option<&'a [(f64, f64, DVec3)]>,
+    crossing: Option<&'a Crossing>,
+}
 
-    // Summary.
+/// `summary.json` and the lines printed.
+fn summarize<const N: usize>(o: &Outcome<'_, N>, dir: &Path, files: &[PathBuf]) -> Result<(), PlanError> {
+    let (sc, a, horizon, rows, crossing) = (o.sc, o.a, o.horizon, o.rows, o.crossing);
     let max_dev = rows.iter().map(|r| r.deviation_m).fold(0.0, f64::max);
     let max_err = rows.iter().map(|r| r.error_m).fold(0.0, f64::max);
     let max_tau: Vec<f64> = (0..N).map(|j| rows.iter().map(|r| r.tau[j].abs()).fold(0.0, f64::max)).collect();
-    let seed_dev = seed.as_ref().map(|s| s.iter().map(|r| r.1).fold(0.0, f64::max));
-    let last = rows.last().map(|r| r.q).unwrap_or(q0);
+    let seed_dev = o.seed.map(|s| s.iter().map(|r| r.1).fold(0.0, f64::max));
+    let last = rows.last().map(|r| r.q).unwrap_or(o.q0);
     let summary = json!({
         "scenario": sc.name,
         "scenario_file": a.scenario.display().to_string(),
@@ -319,7 +374,7 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
         "duration_s": horizon,
         "rows": rows.len(),
         "ignore_joint_limits": a.ignore_joint_limits,
-        "limit_crossing": crossing.as_ref().map(|c| json!({
+        "limit_crossing": crossing.map(|c| json!({
             "joint": c.joint + 1, "t_s": c.t_s, "limit_deg": c.limit_rad.to_degrees(), "worst_deg": c.worst_rad.to_degrees()
         })),
         "max_deviation_from_line_m": max_dev,
@@ -335,7 +390,7 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
         .with_context(|| format!("writing {}", sj.display()))?;
 
     println!("plan {} ({} rows at dt = {} s over {horizon} s)", sc.name, rows.len(), a.dt);
-    if let Some(c) = &crossing {
+    if let Some(c) = crossing {
         println!("  WARNING: {}", c.note());
     }
     println!("  max deviation from the straight line: {:.3} µm (CLIK)", max_dev * 1e6);
