@@ -449,6 +449,8 @@ fn series_per_joint<const N: usize>(
         .collect()
 }
 
+/// The figures of a plan: the 3-D path with the robot, joint angles, velocities,
+/// accelerations, torques, and the deviation from the line.
 fn draw<const N: usize>(
     dir: &Path,
     sc: &Scenario,
@@ -457,13 +459,31 @@ fn draw<const N: usize>(
     seed: Option<&[(f64, f64, DVec3)]>,
     crossing: Option<&Crossing>,
 ) -> Result<Vec<PathBuf>> {
-    let mut files = Vec::new();
-    let notes: Vec<String> = crossing.map(Crossing::note).into_iter().collect();
-    let red = RGBColor(200, 0, 0);
-    let deg = 1f64.to_degrees();
-    let tag = format!("scenario {}", sc.name);
+    let f = Figs {
+        dir,
+        sc,
+        tag: format!("scenario {}", sc.name),
+        notes: crossing.map(Crossing::note).into_iter().collect(),
+    };
+    let mut files = draw_3d(&f, model, rows)?;
+    files.extend(draw_joints(&f, rows, crossing)?);
+    files.extend(draw_torques(&f, model, rows)?);
+    files.extend(draw_deviation(&f, rows, seed)?);
+    Ok(files)
+}
 
-    // 3D path with the robot at a few instants.
+/// What every figure of a plan shares.
+struct Figs<'a> {
+    dir: &'a Path,
+    sc: &'a Scenario,
+    tag: String,
+    notes: Vec<String>,
+}
+
+const RED: RGBColor = RGBColor(200, 0, 0);
+
+fn draw_3d<const N: usize>(f: &Figs<'_>, model: &Model<N>, rows: &[Row<N>]) -> Result<Vec<PathBuf>> {
+    let (dir, sc, tag, notes, red) = (f.dir, f.sc, &f.tag, &f.notes, RED);
     let mut data = Data::new(model);
     let mut p3 = Plot3d {
         title: format!("End-effector path and the robot at a few instants ({tag})"),
@@ -503,9 +523,12 @@ fn draw<const N: usize>(
             color: Some(c),
         });
     }
-    files.extend(figures::save(dir, "ee_path_3d", (1000, 900), &Figure::ThreeD(p3))?);
+    figures::save(dir, "ee_path_3d", (1000, 900), &Figure::ThreeD(p3))
+}
 
-    // Joint angles.
+fn draw_joints<const N: usize>(f: &Figs<'_>, rows: &[Row<N>], crossing: Option<&Crossing>) -> Result<Vec<PathBuf>> {
+    let (dir, tag, notes, red, deg) = (f.dir, &f.tag, &f.notes, RED, 1f64.to_degrees());
+    let mut files = Vec::new();
     let mut p = LinePlot::new(format!("Joint angles ({tag})"), "t (s)", "joint angle (deg)");
     p.series = series_per_joint(rows, "q", deg, |r| &r.q);
     p.notes = notes.clone();
@@ -530,6 +553,11 @@ fn draw<const N: usize>(
     p.notes = notes.clone();
     files.extend(figures::save(dir, "joint_accelerations", figures::SIZE, &Figure::Plot(p))?);
 
+    Ok(files)
+}
+
+fn draw_torques<const N: usize>(f: &Figs<'_>, model: &Model<N>, rows: &[Row<N>]) -> Result<Vec<PathBuf>> {
+    let (dir, sc, notes) = (f.dir, f.sc, &f.notes);
     let w = sc.wrench;
     let mut p = LinePlot::new(
         format!("Joint torques, RNEA with F = ({:.0}, {:.0}, {:.0}) N on the environment", w[0], w[1], w[2]),
@@ -551,12 +579,20 @@ fn draw<const N: usize>(
             }
         }
     }
-    files.extend(figures::save(dir, "joint_torques", figures::SIZE, &Figure::Plot(p))?);
+    figures::save(dir, "joint_torques", figures::SIZE, &Figure::Plot(p))
+}
 
+fn draw_deviation<const N: usize>(
+    f: &Figs<'_>,
+    rows: &[Row<N>],
+    seed: Option<&[(f64, f64, DVec3)]>,
+) -> Result<Vec<PathBuf>> {
+    let (dir, tag, line) = (f.dir, &f.tag, f.sc.trajectory.line());
+    let mut files = Vec::new();
     // Deviation from the straight line.
     let floor = 1e-4; // µm: the log axis needs a positive value (exactly 0 at t = 0)
     let mut p = LinePlot::new(format!("Deviation from the straight line ({tag})"), "t (s)", "deviation (µm)");
-    p.notes = notes;
+    p.notes = f.notes.clone();
     let ours: Vec<(f64, f64)> = rows.iter().map(|r| (r.t, r.deviation_m * 1e6)).collect();
     match seed {
         Some(s) => {
