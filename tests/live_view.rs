@@ -94,9 +94,10 @@ fn ticks(c: &[String]) -> u64 {
     l[at..].split(' ').next().unwrap().parse().expect("a tick count")
 }
 
-/// One frame of the 140 x 45 layout: each label on its row, boxes closed on both sides,
-/// and each label once only (a scrolled or half-redrawn screen has two of them).
-fn check_full_frame(c: &[String]) {
+/// What is wrong with `c` as one frame of the 140 x 45 layout (each label on its row,
+/// boxes closed on both sides, each label once only: a scrolled or half-redrawn screen
+/// has two of them), if anything.
+fn frame_problem(c: &[String]) -> Option<String> {
     let starts = [
         (0, "rtbot monitor  prefix"),
         (1, "phase "),
@@ -116,21 +117,40 @@ fn check_full_frame(c: &[String]) {
         (31, "┌misses and safety"),
         (44, "└"),
     ];
+    if c.len() < 45 {
+        return Some(format!("{} rows, not 45", c.len()));
+    }
+    if let Some((y, s)) = starts.iter().find(|(y, s)| !c[*y].starts_with(s)) {
+        return Some(format!("row {y} should start with {s:?}"));
+    }
+    if !(c[3].starts_with("so far ") || c[3].starts_with("verdict ")) {
+        return Some("row 3 is not the verdict line".into());
+    }
+    if let Some(y) = (9..15).find(|&y| c[y].chars().count() != 140 || !c[y].ends_with('│')) {
+        return Some(format!("row {y} is not one frame's box row, 140 wide and closed on the right"));
+    }
     let screen = c.join("\n");
-    for (y, s) in starts {
-        assert!(c[y].starts_with(s), "row {y} should start with {s:?}:\n{screen}");
-    }
-    assert!(c[3].starts_with("so far ") || c[3].starts_with("verdict "), "row 3:\n{screen}");
-    for (y, l) in c.iter().enumerate().take(15).skip(9) {
-        assert_eq!(l.chars().count(), 140, "row {y} is one frame's box row:\n{screen}");
-        assert!(l.ends_with('│'), "row {y} closed on the right:\n{screen}");
-    }
     for label in
         ["rtbot monitor", "┌latency", "┌tip error", "┌joints", "┌misses and safety", "│wake ", "deadline misses:"]
     {
-        assert_eq!(screen.matches(label).count(), 1, "{label:?} once only:\n{screen}");
+        if screen.matches(label).count() != 1 {
+            return Some(format!("{label:?} is not there once only"));
+        }
     }
-    assert!(c.iter().all(|l| l.chars().count() <= 140), "no line longer than the terminal:\n{screen}");
+    c.iter().any(|l| l.chars().count() > 140).then(|| "a line longer than the terminal".into())
+}
+
+fn check_full_frame(c: &[String]) {
+    if let Some(p) = frame_problem(c) {
+        panic!("{p}:\n{}", c.join("\n"));
+    }
+}
+
+/// The next whole frame of the view. A capture can fall between two writes of one
+/// frame (a redraw reaches tmux in several reads), so a capture that is not a whole frame
+/// is taken again, for at most 3 s; the last one is returned either way, to be checked.
+fn whole_frame(t: &Tmux) -> Vec<String> {
+    t.until(Duration::from_secs(3), |c| on_view(c) && frame_problem(c).is_none()).unwrap_or_else(|| t.capture())
 }
 
 fn exit_code(c: &[String]) -> Option<i32> {
@@ -145,11 +165,11 @@ fn the_live_view_in_a_real_terminal() {
     }
     let dir = out_dir("full");
     let t = Tmux::start("full", 140, 45, &shell(&dir, "8"));
-    let first = t.until(Duration::from_secs(60), on_view).expect("the live view appears");
-    let mut frames = vec![first];
+    t.until(Duration::from_secs(60), on_view).expect("the live view appears");
+    let mut frames = vec![whole_frame(&t)];
     for _ in 0..3 {
         std::thread::sleep(Duration::from_millis(1200));
-        let c = t.capture();
+        let c = whole_frame(&t);
         if on_view(&c) {
             frames.push(c);
         }
@@ -199,8 +219,8 @@ fn the_live_view_in_a_real_terminal() {
     t.until(Duration::from_secs(5), |c| c.join(" ").contains("terminal 60x12 is smaller than the"))
         .unwrap_or_else(|| panic!("a 60x12 terminal gets the summary:\n{}", t.capture().join("\n")));
     t.resize(140, 45);
-    let back = t.until(Duration::from_secs(5), |c| c.len() == 45 && on_view(c)).expect("the full view again");
-    check_full_frame(&back);
+    t.until(Duration::from_secs(5), |c| c.len() == 45 && on_view(c)).expect("the full view again");
+    check_full_frame(&whole_frame(&t));
     t.keys("C-c");
     t.until(Duration::from_secs(60), |c| exit_code(c).is_some()).expect("Ctrl-C ends the run");
     let end = t.capture_all();
