@@ -20,6 +20,13 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// The tests of this file one at a time: each runs two simulated hosts with a whole loop
+/// on the machine's two cores, and two of them at once starve each other's bridges.
+fn alone() -> std::sync::MutexGuard<'static, ()> {
+    static RUNS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    RUNS.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// One lab at a time: two hosts' processes (controller, hardware, two bridges, monitors)
 /// already fill this 2-core machine; two labs at once starve each other.
 static ONE_LAB: std::sync::Mutex<()> = std::sync::Mutex::new(());
@@ -200,6 +207,7 @@ fn loop_bridge(lab: &Lab, p: &str, sc: &str, dir: &Path) -> Proc {
 
 #[test]
 fn a_remote_monitor_sees_the_same_run_as_a_local_one() {
+    let _alone = alone();
     let Some(lab) = Lab::new("m", 0) else { return };
     let (p, sc) = (prefix("rmon"), tolerant_scenario());
     let dir = lab.dir.clone();
@@ -296,6 +304,7 @@ fn operator(lab: &Lab, p: &str, sc: &str, request: &str, name: &str, tls: &str, 
 
 #[test]
 fn a_remote_operator_holds_and_stops_and_a_peer_without_the_right_credentials_is_refused() {
+    let _alone = alone();
     let Some(lab) = Lab::new("o", 0) else { return };
     let (p, sc) = (prefix("rop"), tolerant_scenario());
     let dir = lab.dir.clone();
@@ -445,6 +454,7 @@ fn finish(run: &mut Proc, out: &Path, log: &Path) -> Value {
 
 #[test]
 fn a_remote_hardware_side_with_another_clock_tracks_the_line_and_reports_the_network() {
+    let _alone = alone();
     let Some(r) = RemoteHw::start("h", true) else { return };
     let (mut run, out) = r.run("4");
     let rep = finish(&mut run, &out, &r.lab.dir.join("run.log"));
@@ -473,6 +483,7 @@ fn a_remote_hardware_side_with_another_clock_tracks_the_line_and_reports_the_net
 /// the safety figures come from the report instead.
 #[test]
 fn link_down_loss_and_a_killed_bridge_stop_the_arm_safely_and_the_loop_resumes() {
+    let _alone = alone();
     let Some(mut r) = RemoteHw::start("n", false) else { return };
     let lab_dir = r.lab.dir.clone();
     let (mut run, out) = r.run("12");

@@ -213,7 +213,9 @@ impl Procs {
         o.processes.retain(|(n, _)| n != "monitor");
         o.processes.push(("monitor".into(), describe(mon)));
         if !o.processes.iter().any(|(n, _)| n == self.hardware.name()) {
-            let (st, killed) = self.hardware.stop(Duration::from_secs(5));
+            // A bridge closes its Zenoh session and writes bridge.json: give it longer.
+            let grace = if self.hardware.name() == "bridge" { 20 } else { 5 };
+            let (st, killed) = self.hardware.stop(Duration::from_secs(grace));
             if killed || !st.is_some_and(|s| s.success()) {
                 o.reasons.push(format!(
                     "the {} did not end normally when stopped ({})",
