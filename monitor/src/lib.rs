@@ -11,17 +11,19 @@
 //! - [`hdr`]: HdrHistogram interval logs (`.hlog`) and percentile distributions.
 //! - [`peers`]: who sends bad samples, named; a run of them gets a publisher ignored.
 //! - [`record`]: `samples.csv` and `states.csv`.
+//! - [`mcap`]: `run.mcap` and the live Foxglove WebSocket view (the Foxglove SDK).
 //! - [`view`]: the live terminal view (ratatui) and the one-line status.
 //! - [`node`]: the process: [`MonitorArgs`] and [`run`].
 //!
 //! Files of a run folder: `report.json`, `report.md`, `<latency>.hgrm`,
 //! `<latency>.hlog` for `wake`, `compute`, `command_delivery`, `round_trip`,
-//! `state_age`, and `samples.csv`, `states.csv`.
+//! `state_age`, and `samples.csv`, `states.csv`, `run.mcap`.
 
 pub mod aggregate;
 pub mod check;
 mod error;
 pub mod hdr;
+pub mod mcap;
 pub mod node;
 pub mod peers;
 pub mod record;

@@ -1,13 +1,13 @@
 //! Where accepted samples go besides the aggregation, each a [`Sink`]: the CSV
-//! recordings (`samples.csv`, `states.csv`) and the HdrHistogram interval logs
-//! (`<latency>.hlog`). A sink that fails (a full disk) is closed and said once, naming
+//! recordings (`samples.csv`, `states.csv`), the HdrHistogram interval logs
+//! (`<latency>.hlog`) and `run.mcap` with the live Foxglove view ([`crate::mcap`]). A sink that fails (a full disk) is closed and said once, naming
 //! its file; the others and the report go on.
 
 use crate::aggregate::{Aggregator, LatencyKind};
 use crate::hdr::IntervalLog;
 use crate::record::CsvRecorder;
 use crate::report::create_new;
-use contract::wire::{StateSample, TelemetrySample};
+use contract::wire::{CommandSample, OperatorSample, StateSample, TelemetrySample};
 use std::fs::File;
 use std::io::{self, BufWriter};
 use std::path::{Path, PathBuf};
@@ -23,6 +23,14 @@ pub trait Sink {
     }
     /// An accepted state sample; `t0_ns` is the run's time zero.
     fn state(&mut self, _s: &StateSample, _t0_ns: u64) -> io::Result<()> {
+        Ok(())
+    }
+    /// An accepted command sample.
+    fn command(&mut self, _s: &CommandSample) -> io::Result<()> {
+        Ok(())
+    }
+    /// An operator request from `who` (node and pid), valid or not.
+    fn operator(&mut self, _s: &OperatorSample, _who: &str, _valid: bool) -> io::Result<()> {
         Ok(())
     }
     /// The end of a one-second interval (offset and length from the run's start).

@@ -53,6 +53,13 @@ pub struct MonitorArgs {
     /// Do not record samples.csv and states.csv.
     #[arg(long)]
     pub no_samples: bool,
+    /// Do not record run.mcap (the recording for Foxglove, Rerun and the `mcap` tools).
+    #[arg(long)]
+    pub no_mcap: bool,
+    /// Serve the run live over the Foxglove WebSocket protocol on ADDR (default
+    /// 127.0.0.1:8765, loopback only unless another address is given).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = crate::mcap::DEFAULT_LIVE_ADDR)]
+    pub foxglove: Option<String>,
     /// Largest size of samples.csv and of states.csv (MB; about 2.4 and 1.2 GB per hour
     /// at 1 kHz for the 3-joint arm): a file that reaches it stops there, and the report
     /// says so.
@@ -92,6 +99,8 @@ impl Default for MonitorArgs {
             cpu: None,
             ignore_joint_limits: false,
             no_samples: false,
+            no_mcap: false,
+            foxglove: None,
             max_csv_mb: 2000.0,
             poll_ms: 10,
             no_lock_memory: false,

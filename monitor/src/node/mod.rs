@@ -195,11 +195,45 @@ impl MonitorNode {
         for k in LatencyKind::ALL {
             self.sinks.push(Box::new(HlogSink::create(&self.run_dir, k, self.start_wall)?));
         }
+        self.open_mcap()?;
         if !self.args.no_samples {
             let (n, limit) = (self.agg.check().joints(), (self.args.max_csv_mb * 1e6) as u64);
             self.sinks.push(Box::new(CsvSink::create(&self.run_dir, "samples.csv", n, false, limit)?));
             self.sinks.push(Box::new(CsvSink::create(&self.run_dir, "states.csv", n, true, limit)?));
         }
+        Ok(())
+    }
+
+    /// `run.mcap` (unless `--no-mcap`) and the live server (with `--foxglove`).
+    fn open_mcap(&mut self) -> Result<()> {
+        use crate::mcap::{ClockMap, McapSink, Setup, frames};
+        let live = self.args.foxglove.as_deref();
+        if self.args.no_mcap && live.is_none() {
+            return Ok(());
+        }
+        let sc = &self.scenario;
+        let frames = frames::Frames::new(&sc.robot).context("cannot place the robot's frames for run.mcap")?;
+        let description = frames::robot_description(&sc.robot, &sc.robot_path);
+        if let Err(e) = &description {
+            eprintln!("monitor: run.mcap has no robot description: {e}");
+        }
+        let run = [
+            ("scenario", sc.path.display().to_string()),
+            ("scenario_name", sc.name.clone()),
+            ("robot", sc.robot.chain.name.clone()),
+            ("robot_file", sc.robot_path.display().to_string()),
+            ("joints", sc.robot.chain.joints.len().to_string()),
+            ("prefix", self.args.prefix.clone()),
+            ("rate_hz", self.args.rate.unwrap_or(sc.rate_hz).to_string()),
+        ];
+        let run = run.into_iter().map(|(k, v)| (k.to_string(), v)).collect();
+        let setup = Setup { frames, description, clock: ClockMap::now(), run };
+        let file = (!self.args.no_mcap).then(|| self.run_dir.join(crate::mcap::FILE_NAME));
+        let sink = McapSink::start(file.as_deref(), live, setup).map_err(anyhow::Error::msg)?;
+        if let Some(a) = live {
+            println!("monitor: serving the run live for Foxglove on ws://{a}");
+        }
+        self.sinks.push(Box::new(sink));
         Ok(())
     }
 
@@ -270,10 +304,12 @@ impl MonitorNode {
             }
         });
         drain_from(&subs.commands, |origin, s| {
-            if let Err(Reject::IgnoredSender { bad_in_a_row }) =
-                peers.judge(ipc, StreamKind::Command, origin, now, || agg.on_command_from(origin, s))
-            {
-                agg.ignored(StreamKind::Command, origin, &s.header, bad_in_a_row);
+            match peers.judge(ipc, StreamKind::Command, origin, now, || agg.on_command_from(origin, s)) {
+                Err(Reject::IgnoredSender { bad_in_a_row }) => {
+                    agg.ignored(StreamKind::Command, origin, &s.header, bad_in_a_row);
+                }
+                Ok(()) => sinks.each(|k| k.command(s)),
+                Err(_) => {}
             }
         });
     }
@@ -300,6 +336,8 @@ impl MonitorNode {
                 note.request,
                 if valid { "" } else { " (invalid)" }
             ));
+            let sender = who.to_string();
+            self.sinks.each(|k| k.operator(&o, &sender, valid));
             if self.operators.len() < report::OPERATOR_NOTES_KEEP {
                 self.operators.push(note);
             }
