@@ -1,6 +1,11 @@
 //! `rtbot export urdf FILE.toml [--out FILE]`: the URDF of a TOML (DH) robot, exact to
 //! the last bit (reading it back gives the same model hash; [`robot::spec::urdf_write`]).
 //!
+//! `rtbot export mcap RUN_DIR [--scenario FILE] [--out FILE]`: `run.mcap` of an older
+//! run folder from its `samples.csv` and `states.csv` (the channels of `docs/foxglove.md`
+//! but `/commands`, which the CSV does not hold), written to a temporary file renamed
+//! into place only when whole.
+//!
 //! `rtbot export mjcf ROBOT_FILE [--tip LINK] [--scenario FILE] [--out FILE]`: the MuJoCo model
 //! (MJCF) of a robot file (TOML or URDF; revolute joints only, as the MuJoCo driver's
 //! hash check expects), generated from the same [`robot::Model`] the controller and
@@ -75,6 +80,21 @@ pub enum What {
     Mjcf(MjcfArgs),
     /// The URDF of a TOML robot (same model hash when read back).
     Urdf(UrdfArgs),
+    /// run.mcap of a run folder from its samples.csv and states.csv.
+    Mcap(McapArgs),
+}
+
+/// Options of `rtbot export mcap`.
+#[derive(clap::Args, Debug)]
+pub struct McapArgs {
+    /// The run folder (with samples.csv and states.csv).
+    pub run_dir: PathBuf,
+    /// The run's scenario (its robot); default: the one its report.json names.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Write here instead of RUN_DIR/run.mcap (never over an existing file).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// Options of `rtbot export urdf`.
@@ -109,6 +129,7 @@ pub fn run(a: Args) -> Result<()> {
     match a.what {
         What::Mjcf(m) => run_mjcf(m),
         What::Urdf(u) => run_urdf(u),
+        What::Mcap(m) => super::export_mcap::run(m),
     }
 }
 

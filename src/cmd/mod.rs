@@ -5,6 +5,7 @@ pub mod bridge;
 pub mod chaos;
 pub mod eval;
 pub mod export;
+pub mod export_mcap;
 pub mod operator;
 pub mod plan;
 pub mod remote;

@@ -109,6 +109,12 @@ fn start(args: &Args, c: &Checked, run_dir: &Path, view: monitor::ViewMode) -> R
     if args.no_rt {
         mon.push("--no-lock-memory".into());
     }
+    if args.no_mcap {
+        mon.push("--no-mcap".into());
+    }
+    if let Some(a) = &args.foxglove {
+        mon.extend(["--foxglove".into(), a.clone()]);
+    }
     if args.remote_hardware.is_some() {
         mon.push("--other-clocks".into());
     }

@@ -60,6 +60,13 @@ pub struct RunArgs {
     /// at 1 kHz for the 3-joint arm).
     #[arg(long, default_value_t = 2000.0)]
     pub max_csv_mb: f64,
+    /// Do not record run.mcap (the run for Foxglove, Rerun and the `mcap` tools).
+    #[arg(long)]
+    pub no_mcap: bool,
+    /// Serve the run live over the Foxglove WebSocket protocol from the monitor, on ADDR
+    /// (default 127.0.0.1:8765: loopback unless another address is given).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = monitor::mcap::DEFAULT_LIVE_ADDR)]
+    pub foxglove: Option<String>,
     /// The hardware side is on another machine: reach it through the `rtbot bridge` at
     /// this endpoint (`tls/<host>:<port>`) instead of starting one here; hardware clock.
     #[arg(long, value_name = "ENDPOINT")]
@@ -90,6 +97,8 @@ impl Default for RunArgs {
             cpus: None,
             no_figures: false,
             max_csv_mb: 2000.0,
+            no_mcap: false,
+            foxglove: None,
             remote_hardware: None,
             tls_dir: PathBuf::from("certs"),
             name: None,

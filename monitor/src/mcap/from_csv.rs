@@ -68,7 +68,12 @@ fn joints(stem: &str, n: usize) -> Vec<String> {
 }
 
 /// Parse a whole CSV: its table and, per data row, `f(row)`.
-fn parse<T>(text: &str, file: &str, stem: &str, mut f: impl FnMut(&Row, usize) -> Result<T, CsvError>) -> Result<Vec<T>, CsvError> {
+fn parse<T>(
+    text: &str,
+    file: &str,
+    stem: &str,
+    mut f: impl FnMut(&Row, usize) -> Result<T, CsvError>,
+) -> Result<Vec<T>, CsvError> {
     let mut lines = text.split('\n').enumerate();
     let header = lines.next().map(|(_, l)| l).unwrap_or("");
     if header.trim().is_empty() {
@@ -88,7 +93,11 @@ fn parse<T>(text: &str, file: &str, stem: &str, mut f: impl FnMut(&Row, usize) -
         let fields: Vec<&str> = l.split(',').collect();
         let row = Row { t: &t, line, fields };
         if row.fields.len() != t.width {
-            return Err(row.err(format!("{} fields, the header has {} (a truncated or damaged row)", row.fields.len(), t.width)));
+            return Err(row.err(format!(
+                "{} fields, the header has {} (a truncated or damaged row)",
+                row.fields.len(),
+                t.width
+            )));
         }
         if line == total && !ends_with_newline {
             return Err(row.err("the last row has no newline: the file was cut while it was written".into()));

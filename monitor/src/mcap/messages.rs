@@ -291,7 +291,10 @@ mod tests {
         assert_eq!(v["publish_ns"], 123_456_789);
         assert_eq!(v["sequence"], 7);
         let q: Vec<f64> = serde_json::from_value(v["position"].clone()).unwrap();
-        assert_eq!(q.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), s.q[..3].iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+        assert_eq!(
+            q.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+            s.q[..3].iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+        );
         assert_eq!(v["velocity"][1].as_f64().unwrap().to_bits(), (1.0f64 / 3.0).to_bits());
         assert_eq!(v["name"][2], "q3");
     }

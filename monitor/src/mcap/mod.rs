@@ -21,7 +21,10 @@ pub mod scene;
 pub mod writer;
 
 use crate::sinks::Sink;
+pub use clock::ClockMap;
 use contract::wire::{CommandSample, OperatorSample, StateSample, TelemetrySample};
+/// The Foxglove SDK this module writes with (its message types decode what it wrote).
+pub use foxglove;
 use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{RawChannel, WebSocketServerHandle};
 use rtsys::clock::now_ns;
@@ -31,9 +34,6 @@ use std::sync::mpsc::{RecvTimeoutError, SyncSender, TrySendError, sync_channel};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
-pub use clock::ClockMap;
-/// The Foxglove SDK this module writes with (its message types decode what it wrote).
-pub use foxglove;
 pub use writer::{Event, Recorder, Setup};
 
 /// The recording's file name in the run folder.

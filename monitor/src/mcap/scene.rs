@@ -57,7 +57,8 @@ pub fn scene(root: &str, bodies: &[Pose], tool: &Pose, force_n: DVec3, unix_ns: 
             color: Some(Color { r: 0.9, g: 0.2, b: 0.1, a: 1.0 }),
         });
     }
-    let force = SceneEntity { timestamp: stamp, frame_id: root.to_string(), id: "force".into(), arrows, ..Default::default() };
+    let force =
+        SceneEntity { timestamp: stamp, frame_id: root.to_string(), id: "force".into(), arrows, ..Default::default() };
     SceneUpdate { deletions: Vec::new(), entities: vec![arm, force] }
 }
 

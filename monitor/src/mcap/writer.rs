@@ -212,7 +212,10 @@ impl Recorder {
         let pose = |p: [f64; 3], q: [f64; 4]| PoseInFrame {
             timestamp: Some(timestamp(t)),
             frame_id: root.clone(),
-            pose: Some(FgPose { position: Some(vector(p)), orientation: Some(Quaternion { x: q[0], y: q[1], z: q[2], w: q[3] }) }),
+            pose: Some(FgPose {
+                position: Some(vector(p)),
+                orientation: Some(Quaternion { x: q[0], y: q[1], z: q[2], w: q[3] }),
+            }),
         };
         self.ch.tip_pose.log_with_time(&pose(s.ee, s.ee_quat), t);
         self.ch.tip_reference.log_with_time(&pose(s.ee_ref, s.ee_ref_quat), t);
@@ -284,7 +287,11 @@ impl Recorder {
             self.log(Which::Safety, LogLevel::Info, "hardware", "left the safe stop".into(), t);
         }
         if s.rejected_commands > self.last_rejected && self.last_status.is_some() {
-            let text = format!("{} command(s) rejected (total {})", s.rejected_commands - self.last_rejected, s.rejected_commands);
+            let text = format!(
+                "{} command(s) rejected (total {})",
+                s.rejected_commands - self.last_rejected,
+                s.rejected_commands
+            );
             self.log(Which::Safety, LogLevel::Warning, "hardware", text, t);
         }
         self.last_rejected = s.rejected_commands;
@@ -292,7 +299,14 @@ impl Recorder {
     }
 
     fn log(&mut self, which: Which, level: LogLevel, name: &str, message: String, t: u64) {
-        let msg = Log { timestamp: Some(timestamp(t)), level: level as i32, message, name: name.into(), file: String::new(), line: 0 };
+        let msg = Log {
+            timestamp: Some(timestamp(t)),
+            level: level as i32,
+            message,
+            name: name.into(),
+            file: String::new(),
+            line: 0,
+        };
         let (ch, topic) = match which {
             Which::Operator => (&self.ch.log_operator, m::TOPIC_LOG_OPERATOR),
             Which::Safety => (&self.ch.log_safety, m::TOPIC_LOG_SAFETY),
