@@ -122,17 +122,20 @@ pub fn samples(text: &str, file: &str) -> Result<(Vec<TelemetrySample>, usize), 
 }
 
 fn telemetry_row(r: &Row, n: usize, misses_before: u64) -> Result<TelemetrySample, CsvError> {
-    let mut s = TelemetrySample::default();
-    s.t_s = r.f("t_s")?;
-    s.t_traj_s = r.f("t_traj_s")?;
+    let mut s = TelemetrySample {
+        t_s: r.f("t_s")?,
+        t_traj_s: r.f("t_traj_s")?,
+        phase: r.u("phase")? as u32,
+        flags: TelemetryFlags::from_bits_retain(r.u("flags")? as u32),
+        wake_latency_ns: r.u("wake_latency_ns")?,
+        compute_ns: r.u("compute_ns")?,
+        state_age_ns: r.u("state_age_ns")?,
+        round_trip_ns: r.u("round_trip_ns")?,
+        command_delivery_ns: r.u("command_delivery_ns")?,
+        measured_at_ns: r.u("measured_at_ns")?,
+        ..Default::default()
+    };
     s.header.tick = r.u("tick")?;
-    s.phase = r.u("phase")? as u32;
-    s.flags = TelemetryFlags::from_bits_retain(r.u("flags")? as u32);
-    s.wake_latency_ns = r.u("wake_latency_ns")?;
-    s.compute_ns = r.u("compute_ns")?;
-    s.state_age_ns = r.u("state_age_ns")?;
-    s.round_trip_ns = r.u("round_trip_ns")?;
-    s.command_delivery_ns = r.u("command_delivery_ns")?;
     r.fill(&mut s.q_d[..n], &joints("q_d", n))?;
     r.fill(&mut s.q[..n], &joints("q", n))?;
     r.fill(&mut s.tau[..n], &joints("tau", n))?;
@@ -151,7 +154,6 @@ fn telemetry_row(r: &Row, n: usize, misses_before: u64) -> Result<TelemetrySampl
         _ => s.flags |= TelemetryFlags::TRACKING_UNKNOWN,
     }
     s.header.publish_time_ns = r.u("publish_ns")?;
-    s.measured_at_ns = r.u("measured_at_ns")?;
     s.deadline_misses_total = misses_before + u64::from(s.flags.contains(TelemetryFlags::DEADLINE_MISS));
     Ok(s)
 }
@@ -159,19 +161,21 @@ fn telemetry_row(r: &Row, n: usize, misses_before: u64) -> Result<TelemetrySampl
 /// The state samples of `states.csv` (`file` labels errors).
 pub fn states(text: &str, file: &str) -> Result<Vec<StateSample>, CsvError> {
     parse(text, file, "qd", |r, n| {
-        let mut s = StateSample::default();
+        let mut s = StateSample {
+            measured_at_ns: r.u("measured_at_ns")?,
+            status: Status::from_bits_retain(r.u("status")? as u32),
+            command_sequence: r.u("command_sequence")?,
+            ..Default::default()
+        };
         s.header.publish_time_ns = r.u("publish_ns")?;
-        s.measured_at_ns = r.u("measured_at_ns")?;
         s.header.sequence = r.u("sequence")?;
         s.header.tick = r.u("tick")?;
-        s.status = Status::from_bits_retain(r.u("status")? as u32);
         r.fill(&mut s.q[..n], &joints("q", n))?;
         r.fill(&mut s.qd[..n], &joints("qd", n))?;
         r.fill(&mut s.tau_applied[..n], &joints("tau_applied", n))?;
         let w = ["_fx", "_fy", "_fz", "_mx", "_my", "_mz"];
         r.fill(&mut s.wrench, &names("wrench", &w))?;
         r.fill(&mut s.ee_position, &names("ee", &["_x", "_y", "_z"]))?;
-        s.command_sequence = r.u("command_sequence")?;
         Ok(s)
     })
 }

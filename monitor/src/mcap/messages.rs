@@ -301,9 +301,11 @@ mod tests {
 
     #[test]
     fn unknown_tracking_is_null_and_every_field_has_a_schema_entry() {
-        let mut t = TelemetrySample::default();
-        t.flags = TelemetryFlags::TRACKING_UNKNOWN | TelemetryFlags::DEADLINE_MISS;
-        t.tracking_error_m = 0.0;
+        let t = TelemetrySample {
+            flags: TelemetryFlags::TRACKING_UNKNOWN | TelemetryFlags::DEADLINE_MISS,
+            tracking_error_m: 0.0,
+            ..Default::default()
+        };
         let mut out = Vec::new();
         telemetry(&t, 3, &mut out);
         let v: Value = serde_json::from_slice(&out).unwrap();
