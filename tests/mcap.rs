@@ -14,7 +14,7 @@ use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::OnceLock;
+use std::sync::{Mutex, MutexGuard, OnceLock};
 use std::time::{Duration, Instant};
 
 fn tmp(tag: &str) -> PathBuf {
@@ -23,10 +23,19 @@ fn tmp(tag: &str) -> PathBuf {
     d
 }
 
-/// One real 3 s run for the tests of this file (its folder).
+/// The real runs of this file one at a time (two at once on this 2-core VM miss their
+/// coverage, which is not what these tests are about).
+fn alone() -> MutexGuard<'static, ()> {
+    static RUNS: Mutex<()> = Mutex::new(());
+    RUNS.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// One real 3 s run for the tests of this file (its folder). Its verdict is not the
+/// subject (exit 3, a failed verdict, is fine); its files are.
 fn the_run() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
+        let _alone = alone();
         let out = tmp("run");
         let o = Command::new(exe())
             .args(["run", "--duration", "3", "--scenario", &tolerant_scenario(), "--no-figures"])
@@ -35,7 +44,8 @@ fn the_run() -> &'static Path {
             .current_dir(root())
             .output()
             .expect("run rtbot run");
-        assert!(o.status.success(), "run failed: {}", String::from_utf8_lossy(&o.stderr));
+        let finished = o.status.success() || (o.status.code() == Some(3) && out.join("report.json").exists());
+        assert!(finished, "run failed ({}): {}", o.status, String::from_utf8_lossy(&o.stderr));
         out
     })
 }
@@ -299,6 +309,7 @@ fn export_mcap_rebuilds_a_run_folders_file_and_refuses_a_truncated_csv() {
 
 #[test]
 fn a_killed_monitor_leaves_a_file_the_streaming_reader_reads_to_its_last_flush() {
+    let _alone = alone();
     let p = prefix("mcapkill");
     let dir = tmp("killed");
     let sc = tolerant_scenario();
