@@ -18,7 +18,7 @@
 //! 0.05 s with the full 6x3 pseudo-inverse and zero angular velocity, ERRATA 3).
 
 use crate::figures::{self, Figure, LinePlot, Plot3d, RefLine, Series, Series3, Style};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use contract::scenario::Scenario;
 use glam::{DMat3, DVec3};
 use plotters::style::RGBColor;
@@ -32,10 +32,12 @@ use robot::kinematics::skeleton;
 use robot::preflight::{PreflightError, PreflightOptions, preflight};
 use robot::trajectory::Trajectory;
 use robot::{Data, DofVisitor, JVec, Model};
+use rtbot::launch::check::{self, Refused};
 use rtsys::rundir::create_run_dir;
 use serde_json::json;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 
 /// Options of `rtbot plan`.
 #[derive(clap::Args, Debug)]
@@ -43,7 +45,7 @@ pub struct Args {
     /// Scenario file (config/scenarios/*.toml).
     pub scenario: PathBuf,
     /// IK and dynamics step (s).
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
     pub dt: f64,
     /// Compute even if a joint passes its position limit (reproduces the seed's figures).
     #[arg(long)]
@@ -66,12 +68,28 @@ pub const EXIT_REFUSED: i32 = 2;
 /// The seed method's step (s).
 const SEED_DT_S: f64 = 0.05;
 
-/// Run `rtbot plan`.
-pub fn run(a: Args) -> Result<()> {
+/// Everything `rtbot plan` would refuse, before anything is computed or written: the
+/// step, the scenario, the output folder (exit code 2, nothing written).
+fn check(a: &Args) -> Result<Scenario, Refused> {
     if !(a.dt.is_finite() && a.dt > 0.0 && a.dt <= 0.1) {
-        bail!("--dt {}: must be in (0, 0.1] s", a.dt);
+        return Err(Refused(format!("--dt {}: must be in (0, 0.1] s", a.dt)));
     }
-    let sc = Scenario::load(&a.scenario).with_context(|| format!("loading scenario {}", a.scenario.display()))?;
+    let (sc, _) = check::scenario(&a.scenario)?;
+    if let Some(out) = &a.out {
+        check::fresh_folder(out)?;
+    }
+    Ok(sc)
+}
+
+/// Run `rtbot plan`.
+pub fn run(a: Args) -> Result<ExitCode> {
+    let sc = match check(&a) {
+        Ok(sc) => sc,
+        Err(r) => {
+            eprintln!("rtbot plan: {r}");
+            return Ok(ExitCode::from(EXIT_REFUSED as u8));
+        }
+    };
     let chain = sc.robot.chain.clone();
     // The elbow arm's start configuration in closed form; other robots by Newton from the hint.
     let elbow = if chain.dof() == 3 {
@@ -82,11 +100,11 @@ pub fn run(a: Args) -> Result<()> {
     let plan =
         robot::dispatch(chain, Planner { sc: &sc, args: &a, elbow }).context("dispatching on the joint count")?;
     match plan {
-        Ok(()) => Ok(()),
+        Ok(()) => Ok(ExitCode::SUCCESS),
         Err(PlanError::Refused(msg)) => {
             eprintln!("rtbot plan: {}: refused by the preflight check: {msg}", a.scenario.display());
             eprintln!("(--ignore-joint-limits or --ignore-effort-limits compute it anyway, as the seed did)");
-            std::process::exit(EXIT_REFUSED);
+            Ok(ExitCode::from(EXIT_REFUSED as u8))
         }
         Err(PlanError::Other(e)) => Err(e),
     }
@@ -178,14 +196,34 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
     };
     let workspace = pl.elbow.clone().and_then(|ik| ElbowWorkspace::new(ik).ok());
     let distance = |p: DVec3| workspace.as_ref().map(|w| w.distance(p));
+    let q0 = start_configuration(&pl, &model, &distance)?;
+    let crossing = run_preflight(a, &model, &traj, &q0, horizon, &distance)?;
+    let ik_model = if a.ignore_joint_limits { model.without_position_limits() } else { model.clone() };
+    let rows = walk(a, sc, &ik_model, &q0, horizon)?;
+    let seed = a.compare_seed_method.then(|| seed_method(&ik_model, &traj, &q0, horizon));
+    let dir = create_run_dir(a.out.as_deref(), "plan")?;
+    write_csv(&dir.join("trajectory.csv"), &rows)?;
+    let files = draw(&dir, sc, &ik_model, &rows, seed.as_deref(), crossing.as_ref())?;
+    summarize(
+        &Outcome { sc, a, horizon, q0, rows: &rows, seed: seed.as_deref(), crossing: crossing.as_ref() },
+        &dir,
+        &files,
+    )
+}
 
-    // Start configuration.
+/// The start: the elbow arm's closed form (the branch of the hint), else DLS from the hint.
+fn start_configuration<const N: usize>(
+    pl: &Planner<'_>,
+    model: &Model<N>,
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+) -> Result<JVec<N>, PlanError> {
+    let (sc, a) = (pl.sc, pl.args);
     if sc.q_hint.len() != N && !sc.q_hint.is_empty() {
         return Err(anyhow::anyhow!("q_hint has {} values for a {N}-joint robot", sc.q_hint.len()).into());
     }
     let hint = JVec::<N>::from_fn(|i, _| sc.q_hint.get(i).copied().unwrap_or(0.0));
-    let start = traj.sample(0.0).p;
-    let q0: JVec<N> = match &pl.elbow {
+    let start = sc.trajectory.sample(0.0).p;
+    Ok(match &pl.elbow {
         Some(ik) => {
             let h3 = [hint[0], hint[1], hint[2]];
             let q = ik.solve(start, &JVec::<3>::from(h3), |p| distance(p).unwrap_or(f64::NAN));
@@ -194,8 +232,8 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
                 Err(e) if a.ignore_joint_limits => {
                     // Outside the limits at the start: the nearest solution regardless of limits.
                     let mut q = hint;
-                    let mut d = Data::new(&model);
-                    solve_position(&model, &mut d, &mut q, start, 1e-12, 100);
+                    let mut d = Data::new(model);
+                    solve_position(model, &mut d, &mut q, start, 1e-12, 100);
                     eprintln!("rtbot plan: warning: start configuration: {e}");
                     q
                 }
@@ -204,8 +242,8 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
         }
         None => {
             let mut q = hint;
-            let mut d = Data::new(&model);
-            let err = solve_position(&model, &mut d, &mut q, start, 1e-12, 200);
+            let mut d = Data::new(model);
+            let err = solve_position(model, &mut d, &mut q, start, 1e-12, 200);
             if err > 1e-6 {
                 return Err(PlanError::Refused(format!(
                     "no start configuration reaches the start point ({:.6} m off)",
@@ -214,24 +252,44 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
             }
             q
         }
-    };
+    })
+}
 
-    // Preflight.
+/// The preflight; with `--ignore-joint-limits`, the first limit crossing (and the rest
+/// checked without position limits).
+fn run_preflight<const N: usize>(
+    a: &Args,
+    model: &Model<N>,
+    traj: &Trajectory,
+    q0: &JVec<N>,
+    horizon: f64,
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+) -> Result<Option<Crossing>, PlanError> {
     let opts = PreflightOptions { dt_s: a.dt.min(1e-3), horizon_s: horizon, ..Default::default() };
     let mut crossing = None;
-    match preflight(&model, &traj, &q0, &opts, &distance) {
+    match preflight(model, traj, q0, &opts, distance) {
         Ok(_) => {}
         Err(PreflightError::JointLimit { t_s, joint, limit_rad, worst_rad, .. }) if a.ignore_joint_limits => {
             crossing = Some(Crossing { joint, t_s, limit_rad, worst_rad });
             let lifted = PreflightOptions { check_limits: false, ..opts };
-            preflight(&model.without_position_limits(), &traj, &q0, &lifted, &distance)
+            preflight(&model.without_position_limits(), traj, q0, &lifted, distance)
                 .map_err(|e| PlanError::Refused(e.to_string()))?;
         }
         Err(e) => return Err(PlanError::Refused(e.to_string())),
     }
 
-    // CLIK + RNEA along the trajectory.
-    let ik_model = if a.ignore_joint_limits { model.without_position_limits() } else { model.clone() };
+    Ok(crossing)
+}
+
+/// CLIK and RNEA along the whole task, one row per `--dt`.
+fn walk<const N: usize>(
+    a: &Args,
+    sc: &Scenario,
+    ik_model: &Model<N>,
+    q0: &JVec<N>,
+    horizon: f64,
+) -> Result<Vec<Row<N>>, PlanError> {
+    let traj = sc.trajectory;
     let clik = Clik {
         gain_per_s: sc.controller.clik_gain_per_s,
         task: Task::Position,
@@ -239,16 +297,16 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
         ..Default::default()
     };
     let wrench = Wrench::from_array(sc.wrench);
-    let mut data = Data::new(&ik_model);
-    let mut q = q0;
+    let mut data = Data::new(ik_model);
+    let mut q = *q0;
     let orientation = DMat3::IDENTITY;
     let steps = (horizon / a.dt).round() as usize;
     let mut rows: Vec<Row<N>> = Vec::with_capacity(steps + 1);
     for k in 0..=steps {
         let t = (k as f64 * a.dt).min(horizon);
         let target = traj.sample(t);
-        let s = clik.step(&ik_model, &mut data, &mut q, &target, &orientation, a.dt);
-        let tau = rnea(&ik_model, &mut data, &s.q, &s.qd, &s.qdd, &wrench);
+        let s = clik.step(ik_model, &mut data, &mut q, &target, &orientation, a.dt);
+        let tau = rnea(ik_model, &mut data, &s.q, &s.qd, &s.qdd, &wrench);
         if !(tau.iter().all(|v| v.is_finite()) && s.q.iter().all(|v| v.is_finite())) {
             return Err(anyhow::anyhow!("the IK diverged at t = {t:.3} s").into());
         }
@@ -263,37 +321,52 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
             error_m: s.error_m,
         });
     }
-
     if !a.ignore_effort_limits
-        && let Some(e) = effort_violation(&ik_model, &rows)
+        && let Some(e) = effort_violation(ik_model, &rows)
     {
         return Err(PlanError::Refused(e.to_string()));
     }
+    Ok(rows)
+}
 
-    // The seed's method.
-    let seed = a.compare_seed_method.then(|| {
-        let mut q = q0;
-        let mut d = Data::new(&ik_model);
-        let n = (horizon / SEED_DT_S).round() as usize;
-        (0..=n)
-            .map(|k| {
-                let t = k as f64 * SEED_DT_S;
-                let p = seed_step(&ik_model, &mut d, &mut q, traj.sample(t).v, SEED_DT_S);
-                (t, traj.distance_from_line(p), p)
-            })
-            .collect::<Vec<_>>()
-    });
+/// The seed's own method: open-loop Euler at 0.05 s with the 6x3 pseudo-inverse.
+fn seed_method<const N: usize>(
+    ik_model: &Model<N>,
+    traj: &Trajectory,
+    q0: &JVec<N>,
+    horizon: f64,
+) -> Vec<(f64, f64, DVec3)> {
+    let mut q = *q0;
+    let mut d = Data::new(ik_model);
+    let n = (horizon / SEED_DT_S).round() as usize;
+    (0..=n)
+        .map(|k| {
+            let t = k as f64 * SEED_DT_S;
+            let p = seed_step(ik_model, &mut d, &mut q, traj.sample(t).v, SEED_DT_S);
+            (t, traj.distance_from_line(p), p)
+        })
+        .collect()
+}
 
-    let dir = create_run_dir(a.out.as_deref(), "plan")?;
-    write_csv(&dir.join("trajectory.csv"), &rows)?;
-    let files = draw(&dir, sc, &ik_model, &rows, seed.as_deref(), crossing.as_ref())?;
+/// What a plan found, for its summary.
+struct Outcome<'a, const N: usize> {
+    sc: &'a Scenario,
+    a: &'a Args,
+    horizon: f64,
+    q0: JVec<N>,
+    rows: &'a [Row<N>],
+    seed: Option<&'a [(f64, f64, DVec3)]>,
+    crossing: Option<&'a Crossing>,
+}
 
-    // Summary.
+/// `summary.json` and the lines printed.
+fn summarize<const N: usize>(o: &Outcome<'_, N>, dir: &Path, files: &[PathBuf]) -> Result<(), PlanError> {
+    let (sc, a, horizon, rows, crossing) = (o.sc, o.a, o.horizon, o.rows, o.crossing);
     let max_dev = rows.iter().map(|r| r.deviation_m).fold(0.0, f64::max);
     let max_err = rows.iter().map(|r| r.error_m).fold(0.0, f64::max);
     let max_tau: Vec<f64> = (0..N).map(|j| rows.iter().map(|r| r.tau[j].abs()).fold(0.0, f64::max)).collect();
-    let seed_dev = seed.as_ref().map(|s| s.iter().map(|r| r.1).fold(0.0, f64::max));
-    let last = rows.last().map(|r| r.q).unwrap_or(q0);
+    let seed_dev = o.seed.map(|s| s.iter().map(|r| r.1).fold(0.0, f64::max));
+    let last = rows.last().map(|r| r.q).unwrap_or(o.q0);
     let summary = json!({
         "scenario": sc.name,
         "scenario_file": a.scenario.display().to_string(),
@@ -301,7 +374,7 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
         "duration_s": horizon,
         "rows": rows.len(),
         "ignore_joint_limits": a.ignore_joint_limits,
-        "limit_crossing": crossing.as_ref().map(|c| json!({
+        "limit_crossing": crossing.map(|c| json!({
             "joint": c.joint + 1, "t_s": c.t_s, "limit_deg": c.limit_rad.to_degrees(), "worst_deg": c.worst_rad.to_degrees()
         })),
         "max_deviation_from_line_m": max_dev,
@@ -317,7 +390,7 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
         .with_context(|| format!("writing {}", sj.display()))?;
 
     println!("plan {} ({} rows at dt = {} s over {horizon} s)", sc.name, rows.len(), a.dt);
-    if let Some(c) = &crossing {
+    if let Some(c) = crossing {
         println!("  WARNING: {}", c.note());
     }
     println!("  max deviation from the straight line: {:.3} µm (CLIK)", max_dev * 1e6);
@@ -376,6 +449,8 @@ fn series_per_joint<const N: usize>(
         .collect()
 }
 
+/// The figures of a plan: the 3-D path with the robot, joint angles, velocities,
+/// accelerations, torques, and the deviation from the line.
 fn draw<const N: usize>(
     dir: &Path,
     sc: &Scenario,
@@ -384,13 +459,31 @@ fn draw<const N: usize>(
     seed: Option<&[(f64, f64, DVec3)]>,
     crossing: Option<&Crossing>,
 ) -> Result<Vec<PathBuf>> {
-    let mut files = Vec::new();
-    let notes: Vec<String> = crossing.map(Crossing::note).into_iter().collect();
-    let red = RGBColor(200, 0, 0);
-    let deg = 1f64.to_degrees();
-    let tag = format!("scenario {}", sc.name);
+    let f = Figs {
+        dir,
+        sc,
+        tag: format!("scenario {}", sc.name),
+        notes: crossing.map(Crossing::note).into_iter().collect(),
+    };
+    let mut files = draw_3d(&f, model, rows)?;
+    files.extend(draw_joints(&f, rows, crossing)?);
+    files.extend(draw_torques(&f, model, rows)?);
+    files.extend(draw_deviation(&f, rows, seed)?);
+    Ok(files)
+}
 
-    // 3D path with the robot at a few instants.
+/// What every figure of a plan shares.
+struct Figs<'a> {
+    dir: &'a Path,
+    sc: &'a Scenario,
+    tag: String,
+    notes: Vec<String>,
+}
+
+const RED: RGBColor = RGBColor(200, 0, 0);
+
+fn draw_3d<const N: usize>(f: &Figs<'_>, model: &Model<N>, rows: &[Row<N>]) -> Result<Vec<PathBuf>> {
+    let (dir, sc, tag, notes, red) = (f.dir, f.sc, &f.tag, &f.notes, RED);
     let mut data = Data::new(model);
     let mut p3 = Plot3d {
         title: format!("End-effector path and the robot at a few instants ({tag})"),
@@ -430,9 +523,12 @@ fn draw<const N: usize>(
             color: Some(c),
         });
     }
-    files.extend(figures::save(dir, "ee_path_3d", (1000, 900), &Figure::ThreeD(p3))?);
+    figures::save(dir, "ee_path_3d", (1000, 900), &Figure::ThreeD(p3))
+}
 
-    // Joint angles.
+fn draw_joints<const N: usize>(f: &Figs<'_>, rows: &[Row<N>], crossing: Option<&Crossing>) -> Result<Vec<PathBuf>> {
+    let (dir, tag, notes, red, deg) = (f.dir, &f.tag, &f.notes, RED, 1f64.to_degrees());
+    let mut files = Vec::new();
     let mut p = LinePlot::new(format!("Joint angles ({tag})"), "t (s)", "joint angle (deg)");
     p.series = series_per_joint(rows, "q", deg, |r| &r.q);
     p.notes = notes.clone();
@@ -457,6 +553,11 @@ fn draw<const N: usize>(
     p.notes = notes.clone();
     files.extend(figures::save(dir, "joint_accelerations", figures::SIZE, &Figure::Plot(p))?);
 
+    Ok(files)
+}
+
+fn draw_torques<const N: usize>(f: &Figs<'_>, model: &Model<N>, rows: &[Row<N>]) -> Result<Vec<PathBuf>> {
+    let (dir, sc, notes) = (f.dir, f.sc, &f.notes);
     let w = sc.wrench;
     let mut p = LinePlot::new(
         format!("Joint torques, RNEA with F = ({:.0}, {:.0}, {:.0}) N on the environment", w[0], w[1], w[2]),
@@ -478,12 +579,20 @@ fn draw<const N: usize>(
             }
         }
     }
-    files.extend(figures::save(dir, "joint_torques", figures::SIZE, &Figure::Plot(p))?);
+    figures::save(dir, "joint_torques", figures::SIZE, &Figure::Plot(p))
+}
 
+fn draw_deviation<const N: usize>(
+    f: &Figs<'_>,
+    rows: &[Row<N>],
+    seed: Option<&[(f64, f64, DVec3)]>,
+) -> Result<Vec<PathBuf>> {
+    let (dir, tag, line) = (f.dir, &f.tag, f.sc.trajectory.line());
+    let mut files = Vec::new();
     // Deviation from the straight line.
     let floor = 1e-4; // µm: the log axis needs a positive value (exactly 0 at t = 0)
     let mut p = LinePlot::new(format!("Deviation from the straight line ({tag})"), "t (s)", "deviation (µm)");
-    p.notes = notes;
+    p.notes = f.notes.clone();
     let ours: Vec<(f64, f64)> = rows.iter().map(|r| (r.t, r.deviation_m * 1e6)).collect();
     match seed {
         Some(s) => {
