@@ -2,7 +2,7 @@
 //! profile, once or back and forth forever. Each gives position, velocity and
 //! acceleration at any time, in closed form.
 
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 
 /// Position (m), velocity (m/s) and acceleration (m/s^2) of the end-effector point.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -13,6 +13,39 @@ pub struct CartesianSample {
     pub v: DVec3,
     /// Acceleration (m/s^2).
     pub a: DVec3,
+}
+
+/// A reference of the whole tip pose: the point's position (m), velocity (m/s) and
+/// acceleration (m/s^2), and the orientation with its angular velocity (rad/s) and
+/// angular acceleration (rad/s^2), all in the base frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoseSample {
+    /// Position (m).
+    pub p: DVec3,
+    /// Velocity (m/s).
+    pub v: DVec3,
+    /// Acceleration (m/s^2).
+    pub a: DVec3,
+    /// Orientation (base frame).
+    pub rot: DMat3,
+    /// Angular velocity (rad/s).
+    pub w: DVec3,
+    /// Angular acceleration (rad/s^2).
+    pub dw: DVec3,
+}
+
+impl PoseSample {
+    /// A point sample with a fixed orientation `rot` (no angular motion).
+    #[inline]
+    pub fn from_point(c: CartesianSample, rot: DMat3) -> Self {
+        PoseSample { p: c.p, v: c.v, a: c.a, rot, w: DVec3::ZERO, dw: DVec3::ZERO }
+    }
+
+    /// The point part.
+    #[inline]
+    pub fn point(&self) -> CartesianSample {
+        CartesianSample { p: self.p, v: self.v, a: self.a }
+    }
 }
 
 /// How the path parameter moves from 0 to 1.
@@ -34,7 +67,7 @@ pub enum Profile {
 impl Profile {
     /// `(s, ds/dtau, d2s/dtau2)` for `tau` in [0, 1].
     #[inline]
-    fn eval(&self, tau: f64) -> (f64, f64, f64) {
+    pub fn eval(&self, tau: f64) -> (f64, f64, f64) {
         match *self {
             Profile::Constant => (tau, 1.0, 0.0),
             Profile::Quintic => {

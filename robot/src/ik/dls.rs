@@ -12,7 +12,7 @@ use crate::data::Data;
 use crate::kinematics::{forward_kinematics, jacobian_from_fk, jdot_qd_from_fk};
 use crate::model::Model;
 use crate::spatial::rot_log;
-use crate::trajectory::CartesianSample;
+use crate::trajectory::{CartesianSample, PoseSample};
 use glam::{DMat3, DVec3};
 use nalgebra::{SMatrix, SVector};
 
@@ -277,52 +277,64 @@ impl Clik {
         orientation: &DMat3,
         dt_s: f64,
     ) -> ClikStep<N> {
+        self.step_pose(model, data, q, &PoseSample::from_point(*target, *orientation), None, dt_s)
+    }
+
+    /// [`Clik::step`] toward a moving pose: for [`Task::Pose`] the angular velocity and
+    /// acceleration of `target` are fed forward (`w_ref + K e_o`, `dw_ref - (Jdot qd)_w`).
+    /// With `posture`, a redundant chain also moves toward the rest posture in the
+    /// null space of the task: `qd += (I - J^+ J) k (q_rest - q)`.
+    pub fn step_pose<const N: usize>(
+        &self,
+        model: &Model<N>,
+        data: &mut Data<N>,
+        q: &mut JVec<N>,
+        target: &PoseSample,
+        posture: Option<&Posture<N>>,
+        dt_s: f64,
+    ) -> ClikStep<N> {
         let q_now = *q;
         forward_kinematics(model, data, &q_now);
         jacobian_from_fk(data);
         let p = data.tool.pos;
         let e = target.p - p;
+        let v = target.v + e * self.gain_per_s;
+        let null = |f: &dyn Fn(&JVec<N>) -> JVec<N>| posture.map(|ps| ps.null_space_velocity(&q_now, f));
         let (qd, qdd, w, l2) = match self.task {
             Task::Position => {
                 let jv: SMatrix<f64, 3, N> = data.jacobian.fixed_rows::<3>(0).into_owned();
                 let f = DlsFactor::new(&jv, &self.damping);
-                let v = target.v + e * self.gain_per_s;
-                let qd = f.solve(&SVector::<f64, 3>::new(v.x, v.y, v.z));
+                let mut qd = f.solve(&SVector::<f64, 3>::new(v.x, v.y, v.z));
+                if let Some(z) = null(&|z| f.solve(&(jv * z))) {
+                    qd += z;
+                }
                 let jdqd = jdot_qd_from_fk(data, &qd);
                 let acc = SVector::<f64, 3>::new(target.a.x - jdqd[0], target.a.y - jdqd[1], target.a.z - jdqd[2]);
                 (qd, f.solve(&acc), f.manipulability, f.lambda_sq)
             }
             Task::Pose => {
-                let eo = rot_log(*orientation * data.tool.rot.transpose()) * self.gain_per_s;
-                let v = target.v + e * self.gain_per_s;
-                let b = SVector::<f64, 6>::new(v.x, v.y, v.z, eo.x, eo.y, eo.z);
+                let wo = target.w + rot_log(target.rot * data.tool.rot.transpose()) * self.gain_per_s;
+                let b = SVector::<f64, 6>::new(v.x, v.y, v.z, wo.x, wo.y, wo.z);
                 let jac = data.jacobian;
                 let f = DlsFactor::new(&jac, &self.damping);
-                let qd = f.solve(&b);
+                let mut qd = f.solve(&b);
+                if let Some(z) = null(&|z| f.solve(&(jac * z))) {
+                    qd += z;
+                }
                 let jdqd = jdot_qd_from_fk(data, &qd);
+                let (a, dw) = (target.a, target.dw);
                 let acc = SVector::<f64, 6>::new(
-                    target.a.x - jdqd[0],
-                    target.a.y - jdqd[1],
-                    target.a.z - jdqd[2],
-                    -jdqd[3],
-                    -jdqd[4],
-                    -jdqd[5],
+                    a.x - jdqd[0],
+                    a.y - jdqd[1],
+                    a.z - jdqd[2],
+                    dw.x - jdqd[3],
+                    dw.y - jdqd[4],
+                    dw.z - jdqd[5],
                 );
                 (qd, f.solve(&acc), f.manipulability, f.lambda_sq)
             }
         };
-        let mut next = q_now + qd * dt_s;
-        let mut violation = None;
-        for i in 0..N {
-            if let Some(limit) = model.joints[i].limit.violated_bound(next[i]) {
-                if violation.is_none() {
-                    violation = Some(LimitViolation { joint: i, value_rad: next[i], limit_rad: limit });
-                }
-                if self.enforce_limits {
-                    next[i] = limit;
-                }
-            }
-        }
+        let (next, violation) = self.advance(model, &q_now, &qd, dt_s);
         *q = next;
         ClikStep {
             q: q_now,
@@ -334,6 +346,48 @@ impl Clik {
             lambda_sq: l2,
             limit_violation: violation,
         }
+    }
+
+    /// `q + qd dt`, clamped to the limits when `enforce_limits`, and the first violation.
+    #[inline]
+    fn advance<const N: usize>(
+        &self,
+        model: &Model<N>,
+        q: &JVec<N>,
+        qd: &JVec<N>,
+        dt_s: f64,
+    ) -> (JVec<N>, Option<LimitViolation>) {
+        let mut next = q + qd * dt_s;
+        let mut violation = None;
+        for i in 0..N {
+            if let Some(limit) = model.joints[i].limit.violated_bound(next[i]) {
+                if violation.is_none() {
+                    violation = Some(LimitViolation { joint: i, value_rad: next[i], limit_rad: limit });
+                }
+                if self.enforce_limits {
+                    next[i] = limit;
+                }
+            }
+        }
+        (next, violation)
+    }
+}
+
+/// A rest posture a redundant chain is drawn to in the null space of its task.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Posture<const N: usize> {
+    /// The rest posture (rad).
+    pub rest: JVec<N>,
+    /// Gain (1/s): the null-space velocity is `gain (rest - q)` before projection.
+    pub gain_per_s: f64,
+}
+
+impl<const N: usize> Posture<N> {
+    /// `(I - J^+ J) z` with `z = gain (rest - q)`, where `pinv_j(z) = J^+ J z`.
+    #[inline]
+    pub fn null_space_velocity(&self, q: &JVec<N>, pinv_j: &dyn Fn(&JVec<N>) -> JVec<N>) -> JVec<N> {
+        let z = (self.rest - q) * self.gain_per_s;
+        z - pinv_j(&z)
     }
 }
 
