@@ -53,9 +53,8 @@ fn scenario(name: &str) -> Scenario {
 /// The controller as the process builds it, `measure_ee` off, and its start.
 fn controller<const N: usize>(sc: &Scenario) -> (Controller<N>, JVec<N>) {
     let model = sc.robot.chain.clone().into_model::<N>().expect("joint count");
-    let prepared = controller::setup::prepare_with(model.clone(), sc, COMPUTE_ONLY).expect("preflight");
-    let cfg = controller::setup::step_config::<N>(sc, true);
-    (Controller::new(model, cfg, sc.trajectory, prepared.q_start), prepared.q_start)
+    let prepared = controller::setup::prepare_with(model, sc, COMPUTE_ONLY).expect("preflight");
+    (prepared.controller, prepared.q_start)
 }
 
 /// Whole tick in the RUNNING phase with perfect tracking (measured = last reference).
@@ -84,7 +83,7 @@ fn bench_tick<const N: usize>(c: &mut Criterion, group: &str, sc: &Scenario) {
     });
     // One CLIK step on the trajectory.
     let model = ctl.model().clone();
-    let clik = controller::setup::step_config::<N>(sc, true).clik;
+    let clik = controller::setup::law_config::<N>(sc, &q0, true).clik;
     let mut data = Box::new(Data::new(&model));
     let mut q = q0;
     let mut t = 0.0;

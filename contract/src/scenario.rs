@@ -60,6 +60,53 @@ pub struct ControllerSettings {
     pub auto_resume: bool,
     /// SCHED_FIFO priority.
     pub fifo_priority: i32,
+    /// The control law (`law`, one of [`LAWS`]); `clik_rnea_pd` by default.
+    pub law: String,
+    /// `[controller.computed_torque]`.
+    pub computed_torque: ComputedTorqueSettings,
+    /// `[controller.cartesian_impedance]`.
+    pub cartesian_impedance: ImpedanceSettings,
+    /// `[controller.posture]`.
+    pub posture: PostureSettings,
+}
+
+/// The control laws a scenario may name in `[controller] law` (the controller's
+/// registry, `controller::law::Law::configure`, answers to each).
+pub const LAWS: &[&str] = &["clik_rnea_pd", "computed_torque", "cartesian_impedance"];
+
+/// Gains of the `computed_torque` law (the same for every joint).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ComputedTorqueSettings {
+    /// Acceleration per position error (1/s^2); 400 by default.
+    pub kp_per_s2: f64,
+    /// Acceleration per velocity error (1/s); 40 by default.
+    pub kd_per_s: f64,
+}
+
+/// Gains of the `cartesian_impedance` law.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImpedanceSettings {
+    /// Translational stiffness (N/m); 2000 by default.
+    pub stiffness_n_per_m: f64,
+    /// Rotational stiffness (N m/rad); 100 by default.
+    pub stiffness_nm_per_rad: f64,
+    /// Translational damping (N s/m); 200 by default.
+    pub damping_n_s_per_m: f64,
+    /// Rotational damping (N m s/rad); 10 by default.
+    pub damping_nm_s_per_rad: f64,
+}
+
+/// The rest posture of a redundant arm, held in the null space of the tip's task.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PostureSettings {
+    /// The rest posture (rad); `None`: the start configuration.
+    pub rest_rad: Option<Vec<f64>>,
+    /// Null-space gain of the IK reference (1/s); 2 by default.
+    pub clik_gain_per_s: f64,
+    /// Null-space stiffness of `cartesian_impedance` (N m/rad); 20 by default.
+    pub kp_nm_per_rad: f64,
+    /// Null-space damping of `cartesian_impedance` (N m s/rad); 5 by default.
+    pub kd_nm_s_per_rad: f64,
 }
 
 /// Hardware-side settings (used by the simulator and by drivers).
@@ -270,6 +317,49 @@ struct CtrlSpec {
     auto_resume: Option<bool>,
     #[serde(default)]
     fifo_priority: Option<Spanned<i32>>,
+    #[serde(default)]
+    law: Option<Spanned<String>>,
+    #[serde(default)]
+    computed_torque: Option<CtSpec>,
+    #[serde(default)]
+    cartesian_impedance: Option<ImpSpec>,
+    #[serde(default)]
+    posture: Option<PostureSpec>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CtSpec {
+    #[serde(default)]
+    kp_per_s2: Option<Spanned<f64>>,
+    #[serde(default)]
+    kd_per_s: Option<Spanned<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ImpSpec {
+    #[serde(default)]
+    stiffness_n_per_m: Option<Spanned<f64>>,
+    #[serde(default)]
+    stiffness_nm_per_rad: Option<Spanned<f64>>,
+    #[serde(default)]
+    damping_n_s_per_m: Option<Spanned<f64>>,
+    #[serde(default)]
+    damping_nm_s_per_rad: Option<Spanned<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PostureSpec {
+    #[serde(default)]
+    rest_deg: Option<Spanned<Vec<f64>>>,
+    #[serde(default)]
+    clik_gain_per_s: Option<Spanned<f64>>,
+    #[serde(default)]
+    kp_nm_per_rad: Option<Spanned<f64>>,
+    #[serde(default)]
+    kd_nm_s_per_rad: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -534,6 +624,10 @@ impl Scenario {
             force_gain_m_per_n_s: cx.opt(&c.force_gain_m_per_n_s, "controller.force_gain_m_per_n_s", 0.0, 1.0, 0.0)?,
             auto_resume: c.auto_resume.unwrap_or(true),
             fifo_priority: prio(&c.fifo_priority, "controller.fifo_priority", 80)?,
+            law: law_name(&cx, c.law.as_ref(), c_at)?,
+            computed_torque: computed_torque(&cx, c.computed_torque.as_ref())?,
+            cartesian_impedance: impedance(&cx, c.cartesian_impedance.as_ref())?,
+            posture: posture(&cx, c.posture.as_ref(), dof)?,
         };
         let h = f.hardware.as_ref();
         let hardware = HardwareSettings {
@@ -611,6 +705,60 @@ impl Scenario {
             verdict: verdict_settings(&cx, f.verdict.as_ref())?,
         })
     }
+}
+
+/// `[controller] law`, one of [`LAWS`].
+fn law_name(cx: &Cx, v: Option<&Spanned<String>>, at: usize) -> Result<String, SpecError> {
+    let Some(v) = v else { return Ok(LAWS[0].to_string()) };
+    if LAWS.contains(&v.get_ref().as_str()) {
+        return Ok(v.get_ref().clone());
+    }
+    let at = if v.span().start > 0 { v.span().start } else { at };
+    Err(cx.err(at, "controller.law", format!("unknown law `{}`; use {}", v.get_ref(), LAWS.join(", "))))
+}
+
+/// `[controller.computed_torque]` with its defaults.
+fn computed_torque(cx: &Cx, v: Option<&CtSpec>) -> Result<ComputedTorqueSettings, SpecError> {
+    let (kp, kd) = (v.and_then(|v| v.kp_per_s2.clone()), v.and_then(|v| v.kd_per_s.clone()));
+    Ok(ComputedTorqueSettings {
+        kp_per_s2: cx.opt(&kp, "controller.computed_torque.kp_per_s2", 0.0, 1e8, 400.0)?,
+        kd_per_s: cx.opt(&kd, "controller.computed_torque.kd_per_s", 0.0, 1e5, 40.0)?,
+    })
+}
+
+/// `[controller.cartesian_impedance]` with its defaults.
+fn impedance(cx: &Cx, v: Option<&ImpSpec>) -> Result<ImpedanceSettings, SpecError> {
+    let f = |get: fn(&ImpSpec) -> &Option<Spanned<f64>>, name: &str, default: f64| {
+        let x = v.and_then(|v| get(v).clone());
+        cx.opt(&x, &format!("controller.cartesian_impedance.{name}"), 0.0, 1e8, default)
+    };
+    Ok(ImpedanceSettings {
+        stiffness_n_per_m: f(|v| &v.stiffness_n_per_m, "stiffness_n_per_m", 2000.0)?,
+        stiffness_nm_per_rad: f(|v| &v.stiffness_nm_per_rad, "stiffness_nm_per_rad", 100.0)?,
+        damping_n_s_per_m: f(|v| &v.damping_n_s_per_m, "damping_n_s_per_m", 200.0)?,
+        damping_nm_s_per_rad: f(|v| &v.damping_nm_s_per_rad, "damping_nm_s_per_rad", 10.0)?,
+    })
+}
+
+/// `[controller.posture]` with its defaults; `rest_deg` needs one angle per joint.
+fn posture(cx: &Cx, v: Option<&PostureSpec>, dof: usize) -> Result<PostureSettings, SpecError> {
+    let rest_rad = match v.and_then(|v| v.rest_deg.as_ref()) {
+        Some(r) if r.get_ref().len() != dof || r.get_ref().iter().any(|x| !x.is_finite()) => {
+            let msg = format!("needs {dof} finite angles (deg), one per joint");
+            return Err(cx.err(r.span().start, "controller.posture.rest_deg", msg));
+        }
+        Some(r) => Some(r.get_ref().iter().map(|d| d.to_radians()).collect()),
+        None => None,
+    };
+    let g = |x: Option<Spanned<f64>>, name: &str, hi: f64, default: f64| {
+        cx.opt(&x, &format!("controller.posture.{name}"), 0.0, hi, default)
+    };
+    Ok(PostureSettings {
+        rest_rad,
+        clik_gain_per_s: g(v.and_then(|v| v.clik_gain_per_s.clone()), "clik_gain_per_s", 1e3, 2.0)?,
+        kp_nm_per_rad: g(v.and_then(|v| v.kp_nm_per_rad.clone()), "kp_nm_per_rad", 1e6, 20.0)?,
+        kd_nm_s_per_rad: g(v.and_then(|v| v.kd_nm_s_per_rad.clone()), "kd_nm_s_per_rad", 1e5, 5.0)?,
+    })
 }
 
 /// `[verdict]`, checked, with the defaults of [`VerdictSettings`].

@@ -1,13 +1,15 @@
 //! The fixed-rate controller.
 //!
-//! [`step`] holds the pure algorithm (`Controller::step`: trajectory, CLIK, RNEA
-//! feed-forward, PD); [`setup`] builds it from a scenario and runs the preflight
+//! [`step`] holds the pure algorithm (`Controller::step`: the [`supervisor`]'s run
+//! phases and reference, then the scenario's control [`law`]); [`setup`] builds it from a scenario and runs the preflight
 //! check; [`node`] is the thin real-time shell: absolute-time scheduling on
 //! CLOCK_MONOTONIC, iceoryx2 ports, latency histograms, telemetry.
 
+pub mod law;
 pub mod node;
 pub mod setup;
 pub mod step;
+pub mod supervisor;
 pub mod timescale;
 
 pub use node::{ControllerArgs, run};

@@ -1,10 +1,13 @@
 //! Building the controller from a scenario, and the preflight check before moving.
 
+use crate::law::{ImpedanceGains, Law, LawConfig, UnknownLaw};
 use crate::step::{Controller, StepConfig};
+use crate::supervisor::SupervisorConfig;
 use contract::scenario::{ControlMode, Scenario};
 use glam::DVec3;
 use robot::dynamics::Wrench;
-use robot::ik::dls::{Clik, Damping, Task};
+use robot::ik::dls::{Clik, Damping, Posture, Task};
+use robot::kinematics::forward_kinematics;
 use robot::preflight::{PreflightError, PreflightOptions, PreflightReport, preflight};
 use robot::trajectory::Trajectory;
 use robot::{JVec, Model};
@@ -23,6 +26,9 @@ pub enum SetupError {
     /// The trajectory is infeasible.
     #[error("preflight refused the scenario: {0}")]
     Preflight(PreflightError),
+    /// The scenario names a law the controller does not have.
+    #[error(transparent)]
+    Law(#[from] UnknownLaw),
 }
 
 /// The start configuration: position IK of the scenario's start point from its hint.
@@ -46,20 +52,63 @@ pub fn check<const N: usize>(
     Ok(preflight(model, &scenario.trajectory, q_start, &opts, &|_| None)?)
 }
 
-/// The step configuration from the scenario.
-pub fn step_config<const N: usize>(scenario: &Scenario, enforce_limits: bool) -> StepConfig<N> {
+/// The task of the joint reference: the full pose for chains of 6 or more joints, the
+/// tip position for shorter ones.
+pub fn task_for(dof: usize) -> Task {
+    if dof >= 6 { Task::Pose } else { Task::Position }
+}
+
+/// The laws' configuration from the scenario, for `model` starting at `q_start`.
+pub fn law_config<const N: usize>(scenario: &Scenario, q_start: &JVec<N>, enforce_limits: bool) -> LawConfig<N> {
     let c = &scenario.controller;
-    StepConfig {
-        clik: Clik { gain_per_s: c.clik_gain_per_s, damping: Damping::default(), task: Task::Position, enforce_limits },
-        kp: JVec::<N>::from_fn(|i, _| c.kp.get(i).copied().unwrap_or(0.0)),
-        kd: JVec::<N>::from_fn(|i, _| c.kd.get(i).copied().unwrap_or(0.0)),
+    let task = task_for(N);
+    let clik = Clik { gain_per_s: c.clik_gain_per_s, damping: Damping::default(), task, enforce_limits };
+    let rows = if task == Task::Pose { 6 } else { 3 };
+    let p = &c.posture;
+    let rest = p.rest_rad.as_ref().map_or(*q_start, |r| JVec::<N>::from_fn(|i, _| r[i]));
+    let posture = (N > rows).then_some(Posture { rest, gain_per_s: p.clik_gain_per_s });
+    let per_joint = |v: &[f64]| JVec::<N>::from_fn(|i, _| v.get(i).copied().unwrap_or(0.0));
+    let (ct, imp) = (&c.computed_torque, &c.cartesian_impedance);
+    LawConfig {
+        clik,
+        posture,
+        kp_nm_per_rad: per_joint(&c.kp),
+        kd_nm_s_per_rad: per_joint(&c.kd),
+        ct_kp_per_s2: JVec::from_element(ct.kp_per_s2),
+        ct_kd_per_s: JVec::from_element(ct.kd_per_s),
+        impedance: ImpedanceGains {
+            stiffness_n_per_m: imp.stiffness_n_per_m,
+            stiffness_nm_per_rad: imp.stiffness_nm_per_rad,
+            damping_n_s_per_m: imp.damping_n_s_per_m,
+            damping_nm_s_per_rad: imp.damping_nm_s_per_rad,
+        },
+        posture_kp_nm_per_rad: p.kp_nm_per_rad,
+        posture_kd_nm_s_per_rad: p.kd_nm_s_per_rad,
+    }
+}
+
+/// The step configuration from the scenario: the supervisor's settings and the law it
+/// names, configured for `model` starting at `q_start`.
+pub fn step_config<const N: usize>(
+    model: &Model<N>,
+    scenario: &Scenario,
+    q_start: &JVec<N>,
+    enforce_limits: bool,
+) -> Result<StepConfig<N>, SetupError> {
+    let c = &scenario.controller;
+    let mut data = robot::Data::new(model);
+    let orientation = forward_kinematics(model, &mut data, q_start).rot;
+    let supervisor = SupervisorConfig {
         wrench: Wrench::from_array(scenario.wrench),
         wrench_ramp_s: 0.1,
         force_gain_m_per_n_s: c.force_gain_m_per_n_s,
         force_shift_max_m: 0.005,
         approach_speed_m_s: c.approach_speed_m_s,
         auto_resume: c.auto_resume,
-    }
+        orientation,
+    };
+    let law = Law::configure(&c.law, &law_config(scenario, q_start, enforce_limits))?;
+    Ok(StepConfig { supervisor, law })
 }
 
 /// Everything the loop needs, checked: the controller and what preflight found.
@@ -102,7 +151,7 @@ pub fn prepare_with<const N: usize>(
     let model = if lifted.joint_limits { model.without_position_limits() } else { model };
     let q_start = start_configuration(&model, scenario)?;
     let report = check(&model, scenario, &q_start)?;
-    let cfg = step_config::<N>(scenario, !lifted.joint_limits);
+    let cfg = step_config(&model, scenario, &q_start, !lifted.joint_limits)?;
     let controller = Controller::new(model, cfg, scenario.trajectory, q_start);
     if !lifted.effort_limits {
         efforts(&controller, scenario, &q_start)?;

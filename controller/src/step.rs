@@ -1,19 +1,18 @@
 //! The pure controller step: no I/O, no allocation, no clock. The same code runs in
-//! the real-time loop, in the benchmarks and in the tests.
+//! the real-time loop, in `rtbot plan`, in the benchmarks and in the tests.
 //!
-//! Per tick: sample the trajectory, one CLIK step (DLS on the position Jacobian with
-//! error feedback), joint accelerations from `J qdd = a - Jdot qd`, feed-forward torque
-//! `tau_ff = RNEA(q_d, qd_d, qdd_d) + J^T w`, and a PD term on the measured state
-//! `tau_fb = Kp (q_d - q) + Kd (qd_d - qd)`.
+//! `Controller::step` is the [`Supervisor`] (the run's phases, the task's reference,
+//! the force loop) and the [`Law`] the scenario names (`[controller] law`), which turns
+//! the reference and the measured state into the joint command ([`crate::law`]).
 
-use crate::timescale::TimeScale;
-use contract::wire::{StateSample, Status, phase};
-use glam::{DMat3, DQuat, DVec3};
+use crate::law::{ControlLaw, Law, LawOutput};
+pub use crate::supervisor::HOLD_RAMP_S;
+use crate::supervisor::{Supervisor, SupervisorConfig};
+use contract::wire::{StateSample, Status};
+use glam::{DQuat, DVec3};
 use robot::dynamics::Wrench;
-use robot::dynamics::rnea::rnea_from_fk;
-use robot::ik::dls::Clik;
 use robot::kinematics::forward_kinematics;
-use robot::trajectory::{CartesianSample, Line, Profile, Trajectory};
+use robot::trajectory::Trajectory;
 use robot::{Data, JVec, Model};
 
 /// The state of the hardware as the controller sees it (validated, fresh).
@@ -39,29 +38,6 @@ impl<const N: usize> From<&StateSample> for Measured<N> {
             safe_stop: s.status.contains(Status::SAFE_STOP),
         }
     }
-}
-
-/// Fixed settings of the step.
-#[derive(Clone, Debug, PartialEq)]
-pub struct StepConfig<const N: usize> {
-    /// The CLIK settings.
-    pub clik: Clik,
-    /// Joint stiffness (N m/rad).
-    pub kp: JVec<N>,
-    /// Joint damping (N m s/rad).
-    pub kd: JVec<N>,
-    /// The wrench to exert on the environment.
-    pub wrench: Wrench,
-    /// Time over which the wrench feed-forward ramps in after the approach (s).
-    pub wrench_ramp_s: f64,
-    /// Force loop gain (m/(N s)); 0 = off.
-    pub force_gain_m_per_n_s: f64,
-    /// Largest reference shift of the force loop (m).
-    pub force_shift_max_m: f64,
-    /// Speed of the approach to the trajectory's start (m/s of the end effector).
-    pub approach_speed_m_s: f64,
-    /// Ask the hardware to leave a safe stop without an operator.
-    pub auto_resume: bool,
 }
 
 /// What the step asks the hardware to do.
@@ -95,37 +71,23 @@ pub struct Output<const N: usize> {
     pub limit_clamped: bool,
 }
 
-/// What changes from tick to tick (plain data, so a step can be undone).
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Dyn<const N: usize> {
-    q_d: JVec<N>,
-    phase: u32,
-    approach: Option<(Line, f64)>,
-    /// The trajectory's clock: slowed to rest by a hold, brought back by a resume.
-    scale: TimeScale,
-    /// The trajectory stopped where the hardware was lost; it continues from there
-    /// when the arm is back where it was.
-    lost: bool,
-    last_ref: DVec3,
-    t_last: Option<f64>,
-    force_shift_m: f64,
-    needs_approach: bool,
-    resume_requested: bool,
-    operator_hold: bool,
+/// Fixed settings of the step: the supervisor's and the configured law.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepConfig<const N: usize> {
+    /// The run's phases, the wrench and the force loop.
+    pub supervisor: SupervisorConfig,
+    /// The control law, configured.
+    pub law: Law<N>,
 }
-
-/// How long a hold takes to bring the reference to rest, and a resume to bring it back
-/// to full speed (s).
-pub const HOLD_RAMP_S: f64 = 0.5;
 
 /// The controller's algorithm state. Build once; `step` never allocates.
 #[derive(Clone)]
 pub struct Controller<const N: usize> {
     model: Model<N>,
     data: Data<N>,
-    cfg: StepConfig<N>,
-    traj: Trajectory,
-    d: Dyn<N>,
+    sup: Supervisor,
+    law: Law<N>,
+    out: LawOutput<N>,
 }
 
 impl<const N: usize> Controller<N> {
@@ -133,34 +95,18 @@ impl<const N: usize> Controller<N> {
     /// `q_start` (FK of `q_start` is the trajectory's start).
     pub fn new(model: Model<N>, cfg: StepConfig<N>, traj: Trajectory, q_start: JVec<N>) -> Self {
         let data = Data::new(&model);
-        Controller {
-            model,
-            data,
-            cfg,
-            traj,
-            d: Dyn {
-                q_d: q_start,
-                phase: phase::WAITING,
-                approach: None,
-                scale: TimeScale::new(HOLD_RAMP_S),
-                lost: false,
-                last_ref: DVec3::ZERO,
-                t_last: None,
-                force_shift_m: 0.0,
-                needs_approach: true,
-                resume_requested: false,
-                operator_hold: false,
-            },
-        }
+        let mut law = cfg.law;
+        law.reset(&q_start);
+        Controller { model, data, sup: Supervisor::new(cfg.supervisor, traj), law, out: LawOutput::default() }
     }
 
     /// Run a step and undo it: touches the same code and memory as the next real step,
     /// so that it finds them in the caches (a VM flushes L1 on every exit). The loop calls
     /// it in the spin before a release.
     pub fn warm_up(&mut self, t_s: f64, measured: Option<&Measured<N>>) {
-        let saved = self.d;
+        let (state, law) = (self.sup.state, self.law.clone());
         let _ = std::hint::black_box(self.step(t_s, measured));
-        self.d = saved;
+        (self.sup.state, self.law) = (state, law);
     }
 
     /// End-effector pose at `q`: position (m) and orientation, with the step's buffers.
@@ -174,188 +120,75 @@ impl<const N: usize> Controller<N> {
         &self.model
     }
 
+    /// The name of the control law.
+    pub fn law_name(&self) -> &'static str {
+        self.law.name()
+    }
+
     /// An operator asks to go on: leave an operator hold (the reference accelerates
     /// back along its path), and ask the hardware to leave its safe stop (needed when
     /// `auto_resume` is off).
     pub fn request_resume(&mut self) {
-        self.d.resume_requested = true;
-        self.d.operator_hold = false;
+        self.sup.request_resume();
     }
 
     /// An operator asks to hold: the reference decelerates to rest along its path
     /// ([`HOLD_RAMP_S`]) and the arm is held there, under control, until
     /// [`Controller::request_resume`].
     pub fn request_hold(&mut self) {
-        self.d.operator_hold = true;
+        self.sup.request_hold();
     }
 
     /// Current phase (`contract::wire::phase`).
     pub fn phase(&self) -> u32 {
-        self.d.phase
+        self.sup.phase()
     }
 
     /// One tick at controller time `t_s` (s, monotonic) with the newest valid, fresh
     /// state (`None`: no fresh state, the hardware is lost).
     pub fn step(&mut self, t_s: f64, measured: Option<&Measured<N>>) -> Output<N> {
-        let dt = match self.d.t_last {
-            Some(t0) => (t_s - t0).clamp(0.0, 0.1),
-            None => 0.0,
+        let dt = self.sup.clock(t_s);
+        let Some(m) = measured else {
+            self.sup.lost();
+            return self.hold_output(false);
         };
-        self.d.t_last = Some(t_s);
-        let Some(m) = measured else { return self.on_lost() };
         if m.safe_stop {
-            return self.on_safe_stop(m);
+            let resume = self.sup.safe_stop();
+            self.law.reset(&m.q);
+            return self.hold_output(resume);
         }
-        if self.d.needs_approach {
-            self.attach(t_s, m);
+        if self.sup.needs_attach() {
+            self.law.reset(&m.q);
+            let tip = forward_kinematics(&self.model, &mut self.data, &m.q);
+            self.sup.attach(t_s, tip.pos, tip.rot);
         }
-        if let Some(out) = self.approach_step(t_s, dt, m) {
-            return out;
-        }
-        self.running_step(t_s, dt, m)
-    }
-
-    /// Hardware lost: hold, stop the trajectory's clock where it is; it continues from
-    /// there when the arm comes back where it was, else it approaches again.
-    fn on_lost(&mut self) -> Output<N> {
-        if self.d.phase == phase::RUNNING {
-            self.d.lost = true;
-            self.d.scale.freeze();
-        }
-        if self.d.phase != phase::WAITING {
-            self.d.phase = phase::HOLDING;
-        }
-        self.d.needs_approach = true;
-        self.hold_output(false)
-    }
-
-    /// The hardware is in safe stop: hold, ask it to resume (automatically, or on an
-    /// operator's request), and approach the trajectory's start afterwards.
-    fn on_safe_stop(&mut self, m: &Measured<N>) -> Output<N> {
-        self.d.phase = phase::HOLDING;
-        self.d.needs_approach = true;
-        self.d.lost = false;
-        self.d.q_d = m.q;
-        let resume = self.cfg.auto_resume || std::mem::take(&mut self.d.resume_requested);
-        self.hold_output(resume)
-    }
-
-    /// A fresh state after start-up, a loss or a safe stop: continue where the
-    /// trajectory stopped if the arm is there, start at once if it is at the start,
-    /// else approach the start along a straight minimum-jerk line.
-    fn attach(&mut self, t_s: f64, m: &Measured<N>) {
-        self.d.needs_approach = false;
-        self.d.q_d = m.q;
-        let p_now = forward_kinematics(&self.model, &mut self.data, &m.q).pos;
-        let back_where_stopped = self.d.lost && (self.d.last_ref - p_now).length() < 5e-3;
-        self.d.lost = false;
-        if back_where_stopped {
-            self.d.phase = phase::RUNNING;
-            return;
-        }
-        self.d.force_shift_m = 0.0;
-        let target = self.traj.sample(0.0).p;
-        let dist = (target - p_now).length();
-        if dist < 1e-4 {
-            self.d.scale.restart(0.0);
-            self.d.phase = phase::RUNNING;
-            return;
-        }
-        let duration = (dist / self.cfg.approach_speed_m_s * 1.875).max(0.5);
-        let line = Line {
-            start: p_now,
-            direction: (target - p_now) / dist,
-            length_m: dist,
-            duration_s: duration,
-            profile: Profile::Quintic,
-        };
-        self.d.approach = Some((line, t_s));
-        self.d.phase = phase::APPROACH;
-    }
-
-    /// During an approach: one CLIK step along its line (no wrench). `None` once it is
-    /// over (the trajectory then starts).
-    fn approach_step(&mut self, t_s: f64, dt: f64, m: &Measured<N>) -> Option<Output<N>> {
-        let (line, t0) = self.d.approach?;
-        let ta = t_s - t0;
-        if ta >= line.duration_s {
-            self.d.approach = None;
-            self.d.scale.restart(0.0);
-            self.d.phase = phase::RUNNING;
-            return None;
-        }
-        let target = line.sample(ta);
-        let step = self.cfg.clik.step(&self.model, &mut self.data, &mut self.d.q_d, &target, &DMat3::IDENTITY, dt);
-        let tau_ff = rnea_from_fk(&self.model, &mut self.data, &step.qd, &step.qdd, &Wrench::ZERO, true);
-        let clamped = step.limit_violation.is_some();
-        Some(self.finish(m, step.q, step.qd, step.qdd, tau_ff, Wrench::ZERO, target.p, 0.0, clamped))
-    }
-
-    /// Running: the trajectory at the time scale's pace, the force loop, CLIK, RNEA.
-    fn running_step(&mut self, t_s: f64, dt: f64, m: &Measured<N>) -> Output<N> {
-        self.d.scale.ramp_to(if self.d.operator_hold { 0.0 } else { 1.0 }, t_s);
-        let tau = self.d.scale.advance(t_s, dt);
-        let mut target: CartesianSample = self.d.scale.scale(self.traj.sample(tau));
-        let ramp = if self.cfg.wrench_ramp_s > 0.0 { (tau / self.cfg.wrench_ramp_s).clamp(0.0, 1.0) } else { 1.0 };
-        let wrench = Wrench { force: self.cfg.wrench.force * ramp, moment: self.cfg.wrench.moment * ramp };
-        // Force loop: shift the reference along the wrench direction until the measured
-        // force equals the one to exert (an admittance on top of position control).
-        let f_des = wrench.force.length();
-        if self.cfg.force_gain_m_per_n_s > 0.0 && f_des > 1e-9 {
-            let dir = wrench.force / f_des;
-            let err = f_des - m.force.dot(dir);
-            self.d.force_shift_m = (self.d.force_shift_m + self.cfg.force_gain_m_per_n_s * err * dt)
-                .clamp(-self.cfg.force_shift_max_m, self.cfg.force_shift_max_m);
-            target.p += dir * self.d.force_shift_m;
-        }
-        self.d.last_ref = target.p;
-        self.d.phase = if self.d.operator_hold && self.d.scale.at_rest() { phase::HOLDING } else { phase::RUNNING };
-        let step = self.cfg.clik.step(&self.model, &mut self.data, &mut self.d.q_d, &target, &DMat3::IDENTITY, dt);
-        // `data` holds FK at step.q: reuse it for RNEA.
-        let tau_ff = rnea_from_fk(&self.model, &mut self.data, &step.qd, &step.qdd, &wrench, true);
-        self.finish(m, step.q, step.qd, step.qdd, tau_ff, wrench, target.p, tau, step.limit_violation.is_some())
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    #[inline]
-    fn finish(
-        &mut self,
-        m: &Measured<N>,
-        q_d: JVec<N>,
-        qd_d: JVec<N>,
-        qdd_d: JVec<N>,
-        tau_ff: JVec<N>,
-        wrench: Wrench,
-        ee_ref: DVec3,
-        t_traj: f64,
-        limit_clamped: bool,
-    ) -> Output<N> {
-        let tau_fb = (q_d - m.q).component_mul(&self.cfg.kp) + (qd_d - m.qd).component_mul(&self.cfg.kd);
-        // The buffers hold FK at q_d (the CLIK step's input): its orientation.
-        let ee_ref_rot = DQuat::from_mat3(&self.data.tool.rot);
+        let tr = self.sup.track(t_s, dt, m.force);
+        self.law.update(&self.model, &mut self.data, &tr.reference, m, dt, &mut self.out);
+        let o = &self.out;
         Output {
             hold: false,
             resume: false,
-            q_d,
-            qd_d,
-            qdd_d,
-            tau_ff,
-            tau_fb,
-            wrench,
-            ee_ref,
-            ee_ref_rot,
-            t_traj_s: t_traj,
-            phase: self.d.phase,
-            limit_clamped,
+            q_d: o.q_d,
+            qd_d: o.qd_d,
+            qdd_d: o.qdd_d,
+            tau_ff: o.tau_ff,
+            tau_fb: o.tau_fb,
+            wrench: tr.reference.wrench,
+            ee_ref: tr.reference.pose.p,
+            ee_ref_rot: o.ref_rot,
+            t_traj_s: tr.t_traj_s,
+            phase: self.sup.phase(),
+            limit_clamped: o.limit_clamped,
         }
     }
 
     fn hold_output(&mut self, resume: bool) -> Output<N> {
-        let (ee_ref, ee_ref_rot) = self.end_effector(&self.d.q_d.clone());
+        let q_d = *self.law.joint_reference();
+        let (ee_ref, ee_ref_rot) = self.end_effector(&q_d);
         Output {
             hold: true,
             resume,
-            q_d: self.d.q_d,
+            q_d,
             qd_d: JVec::zeros(),
             qdd_d: JVec::zeros(),
             tau_ff: JVec::zeros(),
@@ -363,8 +196,8 @@ impl<const N: usize> Controller<N> {
             wrench: Wrench::ZERO,
             ee_ref,
             ee_ref_rot,
-            t_traj_s: self.d.scale.tau_s,
-            phase: self.d.phase,
+            t_traj_s: self.sup.t_traj_s(),
+            phase: self.sup.phase(),
             limit_clamped: false,
         }
     }

@@ -217,3 +217,50 @@ fn urdf_arm_ticks_allocate_nothing() {
     urdf_tick_allocates_nothing::<7>("panda-like.urdf", Some("panda_hand_tcp"), [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8]);
     urdf_tick_allocates_nothing::<3>("scara-like.urdf", None, [0.3, 0.8, 0.1]);
 }
+
+/// `steps` pure ticks of the controller `sc` builds with the law `law`, following its
+/// own reference; the allocations counted after 100 warm-up ticks.
+fn law_ticks<const N: usize>(mut sc: Scenario, model: Model<N>, law: &str) -> (ThreadCounts, u32) {
+    sc.controller.law = law.to_string();
+    let mut p = prepare(model, &sc, false).unwrap();
+    assert_eq!(p.controller.law_name(), law);
+    let f = DVec3::new(sc.wrench[0], sc.wrench[1], sc.wrench[2]);
+    let mut m = Measured { q: p.q_start, qd: JVec::zeros(), force: f, safe_stop: false };
+    let mut sum = 0.0;
+    let mut tick = |k: usize, m: &mut Measured<N>| {
+        let o = p.controller.step(k as f64 * 1e-3, Some(m));
+        m.q = o.q_d;
+        m.qd = o.qd_d;
+        sum += o.tau_ff[1] + o.tau_fb[0];
+    };
+    for k in 0..100 {
+        tick(k, &mut m);
+    }
+    let before = ThreadCounts::now();
+    for k in 100..10_100 {
+        tick(k, &mut m);
+    }
+    let c = ThreadCounts::since(&before);
+    assert!(sum.is_finite() && sum.abs() > 0.0);
+    (c, p.controller.phase())
+}
+
+#[test]
+fn every_law_ticks_without_allocating() {
+    for law in contract::scenario::LAWS {
+        let sc = scenario();
+        let model = sc.robot.chain.clone().into_model::<3>().unwrap();
+        let (c, ph) = law_ticks(sc, model, law);
+        assert_eq!(c, ThreadCounts::default(), "arm, {law}: the tick allocated: {c:?}");
+        assert_eq!(ph, contract::wire::phase::RUNNING, "arm, {law}");
+        let (sc, model) = urdf_scenario::<6>("ur5-like.urdf", None, [0.0, -1.0, 1.6, -2.2, -1.57, 0.3]);
+        let (c, ph) = law_ticks(sc, model, law);
+        assert_eq!(c, ThreadCounts::default(), "ur5, {law}: the tick allocated: {c:?}");
+        assert_eq!(ph, contract::wire::phase::RUNNING, "ur5, {law}");
+        let q7 = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8];
+        let (sc, model) = urdf_scenario::<7>("panda-like.urdf", Some("panda_hand_tcp"), q7);
+        let (c, ph) = law_ticks(sc, model, law);
+        assert_eq!(c, ThreadCounts::default(), "panda, {law}: the tick allocated: {c:?}");
+        assert_eq!(ph, contract::wire::phase::RUNNING, "panda, {law}");
+    }
+}

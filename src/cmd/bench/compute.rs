@@ -42,10 +42,9 @@ pub struct Compute {
 fn controller_for<const N: usize>(scenario: &Scenario) -> Result<(Controller<N>, robot::JVec<N>)> {
     let model =
         scenario.robot.chain.clone().into_model::<N>().map_err(|e| anyhow!("{}: {e}", scenario.path.display()))?;
-    let prepared = controller::setup::prepare_with(model.clone(), scenario, COMPUTE_ONLY)
+    let prepared = controller::setup::prepare_with(model, scenario, COMPUTE_ONLY)
         .with_context(|| format!("preparing {}", scenario.path.display()))?;
-    let cfg = controller::setup::step_config::<N>(scenario, true);
-    Ok((Controller::new(model, cfg, scenario.trajectory, prepared.q_start), prepared.q_start))
+    Ok((prepared.controller, prepared.q_start))
 }
 
 /// Run the compute stage on the calling thread (pin it first).

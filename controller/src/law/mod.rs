@@ -1,0 +1,266 @@
+//! Control laws as plug-ins, in the shape of ros2_control's controller plugins: the
+//! loop and the [`crate::supervisor::Supervisor`] (the run's phases) do not know which
+//! law runs. A law is configured once from the model and the scenario
+//! ([`LawConfig`]), and then, every tick, turns the supervisor's [`Reference`] and the
+//! [`Measured`] state into a joint command written into a preallocated
+//! [`LawOutput`]: no allocation, no I/O, no clock.
+//!
+//! Every law keeps a joint-space reference (`q_d`, `qd_d`, `qdd_d`) by CLIK
+//! ([`IkReference`]), so that position-controlled hardware, a hold and the reports
+//! have one, whatever the torque law.
+//!
+//! To add a law: a file under `controller/src/law/` with a type implementing
+//! [`ControlLaw`], a variant of [`Law`] with one line in [`Law::configure`]'s match, and
+//! its name in [`contract::scenario::LAWS`] (`docs/control.md`).
+
+pub mod cartesian_impedance;
+pub mod clik_rnea_pd;
+pub mod computed_torque;
+
+use crate::step::Measured;
+use glam::{DMat3, DQuat};
+use robot::dynamics::Wrench;
+use robot::ik::dls::{Clik, ClikStep, Posture};
+use robot::trajectory::PoseSample;
+use robot::{Data, JVec, Model};
+
+pub use cartesian_impedance::CartesianImpedance;
+pub use clik_rnea_pd::ClikRneaPd;
+pub use computed_torque::ComputedTorque;
+
+/// What the supervisor asks of the law this tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reference {
+    /// The tip pose to follow (the force loop's shift included).
+    pub pose: PoseSample,
+    /// The wrench the tip exerts on the environment (N, N m; ramped).
+    pub wrench: Wrench,
+}
+
+/// What a law writes every tick (preallocated by the caller).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LawOutput<const N: usize> {
+    /// Desired positions (rad).
+    pub q_d: JVec<N>,
+    /// Desired velocities (rad/s).
+    pub qd_d: JVec<N>,
+    /// Desired accelerations (rad/s^2).
+    pub qdd_d: JVec<N>,
+    /// Feed-forward torque (N m): what the law commands when the arm is on its reference.
+    pub tau_ff: JVec<N>,
+    /// Feedback torque on the measured state (N m).
+    pub tau_fb: JVec<N>,
+    /// Orientation of the tip at `q_d`.
+    pub ref_rot: DQuat,
+    /// A joint reference was clamped to its limit.
+    pub limit_clamped: bool,
+}
+
+impl<const N: usize> Default for LawOutput<N> {
+    fn default() -> Self {
+        LawOutput {
+            q_d: JVec::zeros(),
+            qd_d: JVec::zeros(),
+            qdd_d: JVec::zeros(),
+            tau_ff: JVec::zeros(),
+            tau_fb: JVec::zeros(),
+            ref_rot: DQuat::IDENTITY,
+            limit_clamped: false,
+        }
+    }
+}
+
+/// Gains of [`CartesianImpedance`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImpedanceGains {
+    /// Translational stiffness (N/m).
+    pub stiffness_n_per_m: f64,
+    /// Rotational stiffness (N m/rad).
+    pub stiffness_nm_per_rad: f64,
+    /// Translational damping (N s/m).
+    pub damping_n_s_per_m: f64,
+    /// Rotational damping (N m s/rad).
+    pub damping_nm_s_per_rad: f64,
+}
+
+/// Everything a law may be configured from (built from the scenario in
+/// [`crate::setup::law_config`]); each law reads the part it needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LawConfig<const N: usize> {
+    /// The CLIK of the joint reference (task: position, or the full pose for 6+ joints).
+    pub clik: Clik,
+    /// Null-space posture of the joint reference for a redundant chain.
+    pub posture: Option<Posture<N>>,
+    /// Joint stiffness of `clik_rnea_pd` (N m/rad).
+    pub kp_nm_per_rad: JVec<N>,
+    /// Joint damping of `clik_rnea_pd` (N m s/rad).
+    pub kd_nm_s_per_rad: JVec<N>,
+    /// Acceleration gain of `computed_torque` on the position error (1/s^2).
+    pub ct_kp_per_s2: JVec<N>,
+    /// Acceleration gain of `computed_torque` on the velocity error (1/s).
+    pub ct_kd_per_s: JVec<N>,
+    /// Gains of `cartesian_impedance`.
+    pub impedance: ImpedanceGains,
+    /// Null-space posture torque of `cartesian_impedance`: stiffness (N m/rad) and
+    /// damping (N m s/rad) toward `posture.rest`.
+    pub posture_kp_nm_per_rad: f64,
+    /// See `posture_kp_nm_per_rad`.
+    pub posture_kd_nm_s_per_rad: f64,
+}
+
+/// A control law. `update` runs in the real-time tick: it must not allocate, lock,
+/// print or make system calls.
+pub trait ControlLaw<const N: usize> {
+    /// The name in `[controller] law = "..."`.
+    fn name(&self) -> &'static str;
+    /// Start the joint reference at the measured `q` (rad): on attach and in a safe stop.
+    fn reset(&mut self, q: &JVec<N>);
+    /// The joint reference a hold holds (rad).
+    fn joint_reference(&self) -> &JVec<N>;
+    /// One tick: `reference` from the supervisor, `measured` from the hardware, `dt_s`
+    /// since the last tick; writes the command into `out`. `data` is scratch.
+    fn update(
+        &mut self,
+        model: &Model<N>,
+        data: &mut Data<N>,
+        reference: &Reference,
+        measured: &Measured<N>,
+        dt_s: f64,
+        out: &mut LawOutput<N>,
+    );
+}
+
+/// The joint-space reference every law keeps: CLIK integrated from the last reset.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IkReference<const N: usize> {
+    /// The CLIK settings.
+    pub clik: Clik,
+    /// The null-space posture (redundant chains).
+    pub posture: Option<Posture<N>>,
+    /// The integrated joint reference (rad).
+    pub q_d: JVec<N>,
+}
+
+impl<const N: usize> IkReference<N> {
+    /// From the law's configuration, at `q = 0` until the first reset.
+    pub fn new(cfg: &LawConfig<N>) -> Self {
+        IkReference { clik: cfg.clik, posture: cfg.posture, q_d: JVec::zeros() }
+    }
+
+    /// One CLIK step toward `reference`; leaves FK and the Jacobian at the step's `q`
+    /// in `data` and writes `q_d`, `qd_d`, `qdd_d`, `ref_rot` and `limit_clamped`.
+    #[inline]
+    pub fn step(
+        &mut self,
+        model: &Model<N>,
+        data: &mut Data<N>,
+        reference: &Reference,
+        dt_s: f64,
+        out: &mut LawOutput<N>,
+    ) -> ClikStep<N> {
+        let s = self.clik.step_pose(model, data, &mut self.q_d, &reference.pose, self.posture.as_ref(), dt_s);
+        out.q_d = s.q;
+        out.qd_d = s.qd;
+        out.qdd_d = s.qdd;
+        out.ref_rot = DQuat::from_mat3(&data.tool.rot);
+        out.limit_clamped = s.limit_violation.is_some();
+        s
+    }
+}
+
+/// The shipped laws (static dispatch: no allocation, `Clone` so that a step can be
+/// undone).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Law<const N: usize> {
+    /// [`ClikRneaPd`].
+    ClikRneaPd(ClikRneaPd<N>),
+    /// [`ComputedTorque`].
+    ComputedTorque(ComputedTorque<N>),
+    /// [`CartesianImpedance`].
+    CartesianImpedance(CartesianImpedance<N>),
+}
+
+/// A law name no law answers to.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown control law `{0}`; the laws are {names}", names = contract::scenario::LAWS.join(", "))]
+pub struct UnknownLaw(pub String);
+
+impl<const N: usize> Law<N> {
+    /// The law called `name`, configured (the registry: one line per law).
+    pub fn configure(name: &str, cfg: &LawConfig<N>) -> Result<Self, UnknownLaw> {
+        Ok(match name {
+            clik_rnea_pd::NAME => Law::ClikRneaPd(ClikRneaPd::new(cfg)),
+            computed_torque::NAME => Law::ComputedTorque(ComputedTorque::new(cfg)),
+            cartesian_impedance::NAME => Law::CartesianImpedance(CartesianImpedance::new(cfg)),
+            other => return Err(UnknownLaw(other.to_string())),
+        })
+    }
+
+    #[inline]
+    fn as_dyn(&mut self) -> &mut dyn ControlLaw<N> {
+        match self {
+            Law::ClikRneaPd(l) => l,
+            Law::ComputedTorque(l) => l,
+            Law::CartesianImpedance(l) => l,
+        }
+    }
+
+    #[inline]
+    fn as_ref_dyn(&self) -> &dyn ControlLaw<N> {
+        match self {
+            Law::ClikRneaPd(l) => l,
+            Law::ComputedTorque(l) => l,
+            Law::CartesianImpedance(l) => l,
+        }
+    }
+}
+
+impl<const N: usize> ControlLaw<N> for Law<N> {
+    fn name(&self) -> &'static str {
+        self.as_ref_dyn().name()
+    }
+    fn reset(&mut self, q: &JVec<N>) {
+        self.as_dyn().reset(q)
+    }
+    fn joint_reference(&self) -> &JVec<N> {
+        self.as_ref_dyn().joint_reference()
+    }
+    #[inline]
+    fn update(
+        &mut self,
+        model: &Model<N>,
+        data: &mut Data<N>,
+        reference: &Reference,
+        measured: &Measured<N>,
+        dt_s: f64,
+        out: &mut LawOutput<N>,
+    ) {
+        match self {
+            Law::ClikRneaPd(l) => l.update(model, data, reference, measured, dt_s, out),
+            Law::ComputedTorque(l) => l.update(model, data, reference, measured, dt_s, out),
+            Law::CartesianImpedance(l) => l.update(model, data, reference, measured, dt_s, out),
+        }
+    }
+}
+
+/// The rows of `tau = J^T f` for a 6-vector `f` (force first), all six rows or the
+/// linear three.
+#[inline]
+pub(crate) fn jt_times<const N: usize>(
+    j: &nalgebra::SMatrix<f64, 6, N>,
+    f: &nalgebra::Vector6<f64>,
+    rows: usize,
+) -> JVec<N> {
+    let mut tau = JVec::<N>::zeros();
+    for c in 0..N {
+        let mut s = 0.0;
+        for r in 0..rows {
+            s += j[(r, c)] * f[r];
+        }
+        tau[c] = s;
+    }
+    tau
+}
+
+/// The unit orientation matrix `DMat3::IDENTITY`, for position-only references.
+pub const NO_ROTATION: DMat3 = DMat3::IDENTITY;
