@@ -3,6 +3,7 @@
 //! file, the line and the field.
 
 use glam::DVec3;
+use robot::path::{Move, Path as TipPath, Repeat};
 use robot::spec::{RobotSpec, SpecError};
 use robot::trajectory::{Line, Profile, Trajectory};
 use serde::Deserialize;
@@ -171,17 +172,58 @@ impl Default for VerdictSettings {
     }
 }
 
-/// A vertical wall at `x = x_m`, the robot on the `x < x_m` side.
+/// A contact plane (`[contact]`, or today's `[wall]` at `x = x_m` facing -x): a point
+/// and the unit normal pointing out of the surface, to the robot's side. The tip is in
+/// contact when it is behind the plane; the plane then pushes it back along the normal
+/// with `max(0, k d - c v.n)` (frictionless), `d` the depth.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Wall {
-    /// Whether the wall exists.
+    /// Whether the plane exists.
     pub enabled: bool,
-    /// Position of the plane (m).
-    pub x_m: f64,
+    /// A point of the plane (m).
+    pub point_m: DVec3,
+    /// Unit normal toward the robot's side.
+    pub normal: DVec3,
     /// Contact stiffness (N/m).
     pub stiffness_n_per_m: f64,
     /// Contact damping (N s/m).
     pub damping_n_s_per_m: f64,
+}
+
+impl Wall {
+    /// A vertical wall at `x = x_m` facing -x (the robot on the `x < x_m` side).
+    pub fn at_x(enabled: bool, x_m: f64, stiffness_n_per_m: f64, damping_n_s_per_m: f64) -> Wall {
+        Wall { enabled, point_m: DVec3::new(x_m, 0.0, 0.0), normal: -DVec3::X, stiffness_n_per_m, damping_n_s_per_m }
+    }
+
+    /// How deep `p` is behind the plane (m; negative in front of it).
+    #[inline]
+    pub fn depth_m(&self, p: DVec3) -> f64 {
+        (self.point_m - p).dot(self.normal)
+    }
+
+    /// The force magnitude (N) of the plane on a tip at `p` moving at `v` (m/s), 0 when
+    /// it is disabled or not touched. The tip exerts it along `-normal`.
+    #[inline]
+    pub fn force_n(&self, p: DVec3, v: DVec3) -> f64 {
+        let d = self.depth_m(p);
+        if !self.enabled || d <= 0.0 {
+            return 0.0;
+        }
+        (self.stiffness_n_per_m * d - self.damping_n_s_per_m * v.dot(self.normal)).max(0.0)
+    }
+
+    /// The plane as one line: `x = 1.70711 m` for a wall facing -x, else its point and normal.
+    pub fn describe(&self) -> String {
+        if !self.enabled {
+            return "off".into();
+        }
+        if self.normal == -DVec3::X {
+            return format!("at x = {} m", self.point_m.x);
+        }
+        let (p, n) = (self.point_m, self.normal);
+        format!("plane through ({}, {}, {}) m, normal ({:.4}, {:.4}, {:.4})", p.x, p.y, p.z, n.x, n.y, n.z)
+    }
 }
 
 /// A parsed, validated scenario.
@@ -201,6 +243,8 @@ pub struct Scenario {
     pub duration_s: f64,
     /// Start point of the end effector (m).
     pub start_point: DVec3,
+    /// The start configuration when the scenario gives it as joint angles (rad).
+    pub start_q: Option<Vec<f64>>,
     /// Configuration hint that picks the IK branch at the start (rad).
     pub q_hint: Vec<f64>,
     /// The end-effector trajectory.
@@ -232,7 +276,10 @@ struct FileSpec {
     rate_hz: Spanned<f64>,
     duration_s: Spanned<f64>,
     start: StartSpec,
-    trajectory: TrajSpec,
+    #[serde(default)]
+    trajectory: Option<TrajSpec>,
+    #[serde(default)]
+    task: Option<TaskSpec>,
     #[serde(default)]
     wrench: Option<WrenchSpec>,
     #[serde(default)]
@@ -241,6 +288,8 @@ struct FileSpec {
     hardware: Option<HwSpec>,
     #[serde(default)]
     wall: Option<WallSpec>,
+    #[serde(default)]
+    contact: Option<Spanned<ContactSpec>>,
     #[serde(default)]
     verdict: Option<VerdictSpec>,
 }
@@ -269,9 +318,39 @@ struct VerdictSpec {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct StartSpec {
-    point_m: Spanned<[f64; 3]>,
+    #[serde(default)]
+    point_m: Option<Spanned<[f64; 3]>>,
+    #[serde(default)]
+    q_deg: Option<Spanned<Vec<f64>>>,
     #[serde(default)]
     q_hint_deg: Option<Spanned<Vec<f64>>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TaskSpec {
+    #[serde(default)]
+    repeat: Option<Spanned<toml::Value>>,
+    segments: Vec<Spanned<SegSpec>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SegSpec {
+    #[serde(default)]
+    by_m: Option<Spanned<[f64; 3]>>,
+    #[serde(default)]
+    to_m: Option<Spanned<[f64; 3]>>,
+    #[serde(default)]
+    turn_deg: Option<Spanned<[f64; 3]>>,
+    #[serde(default)]
+    duration_s: Option<Spanned<f64>>,
+    #[serde(default)]
+    hold_s: Option<Spanned<f64>>,
+    #[serde(default)]
+    profile: Option<Spanned<String>>,
+    #[serde(default)]
+    blend_fraction: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -381,6 +460,17 @@ struct HwSpec {
     fifo_priority: Option<Spanned<i32>>,
     #[serde(default)]
     exit_after_controller_lost_s: Option<Spanned<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ContactSpec {
+    #[serde(default)]
+    enabled: Option<bool>,
+    point_m: Spanned<[f64; 3]>,
+    normal: Spanned<[f64; 3]>,
+    stiffness_n_per_m: Spanned<f64>,
+    damping_n_s_per_m: Spanned<f64>,
 }
 
 #[derive(Deserialize)]
@@ -520,7 +610,14 @@ impl Scenario {
         let dof = robot.chain.dof();
         let rate_hz = cx.num(&f.rate_hz, "rate_hz", MIN_RATE_HZ, MAX_RATE_HZ)?;
         let duration_s = cx.num(&f.duration_s, "duration_s", 1e-3, 1e6)?;
-        let start_point = cx.vec3(&f.start.point_m, "start.point_m")?;
+        let start_q = start_angles(&cx, &f.start, dof)?;
+        let start_point = match (&f.start.point_m, &start_q) {
+            (Some(p), None) => cx.vec3(p, "start.point_m")?,
+            (None, Some(q)) => tip_at(&robot, q),
+            _ => {
+                return Err(cx.err(0, "start", "give exactly one of point_m (solved by IK from q_hint_deg) and q_deg"));
+            }
+        };
         let q_hint = match &f.start.q_hint_deg {
             Some(v) => {
                 if v.get_ref().len() != dof || v.get_ref().iter().any(|x| !x.is_finite()) {
@@ -532,40 +629,12 @@ impl Scenario {
                 }
                 v.get_ref().iter().map(|d| d.to_radians()).collect()
             }
-            None => vec![0.0; dof],
+            None => start_q.clone().unwrap_or_else(|| vec![0.0; dof]),
         };
-        let t = &f.trajectory;
-        let dir = cx.vec3(&t.direction, "trajectory.direction")?;
-        if dir.length() < 1e-9 {
-            return Err(cx.err(t.direction.span().start, "trajectory.direction", "must not be zero"));
-        }
-        let length_m = cx.num(&t.length_m, "trajectory.length_m", 0.0, 100.0)?;
-        let leg = cx.num(&t.leg_duration_s, "trajectory.leg_duration_s", 1e-3, 1e6)?;
-        let profile = match t.profile.get_ref().as_str() {
-            "constant" => Profile::Constant,
-            "quintic" => Profile::Quintic,
-            "trapezoid" => Profile::Trapezoid {
-                blend_fraction: cx.opt(&t.blend_fraction, "trajectory.blend_fraction", 1e-3, 0.5, 0.2)?,
-            },
-            other => {
-                return Err(cx.err(
-                    t.profile.span().start,
-                    "trajectory.profile",
-                    format!("unknown profile `{other}`; use constant, quintic or trapezoid"),
-                ));
-            }
-        };
-        let line = Line { start: start_point, direction: dir.normalize(), length_m, duration_s: leg, profile };
-        let trajectory = match t.kind.get_ref().as_str() {
-            "once" => Trajectory::Once(line),
-            "back_and_forth" => Trajectory::BackAndForth(line),
-            other => {
-                return Err(cx.err(
-                    t.kind.span().start,
-                    "trajectory.kind",
-                    format!("unknown kind `{other}`; use once or back_and_forth"),
-                ));
-            }
+        let trajectory = match (&f.trajectory, &f.task) {
+            (Some(t), None) => line_trajectory(&cx, t, start_point)?,
+            (None, Some(t)) => task_path(&cx, t, start_point)?,
+            _ => return Err(cx.err(0, "task", "give exactly one of [trajectory] (a line) and [task] (segments)")),
         };
         let wrench = match &f.wrench {
             Some(w) => {
@@ -679,15 +748,7 @@ impl Scenario {
                 s => Some(s),
             },
         };
-        let wall = match &f.wall {
-            Some(w) => Wall {
-                enabled: w.enabled,
-                x_m: cx.num(&w.x_m, "wall.x_m", -100.0, 100.0)?,
-                stiffness_n_per_m: cx.num(&w.stiffness_n_per_m, "wall.stiffness_n_per_m", 1.0, 1e8)?,
-                damping_n_s_per_m: cx.num(&w.damping_n_s_per_m, "wall.damping_n_s_per_m", 0.0, 1e6)?,
-            },
-            None => Wall { enabled: false, x_m: 0.0, stiffness_n_per_m: 1e5, damping_n_s_per_m: 0.0 },
-        };
+        let wall = contact_plane(&cx, f.wall.as_ref(), f.contact.as_ref())?;
         Ok(Scenario {
             name: f.name,
             path: path.to_path_buf(),
@@ -696,6 +757,7 @@ impl Scenario {
             rate_hz,
             duration_s,
             start_point,
+            start_q,
             q_hint,
             trajectory,
             wrench,
@@ -705,6 +767,151 @@ impl Scenario {
             verdict: verdict_settings(&cx, f.verdict.as_ref())?,
         })
     }
+}
+
+/// `[wall]` (a plane at `x = x_m` facing -x) or `[contact]` (a point and a normal); not both.
+fn contact_plane(cx: &Cx, wall: Option<&WallSpec>, contact: Option<&Spanned<ContactSpec>>) -> Result<Wall, SpecError> {
+    match (wall, contact) {
+        (Some(_), Some(c)) => Err(cx.err(c.span().start, "contact", "give [wall] or [contact], not both")),
+        (Some(w), None) => Ok(Wall::at_x(
+            w.enabled,
+            cx.num(&w.x_m, "wall.x_m", -100.0, 100.0)?,
+            cx.num(&w.stiffness_n_per_m, "wall.stiffness_n_per_m", 1.0, 1e8)?,
+            cx.num(&w.damping_n_s_per_m, "wall.damping_n_s_per_m", 0.0, 1e6)?,
+        )),
+        (None, Some(c)) => {
+            let c = c.get_ref();
+            let n = cx.vec3(&c.normal, "contact.normal")?;
+            if n.length() < 1e-9 {
+                return Err(cx.err(c.normal.span().start, "contact.normal", "must not be zero"));
+            }
+            Ok(Wall {
+                enabled: c.enabled.unwrap_or(true),
+                point_m: cx.vec3(&c.point_m, "contact.point_m")?,
+                normal: n.normalize(),
+                stiffness_n_per_m: cx.num(&c.stiffness_n_per_m, "contact.stiffness_n_per_m", 1.0, 1e8)?,
+                damping_n_s_per_m: cx.num(&c.damping_n_s_per_m, "contact.damping_n_s_per_m", 0.0, 1e6)?,
+            })
+        }
+        (None, None) => Ok(Wall::at_x(false, 0.0, 1e5, 0.0)),
+    }
+}
+
+/// `[start] q_deg`, one finite angle per joint (rad).
+fn start_angles(cx: &Cx, s: &StartSpec, dof: usize) -> Result<Option<Vec<f64>>, SpecError> {
+    let Some(v) = &s.q_deg else { return Ok(None) };
+    if v.get_ref().len() != dof || v.get_ref().iter().any(|x| !x.is_finite()) {
+        let msg = format!("needs {dof} finite angles (deg), one per joint");
+        return Err(cx.err(v.span().start, "start.q_deg", msg));
+    }
+    Ok(Some(v.get_ref().iter().map(|d| d.to_radians()).collect()))
+}
+
+/// The tip position (m) of `robot` at `q` (rad).
+fn tip_at(robot: &RobotSpec, q: &[f64]) -> DVec3 {
+    struct Fk<'a>(&'a [f64]);
+    impl robot::DofVisitor for Fk<'_> {
+        type Output = DVec3;
+        fn visit<const N: usize>(self, model: robot::Model<N>) -> DVec3 {
+            let mut d = robot::Data::new(&model);
+            let q = robot::JVec::<N>::from_fn(|i, _| self.0[i]);
+            robot::kinematics::forward_kinematics(&model, &mut d, &q).pos
+        }
+    }
+    robot::dispatch(robot.chain.clone(), Fk(q)).unwrap_or(DVec3::NAN)
+}
+
+/// A timing profile by name: `constant` (or `constant_velocity`), `quintic` (or
+/// `min_jerk`), `trapezoid` (with `blend_fraction`, 0.2 by default).
+fn profile(cx: &Cx, name: &Spanned<String>, field: &str, blend: &Option<Spanned<f64>>) -> Result<Profile, SpecError> {
+    Ok(match name.get_ref().as_str() {
+        "constant" | "constant_velocity" => Profile::Constant,
+        "quintic" | "min_jerk" => Profile::Quintic,
+        "trapezoid" => Profile::Trapezoid {
+            blend_fraction: cx.opt(blend, &field.replace("profile", "blend_fraction"), 1e-3, 0.5, 0.2)?,
+        },
+        other => {
+            let msg = format!("unknown profile `{other}`; use constant, quintic (min_jerk) or trapezoid");
+            return Err(cx.err(name.span().start, field, msg));
+        }
+    })
+}
+
+/// `[trajectory]`: a line from the start, once or back and forth.
+fn line_trajectory(cx: &Cx, t: &TrajSpec, start_point: DVec3) -> Result<Trajectory, SpecError> {
+    let dir = cx.vec3(&t.direction, "trajectory.direction")?;
+    if dir.length() < 1e-9 {
+        return Err(cx.err(t.direction.span().start, "trajectory.direction", "must not be zero"));
+    }
+    let length_m = cx.num(&t.length_m, "trajectory.length_m", 0.0, 100.0)?;
+    let leg = cx.num(&t.leg_duration_s, "trajectory.leg_duration_s", 1e-3, 1e6)?;
+    let profile = profile(cx, &t.profile, "trajectory.profile", &t.blend_fraction)?;
+    let line = Line { start: start_point, direction: dir.normalize(), length_m, duration_s: leg, profile };
+    match t.kind.get_ref().as_str() {
+        "once" => Ok(Trajectory::Once(line)),
+        "back_and_forth" => Ok(Trajectory::BackAndForth(line)),
+        other => Err(cx.err(
+            t.kind.span().start,
+            "trajectory.kind",
+            format!("unknown kind `{other}`; use once or back_and_forth"),
+        )),
+    }
+}
+
+/// `[task]`: segments from the start (`[[task.segments]]`), repeated `repeat` times
+/// (an integer, or `"forever"`; 1 by default).
+fn task_path(cx: &Cx, t: &TaskSpec, start_point: DVec3) -> Result<Trajectory, SpecError> {
+    let repeat = match t.repeat.as_ref() {
+        None => Repeat::Times(1),
+        Some(v) => match v.get_ref() {
+            toml::Value::Integer(n) if (1..=1_000_000).contains(n) => Repeat::Times(*n as u32),
+            toml::Value::String(s) if s == "forever" => Repeat::Forever,
+            _ => return Err(cx.err(v.span().start, "task.repeat", "must be a count (1 or more) or \"forever\"")),
+        },
+    };
+    let mut moves = Vec::with_capacity(t.segments.len());
+    let mut p = start_point;
+    for (k, seg) in t.segments.iter().enumerate() {
+        let m = segment(cx, seg, k, p)?;
+        if let Move::Pose { by_m, .. } = m {
+            p += by_m;
+        }
+        moves.push(m);
+    }
+    let at = t.segments.first().map_or(0, |s| s.span().start);
+    TipPath::new(start_point, &moves, repeat)
+        .map(Trajectory::Path)
+        .map_err(|e| cx.err(at, "task.segments", e.to_string()))
+}
+
+/// One `[[task.segments]]` entry (number `k`, 0-based) starting at `from` (m): a hold
+/// (`hold_s`) or a move (`by_m` or `to_m`, optional `turn_deg`, `duration_s`, `profile`).
+fn segment(cx: &Cx, seg: &Spanned<SegSpec>, k: usize, from: DVec3) -> Result<Move, SpecError> {
+    let (at, s) = (seg.span().start, seg.get_ref());
+    let field = |name: &str| format!("task.segments[{k}].{name}");
+    if let Some(h) = &s.hold_s {
+        if s.by_m.is_some() || s.to_m.is_some() || s.turn_deg.is_some() || s.duration_s.is_some() {
+            return Err(cx.err(at, &field("hold_s"), "a hold has only hold_s"));
+        }
+        return Ok(Move::Hold { duration_s: cx.num(h, &field("hold_s"), 1e-3, 1e6)? });
+    }
+    let by_m = match (&s.by_m, &s.to_m) {
+        (Some(b), None) => cx.vec3(b, &field("by_m"))?,
+        (None, Some(t)) => cx.vec3(t, &field("to_m"))? - from,
+        (None, None) if s.turn_deg.is_some() => DVec3::ZERO,
+        _ => return Err(cx.err(at, &field("by_m"), "give one of by_m and to_m (or only turn_deg), or hold_s")),
+    };
+    let turn_rad = match &s.turn_deg {
+        Some(t) => cx.vec3(t, &field("turn_deg"))? * std::f64::consts::PI / 180.0,
+        None => DVec3::ZERO,
+    };
+    let Some(d) = &s.duration_s else { return Err(cx.err(at, &field("duration_s"), "a move needs duration_s")) };
+    let duration_s = cx.num(d, &field("duration_s"), 1e-3, 1e6)?;
+    let profile = match &s.profile {
+        Some(p) => profile(cx, p, &field("profile"), &s.blend_fraction)?,
+        None => Profile::Quintic,
+    };
+    Ok(Move::Pose { by_m, turn_rad, duration_s, profile })
 }
 
 /// `[controller] law`, one of [`LAWS`].
@@ -798,6 +1005,9 @@ impl Scenario {
     /// The start configuration (rad): position IK of the start point from the hint.
     /// Err carries the IK residual (m) when the point is not reached.
     pub fn start_configuration<const N: usize>(&self, model: &robot::Model<N>) -> Result<robot::JVec<N>, f64> {
+        if let Some(q) = &self.start_q {
+            return Ok(robot::JVec::<N>::from_fn(|i, _| q[i]));
+        }
         let mut data = robot::Data::new(model);
         let mut q = robot::JVec::<N>::from_fn(|i, _| self.q_hint.get(i).copied().unwrap_or(0.0));
         let residual = robot::ik::dls::solve_position(model, &mut data, &mut q, self.start_point, 1e-12, 100);

@@ -7,6 +7,7 @@
 
 pub mod law;
 pub mod node;
+pub mod replay;
 pub mod setup;
 pub mod step;
 pub mod supervisor;

@@ -9,7 +9,6 @@ use robot::dynamics::Wrench;
 use robot::ik::dls::{Clik, Damping, Posture, Task};
 use robot::kinematics::forward_kinematics;
 use robot::preflight::{PreflightError, PreflightOptions, PreflightReport, preflight};
-use robot::trajectory::Trajectory;
 use robot::{JVec, Model};
 
 /// Why a scenario cannot be run.
@@ -44,10 +43,7 @@ pub fn check<const N: usize>(
     scenario: &Scenario,
     q_start: &JVec<N>,
 ) -> Result<PreflightReport<N>, SetupError> {
-    let horizon = match scenario.trajectory {
-        Trajectory::Once(l) => l.duration_s,
-        Trajectory::BackAndForth(l) => 2.0 * l.duration_s,
-    };
+    let horizon = scenario.trajectory.horizon_s();
     let opts = PreflightOptions { horizon_s: horizon, ..Default::default() };
     Ok(preflight(model, &scenario.trajectory, q_start, &opts, &|_| None)?)
 }
@@ -175,10 +171,7 @@ pub fn efforts<const N: usize>(
     let f = scenario.wrench;
     let mut m =
         crate::step::Measured { q: *q_start, qd: JVec::zeros(), force: DVec3::new(f[0], f[1], f[2]), safe_stop: false };
-    let horizon = match scenario.trajectory {
-        Trajectory::Once(l) => l.duration_s,
-        Trajectory::BackAndForth(l) => 2.0 * l.duration_s,
-    };
+    let horizon = scenario.trajectory.horizon_s();
     let model = ctl.model().clone();
     let mut prev: Option<JVec<N>> = None;
     for k in 0..=(horizon / dt).ceil() as usize {

@@ -172,7 +172,7 @@ impl Supervisor {
             return;
         }
         s.force_shift_m = 0.0;
-        let target = self.traj.sample(0.0).p;
+        let target = self.traj.start();
         let dist = (target - p_now).length();
         if dist < 1e-4 {
             s.scale.restart(0.0);
@@ -187,7 +187,8 @@ impl Supervisor {
             duration_s: duration,
             profile: Profile::Quintic,
         };
-        let (from, to) = (DQuat::from_mat3(&rot_now), DQuat::from_mat3(&self.cfg.orientation));
+        let r_start = self.traj.sample_pose(0.0, &self.cfg.orientation).rot;
+        let (from, to) = (DQuat::from_mat3(&rot_now), DQuat::from_mat3(&r_start));
         s.approach = Some(Approach { line, t0_s: t_s, from, to });
         s.phase = phase::APPROACH;
     }
@@ -214,7 +215,7 @@ impl Supervisor {
         let (s, cfg) = (&mut self.state, &self.cfg);
         s.scale.ramp_to(if s.operator_hold { 0.0 } else { 1.0 }, t_s);
         let tau = s.scale.advance(t_s, dt);
-        let mut target = s.scale.scale(self.traj.sample(tau));
+        let mut target = s.scale.scale_pose(self.traj.sample_pose(tau, &cfg.orientation));
         let ramp = if cfg.wrench_ramp_s > 0.0 { (tau / cfg.wrench_ramp_s).clamp(0.0, 1.0) } else { 1.0 };
         let wrench = Wrench { force: cfg.wrench.force * ramp, moment: cfg.wrench.moment * ramp };
         // Force loop: shift the reference along the wrench direction until the measured
@@ -229,8 +230,7 @@ impl Supervisor {
         }
         s.last_ref = target.p;
         s.phase = if s.operator_hold && s.scale.at_rest() { phase::HOLDING } else { phase::RUNNING };
-        let pose = PoseSample::from_point(target, cfg.orientation);
-        Tracking { reference: Reference { pose, wrench }, t_traj_s: tau }
+        Tracking { reference: Reference { pose: target, wrench }, t_traj_s: tau }
     }
 }
 

@@ -8,7 +8,7 @@
 //! `p'(tau) speed` and acceleration `p''(tau) speed^2 + p'(tau) d speed/dt`
 //! ([`TimeScale::scale`]).
 
-use robot::trajectory::CartesianSample;
+use robot::trajectory::{CartesianSample, PoseSample};
 
 /// See the module docs.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -82,6 +82,17 @@ impl TimeScale {
     pub fn scale(&self, mut c: CartesianSample) -> CartesianSample {
         c.a = c.a * (self.speed * self.speed) + c.v * self.dspeed;
         c.v *= self.speed;
+        c
+    }
+
+    /// [`TimeScale::scale`] for a pose sample: the angular velocity and acceleration by
+    /// the same chain rule.
+    #[inline]
+    pub fn scale_pose(&self, mut c: PoseSample) -> PoseSample {
+        let point = self.scale(c.point());
+        (c.v, c.a) = (point.v, point.a);
+        c.dw = c.dw * (self.speed * self.speed) + c.w * self.dspeed;
+        c.w *= self.speed;
         c
     }
 }

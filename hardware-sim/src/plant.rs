@@ -4,8 +4,9 @@
 //! Integration: semi-implicit (symplectic) Euler with `substeps` per period,
 //! `qd += qdd dt; q += qd dt`, where `qdd = M^-1 (tau - C qd - g - J^T w)` from the
 //! robot crate's CRBA + RNEA, and `w` the contact force the end effector exerts on
-//! the wall. The wall is the plane `x = x_wall`; with penetration `d = x_ee - x_wall > 0`
-//! it pushes back with `F = max(0, k d + c v_x)` along -x (frictionless).
+//! the contact plane (`contract::scenario::Wall`: a point and a normal); with the tip
+//! `d > 0` behind it, it pushes back with `F = max(0, k d - c v.n)` along the normal
+//! (frictionless).
 //! Brakes (hold and safe stop): the joints are held, any motion decays with a time
 //! constant of 5 ms.
 
@@ -145,19 +146,19 @@ impl<const N: usize> Plant<N> {
     }
 
     fn contact(&mut self) -> (f64, Wrench) {
-        let ee = forward_kinematics(&self.model, &mut self.data, &self.q).pos;
         let wall = self.cfg.wall;
         if !wall.enabled {
             return (0.0, Wrench::ZERO);
         }
-        let d = ee.x - wall.x_m;
-        if d <= 0.0 {
+        let ee = forward_kinematics(&self.model, &mut self.data, &self.q).pos;
+        if wall.depth_m(ee) <= 0.0 {
             return (0.0, Wrench::ZERO);
         }
         jacobian_from_fk(&mut self.data);
-        let vx: f64 = (0..N).map(|i| self.data.jacobian[(0, i)] * self.qd[i]).sum();
-        let f = (wall.stiffness_n_per_m * d + wall.damping_n_s_per_m * vx).max(0.0);
-        (f, Wrench { force: DVec3::new(f, 0.0, 0.0), moment: DVec3::ZERO })
+        let row = |r: usize| (0..N).map(|i| self.data.jacobian[(r, i)] * self.qd[i]).sum::<f64>();
+        let v = DVec3::new(row(0), row(1), row(2));
+        let f = wall.force_n(ee, v);
+        (f, Wrench { force: -wall.normal * f, moment: DVec3::ZERO })
     }
 
     fn substep(&mut self, dt: f64) {
@@ -242,7 +243,7 @@ impl<const N: usize> Plant<N> {
     pub fn tau_applied(&self) -> &JVec<N> {
         &self.tau_applied
     }
-    /// Contact force the end effector exerts on the wall (N, along +x).
+    /// Contact force the end effector exerts on the plane (N, along its `-normal`).
     pub fn contact_force_n(&self) -> f64 {
         self.contact_force_n
     }
@@ -291,11 +292,12 @@ impl<const N: usize> Hardware<N> for Plant<N> {
     fn read(&mut self) -> Reading<N> {
         let (q, qd) = self.measured();
         let f = self.contact_force_n;
+        let fv = -self.cfg.wall.normal * f;
         Reading {
             q,
             qd,
             tau_applied: self.tau_applied,
-            wrench: [f, 0.0, 0.0, 0.0, 0.0, 0.0],
+            wrench: [fv.x, fv.y, fv.z, 0.0, 0.0, 0.0],
             ee_position: self.ee_position(),
             contact: f > 0.0,
             saturated: self.saturated,

@@ -75,7 +75,7 @@ impl<const N: usize> PositionServo<N> {
     fn contact(&mut self) -> f64 {
         let ee = forward_kinematics(&self.model, &mut self.data, &self.q).pos;
         let w = self.cfg.wall;
-        if w.enabled && ee.x > w.x_m { w.stiffness_n_per_m * (ee.x - w.x_m) } else { 0.0 }
+        if w.enabled && w.depth_m(ee) > 0.0 { w.stiffness_n_per_m * w.depth_m(ee) } else { 0.0 }
     }
 }
 
@@ -134,7 +134,7 @@ impl<const N: usize> Hardware<N> for PositionServo<N> {
         }
         self.qdd = (self.qd - qd_before) / period_s;
         self.force_n = self.contact();
-        let w = Wrench { force: DVec3::new(self.force_n, 0.0, 0.0), moment: DVec3::ZERO };
+        let w = Wrench { force: -self.cfg.wall.normal * self.force_n, moment: DVec3::ZERO };
         self.tau = rnea(&self.model, &mut self.data, &self.q, &self.qd, &self.qdd, &w);
         for i in 0..N {
             let lim = self.model.joints[i].limit.effort_nm;
@@ -155,7 +155,10 @@ impl<const N: usize> Hardware<N> for PositionServo<N> {
             q: self.q,
             qd: self.qd,
             tau_applied: self.tau,
-            wrench: [self.force_n, 0.0, 0.0, 0.0, 0.0, 0.0],
+            wrench: {
+                let f = -self.cfg.wall.normal * self.force_n;
+                [f.x, f.y, f.z, 0.0, 0.0, 0.0]
+            },
             ee_position: ee,
             contact: self.force_n > 0.0,
             saturated: self.saturated,

@@ -28,6 +28,7 @@ pub mod dynamics;
 pub mod ik;
 pub mod kinematics;
 pub mod model;
+pub mod path;
 pub mod preflight;
 pub mod query;
 pub mod snake;

@@ -2,6 +2,7 @@
 //! profile, once or back and forth forever. Each gives position, velocity and
 //! acceleration at any time, in closed form.
 
+use crate::path::Path;
 use glam::{DMat3, DVec3};
 
 /// Position (m), velocity (m/s) and acceleration (m/s^2) of the end-effector point.
@@ -133,13 +134,18 @@ impl Line {
     }
 }
 
-/// A trajectory: a line once, or back and forth along it forever.
+/// A trajectory: a line once, back and forth along it forever, or a path of segments
+/// that may also turn the tip ([`crate::path`]). `Copy`, the path's segments inline:
+/// sampling never touches the heap.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[allow(clippy::large_enum_variant)] // inline on purpose (see above)
 pub enum Trajectory {
     /// Run the line once, then hold the end.
     Once(Line),
     /// Out along the line and back, period `2 * duration_s`, forever.
     BackAndForth(Line),
+    /// Segments (moves of the tip pose, holds), once, `n` times or forever.
+    Path(Path),
 }
 
 impl Trajectory {
@@ -162,14 +168,31 @@ impl Trajectory {
                     CartesianSample { p: s.p, v: -s.v, a: s.a }
                 }
             }
+            Trajectory::Path(path) => path.sample(t_s),
         }
     }
 
-    /// The underlying line.
+    /// The tip pose at `t_s`: a line's point with the held orientation `r0`, a path's
+    /// pose turned from `r0`.
+    #[inline]
+    pub fn sample_pose(&self, t_s: f64, r0: &DMat3) -> PoseSample {
+        match self {
+            Trajectory::Path(path) => path.sample_pose(t_s, r0),
+            _ => PoseSample::from_point(self.sample(t_s), *r0),
+        }
+    }
+
+    /// The underlying line (a path's first segment).
     pub fn line(&self) -> &Line {
         match self {
             Trajectory::Once(l) | Trajectory::BackAndForth(l) => l,
+            Trajectory::Path(p) => p.lines().next().expect("a path has a segment"),
         }
+    }
+
+    /// The start point (m).
+    pub fn start(&self) -> DVec3 {
+        self.sample(0.0).p
     }
 
     /// Time after which nothing new happens (`None` for a periodic trajectory).
@@ -177,11 +200,26 @@ impl Trajectory {
         match self {
             Trajectory::Once(l) => Some(l.duration_s),
             Trajectory::BackAndForth(_) => None,
+            Trajectory::Path(p) => p.duration_s(),
         }
     }
 
-    /// Distance (m) of `p` from the infinite straight line of the trajectory.
+    /// What a check must walk to have seen everything (s): a one-shot trajectory to its
+    /// end, a periodic one for one period.
+    pub fn horizon_s(&self) -> f64 {
+        match self {
+            Trajectory::Once(l) => l.duration_s,
+            Trajectory::BackAndForth(l) => 2.0 * l.duration_s,
+            Trajectory::Path(p) => p.duration_s().unwrap_or(p.pass_s()),
+        }
+    }
+
+    /// Distance (m) of `p` from the infinite straight line of the trajectory (from the
+    /// nearest segment of a path).
     pub fn distance_from_line(&self, p: DVec3) -> f64 {
+        if let Trajectory::Path(path) = self {
+            return path.distance(p);
+        }
         let l = self.line();
         let r = p - l.start;
         (r - l.direction * r.dot(l.direction)).length()

@@ -24,10 +24,11 @@
 //!   post) have `contype = conaffinity = 0`: they never collide. The only colliding
 //!   geom of the arm is a small sphere (radius [`EE_RADIUS_M`]) at the tool point.
 //! - The end-effector `site` named `ee` at the tool pose.
-//! - With `--scenario` and an enabled `[wall]`: the wall as a frictionless (`condim 1`)
-//!   plane facing -x. The simulator's contact is a point at the tool with the wall at
-//!   `x = x_m`; the plane is placed at `x_m + EE_RADIUS_M` so that the sphere touches it
-//!   exactly when the tool point reaches `x = x_m`. MuJoCo's soft contact is set by a
+//! - With `--scenario` and an enabled `[wall]` or `[contact]`: the plane as a frictionless
+//!   (`condim 1`) MuJoCo plane whose `zaxis` is the plane's normal. The simulator's
+//!   contact is a point at the tool with the plane; the MuJoCo plane is moved back by
+//!   `EE_RADIUS_M` along the normal so that the sphere touches it exactly when the tool
+//!   point reaches the plane (centred where the start point projects onto it). MuJoCo's soft contact is set by a
 //!   time constant and damping ratio (`solref`), relative to the effective mass, not in
 //!   N/m: [`WALL_SOLREF`] gives a static stiffness of the same order as the scenario's
 //!   (`~ 9 m_eff / tc^2`, about 2e5 N/m for m_eff ~ 10 kg).
@@ -154,6 +155,13 @@ fn f(x: f64) -> String {
     if x == 0.0 { "0".into() } else { format!("{x:?}") }
 }
 
+/// Where the MuJoCo plane goes: the start point projected onto the contact plane, moved
+/// back by [`EE_RADIUS_M`] along the normal (m).
+fn plane_centre(w: &contract::scenario::Wall, start: DVec3) -> DVec3 {
+    let on_plane = start - w.normal * (start - w.point_m).dot(w.normal);
+    on_plane - w.normal * EE_RADIUS_M
+}
+
 fn v3(v: DVec3) -> String {
     format!("{} {} {}", f(v.x), f(v.y), f(v.z))
 }
@@ -265,7 +273,7 @@ pub fn mjcf<const N: usize>(m: &Model<N>, scenario: Option<&Scenario>) -> Result
             x,
             r#"    <numeric name="rtbot_wall" data="{} {} {} {}"/>"#,
             u8::from(w.enabled),
-            f(w.x_m),
+            f(w.point_m.dot(-w.normal)),
             f(w.stiffness_n_per_m),
             f(w.damping_n_s_per_m)
         );
@@ -289,9 +297,9 @@ pub fn mjcf<const N: usize>(m: &Model<N>, scenario: Option<&Scenario>) -> Result
     {
         let _ = writeln!(
             x,
-            r#"    <geom name="wall" type="plane" size="1.5 1.5 0.02" pos="{} 0 {}" zaxis="-1 0 0" contype="1" conaffinity="1" condim="1" group="0" solref="{} {}" solimp="{} {} {}" rgba="0.8 0.8 0.9 0.5"/>"#,
-            f(s.wall.x_m + EE_RADIUS_M),
-            f(s.start_point.z),
+            r#"    <geom name="wall" type="plane" size="1.5 1.5 0.02" pos="{}" zaxis="{}" contype="1" conaffinity="1" condim="1" group="0" solref="{} {}" solimp="{} {} {}" rgba="0.8 0.8 0.9 0.5"/>"#,
+            v3(plane_centre(&s.wall, s.start_point)),
+            v3(s.wall.normal),
             f(WALL_SOLREF.0),
             f(WALL_SOLREF.1),
             f(WALL_SOLIMP[0]),

@@ -4,12 +4,15 @@
 //!    is computed; a refusal prints the preflight message on stderr and exits with 2.
 //!    `--ignore-joint-limits` lifts the position limits (the crossing is still found
 //!    and marked on every figure).
-//! 2. IK: closed-loop IK (CLIK, position task, gain from the scenario) at `--dt`
-//!    (default 1 ms) from the start configuration (closed form for the elbow arm,
-//!    `q_hint` picks the branch); `qd` from damped least squares and
-//!    `qdd` from `J_v qdd = a - Jdot_v qd` (ERRATA 6, no finite differences).
-//! 3. Inverse dynamics: RNEA with the scenario's wrench, exerted by the end effector
-//!    on the environment (ERRATA 5: `tau = M qdd + C qd + g + J^T w`).
+//! 2. The scenario's control law (`[controller] law`, the same object the real-time
+//!    loop runs, `controller::replay`) along the trajectory at `--dt` (default 1 ms)
+//!    from the start configuration (closed form for the elbow arm, `q_hint` picks the
+//!    branch), the arm on its reference: the joint reference by CLIK (the tip position,
+//!    the full pose for 6+ joints), `qd` from damped least squares and `qdd` from
+//!    `J qdd = a - Jdot qd` (ERRATA 6, no finite differences).
+//! 3. Torques: the law's feed-forward with the scenario's wrench, exerted by the end
+//!    effector on the environment (for `clik_rnea_pd` RNEA, ERRATA 5:
+//!    `tau = M qdd + C qd + g + J^T w`).
 //!
 //! A one-shot trajectory is computed to its end, a back-and-forth one for one period
 //! (two legs). Output: `trajectory.csv` (`t, q1..qn, qd1..qdn, qdd1..qddn, x, y, z,
@@ -20,15 +23,16 @@
 use crate::figures::{self, Figure, LinePlot, Plot3d, RefLine, Series, Series3, Style};
 use anyhow::{Context, Result, bail};
 use contract::scenario::Scenario;
-use glam::{DMat3, DVec3};
+use controller::law::Law;
+use controller::replay::Replay;
+use glam::DVec3;
 use plotters::style::RGBColor;
 use robot::arms::elbow::ElbowIk;
 use robot::arms::seed_method::seed_step;
 use robot::arms::workspace::ElbowWorkspace;
 use robot::dynamics::Wrench;
-use robot::dynamics::rnea::rnea;
-use robot::ik::dls::{Clik, Task, solve_position};
-use robot::kinematics::skeleton;
+use robot::ik::dls::solve_position;
+use robot::kinematics::{forward_kinematics, skeleton};
 use robot::preflight::{PreflightError, PreflightOptions, preflight};
 use robot::trajectory::Trajectory;
 use robot::{Data, DofVisitor, JVec, Model};
@@ -169,13 +173,49 @@ struct Row<const N: usize> {
     error_m: f64,
 }
 
+/// The rows of the scenario's law replayed along `traj` from `q0` (its joint reference,
+/// `tau` its feed-forward torque: for `clik_rnea_pd` RNEA + J^T w at the reference).
+fn replay<const N: usize>(
+    sc: &Scenario,
+    model: &Model<N>,
+    traj: &Trajectory,
+    q0: &JVec<N>,
+    a: &Args,
+) -> Result<Vec<Row<N>>, PlanError> {
+    let cfg = controller::setup::law_config(sc, q0, !a.ignore_joint_limits);
+    let mut law = Law::configure(&sc.controller.law, &cfg).map_err(|e| PlanError::Other(e.into()))?;
+    let orientation = forward_kinematics(model, &mut Data::new(model), q0).rot;
+    let run = Replay {
+        model,
+        traj,
+        orientation,
+        wrench: Wrench::from_array(sc.wrench),
+        dt_s: a.dt,
+        horizon_s: traj.horizon_s(),
+    };
+    let mut rows: Vec<Row<N>> = Vec::with_capacity((run.horizon_s / a.dt).round() as usize + 1);
+    run.run(&mut law, q0, |k| {
+        rows.push(Row {
+            t: k.t_s,
+            q: k.out.q_d,
+            qd: k.out.qd_d,
+            qdd: k.out.qdd_d,
+            p: k.tip,
+            tau: k.out.tau_ff,
+            deviation_m: traj.distance_from_line(k.tip),
+            error_m: (k.reference.pose.p - k.tip).length(),
+        })
+    });
+    if let Some(r) = rows.iter().find(|r| !(r.tau.iter().all(|v| v.is_finite()) && r.q.iter().all(|v| v.is_finite()))) {
+        return Err(anyhow::anyhow!("the IK diverged at t = {:.3} s", r.t).into());
+    }
+    Ok(rows)
+}
+
 fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanError> {
     let (sc, a) = (pl.sc, pl.args);
     let traj = sc.trajectory;
-    let horizon = match traj {
-        Trajectory::Once(l) => l.duration_s,
-        Trajectory::BackAndForth(l) => 2.0 * l.duration_s,
-    };
+    let horizon = traj.horizon_s();
     let workspace = pl.elbow.clone().and_then(|ik| ElbowWorkspace::new(ik).ok());
     let distance = |p: DVec3| workspace.as_ref().map(|w| w.distance(p));
 
@@ -230,39 +270,9 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
         Err(e) => return Err(PlanError::Refused(e.to_string())),
     }
 
-    // CLIK + RNEA along the trajectory.
+    // The scenario's control law along the trajectory, the arm on its reference.
     let ik_model = if a.ignore_joint_limits { model.without_position_limits() } else { model.clone() };
-    let clik = Clik {
-        gain_per_s: sc.controller.clik_gain_per_s,
-        task: Task::Position,
-        enforce_limits: !a.ignore_joint_limits,
-        ..Default::default()
-    };
-    let wrench = Wrench::from_array(sc.wrench);
-    let mut data = Data::new(&ik_model);
-    let mut q = q0;
-    let orientation = DMat3::IDENTITY;
-    let steps = (horizon / a.dt).round() as usize;
-    let mut rows: Vec<Row<N>> = Vec::with_capacity(steps + 1);
-    for k in 0..=steps {
-        let t = (k as f64 * a.dt).min(horizon);
-        let target = traj.sample(t);
-        let s = clik.step(&ik_model, &mut data, &mut q, &target, &orientation, a.dt);
-        let tau = rnea(&ik_model, &mut data, &s.q, &s.qd, &s.qdd, &wrench);
-        if !(tau.iter().all(|v| v.is_finite()) && s.q.iter().all(|v| v.is_finite())) {
-            return Err(anyhow::anyhow!("the IK diverged at t = {t:.3} s").into());
-        }
-        rows.push(Row {
-            t,
-            q: s.q,
-            qd: s.qd,
-            qdd: s.qdd,
-            p: s.position,
-            tau,
-            deviation_m: traj.distance_from_line(s.position),
-            error_m: s.error_m,
-        });
-    }
+    let rows = replay(sc, &ik_model, &traj, &q0, a)?;
 
     if !a.ignore_effort_limits
         && let Some(e) = effort_violation(&ik_model, &rows)

@@ -48,12 +48,10 @@ impl<const N: usize> CartesianImpedance<N> {
         let e_p = r.p - data.tool.pos;
         let e_o = rot_log(r.rot * data.tool.rot.transpose());
         let v = data.jacobian * qd;
-        let mut f = Vector6::zeros();
-        for i in 0..3 {
-            f[i] = g.stiffness_n_per_m * e_p[i] + g.damping_n_s_per_m * (r.v[i] - v[i]);
-            f[i + 3] = g.stiffness_nm_per_rad * e_o[i] + g.damping_nm_s_per_rad * (r.w[i] - v[i + 3]);
-        }
-        f
+        Vector6::from_fn(|i, _| match i {
+            0..3 => g.stiffness_n_per_m * e_p[i] + g.damping_n_s_per_m * (r.v[i] - v[i]),
+            _ => g.stiffness_nm_per_rad * e_o[i - 3] + g.damping_nm_s_per_rad * (r.w[i - 3] - v[i]),
+        })
     }
 
     /// `(I - J^T J^+T) tau_0` with the task rows of the Jacobian in `data`.

@@ -18,7 +18,7 @@ pub mod clik_rnea_pd;
 pub mod computed_torque;
 
 use crate::step::Measured;
-use glam::{DMat3, DQuat};
+use glam::DQuat;
 use robot::dynamics::Wrench;
 use robot::ik::dls::{Clik, ClikStep, Posture};
 use robot::trajectory::PoseSample;
@@ -251,16 +251,5 @@ pub(crate) fn jt_times<const N: usize>(
     f: &nalgebra::Vector6<f64>,
     rows: usize,
 ) -> JVec<N> {
-    let mut tau = JVec::<N>::zeros();
-    for c in 0..N {
-        let mut s = 0.0;
-        for r in 0..rows {
-            s += j[(r, c)] * f[r];
-        }
-        tau[c] = s;
-    }
-    tau
+    JVec::<N>::from_fn(|c, _| (0..rows).map(|r| j[(r, c)] * f[r]).sum())
 }
-
-/// The unit orientation matrix `DMat3::IDENTITY`, for position-only references.
-pub const NO_ROTATION: DMat3 = DMat3::IDENTITY;

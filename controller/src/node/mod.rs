@@ -371,7 +371,7 @@ impl<const N: usize> ControllerNode<N> {
         c.limit_clamped_ticks += u64::from(out.limit_clamped);
         if out.phase == wire::phase::RUNNING {
             match (&m.errors, &fresh) {
-                (Some(e), Some(f)) => c.running_tick(e.position_m, f.measured.force.x),
+                (Some(e), Some(f)) => c.running_tick(e.position_m, f.measured.force.length()),
                 _ => c.tracking_unknown_ticks += 1,
             }
         }

@@ -64,13 +64,13 @@ impl Counters {
         self.first_reject.get_or_insert(r);
     }
 
-    /// Fold one running tick's tracking error (m) and contact force along x (N) in.
-    pub fn running_tick(&mut self, tracking_error_m: f64, force_x_n: f64) {
+    /// Fold one running tick's tracking error (m) and contact force magnitude (N) in.
+    pub fn running_tick(&mut self, tracking_error_m: f64, force_n: f64) {
         self.running_ticks += 1;
         self.tracking_max_m = self.tracking_max_m.max(tracking_error_m);
         self.tracking_sq_sum += tracking_error_m * tracking_error_m;
-        self.force_sum_n += force_x_n;
-        self.force_sq_sum += force_x_n * force_x_n;
+        self.force_sum_n += force_n;
+        self.force_sq_sum += force_n * force_n;
     }
 
     /// `(max, rms)` tracking error (m) and `(mean, std)` force (N) over running ticks.

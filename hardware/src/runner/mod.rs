@@ -180,7 +180,7 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
         // (20 ms for 20 periods at 1 kHz), also when `--rate` runs the loop faster.
         let h = &scenario.hardware;
         let watchdog_ns = h.watchdog_periods * (1e9 / scenario.rate_hz).round() as u64;
-        let wall = if scenario.wall.enabled { format!("at x = {} m", scenario.wall.x_m) } else { "off".into() };
+        let wall = scenario.wall.describe();
         let start_line = format!(
             "{}: {} joints, {rate_hz} Hz, {} clock, prefix {}, {} substeps, watchdog {} periods, wall {wall}",
             hw.name(),
