@@ -162,6 +162,12 @@ fn plane_centre(w: &contract::scenario::Wall, start: DVec3) -> DVec3 {
     on_plane - w.normal * EE_RADIUS_M
 }
 
+/// A unit direction as MJCF text, shortest form (`-1 0 0`).
+fn direction(v: DVec3) -> String {
+    let g = |x: f64| if x == 0.0 { "0".to_string() } else { format!("{x}") };
+    format!("{} {} {}", g(v.x), g(v.y), g(v.z))
+}
+
 fn v3(v: DVec3) -> String {
     format!("{} {} {}", f(v.x), f(v.y), f(v.z))
 }
@@ -299,7 +305,7 @@ pub fn mjcf<const N: usize>(m: &Model<N>, scenario: Option<&Scenario>) -> Result
             x,
             r#"    <geom name="wall" type="plane" size="1.5 1.5 0.02" pos="{}" zaxis="{}" contype="1" conaffinity="1" condim="1" group="0" solref="{} {}" solimp="{} {} {}" rgba="0.8 0.8 0.9 0.5"/>"#,
             v3(plane_centre(&s.wall, s.start_point)),
-            v3(s.wall.normal),
+            direction(s.wall.normal),
             f(WALL_SOLREF.0),
             f(WALL_SOLREF.1),
             f(WALL_SOLIMP[0]),
