@@ -7,16 +7,7 @@ use monitor::report::Report;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output as ProcOutput};
-use std::sync::{Mutex, MutexGuard};
 use std::time::Duration;
-
-/// The runs of this file one at a time: each is a measured real-time run, and two of
-/// them on the machine's two cores disturb each other's tracking (a test failing
-/// here would then say something about the neighbour, not about the run).
-fn alone() -> MutexGuard<'static, ()> {
-    static RUNS: Mutex<()> = Mutex::new(());
-    RUNS.lock().unwrap_or_else(|e| e.into_inner())
-}
 
 fn tmp(tag: &str) -> PathBuf {
     let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("proof-{tag}-{}", std::process::id()));

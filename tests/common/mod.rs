@@ -210,3 +210,11 @@ impl Watch {
         false
     }
 }
+
+/// Runs of one test file one at a time: each is a whole loop (or two simulated hosts) on
+/// the machine's two cores, and two at once disturb each other (a failure would then say
+/// something about the neighbour, not about the run). Hold the guard for the test.
+pub fn alone() -> std::sync::MutexGuard<'static, ()> {
+    static RUNS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    RUNS.lock().unwrap_or_else(|e| e.into_inner())
+}
