@@ -13,19 +13,12 @@
 
 mod common;
 
-use common::{Output, Proc, exe, prefix, root, tolerant_scenario};
+use common::{Output, Proc, alone, exe, prefix, root, tolerant_scenario};
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-/// The tests of this file one at a time: each runs two simulated hosts with a whole loop
-/// on the machine's two cores, and two of them at once starve each other's bridges.
-fn alone() -> std::sync::MutexGuard<'static, ()> {
-    static RUNS: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    RUNS.lock().unwrap_or_else(|e| e.into_inner())
-}
 
 /// One lab at a time: two hosts' processes (controller, hardware, two bridges, monitors)
 /// already fill this 2-core machine; two labs at once starve each other.
@@ -514,7 +507,11 @@ fn link_down_loss_and_a_killed_bridge_stop_the_arm_safely_and_the_loop_resumes()
     assert!(s["safe_stop_events"].as_u64().unwrap() >= 1, "the watchdog stopped the arm: {s}");
     // ...and the loop resumed: the run reached its end with ticks after every fault, and
     // the last state is not in safe stop.
-    assert!(rep["ticks"].as_u64().unwrap() > 9000, "{}", rep["ticks"]);
+    // In the hardware clock, ticks answer states: none while the link is down (1 s), the
+    // bridge is away (0.5 s) and Zenoh reconnects to its successor (1-3 s seen on this
+    // VM), so about 8600 of 12000 at best; at least half the run ran. That the loop runs
+    // again after the last fault is the last state's status, below.
+    assert!(rep["ticks"].as_u64().unwrap() > 6000, "{}", rep["ticks"]);
     assert!(rep["tracking"]["samples"].as_u64().unwrap() > 1000, "{}", rep["tracking"]);
     let states = std::fs::read_to_string(out.join("states.csv")).unwrap();
     let header: Vec<&str> = states.lines().next().unwrap().split(',').collect();
