@@ -647,107 +647,8 @@ impl Scenario {
             }
             None => [0.0; 6],
         };
-        let Some(c) = &f.controller else {
-            return Err(cx.err(0, "controller", "missing table [controller] (gains are robot-specific)"));
-        };
-        let c_at = c.span().start;
-        let c = c.get_ref();
-        let gains = |v: &Spanned<Vec<f64>>, name: &str| -> Result<Vec<f64>, SpecError> {
-            let g = v.get_ref();
-            if g.len() != dof {
-                return Err(cx.err(
-                    v.span().start,
-                    name,
-                    format!("needs {dof} gains (the robot has {dof} joints), got {}", g.len()),
-                ));
-            }
-            if g.iter().any(|x| !x.is_finite() || *x < 0.0) {
-                return Err(cx.err(v.span().start, name, "gains must be finite and not negative"));
-            }
-            Ok(g.clone())
-        };
-        let mode = match c.mode.as_ref().map(|m| m.get_ref().as_str()) {
-            None | Some("torque") => ControlMode::Torque,
-            Some("impedance") => ControlMode::Impedance,
-            Some(other) => {
-                let at = c.mode.as_ref().map_or(c_at, |m| m.span().start);
-                return Err(cx.err(at, "controller.mode", format!("unknown mode `{other}`; use torque or impedance")));
-            }
-        };
-        let prio = |p: &Option<Spanned<i32>>, field: &str, default: i32| -> Result<i32, SpecError> {
-            match p {
-                Some(v) if !(1..=99).contains(v.get_ref()) => Err(cx.err(v.span().start, field, "must be in 1..=99")),
-                Some(v) => Ok(*v.get_ref()),
-                None => Ok(default),
-            }
-        };
-        let controller = ControllerSettings {
-            mode,
-            clik_gain_per_s: cx.opt(&c.clik_gain_per_s, "controller.clik_gain_per_s", 0.0, 1e4, 50.0)?,
-            kp: gains(&c.kp_nm_per_rad, "controller.kp_nm_per_rad")?,
-            kd: gains(&c.kd_nm_s_per_rad, "controller.kd_nm_s_per_rad")?,
-            spin_us: c.spin_us.unwrap_or(100),
-            deadline_periods: cx.opt(&c.deadline_periods, "controller.deadline_periods", 0.05, 100.0, 1.0)?,
-            state_timeout_periods: c.state_timeout_periods.unwrap_or(20).max(1),
-            approach_speed_m_s: cx.opt(&c.approach_speed_m_s, "controller.approach_speed_m_s", 1e-3, 10.0, 0.05)?,
-            force_gain_m_per_n_s: cx.opt(&c.force_gain_m_per_n_s, "controller.force_gain_m_per_n_s", 0.0, 1.0, 0.0)?,
-            auto_resume: c.auto_resume.unwrap_or(true),
-            fifo_priority: prio(&c.fifo_priority, "controller.fifo_priority", 80)?,
-            law: law_name(&cx, c.law.as_ref(), c_at)?,
-            computed_torque: computed_torque(&cx, c.computed_torque.as_ref())?,
-            cartesian_impedance: impedance(&cx, c.cartesian_impedance.as_ref())?,
-            posture: posture(&cx, c.posture.as_ref(), dof)?,
-        };
-        let h = f.hardware.as_ref();
-        let hardware = HardwareSettings {
-            substeps: match h.and_then(|h| h.substeps.as_ref()) {
-                Some(s) if !(1..=1000).contains(s.get_ref()) => {
-                    return Err(cx.err(s.span().start, "hardware.substeps", "must be in 1..=1000"));
-                }
-                Some(s) => *s.get_ref(),
-                None => 10,
-            },
-            watchdog_periods: match h.and_then(|h| h.watchdog_periods.as_ref()) {
-                Some(s) if *s.get_ref() == 0 => {
-                    return Err(cx.err(s.span().start, "hardware.watchdog_periods", "must be at least 1"));
-                }
-                Some(s) => *s.get_ref(),
-                None => 20,
-            },
-            torque_rate_limit_nm_per_s: cx.opt(
-                &h.and_then(|h| h.torque_rate_limit_nm_per_s.clone()),
-                "hardware.torque_rate_limit_nm_per_s",
-                1.0,
-                1e9,
-                100_000.0,
-            )?,
-            noise_q_rad: cx.opt(&h.and_then(|h| h.noise_q_rad.clone()), "hardware.noise_q_rad", 0.0, 0.1, 0.0)?,
-            noise_qd_rad_s: cx.opt(
-                &h.and_then(|h| h.noise_qd_rad_s.clone()),
-                "hardware.noise_qd_rad_s",
-                0.0,
-                1.0,
-                0.0,
-            )?,
-            transport_delay_periods: match h.and_then(|h| h.transport_delay_periods.as_ref()) {
-                Some(d) if *d.get_ref() > 100 => {
-                    return Err(cx.err(d.span().start, "hardware.transport_delay_periods", "must be in 0..=100"));
-                }
-                Some(d) => *d.get_ref(),
-                None => 0,
-            },
-            fifo_priority: prio(&h.and_then(|h| h.fifo_priority.clone()), "hardware.fifo_priority", 70)?,
-            exit_after_controller_lost_s: match cx.opt(
-                &h.and_then(|h| h.exit_after_controller_lost_s.clone()),
-                "hardware.exit_after_controller_lost_s",
-                0.0,
-                1e6,
-                60.0,
-            )? {
-                0.0 => None,
-                s => Some(s),
-            },
-        };
+        let controller = controller_settings(&cx, f.controller.as_ref(), dof)?;
+        let hardware = hardware_settings(&cx, f.hardware.as_ref())?;
         let wall = contact_plane(&cx, f.wall.as_ref(), f.contact.as_ref())?;
         Ok(Scenario {
             name: f.name,
@@ -766,6 +667,110 @@ impl Scenario {
             wall,
             verdict: verdict_settings(&cx, f.verdict.as_ref())?,
         })
+    }
+}
+
+/// `[controller]` (required: gains are robot-specific) for a robot of `dof` joints.
+fn controller_settings(cx: &Cx, c: Option<&Spanned<CtrlSpec>>, dof: usize) -> Result<ControllerSettings, SpecError> {
+    let Some(c) = c else {
+        return Err(cx.err(0, "controller", "missing table [controller] (gains are robot-specific)"));
+    };
+    let c_at = c.span().start;
+    let c = c.get_ref();
+    let gains = |v: &Spanned<Vec<f64>>, name: &str| -> Result<Vec<f64>, SpecError> {
+        let g = v.get_ref();
+        if g.len() != dof {
+            return Err(cx.err(
+                v.span().start,
+                name,
+                format!("needs {dof} gains (the robot has {dof} joints), got {}", g.len()),
+            ));
+        }
+        if g.iter().any(|x| !x.is_finite() || *x < 0.0) {
+            return Err(cx.err(v.span().start, name, "gains must be finite and not negative"));
+        }
+        Ok(g.clone())
+    };
+    let mode = match c.mode.as_ref().map(|m| m.get_ref().as_str()) {
+        None | Some("torque") => ControlMode::Torque,
+        Some("impedance") => ControlMode::Impedance,
+        Some(other) => {
+            let at = c.mode.as_ref().map_or(c_at, |m| m.span().start);
+            return Err(cx.err(at, "controller.mode", format!("unknown mode `{other}`; use torque or impedance")));
+        }
+    };
+    Ok(ControllerSettings {
+        mode,
+        clik_gain_per_s: cx.opt(&c.clik_gain_per_s, "controller.clik_gain_per_s", 0.0, 1e4, 50.0)?,
+        kp: gains(&c.kp_nm_per_rad, "controller.kp_nm_per_rad")?,
+        kd: gains(&c.kd_nm_s_per_rad, "controller.kd_nm_s_per_rad")?,
+        spin_us: c.spin_us.unwrap_or(100),
+        deadline_periods: cx.opt(&c.deadline_periods, "controller.deadline_periods", 0.05, 100.0, 1.0)?,
+        state_timeout_periods: c.state_timeout_periods.unwrap_or(20).max(1),
+        approach_speed_m_s: cx.opt(&c.approach_speed_m_s, "controller.approach_speed_m_s", 1e-3, 10.0, 0.05)?,
+        force_gain_m_per_n_s: cx.opt(&c.force_gain_m_per_n_s, "controller.force_gain_m_per_n_s", 0.0, 1.0, 0.0)?,
+        auto_resume: c.auto_resume.unwrap_or(true),
+        fifo_priority: priority(cx, &c.fifo_priority, "controller.fifo_priority", 80)?,
+        law: law_name(cx, c.law.as_ref(), c_at)?,
+        computed_torque: computed_torque(cx, c.computed_torque.as_ref())?,
+        cartesian_impedance: impedance(cx, c.cartesian_impedance.as_ref())?,
+        posture: posture(cx, c.posture.as_ref(), dof)?,
+    })
+}
+
+/// `[hardware]`, every entry optional.
+fn hardware_settings(cx: &Cx, h: Option<&HwSpec>) -> Result<HardwareSettings, SpecError> {
+    Ok(HardwareSettings {
+        substeps: match h.and_then(|h| h.substeps.as_ref()) {
+            Some(s) if !(1..=1000).contains(s.get_ref()) => {
+                return Err(cx.err(s.span().start, "hardware.substeps", "must be in 1..=1000"));
+            }
+            Some(s) => *s.get_ref(),
+            None => 10,
+        },
+        watchdog_periods: match h.and_then(|h| h.watchdog_periods.as_ref()) {
+            Some(s) if *s.get_ref() == 0 => {
+                return Err(cx.err(s.span().start, "hardware.watchdog_periods", "must be at least 1"));
+            }
+            Some(s) => *s.get_ref(),
+            None => 20,
+        },
+        torque_rate_limit_nm_per_s: cx.opt(
+            &h.and_then(|h| h.torque_rate_limit_nm_per_s.clone()),
+            "hardware.torque_rate_limit_nm_per_s",
+            1.0,
+            1e9,
+            100_000.0,
+        )?,
+        noise_q_rad: cx.opt(&h.and_then(|h| h.noise_q_rad.clone()), "hardware.noise_q_rad", 0.0, 0.1, 0.0)?,
+        noise_qd_rad_s: cx.opt(&h.and_then(|h| h.noise_qd_rad_s.clone()), "hardware.noise_qd_rad_s", 0.0, 1.0, 0.0)?,
+        transport_delay_periods: match h.and_then(|h| h.transport_delay_periods.as_ref()) {
+            Some(d) if *d.get_ref() > 100 => {
+                return Err(cx.err(d.span().start, "hardware.transport_delay_periods", "must be in 0..=100"));
+            }
+            Some(d) => *d.get_ref(),
+            None => 0,
+        },
+        fifo_priority: priority(cx, &h.and_then(|h| h.fifo_priority.clone()), "hardware.fifo_priority", 70)?,
+        exit_after_controller_lost_s: match cx.opt(
+            &h.and_then(|h| h.exit_after_controller_lost_s.clone()),
+            "hardware.exit_after_controller_lost_s",
+            0.0,
+            1e6,
+            60.0,
+        )? {
+            0.0 => None,
+            s => Some(s),
+        },
+    })
+}
+
+/// A real-time priority in 1..=99, or `default`.
+fn priority(cx: &Cx, p: &Option<Spanned<i32>>, field: &str, default: i32) -> Result<i32, SpecError> {
+    match p {
+        Some(v) if !(1..=99).contains(v.get_ref()) => Err(cx.err(v.span().start, field, "must be in 1..=99")),
+        Some(v) => Ok(*v.get_ref()),
+        None => Ok(default),
     }
 }
 
