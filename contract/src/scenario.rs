@@ -2,7 +2,7 @@
 //! the settings of each process. Every process reads the same file; errors name the
 //! file, the line and the field.
 
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 use robot::path::{Move, Path as TipPath, Repeat};
 use robot::spec::{RobotSpec, SpecError};
 use robot::trajectory::{Line, Profile, Trajectory};
@@ -247,6 +247,9 @@ pub struct Scenario {
     pub start_q: Option<Vec<f64>>,
     /// Configuration hint that picks the IK branch at the start (rad).
     pub q_hint: Vec<f64>,
+    /// The tip orientation at the start (`[start] rpy_deg`), solved for with the
+    /// position; `None`: the start point is solved for position only.
+    pub start_rot: Option<DMat3>,
     /// The end-effector trajectory.
     pub trajectory: Trajectory,
     /// Wrench the end effector exerts on the environment `[f; m]` (N, N m).
@@ -324,6 +327,8 @@ struct StartSpec {
     q_deg: Option<Spanned<Vec<f64>>>,
     #[serde(default)]
     q_hint_deg: Option<Spanned<Vec<f64>>>,
+    #[serde(default)]
+    rpy_deg: Option<Spanned<[f64; 3]>>,
 }
 
 #[derive(Deserialize)]
@@ -660,6 +665,7 @@ impl Scenario {
             start_point,
             start_q,
             q_hint,
+            start_rot: start_orientation(&cx, &f.start)?,
             trajectory,
             wrench,
             controller,
@@ -810,6 +816,17 @@ fn start_angles(cx: &Cx, s: &StartSpec, dof: usize) -> Result<Option<Vec<f64>>, 
         return Err(cx.err(v.span().start, "start.q_deg", msg));
     }
     Ok(Some(v.get_ref().iter().map(|d| d.to_radians()).collect()))
+}
+
+/// `[start] rpy_deg`: roll, pitch, yaw (deg) about the base's fixed x, y, z axes, as in
+/// URDF (`R = Rz(yaw) Ry(pitch) Rx(roll)`); only with `point_m`.
+fn start_orientation(cx: &Cx, s: &StartSpec) -> Result<Option<DMat3>, SpecError> {
+    let Some(v) = &s.rpy_deg else { return Ok(None) };
+    if s.point_m.is_none() {
+        return Err(cx.err(v.span().start, "start.rpy_deg", "needs point_m (the tip pose to solve for)"));
+    }
+    let [r, p, y] = cx.vec3(v, "start.rpy_deg")?.to_array().map(f64::to_radians);
+    Ok(Some(DMat3::from_rotation_z(y) * DMat3::from_rotation_y(p) * DMat3::from_rotation_x(r)))
 }
 
 /// The tip position (m) of `robot` at `q` (rad).
@@ -1007,16 +1024,13 @@ fn verdict_settings(cx: &Cx, v: Option<&VerdictSpec>) -> Result<VerdictSettings,
 }
 
 impl Scenario {
-    /// The start configuration (rad): position IK of the start point from the hint.
-    /// Err carries the IK residual (m) when the point is not reached.
-    pub fn start_configuration<const N: usize>(&self, model: &robot::Model<N>) -> Result<robot::JVec<N>, f64> {
-        if let Some(q) = &self.start_q {
-            return Ok(robot::JVec::<N>::from_fn(|i, _| q[i]));
+    /// What the start names, for [`robot::ik::start::start_configuration`]: the joint
+    /// values, or the tip pose with the hint that picks the branch.
+    pub fn start(&self) -> robot::ik::start::Start<'_> {
+        match &self.start_q {
+            Some(q) => robot::ik::start::Start::Joints(q),
+            None => robot::ik::start::Start::Tip { point: self.start_point, rot: self.start_rot, hint: &self.q_hint },
         }
-        let mut data = robot::Data::new(model);
-        let mut q = robot::JVec::<N>::from_fn(|i, _| self.q_hint.get(i).copied().unwrap_or(0.0));
-        let residual = robot::ik::dls::solve_position(model, &mut data, &mut q, self.start_point, 1e-12, 100);
-        if residual > 1e-9 { Err(residual) } else { Ok(q) }
     }
 }
 

@@ -80,3 +80,51 @@ fn a_scenario_without_a_robot_or_with_a_missing_robot_file_says_so() {
     let msg = load("gone", &gone).0.expect_err("a robot file that is not there").to_string();
     assert!(msg.contains("no-such-arm.toml"), "names the missing file: {msg}");
 }
+
+#[test]
+fn a_start_given_as_a_tip_pose_is_solved_to_that_pose_and_rpy_needs_a_point() {
+    use glam::{DQuat, EulerRot};
+    use robot::ik::start::start_configuration;
+    // The ur5 pose line starts at joint values; the same start as a tip pose (point and
+    // roll-pitch-yaw) from a hint 3 deg off solves to the same tip pose.
+    let path = root().join("config/scenarios/ur5-pose-line.toml");
+    let joints = Scenario::load(&path).unwrap();
+    let model = joints.robot.chain.clone().into_model::<6>().unwrap();
+    let q0 = start_configuration(&model, &joints.start()).unwrap();
+    let mut d = robot::Data::new(&model);
+    let tip = robot::kinematics::forward_kinematics(&model, &mut d, &q0);
+    let (yaw, pitch, roll) = DQuat::from_mat3(&tip.rot).to_euler(EulerRot::ZYX);
+    let rpy = [roll, pitch, yaw].map(f64::to_degrees);
+    let hint: Vec<String> = q0.iter().map(|q| format!("{:.4}", q.to_degrees() + 3.0)).collect();
+    let robot = root().join("config/robots/ur5-like.urdf");
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("\"../robots/ur5-like.urdf\"", &format!("{:?}", robot.display().to_string()))
+        .replace(
+            "q_deg = [0.0, -68.7549, 103.1324, -124.3318, -90.0002, 0.0]",
+            &format!(
+                "point_m = [{}, {}, {}]\nrpy_deg = [{}, {}, {}]\nq_hint_deg = [{}]",
+                tip.pos.x,
+                tip.pos.y,
+                tip.pos.z,
+                rpy[0],
+                rpy[1],
+                rpy[2],
+                hint.join(", ")
+            ),
+        );
+    let (pose, _) = load("rpy", &text);
+    let pose = pose.unwrap();
+    assert!(pose.start_q.is_none() && pose.start_rot.is_some());
+    let q = start_configuration(&model, &pose.start()).unwrap();
+    let got = robot::kinematics::forward_kinematics(&model, &mut d, &q);
+    assert!((got.pos - tip.pos).length() < 1e-9);
+    assert!(robot::spatial::rot_log(got.rot * tip.rot.transpose()).length() < 1e-8, "rpy read as Rz Ry Rx");
+    // With joint values there is no pose to solve for: rpy_deg is refused by name.
+    let text = default_text().replace("[start]", "[start]\nrpy_deg = [0.0, 0.0, 0.0]").replace(
+        "point_m = [1.70711, 0.0, 1.90711]",
+        "q_deg = [0.0, 45.0, -45.0]",
+    );
+    let msg = load("rpy-q", &text).0.expect_err("rpy without a point").to_string();
+    assert!(msg.contains("start.rpy_deg") && msg.contains("needs point_m"), "{msg}");
+}

@@ -14,14 +14,10 @@ use robot::{JVec, Model};
 /// Why a scenario cannot be run.
 #[derive(Debug, thiserror::Error)]
 pub enum SetupError {
-    /// The start point has no IK solution near the hint.
-    #[error("the start point ({:.5}, {:.5}, {:.5}) m cannot be reached from the hint configuration (residual {residual_m:.3e} m)", point.x, point.y, point.z)]
-    Start {
-        /// Start point (m).
-        point: DVec3,
-        /// IK residual (m).
-        residual_m: f64,
-    },
+    /// The start is not one value per joint, or its tip pose has no IK solution near
+    /// the hint.
+    #[error(transparent)]
+    Start(#[from] robot::ik::start::StartError),
     /// The trajectory is infeasible.
     #[error("preflight refused the scenario: {0}")]
     Preflight(PreflightError),
@@ -30,11 +26,10 @@ pub enum SetupError {
     Law(#[from] UnknownLaw),
 }
 
-/// The start configuration: position IK of the scenario's start point from its hint.
+/// The start configuration: the scenario's joint values, or IK of its start pose from
+/// its hint.
 pub fn start_configuration<const N: usize>(model: &Model<N>, scenario: &Scenario) -> Result<JVec<N>, SetupError> {
-    scenario
-        .start_configuration(model)
-        .map_err(|residual_m| SetupError::Start { point: scenario.start_point, residual_m })
+    Ok(robot::ik::start::start_configuration(model, &scenario.start())?)
 }
 
 /// Walk the scenario's trajectory (one period of a periodic one) through IK.

@@ -26,7 +26,7 @@ fuzz_target!(|data: &[u8]| {
     ) {
         Ok(sc) => {
             if let Ok(model) = sc.robot.chain.clone().into_model::<3>() {
-                let _ = sc.start_configuration(&model);
+                let _ = robot::ik::start::start_configuration(&model, &sc.start());
             }
         }
         Err(e) => assert!(e.line >= 1 && e.line <= text.split('\n').count()),

@@ -182,3 +182,36 @@ fn seed_full_jacobian_method_drifts_off_the_line() {
     // ERRATA 3: about 0.27 m off the line over the 10 s move.
     assert!((0.2..0.35).contains(&worst), "{worst}");
 }
+
+/// A start given as a tip pose: solved from a hint near a known configuration, the
+/// solution's FK is the pose asked for; joint values are taken as they are, and a count
+/// that does not match, or a pose out of reach, is a typed error.
+#[test]
+fn a_start_pose_is_solved_to_the_pose_and_bad_starts_are_named() {
+    use robot::ik::start::{Start, StartError, start_configuration};
+    let m = ur5();
+    let mut d = Data::new(&m);
+    let q_true = JVec::<6>::from([0.3, -1.1, 1.6, -2.0, -1.4, 0.5]);
+    let tip = forward_kinematics(&m, &mut d, &q_true);
+    let hint = [0.25, -1.0, 1.5, -1.9, -1.5, 0.4];
+    let q = start_configuration(&m, &Start::Tip { point: tip.pos, rot: Some(tip.rot), hint: &hint }).unwrap();
+    let got = forward_kinematics(&m, &mut d, &q);
+    assert!((got.pos - tip.pos).length() < 1e-9, "{:?} vs {:?}", got.pos, tip.pos);
+    assert!(robot::spatial::rot_log(got.rot * tip.rot.transpose()).length() < 1e-9);
+    // Position only: the orientation is free, the position is reached.
+    let q = start_configuration(&m, &Start::Tip { point: tip.pos, rot: None, hint: &hint }).unwrap();
+    assert!((forward_kinematics(&m, &mut d, &q).pos - tip.pos).length() < 1e-9);
+    // Joint values as given.
+    let q = start_configuration(&m, &Start::Joints(q_true.as_slice())).unwrap();
+    assert_eq!(q, q_true);
+    assert_eq!(
+        start_configuration(&m, &Start::Joints(&[0.0; 5])),
+        Err(StartError::Length { expected: 6, got: 5 })
+    );
+    // 10 m away: out of reach of a 1 m arm.
+    let far = DVec3::new(10.0, 0.0, 0.0);
+    match start_configuration(&m, &Start::Tip { point: far, rot: Some(DMat3::IDENTITY), hint: &hint }) {
+        Err(StartError::Unreached { residual_m, .. }) => assert!(residual_m > 8.0, "{residual_m}"),
+        other => panic!("{other:?}"),
+    }
+}

@@ -287,8 +287,7 @@ fn start_of<const N: usize>(m: &Model<N>, s: &Scenario) -> Result<robot::JVec<N>
             m.hash
         );
     }
-    s.start_configuration(m)
-        .map_err(|r| anyhow::anyhow!("the scenario's start point is not reachable (IK residual {r:.3e} m)"))
+    robot::ik::start::start_configuration(m, &s.start()).map_err(|e| anyhow::anyhow!("the scenario {}: {e}", s.path.display()))
 }
 
 /// `<custom>`: the model hash, its words, the contract version and the scenario's

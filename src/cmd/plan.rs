@@ -251,7 +251,8 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
     )
 }
 
-/// The start: the elbow arm's closed form (the branch of the hint), else DLS from the hint.
+/// The start: the elbow arm's closed form (the branch of the hint), else the scenario's
+/// joint values or its tip pose solved from the hint.
 fn start_configuration<const N: usize>(
     pl: &Planner<'_>,
     model: &Model<N>,
@@ -280,18 +281,8 @@ fn start_configuration<const N: usize>(
                 Err(e) => return Err(PlanError::Refused(format!("start configuration: {e}"))),
             }
         }
-        None => {
-            let mut q = hint;
-            let mut d = Data::new(model);
-            let err = solve_position(model, &mut d, &mut q, start, 1e-12, 200);
-            if err > 1e-6 {
-                return Err(PlanError::Refused(format!(
-                    "no start configuration reaches the start point ({:.6} m off)",
-                    err
-                )));
-            }
-            q
-        }
+        None => robot::ik::start::start_configuration(model, &sc.start())
+            .map_err(|e| PlanError::Refused(format!("start configuration: {e}")))?,
     })
 }
 

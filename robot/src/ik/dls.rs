@@ -419,6 +419,35 @@ pub fn solve_position<const N: usize>(
     err
 }
 
+/// Full pose IK by damped Newton iterations from `q` (rad): the tip to `target` (m) with
+/// orientation `rot`, until both errors are below `tol` (m and rad); returns the final
+/// position (m) and orientation (rad) errors. Joint limits are not applied.
+pub fn solve_pose<const N: usize>(
+    model: &Model<N>,
+    data: &mut Data<N>,
+    q: &mut JVec<N>,
+    target: DVec3,
+    rot: DMat3,
+    tol: f64,
+    max_iter: usize,
+) -> (f64, f64) {
+    let damping = Damping { lambda_max: 1e-3, w_threshold: 1e-3 };
+    let mut err = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..max_iter {
+        forward_kinematics(model, data, q);
+        let (e, eo) = (target - data.tool.pos, rot_log(rot * data.tool.rot.transpose()));
+        err = (e.length(), eo.length());
+        if err.0 <= tol && err.1 <= tol {
+            break;
+        }
+        jacobian_from_fk(data);
+        let b = SVector::<f64, 6>::new(e.x, e.y, e.z, eo.x, eo.y, eo.z);
+        let (dq, _, _) = dls_solve(&data.jacobian, &b, &damping);
+        *q += dq;
+    }
+    err
+}
+
 /// Manipulability of the position Jacobian at the last FK.
 pub fn position_manipulability<const N: usize>(data: &mut Data<N>) -> f64 {
     jacobian_from_fk(data);

@@ -1,7 +1,9 @@
 //! Inverse kinematics for any chain: damped least-squares resolved-rate IK with error
-//! feedback ([`dls`]). The seed elbow arm's closed form is in [`crate::arms::elbow`].
+//! feedback ([`dls`]), and the configuration a run starts in ([`start`]). The seed elbow
+//! arm's closed form is in [`crate::arms::elbow`].
 
 pub mod dls;
+pub mod start;
 
 use glam::DVec3;
 
