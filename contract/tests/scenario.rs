@@ -121,10 +121,9 @@ fn a_start_given_as_a_tip_pose_is_solved_to_that_pose_and_rpy_needs_a_point() {
     assert!((got.pos - tip.pos).length() < 1e-9);
     assert!(robot::spatial::rot_log(got.rot * tip.rot.transpose()).length() < 1e-8, "rpy read as Rz Ry Rx");
     // With joint values there is no pose to solve for: rpy_deg is refused by name.
-    let text = default_text().replace("[start]", "[start]\nrpy_deg = [0.0, 0.0, 0.0]").replace(
-        "point_m = [1.70711, 0.0, 1.90711]",
-        "q_deg = [0.0, 45.0, -45.0]",
-    );
+    let text = default_text()
+        .replace("[start]", "[start]\nrpy_deg = [0.0, 0.0, 0.0]")
+        .replace("point_m = [1.70711, 0.0, 1.90711]", "q_deg = [0.0, 45.0, -45.0]");
     let msg = load("rpy-q", &text).0.expect_err("rpy without a point").to_string();
     assert!(msg.contains("start.rpy_deg") && msg.contains("needs point_m"), "{msg}");
 }

@@ -97,6 +97,7 @@ pub fn step_config<const N: usize>(
         approach_speed_m_s: c.approach_speed_m_s,
         auto_resume: c.auto_resume,
         orientation,
+        period_s: 1.0 / scenario.rate_hz,
     };
     let law = Law::configure(&c.law, &law_config(scenario, q_start, enforce_limits))?;
     Ok(StepConfig { supervisor, law })

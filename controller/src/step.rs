@@ -163,7 +163,11 @@ impl<const N: usize> Controller<N> {
             self.sup.attach(t_s, tip.pos, tip.rot);
         }
         let tr = self.sup.track(t_s, dt, m.force);
-        self.law.update(&self.model, &mut self.data, &tr.reference, m, dt, &mut self.out);
+        let (law_dt, after_gap) = self.sup.law_dt(dt);
+        if after_gap {
+            self.law.reset(&m.q);
+        }
+        self.law.update(&self.model, &mut self.data, &tr.reference, m, law_dt, &mut self.out);
         let o = &self.out;
         Output {
             hold: false,

@@ -33,7 +33,13 @@ pub struct SupervisorConfig {
     pub auto_resume: bool,
     /// The tip orientation the task holds (that at the start configuration).
     pub orientation: DMat3,
+    /// The tick period (s).
+    pub period_s: f64,
 }
+
+/// A tick more than this many periods after the previous one follows a gap (the
+/// process was not run: a stall): see [`Supervisor::law_dt`].
+pub const GAP_PERIODS: f64 = 5.0;
 
 /// An approach: the line, its start time (s) and the orientations at its ends.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -128,6 +134,17 @@ impl Supervisor {
         };
         self.state.t_last = Some(t_s);
         dt
+    }
+
+    /// The time step for the law after a tick `dt` (s) after the previous one: `dt`, or
+    /// after a gap the period, and `true`: the law's integrators are not to be stepped
+    /// across the gap (one Euler step of 80 ms of a CLIK with a gain of 50/s overshoots);
+    /// it restarts from the measured state while the reference has moved on with real
+    /// time, as the hardware did.
+    #[inline]
+    pub fn law_dt(&self, dt: f64) -> (f64, bool) {
+        let p = self.cfg.period_s;
+        if dt > GAP_PERIODS * p { (p, true) } else { (dt, false) }
     }
 
     /// Hardware lost: hold, stop the trajectory's clock where it is; it continues from

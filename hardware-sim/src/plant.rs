@@ -27,8 +27,9 @@ enum Target<const N: usize> {
     Hold,
     /// A fixed torque.
     Torque { tau: JVec<N> },
-    /// Feed-forward plus a PD evaluated every substep.
-    Impedance { tau_ff: JVec<N>, kp: JVec<N>, kd: JVec<N>, q_d: JVec<N>, qd_d: JVec<N> },
+    /// Feed-forward plus a PD evaluated every substep, about the command's desired
+    /// motion extrapolated from its receipt ([`extrapolate`]).
+    Impedance { tau_ff: JVec<N>, kp: JVec<N>, kd: JVec<N>, q_d: JVec<N>, qd_d: JVec<N>, qdd_d: JVec<N> },
 }
 
 /// Settings of the plant.
@@ -53,6 +54,8 @@ pub struct Plant<const N: usize> {
     target: Target<N>,
     last_total: Option<JVec<N>>,
     periods_since_accept: u64,
+    /// Time since the command in force was accepted (s).
+    since_accept_s: f64,
     failed: bool,
     saturated: bool,
     contact_force_n: f64,
@@ -79,6 +82,7 @@ impl<const N: usize> Plant<N> {
             target: Target::Hold,
             last_total: None,
             periods_since_accept: 0,
+            since_accept_s: 0.0,
             failed: false,
             saturated: false,
             contact_force_n: 0.0,
@@ -97,9 +101,14 @@ impl<const N: usize> Plant<N> {
         let target = match cmd.mode {
             CommandMode::Hold => Target::Hold,
             CommandMode::Torque => Target::Torque { tau: cmd.total_torque() },
-            CommandMode::Impedance => {
-                Target::Impedance { tau_ff: cmd.tau_ff, kp: cmd.kp, kd: cmd.kd, q_d: cmd.q_d, qd_d: cmd.qd_d }
-            }
+            CommandMode::Impedance => Target::Impedance {
+                tau_ff: cmd.tau_ff,
+                kp: cmd.kp,
+                kd: cmd.kd,
+                q_d: cmd.q_d,
+                qd_d: cmd.qd_d,
+                qdd_d: cmd.qdd_d,
+            },
             CommandMode::Position => return Err(Reject::UnknownCode(mode::POSITION)),
         };
         if let Target::Torque { tau } = target
@@ -118,6 +127,7 @@ impl<const N: usize> Plant<N> {
             _ => None,
         };
         self.periods_since_accept = 0;
+        self.since_accept_s = 0.0;
         self.target = target;
         Ok(())
     }
@@ -167,7 +177,8 @@ impl<const N: usize> Plant<N> {
         let tau_target = match self.target {
             Target::Hold => None,
             Target::Torque { tau } => Some(tau),
-            Target::Impedance { tau_ff, kp, kd, q_d, qd_d } => {
+            Target::Impedance { tau_ff, kp, kd, q_d, qd_d, qdd_d } => {
+                let (q_d, qd_d) = extrapolate(q_d, qd_d, qdd_d, self.since_accept_s);
                 Some(tau_ff + (q_d - self.q).component_mul(&kp) + (qd_d - self.qd).component_mul(&kd))
             }
         };
@@ -202,6 +213,7 @@ impl<const N: usize> Plant<N> {
                 }
             }
         }
+        self.since_accept_s += dt;
     }
 
     fn gauss(&mut self) -> f64 {
@@ -315,4 +327,20 @@ impl HardwareFactory for SimFactory {
         let cfg = PlantConfig { hw: scenario.hardware.clone(), wall: scenario.wall, brake_time_constant_s: 0.005 };
         Plant::new(model, cfg, q0)
     }
+}
+
+/// How long an impedance command's desired motion is extrapolated (s): beyond, the
+/// hardware holds where it got to (the watchdog ends a longer silence anyway).
+pub const EXTRAPOLATE_MAX_S: f64 = 0.1;
+
+/// An impedance command's desired position and velocity `age_s` after its receipt:
+/// `q_d + qd_d a + qdd_d a^2 / 2` and `qd_d + qdd_d a`, with `a` at most
+/// [`EXTRAPOLATE_MAX_S`] (and the velocity 0 from there), so a late or missing command
+/// does not pull the arm back to where the reference was.
+#[inline]
+pub fn extrapolate<const N: usize>(q_d: JVec<N>, qd_d: JVec<N>, qdd_d: JVec<N>, age_s: f64) -> (JVec<N>, JVec<N>) {
+    let a = age_s.clamp(0.0, EXTRAPOLATE_MAX_S);
+    let q = q_d + qd_d * a + qdd_d * (0.5 * a * a);
+    let qd = if age_s > EXTRAPOLATE_MAX_S { JVec::zeros() } else { qd_d + qdd_d * a };
+    (q, qd)
 }

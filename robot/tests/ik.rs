@@ -204,10 +204,7 @@ fn a_start_pose_is_solved_to_the_pose_and_bad_starts_are_named() {
     // Joint values as given.
     let q = start_configuration(&m, &Start::Joints(q_true.as_slice())).unwrap();
     assert_eq!(q, q_true);
-    assert_eq!(
-        start_configuration(&m, &Start::Joints(&[0.0; 5])),
-        Err(StartError::Length { expected: 6, got: 5 })
-    );
+    assert_eq!(start_configuration(&m, &Start::Joints(&[0.0; 5])), Err(StartError::Length { expected: 6, got: 5 }));
     // 10 m away: out of reach of a 1 m arm.
     let far = DVec3::new(10.0, 0.0, 0.0);
     match start_configuration(&m, &Start::Tip { point: far, rot: Some(DMat3::IDENTITY), hint: &hint }) {

@@ -255,6 +255,9 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
             counters.reject(r);
             *flag = true;
         });
+        if let Some(cmd) = &newest {
+            self.catch_up(cmd, now);
+        }
         let fresh = newest.is_some_and(|cmd| self.apply(cmd, now));
         let final_hold = self.last.cmd.is_some_and(|c| c.final_sample && c.mode == CommandMode::Hold);
         let just_stopped = self.sup.check_watchdog(now, self.last.received_ns, final_hold);
@@ -337,6 +340,47 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
         }
     }
 
+    /// After a gap in this process's own running (a stall: several periods passed since
+    /// the last step and a command newer than the one in force came), the periods before
+    /// the new command's release run with the command in force, as hardware that kept
+    /// running would have done; the new command takes over from its release. Controller
+    /// clock only: in the hardware clock the controller answers states, so no command
+    /// is newer than the gap.
+    #[inline]
+    fn catch_up(&mut self, cmd: &JointCommand<N>, now: u64) {
+        let period = self.timing.period_ns;
+        if self.timing.clock != ClockMode::Controller || self.last.cmd.is_none() || self.sup.safe_stop {
+            return;
+        }
+        let release = cmd.release_time_ns.min(now);
+        let mut gap = release.saturating_sub(self.sim_clock_ns) / period;
+        if gap < 2 {
+            return;
+        }
+        // As in `advance`: at most the last 100 periods are run, an older part is skipped.
+        if gap > 100 {
+            self.sim_clock_ns = release - 100 * period;
+            gap = 100;
+        }
+        self.step_periods(gap);
+        self.sim_clock_ns += gap * period;
+    }
+
+    /// `steps` periods of the hardware with the command in force; a failing step is a
+    /// safe stop (brakes).
+    #[inline]
+    fn step_periods(&mut self, steps: u64) {
+        for _ in 0..steps {
+            if let Err(e) = self.hw.step(self.timing.period_s) {
+                if self.sup.failed() {
+                    eprintln!("{}: {e}; safe stop", self.hw.name());
+                }
+                self.hw.hold();
+            }
+        }
+        self.counters.periods += steps;
+    }
+
     /// Step the hardware to `target` (ns), at most 100 periods at once (a long gap, a
     /// stall: jump, do not replay it). `commanded`: a fresh command came, or none is due.
     #[inline]
@@ -350,16 +394,8 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
         if !commanded && !self.sup.waiting && !self.sup.safe_stop {
             self.counters.missed += steps.max(1);
         }
-        for _ in 0..steps {
-            if let Err(e) = self.hw.step(self.timing.period_s) {
-                if self.sup.failed() {
-                    eprintln!("{}: {e}; safe stop", self.hw.name());
-                }
-                self.hw.hold();
-            }
-        }
+        self.step_periods(steps);
         self.sim_clock_ns += steps * period;
-        self.counters.periods += steps;
         self.last_step_ns = now;
         if self.timing.clock == ClockMode::Hardware {
             self.sched.advance(now_ns());
