@@ -272,8 +272,12 @@ impl<const N: usize> ControllerNode<N> {
         self.stop_by_operator |=
             self.operator.drain(&inbox.operator, &self.outbox.expect, &mut self.ctl, counters, wake);
         let t_s = wake.saturating_sub(self.start_ns) as f64 * 1e-9;
-        let state_flags = self.states.drain(&inbox.state, counters, wake) | std::mem::take(&mut self.pending_flags);
-        let fresh = self.states.fresh(wake);
+        // States are judged at the time they are taken: after a stall since the wake-up
+        // (an operator connecting, the VM), a state published meanwhile is not from
+        // the future.
+        let taken = now_ns();
+        let state_flags = self.states.drain(&inbox.state, counters, taken) | std::mem::take(&mut self.pending_flags);
+        let fresh = self.states.fresh(taken);
         if fresh.is_none() {
             self.counters.stale_ticks += 1;
         }
