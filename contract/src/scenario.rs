@@ -254,6 +254,9 @@ pub struct Scenario {
     pub trajectory: Trajectory,
     /// Wrench the end effector exerts on the environment `[f; m]` (N, N m).
     pub wrench: [f64; 6],
+    /// Time over which the wrench ramps in when the task starts (`[wrench] ramp_s`,
+    /// 0.1 s by default; s).
+    pub wrench_ramp_s: f64,
     /// Controller settings.
     pub controller: ControllerSettings,
     /// Hardware settings.
@@ -376,6 +379,8 @@ struct WrenchSpec {
     force_n: Spanned<[f64; 3]>,
     #[serde(default)]
     moment_nm: Option<Spanned<[f64; 3]>>,
+    #[serde(default)]
+    ramp_s: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -668,6 +673,10 @@ impl Scenario {
             start_rot: start_orientation(&cx, &f.start)?,
             trajectory,
             wrench,
+            wrench_ramp_s: match &f.wrench {
+                Some(w) => cx.opt(&w.ramp_s, "wrench.ramp_s", 0.0, 10.0, DEFAULT_WRENCH_RAMP_S)?,
+                None => DEFAULT_WRENCH_RAMP_S,
+            },
             controller,
             hardware,
             wall,
@@ -1022,6 +1031,9 @@ fn verdict_settings(cx: &Cx, v: Option<&VerdictSpec>) -> Result<VerdictSettings,
         min_coverage: cx.opt(&v.min_coverage, "verdict.min_coverage", 0.0, 1.0, d.min_coverage)?,
     })
 }
+
+/// The default of `[wrench] ramp_s` (s).
+pub const DEFAULT_WRENCH_RAMP_S: f64 = 0.1;
 
 impl Scenario {
     /// What the start names, for [`robot::ik::start::start_configuration`]: the joint

@@ -91,7 +91,7 @@ pub fn step_config<const N: usize>(
     let orientation = forward_kinematics(model, &mut data, q_start).rot;
     let supervisor = SupervisorConfig {
         wrench: Wrench::from_array(scenario.wrench),
-        wrench_ramp_s: 0.1,
+        wrench_ramp_s: scenario.wrench_ramp_s,
         force_gain_m_per_n_s: c.force_gain_m_per_n_s,
         force_shift_max_m: 0.005,
         approach_speed_m_s: c.approach_speed_m_s,

@@ -387,6 +387,9 @@ pub struct Aggregator {
     pub(crate) joint_error: Running,
     pub(crate) tracking_unknown_ticks: u64,
     pub(crate) contact_force: Running,
+    /// The contact force counts from this trajectory time on: the wrench's ramp is
+    /// over (s).
+    force_after_traj_s: f64,
     pub(crate) flags: FlagCounts,
     last_command_sequence: u64,
     last_telemetry: Option<TelemetrySample>,
@@ -432,6 +435,7 @@ impl Aggregator {
             joint_error: Running::default(),
             tracking_unknown_ticks: 0,
             contact_force: Running::default(),
+            force_after_traj_s: 0.0,
             flags: FlagCounts::default(),
             last_command_sequence: 0,
             last_telemetry: None,
@@ -632,9 +636,11 @@ impl Aggregator {
                 _ => self.flags.delivery_clock_anomalies += 1,
             }
         }
-        // The force the task asks for is exerted while the controller runs the trajectory;
-        // approach and hold phases are not part of the statistic.
-        let running = self.last_telemetry.is_some_and(|t| t.phase == phase::RUNNING);
+        // The force the task asks for is exerted while the controller runs the trajectory,
+        // once the wrench's ramp is over; approach and hold phases are not part of the
+        // statistic.
+        let after = self.force_after_traj_s;
+        let running = self.last_telemetry.is_some_and(|t| t.phase == phase::RUNNING && t.t_traj_s >= after);
         if s.status.contains(Status::CONTACT) && running {
             let w = &s.wrench;
             self.contact_force.push((w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt());
@@ -804,8 +810,14 @@ impl Aggregator {
         &self.tracking
     }
 
+    /// Count the contact force only from trajectory time `ramp_s` on (the scenario's
+    /// `[wrench] ramp_s`: the force asked for grows to its value over it; s).
+    pub fn count_force_after(&mut self, ramp_s: f64) {
+        self.force_after_traj_s = ramp_s;
+    }
+
     /// Contact force magnitude `|wrench[0..3]|` over states flagged CONTACT while the
-    /// controller runs the trajectory (N).
+    /// controller runs the trajectory, once the wrench's ramp is over (N).
     pub fn contact_force(&self) -> &Running {
         &self.contact_force
     }

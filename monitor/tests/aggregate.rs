@@ -369,3 +369,21 @@ fn malformed_bytes_never_panic() {
     }
     let _ = Report::build(&a, &RunMeta::default()).markdown();
 }
+
+#[test]
+fn contact_force_counts_from_the_end_of_the_wrench_ramp() {
+    let mut a = aggregator();
+    a.count_force_after(0.5);
+    // Running, 0.2 s into the trajectory: the force is still ramping in.
+    let mut ramping = telemetry(1);
+    (ramping.phase, ramping.t_traj_s) = (phase::RUNNING, 0.2);
+    a.on_telemetry(&ramping).unwrap();
+    a.on_state(&contact_state(1, [4.0, 0.0, 0.0])).unwrap();
+    assert_eq!(a.contact_force().n, 0, "a state during the ramp is not counted");
+    let mut after = telemetry(2);
+    (after.phase, after.t_traj_s) = (phase::RUNNING, 0.5);
+    a.on_telemetry(&after).unwrap();
+    a.on_state(&contact_state(2, [10.0, 0.0, 0.0])).unwrap();
+    let f = a.contact_force();
+    assert_eq!((f.n, f.mean()), (1, 10.0));
+}

@@ -22,36 +22,41 @@ pub fn scenario() -> String {
     root().join("config/scenarios/default.toml").display().to_string()
 }
 
-/// The default scenario with a 200 ms watchdog and state timeout (200 periods, not 20),
-/// for tests whose subject is not the watchdog: this shared VM stalls a process for
-/// more than 20 ms now and then, and a debug build at SCHED_OTHER under a parallel
-/// `cargo test` more so. Written once per test process next to the build's temp files.
+/// The default scenario with 200-period timeouts ([`tolerant`]).
 pub fn tolerant_scenario() -> String {
     static PATH: std::sync::OnceLock<String> = std::sync::OnceLock::new();
-    PATH.get_or_init(|| {
-        let text = std::fs::read_to_string(scenario()).expect("read the default scenario");
-        let robot = root().join("config/robots/arm.toml");
-        let mut changed = 0;
-        let out: Vec<String> = text
-            .lines()
-            .map(|l| {
-                let key = l.split('=').next().unwrap_or("").trim();
-                match key {
-                    "robot" => format!("robot = {:?}", robot.display().to_string()),
-                    "watchdog_periods" | "state_timeout_periods" => {
-                        changed += 1;
-                        format!("{key} = 200")
-                    }
-                    _ => l.to_string(),
+    PATH.get_or_init(|| tolerant("default.toml")).clone()
+}
+
+/// The shipped scenario `name` (in `config/scenarios/`) with its robot path made
+/// absolute and 200-period watchdog and state timeout: a VM stall of tens of ms does not
+/// stop the arm safely in a test whose subject is something else. Written once per
+/// test process.
+pub fn tolerant(name: &str) -> String {
+    let dir = root().join("config/scenarios");
+    let text = std::fs::read_to_string(dir.join(name)).expect("read the scenario");
+    let mut changed = 0;
+    let out: Vec<String> = text
+        .lines()
+        .map(|l| {
+            let key = l.split('=').next().unwrap_or("").trim();
+            match key {
+                "robot" => {
+                    let rel = l.split('"').nth(1).expect("robot = \"...\"");
+                    format!("robot = {:?}", dir.join(rel).display().to_string())
                 }
-            })
-            .collect();
-        assert_eq!(changed, 2, "the default scenario no longer names both timeouts");
-        let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("tolerant-{}.toml", std::process::id()));
-        std::fs::write(&path, out.join("\n") + "\n").expect("write the tolerant scenario");
-        path.display().to_string()
-    })
-    .clone()
+                "watchdog_periods" | "state_timeout_periods" => {
+                    changed += 1;
+                    format!("{key} = 200")
+                }
+                _ => l.to_string(),
+            }
+        })
+        .collect();
+    assert_eq!(changed, 2, "{name} no longer names both timeouts");
+    let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("tolerant-{}-{name}", std::process::id()));
+    std::fs::write(&path, out.join("\n") + "\n").expect("write the tolerant scenario");
+    path.display().to_string()
 }
 
 /// A unique prefix per test and process.

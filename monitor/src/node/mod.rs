@@ -109,7 +109,8 @@ impl MonitorNode {
         Prefix::new(&args.prefix)?;
         let check = checker_for_chain(scenario.robot.chain.clone(), args.ignore_joint_limits)
             .with_context(|| format!("cannot check samples for the robot of {}", args.scenario.display()))?;
-        let agg = Aggregator::new(check)?;
+        let mut agg = Aggregator::new(check)?;
+        agg.count_force_after(scenario.wrench_ramp_s);
         let run_dir = match &args.run_dir {
             Some(d) => {
                 std::fs::create_dir_all(d).with_context(|| format!("cannot create the run folder {}", d.display()))?;

@@ -1,0 +1,56 @@
+//! The 6- and 7-joint URDF arms in the three-process loop (`rtbot run`): each presses
+//! 10 N on its plane while its tip draws the 8 cm square, with the scenario's law
+//! (`clik_rnea_pd` on the ur5-like arm, `cartesian_impedance` on the panda-like one). The
+//! run's report passes its task verdict (tip within 1 mm and 0.1 deg of its reference,
+//! the mean contact force within 0.5 N of 10 N) and its folder holds one column per
+//! joint and the figures. Timing is not the subject: the deadline rule is lifted and the
+//! timeouts are 200 periods ([`common::tolerant`]).
+
+mod common;
+use common::*;
+use monitor::report::Report;
+use std::path::PathBuf;
+use std::process::Command;
+
+/// A run of `scenario` for 6 s into a fresh folder; its report.
+fn run(scenario: &str, tag: &str) -> (Report, PathBuf) {
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("any-arm-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = Command::new(exe())
+        .args(["run", "--scenario", scenario, "--duration", "6", "--view", "none", "--max-miss-fraction", "1"])
+        .arg("--out")
+        .arg(&out)
+        .current_dir(root())
+        .output()
+        .expect("run rtbot run");
+    let log = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    let r = monitor::report::read(&out).unwrap_or_else(|e| panic!("no report ({e}): {log}"));
+    (r, out)
+}
+
+#[test]
+fn the_six_and_seven_joint_arms_press_their_square_in_the_three_process_loop() {
+    let _alone = alone();
+    for (name, joints) in [("ur5-square-press.toml", 6), ("panda-square-press.toml", 7)] {
+        let sc = tolerant(name);
+        // A stall of the whole VM longer than 200 ms is a hardware loss, which the report
+        // names and which is not this test's subject: one more try then.
+        let (r, out) = (1..=2)
+            .map(|k| run(&sc, &format!("{joints}-{k}")))
+            .find(|(r, _)| r.safety.stale_states == 0 && r.safety.safe_stop_events == 0)
+            .unwrap_or_else(|| panic!("{name}: two runs, each with a hardware loss or a safe stop"));
+        assert_eq!(r.verdict, monitor::Verdict::Pass, "{name}: {:?}", r.verdict_reasons);
+        assert!(r.tracking.ee_error_max_m < 1e-3, "{name}: {:?}", r.tracking);
+        assert!(r.tracking.orientation_error_max_rad < 0.1f64.to_radians(), "{name}: {:?}", r.tracking);
+        assert!((r.contact_force.mean_n - 10.0).abs() < 0.5 && r.contact_force.samples > 1000, "{name}");
+        // One column per joint, no more.
+        let csv = std::fs::read_to_string(out.join("samples.csv")).unwrap();
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        assert!(header.contains(&format!("q{joints}").as_str()), "{name}: {header:?}");
+        assert!(!header.contains(&format!("q{}", joints + 1).as_str()), "{name}: {header:?}");
+        assert!(csv.lines().count() > 5000, "{name}: {} rows", csv.lines().count());
+        for fig in ["rt_joint_angles.svg", "rt_torques.svg", "rt_ee_path.svg", "rt_contact_force.svg"] {
+            assert!(out.join(fig).metadata().is_ok_and(|m| m.len() > 1000), "{name}: {fig}");
+        }
+    }
+}
