@@ -11,7 +11,7 @@ use crate::supervisor::{Supervisor, SupervisorConfig};
 use contract::wire::{StateSample, Status};
 use glam::{DQuat, DVec3};
 use robot::dynamics::Wrench;
-use robot::kinematics::forward_kinematics;
+use robot::kinematics::{forward_kinematics, jacobian_from_fk};
 use robot::trajectory::Trajectory;
 use robot::{Data, JVec, Model};
 
@@ -149,7 +149,7 @@ impl<const N: usize> Controller<N> {
     pub fn step(&mut self, t_s: f64, measured: Option<&Measured<N>>) -> Output<N> {
         let dt = self.sup.clock(t_s);
         let Some(m) = measured else {
-            self.sup.lost();
+            self.sup.lost(t_s);
             return self.hold_output(false);
         };
         if m.safe_stop {
@@ -160,7 +160,9 @@ impl<const N: usize> Controller<N> {
         if self.sup.needs_attach() {
             self.law.reset(&m.q);
             let tip = forward_kinematics(&self.model, &mut self.data, &m.q);
-            self.sup.attach(t_s, tip.pos, tip.rot);
+            jacobian_from_fk(&mut self.data);
+            let v = self.data.jacobian.fixed_rows::<3>(0) * m.qd;
+            self.sup.attach(t_s, tip.pos, DVec3::new(v[0], v[1], v[2]), tip.rot);
         }
         let tr = self.sup.track(t_s, dt, m.force);
         let (law_dt, after_gap) = self.sup.law_dt(dt);

@@ -58,8 +58,11 @@ pub struct SupervisorState {
     /// The trajectory's clock: slowed to rest by a hold, brought back by a resume.
     scale: TimeScale,
     /// The trajectory stopped where the hardware was lost; it continues from there
-    /// when the arm is back where it was.
+    /// when the arm is back where it was, or from where it would be now when the arm
+    /// went on meanwhile (the hardware side ran the command it had).
     lost: bool,
+    /// When the hardware was lost (s).
+    lost_at_s: f64,
     last_ref: DVec3,
     t_last: Option<f64>,
     force_shift_m: f64,
@@ -94,6 +97,7 @@ impl Supervisor {
             approach: None,
             scale: TimeScale::new(HOLD_RAMP_S),
             lost: false,
+            lost_at_s: 0.0,
             last_ref: DVec3::ZERO,
             t_last: None,
             force_shift_m: 0.0,
@@ -147,12 +151,13 @@ impl Supervisor {
         if dt > GAP_PERIODS * p { (p, true) } else { (dt, false) }
     }
 
-    /// Hardware lost: hold, stop the trajectory's clock where it is; it continues from
-    /// there when the arm comes back where it was, else it approaches again.
-    pub fn lost(&mut self) {
+    /// Hardware lost at `t_s`: hold, stop the trajectory's clock where it is; it
+    /// continues when the arm comes back to it (see [`Supervisor::attach`]), else the
+    /// arm approaches again.
+    pub fn lost(&mut self, t_s: f64) {
         let s = &mut self.state;
         if s.phase == phase::RUNNING {
-            s.lost = true;
+            (s.lost, s.lost_at_s) = (true, t_s);
             s.scale.freeze();
         }
         if s.phase != phase::WAITING {
@@ -176,17 +181,32 @@ impl Supervisor {
         self.state.needs_approach
     }
 
-    /// Attach with the tip at `(p_now, rot_now)`: continue where the trajectory stopped
-    /// if the arm is there, start at once if it is at the start, else approach the
+    /// Attach with the tip at `(p_now, rot_now)` moving at `v_now` (m/s): after a loss, continue where the
+    /// trajectory stopped, or where it would be now, if the arm is within 5 mm of it;
+    /// start at once if it is at the start, else approach the
     /// start along a straight minimum-jerk line (the orientation slerped along).
-    pub fn attach(&mut self, t_s: f64, p_now: DVec3, rot_now: DMat3) {
+    pub fn attach(&mut self, t_s: f64, p_now: DVec3, v_now: DVec3, rot_now: DMat3) {
         let s = &mut self.state;
         s.needs_approach = false;
-        let back_where_stopped = s.lost && (s.last_ref - p_now).length() < 5e-3;
-        s.lost = false;
-        if back_where_stopped {
-            s.phase = phase::RUNNING;
-            return;
+        if std::mem::take(&mut s.lost) {
+            // Where the task stopped, or where it would be now had it gone on: the arm
+            // is near the first when it braked, near the second when the hardware side
+            // ran its last command through its own stall.
+            let tau_stop = s.scale.tau_s;
+            let shift = s.last_ref - self.traj.sample(tau_stop).p;
+            let tau_on = tau_stop + (t_s - s.lost_at_s).max(0.0);
+            let (d_stop, d_on) = ((s.last_ref - p_now).length(), (self.traj.sample(tau_on).p + shift - p_now).length());
+            let tau = if d_on < d_stop { tau_on } else { tau_stop };
+            if d_on.min(d_stop) < 5e-3 {
+                // On from there at the arm's own pace along the path (0 at rest), back
+                // to full speed over the ramp.
+                let v_ref = self.traj.sample(tau).v;
+                let n2 = v_ref.length_squared();
+                let speed = if n2 > 1e-12 { v_now.dot(v_ref) / n2 } else { 0.0 };
+                s.scale.resume_at(tau, speed);
+                s.phase = phase::RUNNING;
+                return;
+            }
         }
         s.force_shift_m = 0.0;
         let target = self.traj.start();

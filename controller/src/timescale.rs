@@ -42,6 +42,13 @@ impl TimeScale {
         *self = TimeScale { tau_s, ..TimeScale::new(self.ramp_s) };
     }
 
+    /// Go on from trajectory time `tau_s` at `speed` (clamped to 0 to 1), steady until
+    /// the next [`TimeScale::ramp_to`].
+    pub fn resume_at(&mut self, tau_s: f64, speed: f64) {
+        let speed = speed.clamp(0.0, 1.0);
+        *self = TimeScale { tau_s, speed, from: speed, to: speed, ..TimeScale::new(self.ramp_s) };
+    }
+
     /// Go to `speed` (0 to 1) smoothly from `t_s` on.
     pub fn ramp_to(&mut self, speed: f64, t_s: f64) {
         if speed != self.to {

@@ -347,7 +347,7 @@ impl<const N: usize> ControllerNode<N> {
     /// reference at the instant the state describes ([`tracking`]).
     #[inline]
     fn measure(&mut self, out: &Output<N>, wake: u64, fresh: Option<&FreshState<N>>) -> Measurement<N> {
-        self.refs.push(RefPoint { t_ns: wake, pos: out.ee_ref, rot: out.ee_ref_rot, q_d: out.q_d });
+        self.refs.push(RefPoint { t_ns: wake, pos: out.ee_ref, rot: out.ee_ref_rot, q_d: out.q_d, held: out.hold });
         let Some(f) = fresh else { return Measurement::none() };
         let (pos, rot) = self.ctl.end_effector(&f.measured.q);
         let errors = self.refs.at(f.measured_at_ns).map(|r| tracking::errors(&r, pos, rot, &f.measured.q));

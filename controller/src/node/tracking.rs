@@ -1,8 +1,9 @@
 //! Tracking, measured honestly: the tip (FK of the measured q) against the reference
 //! at the instant the measurement describes (the state's `measured_at_ns`), from a
 //! ring of the last ticks' references, interpolated. When no reference of that
-//! instant is kept (no fresh state, or one older than the ring) the errors are
-//! unknown, and said so, never 0.
+//! instant is kept (no fresh state, or one older than the ring), or the controller held
+//! the arm then (brakes: no reference to track), the errors are unknown, and said so,
+//! never 0.
 
 use glam::{DQuat, DVec3};
 use robot::JVec;
@@ -21,6 +22,9 @@ pub(crate) struct RefPoint<const N: usize> {
     pub rot: DQuat,
     /// Joint reference (rad).
     pub q_d: JVec<N>,
+    /// The controller held the arm (brakes: hardware lost or in safe stop): there was
+    /// no reference to track at this instant.
+    pub held: bool,
 }
 
 /// The tracking errors of one tick.
@@ -73,6 +77,7 @@ impl<const N: usize> RefRing<N> {
             }
         }
         match (before, after) {
+            (Some(b), Some(a)) if b.held || a.held => None,
             (Some(b), Some(a)) if a.t_ns > b.t_ns => {
                 let s = (t_ns - b.t_ns) as f64 / (a.t_ns - b.t_ns) as f64;
                 Some(RefPoint {
@@ -80,9 +85,10 @@ impl<const N: usize> RefRing<N> {
                     pos: b.pos.lerp(a.pos, s),
                     rot: b.rot.slerp(a.rot, s),
                     q_d: b.q_d + (a.q_d - b.q_d) * s,
+                    held: false,
                 })
             }
-            (Some(b), _) if t_ns - b.t_ns <= self.slack_ns => Some(b),
+            (Some(b), _) if !b.held && t_ns - b.t_ns <= self.slack_ns => Some(b),
             _ => None,
         }
     }
@@ -105,7 +111,7 @@ mod tests {
     use super::*;
 
     fn point(t_ns: u64, x: f64) -> RefPoint<1> {
-        RefPoint { t_ns, pos: DVec3::new(x, 0.0, 0.0), rot: DQuat::IDENTITY, q_d: JVec::<1>::new(x) }
+        RefPoint { t_ns, pos: DVec3::new(x, 0.0, 0.0), rot: DQuat::IDENTITY, q_d: JVec::<1>::new(x), held: false }
     }
 
     #[test]
@@ -126,8 +132,22 @@ mod tests {
     }
 
     #[test]
+    fn an_instant_at_which_the_arm_was_held_has_no_reference() {
+        let mut ring = RefRing::<1>::new(500);
+        ring.push(point(1000, 1.0));
+        ring.push(RefPoint { held: true, ..point(2000, 1.0) });
+        ring.push(point(3000, 5.0));
+        assert_eq!(ring.at(1000).unwrap().pos.x, 1.0, "a running instant");
+        assert_eq!(ring.at(1500), None, "between a running and a held tick");
+        assert_eq!(ring.at(2500), None, "between a held and a running tick");
+        assert_eq!(ring.at(3200).unwrap().pos.x, 5.0, "after the hold, in the newest's slack");
+        ring.push(RefPoint { held: true, ..point(4000, 5.0) });
+        assert_eq!(ring.at(4200), None, "the newest is held");
+    }
+
+    #[test]
     fn errors_are_position_orientation_and_the_largest_joint_error() {
-        let r = RefPoint { t_ns: 0, pos: DVec3::X, rot: DQuat::IDENTITY, q_d: JVec::<2>::new(0.1, -0.2) };
+        let r = RefPoint { t_ns: 0, pos: DVec3::X, rot: DQuat::IDENTITY, q_d: JVec::<2>::new(0.1, -0.2), held: false };
         let e = errors(&r, DVec3::new(1.0, 0.003, 0.004), DQuat::from_rotation_z(0.25), &JVec::<2>::new(0.1, 0.1));
         assert!((e.position_m - 0.005).abs() < 1e-15);
         assert!((e.orientation_rad - 0.25).abs() < 1e-12);
