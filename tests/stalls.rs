@@ -6,8 +6,10 @@
 //! restarts from the measured state instead of integrating across the gap
 //! (`controller::supervisor::GAP_PERIODS`): before that rule, one 81 ms Euler step of
 //! the CLIK (gain 50/s) overshot and the tip left the path by 6.6 mm; now it stays
-//! within 0.1 mm of it. The controller and the simulator are stepped in turn in this
-//! process, in simulated time: deterministic.
+//! within 0.1 mm of it. And a stall of the hardware side longer than the state timeout
+//! (a hardware loss): the task goes on where the arm got to, within 0.3 mm. The
+//! controller and the simulator are stepped in turn in this process, in simulated time:
+//! deterministic.
 
 use contract::scenario::{ControlMode, Scenario};
 use contract::wire::phase;
@@ -90,4 +92,71 @@ fn extrapolation_is_the_taylor_step_and_stops_at_its_limit() {
     let a = EXTRAPOLATE_MAX_S;
     assert!((p - (q + qd * a + qdd * (0.5 * a * a))).norm() < 1e-15 && v == JVec::<2>::zeros());
     assert_eq!(extrapolate(q, qd, qdd, 0.0), (q, qd));
+}
+
+/// A stall of the hardware side longer than the state timeout: the controller sees the
+/// last state age for 20 ticks, then none (hardware lost: it holds, its reference
+/// stops); the hardware side, back after 80 ticks, first runs the missed periods with
+/// the command then in force (the runner's catch-up), then the newest (the hold). The
+/// task then goes on from where it would be, without an approach, and the tip stays on
+/// the path. Returns the largest tip error while running in [`WINDOW`] (m) and whether
+/// an approach came. Before, the task stopped where it was lost and, the arm being 10 mm
+/// on, approached its start again.
+fn hardware_loss(stall: std::ops::Range<usize>) -> (f64, bool) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenarios/default.toml");
+    let sc = Scenario::load(&path).unwrap();
+    let model = sc.robot.chain.clone().into_model::<3>().unwrap();
+    let p = prepare(model.clone(), &sc, false).unwrap();
+    let mut ctl: Controller<3> = p.controller;
+    let cfg = PlantConfig { hw: sc.hardware.clone(), wall: sc.wall, brake_time_constant_s: 0.005 };
+    let mut plant = Plant::new(model, cfg, p.q_start);
+    let (dt, timeout) = (1.0 / sc.rate_hz, sc.controller.state_timeout_periods as usize);
+    let (mut worst, mut approached, mut last_state, mut newest) = (0.0f64, false, None, None);
+    for k in 0..5000 {
+        let t = k as f64 * dt;
+        let stalled = stall.contains(&k);
+        if let (true, Some(held)) = (k == stall.end, newest.take()) {
+            // Back: the catch-up first (the missed periods with the command then in
+            // force, then the newest command sent meanwhile, the hold, for one), then
+            // the state.
+            for _ in 1..stall.len() {
+                plant.step(dt);
+            }
+            plant.accept(&held, dt).unwrap();
+            plant.step(dt);
+        }
+        if !stalled {
+            let (q, qd) = plant.measured();
+            last_state = Some(Measured { q, qd, force: -sc.wall.normal * plant.contact_force_n(), safe_stop: false });
+        }
+        let seen = if stalled && k - stall.start >= timeout { None } else { last_state };
+        let out = ctl.step(t, seen.as_ref());
+        approached |= k > 1000 && out.phase == phase::APPROACH;
+        if out.phase == phase::RUNNING && !stalled && !out.hold && WINDOW.contains(&k) {
+            let e = (ctl.end_effector(&plant.measured().0).0 - out.ee_ref).length();
+            worst = worst.max(e);
+        }
+        let cmd = if out.hold {
+            JointCommand::hold()
+        } else {
+            JointCommand::torque(out.q_d, out.qd_d, out.tau_ff, out.tau_fb)
+        };
+        if stalled {
+            newest = Some(cmd);
+            continue;
+        }
+        plant.accept(&cmd, dt).unwrap();
+        plant.step(dt);
+    }
+    (worst, approached)
+}
+
+#[test]
+fn through_a_hardware_loss_the_task_goes_on_and_the_tip_stays_on_the_path() {
+    let (calm, _) = hardware_loss(0..0);
+    let (lost, approached) = hardware_loss(STALL);
+    println!("tip max while running: {:.3} mm calm, {:.3} mm through an 80-tick loss", calm * 1e3, lost * 1e3);
+    assert!(!approached, "the task went on, no approach from its start");
+    assert!(lost < 1e-3, "tip {lost} m off the path after the loss");
+    assert!(lost > 2.0 * calm, "the loss left no trace ({lost} m): was it simulated?");
 }
