@@ -127,106 +127,15 @@ impl RobotSpec {
         let cx = Ctx { src, file };
         let spec: FileSpec = toml::from_str(src).map_err(|e| SpecError::from_toml(src, file, &e))?;
         let _ = &spec.description;
-        let gravity = match &spec.gravity_m_s2 {
-            Some(g) => {
-                let v = *g.get_ref();
-                if v.iter().any(|x| !x.is_finite()) {
-                    return Err(cx.err(g.span().start, "gravity_m_s2", "must be finite"));
-                }
-                DVec3::from_array(v)
-            }
-            None => DVec3::new(0.0, 0.0, -9.81),
-        };
+        let gravity = parse_gravity(&cx, spec.gravity_m_s2.as_ref())?;
         if spec.dh.is_empty() {
             return Err(cx.err(0, "dh", "the table has no rows"));
         }
-
-        let mut dh = Vec::new();
-        let mut joints = Vec::new();
-        let mut link_specs: Vec<(usize, Spanned<LinkSpec>)> = Vec::new();
-        let mut pending = Pose::IDENTITY;
-        for (r, row) in spec.dh.into_iter().enumerate() {
-            let row_start = row.span().start;
-            let row = row.into_inner();
-            let f = |name: &str| format!("dh[{r}].{name}");
-            let a = cx.finite(&row.a_m, &f("a_m"))?;
-            let alpha = cx.finite(&row.alpha_deg, &f("alpha_deg"))?.to_radians();
-            let d = cx.finite(&row.d_m, &f("d_m"))?;
-            let theta = match &row.theta_deg {
-                Some(t) => cx.finite(t, &f("theta_deg"))?.to_radians(),
-                None => 0.0,
-            };
-            match row.joint {
-                None => {
-                    if let Some(l) = &row.link {
-                        return Err(cx.err(l.span().start, f("link"), "a fixed row (no `joint`) cannot carry a link"));
-                    }
-                    pending = pending.mul(&Pose::dh(a, alpha, d, theta));
-                    dh.push(DhRow {
-                        frame: row.frame,
-                        a_m: a,
-                        alpha_rad: alpha,
-                        d_m: d,
-                        theta_rad: theta,
-                        joint: None,
-                    });
-                }
-                Some(js) => {
-                    let jstart = js.span().start;
-                    let js = js.into_inner();
-                    let lower = match &js.lower_deg {
-                        Some(v) => cx.finite(v, &f("joint.lower_deg"))?.to_radians(),
-                        None => f64::NEG_INFINITY,
-                    };
-                    let upper = match &js.upper_deg {
-                        Some(v) => cx.finite(v, &f("joint.upper_deg"))?.to_radians(),
-                        None => f64::INFINITY,
-                    };
-                    if lower > upper {
-                        let at = js.lower_deg.as_ref().map_or(jstart, |v| v.span().start);
-                        return Err(cx.err(
-                            at,
-                            f("joint.lower_deg"),
-                            format!(
-                                "lower limit {} deg is above the upper limit {} deg",
-                                lower.to_degrees(),
-                                upper.to_degrees()
-                            ),
-                        ));
-                    }
-                    let velocity = cx.positive(&js.velocity_limit_rad_s, &f("joint.velocity_limit_rad_s"))?;
-                    let effort = cx.positive(&js.effort_limit_nm, &f("joint.effort_limit_nm"))?;
-                    if joints.iter().any(|j: &Joint| j.name == js.name) {
-                        return Err(cx.err(jstart, f("joint.name"), format!("joint name `{}` is used twice", js.name)));
-                    }
-                    let Some(link) = row.link else {
-                        return Err(cx.err(
-                            row_start,
-                            f("link"),
-                            "a joint row needs a `link` (the body the joint moves)",
-                        ));
-                    };
-                    let placement = pending.mul(&Pose::rot_z(theta));
-                    pending = Pose::dh(a, alpha, d, 0.0);
-                    dh.push(DhRow {
-                        frame: row.frame,
-                        a_m: a,
-                        alpha_rad: alpha,
-                        d_m: d,
-                        theta_rad: theta,
-                        joint: Some(joints.len()),
-                    });
-                    link_specs.push((r, link));
-                    let limit =
-                        JointLimit { lower_rad: lower, upper_rad: upper, velocity_rad_s: velocity, effort_nm: effort };
-                    joints.push(Joint::revolute(js.name, placement, limit));
-                }
-            }
-        }
-        if joints.is_empty() {
+        let table = parse_table(&cx, spec.dh)?;
+        if table.joints.is_empty() {
             return Err(cx.err(0, "dh", "the table has no joint rows"));
         }
-        let tool = pending;
+        let Table { dh, joints, link_specs, pending: tool } = table;
 
         // Each body spans from its joint origin to the next joint origin (or the tool),
         // expressed in its own frame.
@@ -240,10 +149,147 @@ impl RobotSpec {
     }
 }
 
+/// The gravity vector (m/s^2): the file's `gravity_m_s2`, checked finite, else `-9.81` along z.
+fn parse_gravity(cx: &Ctx, g: Option<&Spanned<[f64; 3]>>) -> Result<DVec3, SpecError> {
+    match g {
+        Some(g) => {
+            let v = *g.get_ref();
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(cx.err(g.span().start, "gravity_m_s2", "must be finite"));
+            }
+            Ok(DVec3::from_array(v))
+        }
+        None => Ok(DVec3::new(0.0, 0.0, -9.81)),
+    }
+}
+
+/// The table parsed so far: the rows, the joints, each joint's link spec with its row
+/// index, and `pending`, the fixed transform since the last joint (the tool at the end).
+struct Table {
+    dh: Vec<DhRow>,
+    joints: Vec<Joint>,
+    link_specs: Vec<(usize, Spanned<LinkSpec>)>,
+    pending: Pose,
+}
+
+/// Walk the DH rows in order: fixed rows fold into the pending transform, joint rows
+/// become joints placed at the pending transform times `Rz(theta)`.
+fn parse_table(cx: &Ctx, rows: Vec<Spanned<RowSpec>>) -> Result<Table, SpecError> {
+    let mut table = Table { dh: Vec::new(), joints: Vec::new(), link_specs: Vec::new(), pending: Pose::IDENTITY };
+    for (r, row) in rows.into_iter().enumerate() {
+        let row_start = row.span().start;
+        let mut row = row.into_inner();
+        let (joint, link) = (row.joint.take(), row.link.take());
+        let dh = dh_row(cx, r, row)?;
+        match joint {
+            None => table.push_fixed(cx, r, dh, link.as_ref())?,
+            Some(js) => table.push_joint(cx, r, row_start, dh, js, link)?,
+        }
+    }
+    Ok(table)
+}
+
+/// Row `r` as a [`DhRow`] without a joint: `a_m`, `alpha_deg`, `d_m` and the optional
+/// `theta_deg` (0 when absent) checked finite, angles converted to rad.
+fn dh_row(cx: &Ctx, r: usize, row: RowSpec) -> Result<DhRow, SpecError> {
+    let f = |name: &str| format!("dh[{r}].{name}");
+    let a_m = cx.finite(&row.a_m, &f("a_m"))?;
+    let alpha_rad = cx.finite(&row.alpha_deg, &f("alpha_deg"))?.to_radians();
+    let d_m = cx.finite(&row.d_m, &f("d_m"))?;
+    let theta_rad = match &row.theta_deg {
+        Some(t) => cx.finite(t, &f("theta_deg"))?.to_radians(),
+        None => 0.0,
+    };
+    Ok(DhRow { frame: row.frame, a_m, alpha_rad, d_m, theta_rad, joint: None })
+}
+
+/// A joint's position limits (rad; unbounded when absent, lower not above upper) and its
+/// positive velocity (rad/s) and effort (N m) limits.
+fn joint_limit(cx: &Ctx, r: usize, jstart: usize, js: &JointSpec) -> Result<JointLimit, SpecError> {
+    let f = |name: &str| format!("dh[{r}].{name}");
+    let lower = match &js.lower_deg {
+        Some(v) => cx.finite(v, &f("joint.lower_deg"))?.to_radians(),
+        None => f64::NEG_INFINITY,
+    };
+    let upper = match &js.upper_deg {
+        Some(v) => cx.finite(v, &f("joint.upper_deg"))?.to_radians(),
+        None => f64::INFINITY,
+    };
+    if lower > upper {
+        let at = js.lower_deg.as_ref().map_or(jstart, |v| v.span().start);
+        return Err(cx.err(
+            at,
+            f("joint.lower_deg"),
+            format!("lower limit {} deg is above the upper limit {} deg", lower.to_degrees(), upper.to_degrees()),
+        ));
+    }
+    let velocity = cx.positive(&js.velocity_limit_rad_s, &f("joint.velocity_limit_rad_s"))?;
+    let effort = cx.positive(&js.effort_limit_nm, &f("joint.effort_limit_nm"))?;
+    Ok(JointLimit { lower_rad: lower, upper_rad: upper, velocity_rad_s: velocity, effort_nm: effort })
+}
+
+impl Table {
+    /// A fixed row (no joint, so no link either): its transform joins the pending one.
+    fn push_fixed(&mut self, cx: &Ctx, r: usize, dh: DhRow, link: Option<&Spanned<LinkSpec>>) -> Result<(), SpecError> {
+        if let Some(l) = link {
+            return Err(cx.err(
+                l.span().start,
+                format!("dh[{r}].link"),
+                "a fixed row (no `joint`) cannot carry a link",
+            ));
+        }
+        self.pending = self.pending.mul(&Pose::dh(dh.a_m, dh.alpha_rad, dh.d_m, dh.theta_rad));
+        self.dh.push(dh);
+        Ok(())
+    }
+
+    /// A joint row (starting at byte `row_start`): limits checked, a unique name and a
+    /// link required; the joint sits at the pending transform times `Rz(theta)`, and the
+    /// rest of the row starts the next pending transform.
+    fn push_joint(
+        &mut self,
+        cx: &Ctx,
+        r: usize,
+        row_start: usize,
+        mut dh: DhRow,
+        js: Spanned<JointSpec>,
+        link: Option<Spanned<LinkSpec>>,
+    ) -> Result<(), SpecError> {
+        let jstart = js.span().start;
+        let js = js.into_inner();
+        let limit = joint_limit(cx, r, jstart, &js)?;
+        if self.joints.iter().any(|j: &Joint| j.name == js.name) {
+            let message = format!("joint name `{}` is used twice", js.name);
+            return Err(cx.err(jstart, format!("dh[{r}].joint.name"), message));
+        }
+        let Some(link) = link else {
+            return Err(cx.err(
+                row_start,
+                format!("dh[{r}].link"),
+                "a joint row needs a `link` (the body the joint moves)",
+            ));
+        };
+        let placement = self.pending.mul(&Pose::rot_z(dh.theta_rad));
+        self.pending = Pose::dh(dh.a_m, dh.alpha_rad, dh.d_m, 0.0);
+        dh.joint = Some(self.joints.len());
+        self.dh.push(dh);
+        self.link_specs.push((r, link));
+        self.joints.push(Joint::revolute(js.name, placement, limit));
+        Ok(())
+    }
+}
+
+/// The field name `dh[r].link.<name>` for messages.
+fn link_field(r: usize, name: &str) -> String {
+    format!("dh[{r}].link.{name}")
+}
+
+/// The mass properties of row `r`'s body from its link spec: a square tube, a solid
+/// cylinder (both along `seg`, the vector to the next joint origin or the tool, m), or
+/// explicit mass, COM and inertia.
 fn build_link(cx: &Ctx, r: usize, ls: Spanned<LinkSpec>, seg: DVec3) -> Result<LinkInertia, SpecError> {
     let start = ls.span().start;
     let ls = ls.into_inner();
-    let f = |name: &str| format!("dh[{r}].link.{name}");
     let explicit = ls.mass_kg.is_some() || ls.com_m.is_some() || ls.inertia_kg_m2.is_some();
     let kinds = ls.square_tube.is_some() as u8 + ls.solid_cylinder.is_some() as u8 + explicit as u8;
     if kinds != 1 {
@@ -253,53 +299,66 @@ fn build_link(cx: &Ctx, r: usize, ls: Spanned<LinkSpec>, seg: DVec3) -> Result<L
             "give exactly one of `square_tube`, `solid_cylinder`, or `mass_kg` + `com_m` + `inertia_kg_m2`",
         ));
     }
-    let len = seg.length();
-    let need_segment = |what: &str| {
-        if len < 1e-9 {
-            Err(cx.err(
-                start,
-                format!("dh[{r}].link.{what}"),
-                "the body has zero length (its joint and the next coincide)",
-            ))
-        } else {
-            Ok(())
-        }
-    };
     if let Some(t) = ls.square_tube {
-        need_segment("square_tube")?;
-        let t = t.into_inner();
-        let outer = cx.positive(&t.outer_m, &f("square_tube.outer_m"))?;
-        let inner = cx.finite(&t.inner_m, &f("square_tube.inner_m"))?;
-        if inner < 0.0 || inner >= outer {
-            return Err(cx.err(
-                t.inner_m.span().start,
-                f("square_tube.inner_m"),
-                format!("must be in [0, outer_m = {outer}), got {inner}"),
-            ));
-        }
-        let rho = cx.positive(&t.density_kg_m3, &f("square_tube.density_kg_m3"))?;
-        if let Some(l) = &t.length_m {
-            let lv = cx.positive(l, &f("square_tube.length_m"))?;
-            if (lv - len).abs() > 1e-6 {
-                return Err(cx.err(
-                    l.span().start,
-                    f("square_tube.length_m"),
-                    format!("is {lv} m but the DH table puts the next joint {len:.6} m away"),
-                ));
-            }
-        }
-        let (m, ia, it) = square_tube_inertia(outer, inner, len, rho);
-        return Ok(LinkInertia::axisymmetric(m, seg * 0.5, seg, ia, it));
+        need_segment(cx, r, start, seg, "square_tube")?;
+        return tube_link(cx, r, &t.into_inner(), seg);
     }
     if let Some(c) = ls.solid_cylinder {
-        need_segment("solid_cylinder")?;
-        let c = c.into_inner();
-        let rad = cx.positive(&c.radius_m, &f("solid_cylinder.radius_m"))?;
-        let m = cx.positive(&c.mass_kg, &f("solid_cylinder.mass_kg"))?;
-        let ia = 0.5 * m * rad * rad;
-        let it = m * (3.0 * rad * rad + len * len) / 12.0;
-        return Ok(LinkInertia::axisymmetric(m, seg * 0.5, seg, ia, it));
+        need_segment(cx, r, start, seg, "solid_cylinder")?;
+        return cylinder_link(cx, r, &c.into_inner(), seg);
     }
+    explicit_link(cx, r, start, ls)
+}
+
+/// A body shaped along `seg` (m) needs a non-zero length (at least 1e-9 m).
+fn need_segment(cx: &Ctx, r: usize, start: usize, seg: DVec3, what: &str) -> Result<(), SpecError> {
+    if seg.length() < 1e-9 {
+        Err(cx.err(start, link_field(r, what), "the body has zero length (its joint and the next coincide)"))
+    } else {
+        Ok(())
+    }
+}
+
+/// A hollow square tube along `seg` (m): sizes checked (inner in `[0, outer)`, an optional
+/// `length_m` equal to `|seg|` within 1e-6 m), mass and inertia in closed form.
+fn tube_link(cx: &Ctx, r: usize, t: &TubeSpec, seg: DVec3) -> Result<LinkInertia, SpecError> {
+    let len = seg.length();
+    let outer = cx.positive(&t.outer_m, &link_field(r, "square_tube.outer_m"))?;
+    let inner = cx.finite(&t.inner_m, &link_field(r, "square_tube.inner_m"))?;
+    if inner < 0.0 || inner >= outer {
+        return Err(cx.err(
+            t.inner_m.span().start,
+            link_field(r, "square_tube.inner_m"),
+            format!("must be in [0, outer_m = {outer}), got {inner}"),
+        ));
+    }
+    let rho = cx.positive(&t.density_kg_m3, &link_field(r, "square_tube.density_kg_m3"))?;
+    if let Some(l) = &t.length_m {
+        let lv = cx.positive(l, &link_field(r, "square_tube.length_m"))?;
+        if (lv - len).abs() > 1e-6 {
+            return Err(cx.err(
+                l.span().start,
+                link_field(r, "square_tube.length_m"),
+                format!("is {lv} m but the DH table puts the next joint {len:.6} m away"),
+            ));
+        }
+    }
+    let (m, ia, it) = square_tube_inertia(outer, inner, len, rho);
+    Ok(LinkInertia::axisymmetric(m, seg * 0.5, seg, ia, it))
+}
+
+/// A solid cylinder along `seg` (m) of the given radius (m) and mass (kg).
+fn cylinder_link(cx: &Ctx, r: usize, c: &CylinderSpec, seg: DVec3) -> Result<LinkInertia, SpecError> {
+    let len = seg.length();
+    let rad = cx.positive(&c.radius_m, &link_field(r, "solid_cylinder.radius_m"))?;
+    let m = cx.positive(&c.mass_kg, &link_field(r, "solid_cylinder.mass_kg"))?;
+    let ia = 0.5 * m * rad * rad;
+    let it = m * (3.0 * rad * rad + len * len) / 12.0;
+    Ok(LinkInertia::axisymmetric(m, seg * 0.5, seg, ia, it))
+}
+
+/// Explicit mass properties: all of mass (kg), COM (m) and inertia (kg m^2) required.
+fn explicit_link(cx: &Ctx, r: usize, start: usize, ls: LinkSpec) -> Result<LinkInertia, SpecError> {
     let (Some(m), Some(com), Some(inertia)) = (ls.mass_kg, ls.com_m, ls.inertia_kg_m2) else {
         return Err(cx.err(
             start,
@@ -307,11 +366,19 @@ fn build_link(cx: &Ctx, r: usize, ls: Spanned<LinkSpec>, seg: DVec3) -> Result<L
             "explicit mass properties need all of `mass_kg`, `com_m`, `inertia_kg_m2`",
         ));
     };
-    let mass = cx.positive(&m, &f("mass_kg"))?;
+    let mass = cx.positive(&m, &link_field(r, "mass_kg"))?;
     let c = *com.get_ref();
     if c.iter().any(|x| !x.is_finite()) {
-        return Err(cx.err(com.span().start, f("com_m"), "must be finite"));
+        return Err(cx.err(com.span().start, link_field(r, "com_m"), "must be finite"));
     }
+    let mat = inertia_matrix(cx, r, &inertia)?;
+    Ok(LinkInertia { mass_kg: mass, com_m: DVec3::from_array(c), inertia_kg_m2: mat })
+}
+
+/// The explicit inertia tensor (kg m^2, rows as written): finite, symmetric, positive
+/// definite and obeying the triangle inequality of principal moments.
+fn inertia_matrix(cx: &Ctx, r: usize, inertia: &Spanned<[[f64; 3]; 3]>) -> Result<DMat3, SpecError> {
+    let f = |name: &str| link_field(r, name);
     let i = *inertia.get_ref();
     let at = inertia.span().start;
     if i.iter().flatten().any(|x| !x.is_finite()) {
@@ -344,7 +411,7 @@ fn build_link(cx: &Ctx, r: usize, ls: Spanned<LinkSpec>, seg: DVec3) -> Result<L
     if ixx + iyy < izz * (1.0 - 1e-9) || iyy + izz < ixx * (1.0 - 1e-9) || izz + ixx < iyy * (1.0 - 1e-9) {
         return Err(cx.err(at, f("inertia_kg_m2"), "violates the triangle inequality (no physical body has it)"));
     }
-    Ok(LinkInertia { mass_kg: mass, com_m: DVec3::from_array(c), inertia_kg_m2: mat })
+    Ok(mat)
 }
 
 /// Pull a field name out of toml's messages such as "unknown field `foo`" or "missing field `bar`".
