@@ -146,11 +146,7 @@ pub fn preflight<const N: usize>(
     distance: &dyn Fn(DVec3) -> Option<f64>,
 ) -> Result<PreflightReport<N>, PreflightError> {
     let mut data = Data::new(model);
-    let start = traj.sample(0.0).p;
-    let p0 = forward_kinematics(model, &mut data, q0).pos;
-    if (p0 - start).length() > 1e-6 {
-        return Err(PreflightError::StartMismatch { distance_m: (p0 - start).length() });
-    }
+    check_start(model, &mut data, traj, q0)?;
     let horizon = traj.duration_s().unwrap_or(opts.horizon_s);
     let steps = (horizon / opts.dt_s).ceil() as usize;
     let mut q = *q0;
@@ -162,7 +158,7 @@ pub fn preflight<const N: usize>(
         qd_max: JVec::zeros(),
         min_manipulability: f64::INFINITY,
     };
-    let mut first_limit: Option<(f64, usize, f64)> = None;
+    let mut first_limit: Option<LimitCrossing> = None;
     let mut q_prev = q;
     for k in 0..=steps {
         let t = (k as f64 * opts.dt_s).min(horizon);
@@ -178,58 +174,117 @@ pub fn preflight<const N: usize>(
             return Err(PreflightError::Singular { t_s: t, manipulability: w, threshold: opts.min_manipulability });
         }
         if k > 0 {
-            let qd = (q - q_prev) / opts.dt_s;
-            for i in 0..N {
-                report.qd_max[i] = report.qd_max[i].max(qd[i].abs());
-                let lim = model.joints[i].limit.velocity_rad_s;
-                if qd[i].abs() > lim {
-                    return Err(PreflightError::VelocityLimit {
-                        t_s: t,
-                        joint: i,
-                        name: model.joints[i].name.clone(),
-                        speed_rad_s: qd[i].abs(),
-                        limit_rad_s: lim,
-                    });
-                }
-            }
+            check_speeds(model, &mut report, &q, &q_prev, t, opts.dt_s)?;
         }
         for i in 0..N {
             report.q_min[i] = report.q_min[i].min(q[i]);
             report.q_max[i] = report.q_max[i].max(q[i]);
             if opts.check_limits
                 && first_limit.is_none()
-                && let Some(limit) = model.joints[i].limit.violated_bound(q[i])
+                && let Some(limit_rad) = model.joints[i].limit.violated_bound(q[i])
             {
-                // Bisect between the previous instant and this one.
-                let (mut lo, mut hi) = (t - opts.dt_s, t);
-                let mut q_lo = q_prev;
-                for _ in 0..50 {
-                    let mid = 0.5 * (lo + hi);
-                    let mut qm = q_lo;
-                    solve_position(model, &mut data, &mut qm, traj.sample(mid).p, opts.tol_m, 60);
-                    if model.joints[i].limit.violated_bound(qm[i]).is_some() {
-                        hi = mid;
-                    } else {
-                        lo = mid;
-                        q_lo = qm;
-                    }
-                }
-                first_limit = Some((hi, i, limit));
+                let t_s = bisect_limit_crossing(model, &mut data, traj, opts, i, &q_prev, t);
+                first_limit = Some(LimitCrossing { t_s, joint: i, limit_rad });
             }
         }
         report.samples += 1;
         q_prev = q;
     }
     report.q_end = q;
-    if let Some((t, i, limit)) = first_limit {
-        let worst = if limit < 0.0 { report.q_min[i] } else { report.q_max[i] };
-        return Err(PreflightError::JointLimit {
-            t_s: t,
-            joint: i,
-            name: model.joints[i].name.clone(),
-            limit_rad: limit,
-            worst_rad: worst,
-        });
+    if let Some(crossing) = first_limit {
+        return Err(limit_error(model, &report, crossing));
     }
     Ok(report)
+}
+
+/// The first position-limit crossing found: when (s), which joint, which bound (rad).
+#[derive(Clone, Copy)]
+struct LimitCrossing {
+    t_s: f64,
+    joint: usize,
+    limit_rad: f64,
+}
+
+/// The start configuration `q0` must put the end effector within 1e-6 m of the
+/// trajectory's start.
+fn check_start<const N: usize>(
+    model: &Model<N>,
+    data: &mut Data<N>,
+    traj: &Trajectory,
+    q0: &JVec<N>,
+) -> Result<(), PreflightError> {
+    let start = traj.sample(0.0).p;
+    let p0 = forward_kinematics(model, data, q0).pos;
+    if (p0 - start).length() > 1e-6 {
+        return Err(PreflightError::StartMismatch { distance_m: (p0 - start).length() });
+    }
+    Ok(())
+}
+
+/// Joint speeds (rad/s) between `q_prev` and `q`, `dt_s` (s) apart: recorded in
+/// `report.qd_max` and checked against each joint's velocity limit at time `t_s` (s).
+fn check_speeds<const N: usize>(
+    model: &Model<N>,
+    report: &mut PreflightReport<N>,
+    q: &JVec<N>,
+    q_prev: &JVec<N>,
+    t_s: f64,
+    dt_s: f64,
+) -> Result<(), PreflightError> {
+    let qd = (q - q_prev) / dt_s;
+    for i in 0..N {
+        report.qd_max[i] = report.qd_max[i].max(qd[i].abs());
+        let lim = model.joints[i].limit.velocity_rad_s;
+        if qd[i].abs() > lim {
+            return Err(PreflightError::VelocityLimit {
+                t_s,
+                joint: i,
+                name: model.joints[i].name.clone(),
+                speed_rad_s: qd[i].abs(),
+                limit_rad_s: lim,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// When joint `joint` first passes a limit between the previous instant `t_s - dt_s`
+/// (at `q_prev`) and `t_s` (s): 50 bisection steps of IK from the last feasible point;
+/// returns the first instant known to violate (s).
+fn bisect_limit_crossing<const N: usize>(
+    model: &Model<N>,
+    data: &mut Data<N>,
+    traj: &Trajectory,
+    opts: &PreflightOptions,
+    joint: usize,
+    q_prev: &JVec<N>,
+    t_s: f64,
+) -> f64 {
+    let (mut lo, mut hi) = (t_s - opts.dt_s, t_s);
+    let mut q_lo = *q_prev;
+    for _ in 0..50 {
+        let mid = 0.5 * (lo + hi);
+        let mut qm = q_lo;
+        solve_position(model, data, &mut qm, traj.sample(mid).p, opts.tol_m, 60);
+        if model.joints[joint].limit.violated_bound(qm[joint]).is_some() {
+            hi = mid;
+        } else {
+            lo = mid;
+            q_lo = qm;
+        }
+    }
+    hi
+}
+
+/// The error for a limit crossing, with the most extreme angle the joint reaches (rad).
+fn limit_error<const N: usize>(model: &Model<N>, report: &PreflightReport<N>, c: LimitCrossing) -> PreflightError {
+    let i = c.joint;
+    let worst = if c.limit_rad < 0.0 { report.q_min[i] } else { report.q_max[i] };
+    PreflightError::JointLimit {
+        t_s: c.t_s,
+        joint: i,
+        name: model.joints[i].name.clone(),
+        limit_rad: c.limit_rad,
+        worst_rad: worst,
+    }
 }
