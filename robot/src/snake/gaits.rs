@@ -584,44 +584,14 @@ pub fn track_point<const N: usize, R: PointReference>(
     reference: &R,
     p: &IvkParams,
 ) -> Result<IvkRun<N>, GaitError> {
-    let duration = non_negative("duration_s", p.duration_s)?;
-    let dt = positive("dt_s", p.dt_s)?;
-    let k = non_negative("feedback_gain_per_s", p.feedback_gain_per_s)?;
-    let lambda_max = non_negative("lambda_max_m", p.lambda_max_m)?;
-    let w0 = positive("manipulability_threshold_m3", p.manipulability_threshold_m3)?;
-    let k0 = non_negative("null_space_gain_per_s", p.null_space_gain_per_s)?;
-    for i in 0..N {
-        let v = finite("q0", q0[i])?;
-        if !model.joints[i].limit.contains(v) {
-            return Err(GaitError::InvalidParameter {
-                name: "q0",
-                value: v,
-                reason: "start pose outside the joint limits",
-            });
-        }
-    }
-    let steps_f = (duration / dt).round();
-    if steps_f > 1e8 {
-        return Err(GaitError::InvalidParameter { name: "dt_s", value: dt, reason: "more than 1e8 steps" });
-    }
-    let steps = steps_f as usize;
+    let s = IvkSettings::new(model, q0, p)?;
+    let (dt, steps) = (s.dt_s, s.steps);
 
     let mut data = Data::new(model);
     let mut q = *q0;
     let mut samples = Vec::with_capacity(steps + 1);
     let mut clamps = ClampStats::default();
     let (mut max_err, mut sum_sq, mut max_rate) = (0.0f64, 0.0f64, 0.0f64);
-
-    // Mid-range and range of each joint for the null-space term (unlimited joints: 0, skip).
-    let mid = JVec::<N>::from_fn(|i, _| {
-        let l = &model.joints[i].limit;
-        if l.lower_rad.is_finite() && l.upper_rad.is_finite() { 0.5 * (l.lower_rad + l.upper_rad) } else { 0.0 }
-    });
-    let inv_range_sq = JVec::<N>::from_fn(|i, _| {
-        let l = &model.joints[i].limit;
-        let r = l.upper_rad - l.lower_rad;
-        if r.is_finite() && r > 0.0 { 1.0 / (r * r) } else { 0.0 }
-    });
 
     let mut clamped_now = 0;
     for step in 0..=steps {
@@ -646,6 +616,89 @@ pub fn track_point<const N: usize, R: PointReference>(
             break;
         }
 
+        let k = s.k_per_s;
+        let task = Vector3::new(v_ref.x + k * err.x, v_ref.y + k * err.y, v_ref.z + k * err.z);
+        let qd = s.joint_rate(&jv, w, &task, &q);
+        max_rate = max_rate.max(qd.amax());
+        q += qd * dt;
+        clamped_now = clamp_to_limits(model, &mut q);
+        clamps.record(clamped_now);
+    }
+    let rms = (sum_sq / samples.len() as f64).sqrt();
+    Ok(IvkRun { samples, clamps, max_error_m: max_err, rms_error_m: rms, max_joint_rate_rad_s: max_rate })
+}
+
+/// The checked settings of a [`track_point`] run and the null-space weights of the model.
+struct IvkSettings<const N: usize> {
+    /// Integration step (s).
+    dt_s: f64,
+    /// Steps after the start sample.
+    steps: usize,
+    /// Position gain `K` (1/s).
+    k_per_s: f64,
+    /// Largest damping `lambda_max` (m).
+    lambda_max_m: f64,
+    /// Manipulability threshold `w0` (m^3).
+    w0_m3: f64,
+    /// Null-space gain `k0` (1/s).
+    k0_per_s: f64,
+    /// Middle of each joint's range (rad); 0 for unlimited joints.
+    mid_rad: JVec<N>,
+    /// `1 / range^2` of each joint (1/rad^2); 0 for unlimited joints.
+    inv_range_sq: JVec<N>,
+}
+
+impl<const N: usize> IvkSettings<N> {
+    /// Check `p` and the start pose `q0` (finite, within the limits) in the documented
+    /// order; at most 1e8 steps.
+    fn new(model: &Model<N>, q0: &JVec<N>, p: &IvkParams) -> Result<Self, GaitError> {
+        let duration = non_negative("duration_s", p.duration_s)?;
+        let dt = positive("dt_s", p.dt_s)?;
+        let k = non_negative("feedback_gain_per_s", p.feedback_gain_per_s)?;
+        let lambda_max = non_negative("lambda_max_m", p.lambda_max_m)?;
+        let w0 = positive("manipulability_threshold_m3", p.manipulability_threshold_m3)?;
+        let k0 = non_negative("null_space_gain_per_s", p.null_space_gain_per_s)?;
+        for i in 0..N {
+            let v = finite("q0", q0[i])?;
+            if !model.joints[i].limit.contains(v) {
+                return Err(GaitError::InvalidParameter {
+                    name: "q0",
+                    value: v,
+                    reason: "start pose outside the joint limits",
+                });
+            }
+        }
+        let steps_f = (duration / dt).round();
+        if steps_f > 1e8 {
+            return Err(GaitError::InvalidParameter { name: "dt_s", value: dt, reason: "more than 1e8 steps" });
+        }
+        // Mid-range and range of each joint for the null-space term (unlimited joints: 0, skip).
+        let mid_rad = JVec::<N>::from_fn(|i, _| {
+            let l = &model.joints[i].limit;
+            if l.lower_rad.is_finite() && l.upper_rad.is_finite() { 0.5 * (l.lower_rad + l.upper_rad) } else { 0.0 }
+        });
+        let inv_range_sq = JVec::<N>::from_fn(|i, _| {
+            let l = &model.joints[i].limit;
+            let r = l.upper_rad - l.lower_rad;
+            if r.is_finite() && r > 0.0 { 1.0 / (r * r) } else { 0.0 }
+        });
+        Ok(IvkSettings {
+            dt_s: dt,
+            steps: steps_f as usize,
+            k_per_s: k,
+            lambda_max_m: lambda_max,
+            w0_m3: w0,
+            k0_per_s: k0,
+            mid_rad,
+            inv_range_sq,
+        })
+    }
+
+    /// Joint rates (rad/s) for the task velocity `task` (m/s) at `q`: the damped
+    /// pseudo-inverse of the linear Jacobian `jv` (damping from the manipulability `w`,
+    /// m^3) plus the null-space pull towards mid-range.
+    fn joint_rate(&self, jv: &SMatrix<f64, 3, N>, w: f64, task: &Vector3<f64>, q: &JVec<N>) -> JVec<N> {
+        let (lambda_max, w0, k0) = (self.lambda_max_m, self.w0_m3, self.k0_per_s);
         let lambda_sq = if w < w0 { lambda_max * lambda_max * (1.0 - (w / w0).powi(2)) } else { 0.0 };
         let jjt = jv * jv.transpose() + Matrix3::identity() * lambda_sq;
         // J J^T + lambda^2 I is SPD unless J is exactly singular with no damping; fall back
@@ -655,19 +708,13 @@ pub fn track_point<const N: usize, R: PointReference>(
             .or_else(|| (jjt + Matrix3::identity() * (1e-9 + lambda_max * lambda_max)).try_inverse())
             .unwrap_or_else(Matrix3::zeros);
         let pinv: SMatrix<f64, N, 3> = jv.transpose() * inv;
-        let task = Vector3::new(v_ref.x + k * err.x, v_ref.y + k * err.y, v_ref.z + k * err.z);
         let mut qd = pinv * task;
         if k0 > 0.0 {
-            let grad = (mid - q).component_mul(&inv_range_sq) * k0;
+            let grad = (self.mid_rad - q).component_mul(&self.inv_range_sq) * k0;
             qd += grad - pinv * (jv * grad);
         }
-        max_rate = max_rate.max(qd.amax());
-        q += qd * dt;
-        clamped_now = clamp_to_limits(model, &mut q);
-        clamps.record(clamped_now);
+        qd
     }
-    let rms = (sum_sq / samples.len() as f64).sqrt();
-    Ok(IvkRun { samples, clamps, max_error_m: max_err, rms_error_m: rms, max_joint_rate_rad_s: max_rate })
 }
 
 /// FK of the tool point at `q` (m): the reference start for [`track_point`].
