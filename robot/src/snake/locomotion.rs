@@ -476,7 +476,6 @@ fn rhs(
     out: &mut [f64],
 ) -> usize {
     let n = p.links;
-    let l = p.half_length_m;
     let (theta, rest) = x.split_at(n);
     let pd = DVec2::new(rest[n + 2], rest[n + 3]);
     let theta_dot = &rest[2..n + 2];
@@ -485,7 +484,27 @@ fn rhs(
         w.u[j] = DVec2::new(c, s);
         w.nrm[j] = DVec2::new(-s, c);
     }
-    // Link velocities and friction forces.
+    let f_sum = friction_forces(p, a, pd, theta_dot, w);
+    let clamped = joint_torques(p, gait, t, theta, theta_dot, &mut w.tau);
+    mass_system(p, a, g, theta, theta_dot, w);
+    cholesky_solve(n, &mut w.m, &mut w.rhs);
+    out[..n].copy_from_slice(theta_dot);
+    out[n] = pd.x;
+    out[n + 1] = pd.y;
+    out[n + 2..2 * n + 2].copy_from_slice(&w.rhs);
+    let pdd = f_sum / (n as f64 * p.mass_kg);
+    out[2 * n + 2] = pdd.x;
+    out[2 * n + 3] = pdd.y;
+    clamped
+}
+
+/// Link centre velocities `w.v` (m/s) from the CM velocity `pd` (m/s) and the link rates
+/// (rad/s), and the anisotropic viscous friction on each link `w.f` (N); returns their
+/// sum (N). Needs the link frames `w.u`, `w.nrm`.
+#[allow(clippy::needless_range_loop)]
+fn friction_forces(p: &SnakeParams, a: &[f64], pd: DVec2, theta_dot: &[f64], w: &mut Work) -> DVec2 {
+    let n = p.links;
+    let l = p.half_length_m;
     let mut f_sum = DVec2::ZERO;
     for i in 0..n {
         let mut v = pd;
@@ -497,10 +516,23 @@ fn rhs(
         w.f[i] = f;
         f_sum += f;
     }
-    // Joint torques.
+    f_sum
+}
+
+/// Joint torques `tau` (N m) at `t` (s): PD towards the gait's references (clamped to the
+/// joint limit, rad), saturated at the torque limit; zero without a gait. Returns how
+/// many references were clamped.
+fn joint_torques(
+    p: &SnakeParams,
+    gait: Option<&(dyn Gait + Send + Sync)>,
+    t: f64,
+    theta: &[f64],
+    theta_dot: &[f64],
+    tau: &mut [f64],
+) -> usize {
     let mut clamped = 0;
-    for k in 0..n - 1 {
-        w.tau[k] = match gait {
+    for k in 0..p.links - 1 {
+        tau[k] = match gait {
             Some(gait) => {
                 let (mut r, mut rd) = gait.joint(k, t);
                 if r.abs() > p.joint_limit_rad || r.is_nan() {
@@ -515,7 +547,16 @@ fn rhs(
             None => 0.0,
         };
     }
-    // Mass matrix and right-hand side.
+    clamped
+}
+
+/// The mass matrix `w.m` (kg m^2) and right-hand side `w.rhs` (N m) of the link
+/// accelerations, from the friction forces `w.f`, the joint torques `w.tau` and the
+/// centripetal terms of the link rates (rad/s).
+#[allow(clippy::needless_range_loop)]
+fn mass_system(p: &SnakeParams, a: &[f64], g: &[f64], theta: &[f64], theta_dot: &[f64], w: &mut Work) {
+    let n = p.links;
+    let l = p.half_length_m;
     for j in 0..n {
         let mut q = 0.0;
         for i in 0..n {
@@ -537,15 +578,6 @@ fn rhs(
         }
         w.rhs[j] = q;
     }
-    cholesky_solve(n, &mut w.m, &mut w.rhs);
-    out[..n].copy_from_slice(theta_dot);
-    out[n] = pd.x;
-    out[n + 1] = pd.y;
-    out[n + 2..2 * n + 2].copy_from_slice(&w.rhs);
-    let pdd = f_sum / (n as f64 * p.mass_kg);
-    out[2 * n + 2] = pdd.x;
-    out[2 * n + 3] = pdd.y;
-    clamped
 }
 
 /// Solve `M x = b` in place (`M` SPD, row-major `n x n`, overwritten by its Cholesky factor;
