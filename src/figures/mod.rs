@@ -372,6 +372,8 @@ pub fn percentile_label(v: f64) -> String {
     format!("{p:.digits$}%")
 }
 
+/// Plot `p` on the axes `xr`, `yr` (linear or log): caption, mesh, data, reference
+/// lines, legend and notes; label areas of `x_area`, `y_area` px.
 fn chart_2d<DB, X, Y>(
     area: &DrawingArea<DB, Shift>,
     p: &LinePlot,
@@ -405,7 +407,33 @@ where
     }
     mesh.draw().pe()?;
 
-    let (xs, ys) = (chart.x_range(), chart.y_range());
+    draw_data_2d(&mut chart, p)?;
+    draw_ref_lines_2d(&mut chart, p)?;
+    let has_legend = p.series.iter().any(|s| !s.name.is_empty())
+        || !p.regions.is_empty()
+        || !p.hlines.is_empty()
+        || !p.vlines.is_empty();
+    if has_legend {
+        chart
+            .configure_series_labels()
+            .position(if p.legend_lower { SeriesLabelPosition::LowerRight } else { SeriesLabelPosition::UpperRight })
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.5))
+            .label_font((FONT, 15))
+            .draw()
+            .pe()?;
+    }
+    draw_notes(chart.plotting_area().strip_coord_spec(), &p.notes)
+}
+
+/// The plot's filled regions, then its series (non-finite points dropped), each with
+/// its legend entry.
+fn draw_data_2d<'a, DB, X, Y>(chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>, p: &LinePlot) -> Result<()>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
     for r in &p.regions {
         let c = r.color;
         chart
@@ -430,6 +458,18 @@ where
             anno.label(&s.name).legend(move |(x, y)| legend_glyph(style, c, x, y));
         }
     }
+    Ok(())
+}
+
+/// The plot's dashed horizontal and vertical reference lines across the whole chart,
+/// each with its legend entry (horizontal ones only when labelled).
+fn draw_ref_lines_2d<'a, DB, X, Y>(chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>, p: &LinePlot) -> Result<()>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    let (xs, ys) = (chart.x_range(), chart.y_range());
     for l in &p.hlines {
         let c = l.color;
         let anno = chart
@@ -447,21 +487,7 @@ where
             .label(&l.label)
             .legend(move |(x, y)| PathElement::new(vec![(x + 10, y - 7), (x + 10, y + 7)], c.stroke_width(2)));
     }
-    let has_legend = p.series.iter().any(|s| !s.name.is_empty())
-        || !p.regions.is_empty()
-        || !p.hlines.is_empty()
-        || !p.vlines.is_empty();
-    if has_legend {
-        chart
-            .configure_series_labels()
-            .position(if p.legend_lower { SeriesLabelPosition::LowerRight } else { SeriesLabelPosition::UpperRight })
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.5))
-            .label_font((FONT, 15))
-            .draw()
-            .pe()?;
-    }
-    draw_notes(chart.plotting_area().strip_coord_spec(), &p.notes)
+    Ok(())
 }
 
 fn legend_glyph<DB: DrawingBackend>(style: Style, c: RGBColor, x: i32, y: i32) -> DynElement<'static, DB, (i32, i32)> {
