@@ -36,9 +36,10 @@ use contract::names::Prefix;
 use contract::ports::{Ipc, Svc, wait_event};
 use contract::scenario::{ControlMode, Scenario};
 use contract::wire::{
-    self, Expect, OperatorSample, ProcessInfo, Ranges, StateSample, TelemetryFlags, mode, stop_cause,
+    self, CommandSample, Expect, OperatorSample, ProcessInfo, Ranges, StateSample, TelemetryFlags, mode, stop_cause,
 };
 use iceoryx2::port::listener::Listener;
+use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use intake::{FreshState, OperatorIntake, StateIntake};
 use outbox::{Measurement, Outbox, TickRecord};
@@ -144,6 +145,73 @@ pub struct ControllerNode<const N: usize> {
     granted: Option<RtGranted>,
 }
 
+impl Inbox {
+    /// Subscribe to the states (buffer of 8) and the operator, and listen for the state event.
+    fn open(ipc: &Ipc, prefix: &Prefix) -> Result<Inbox> {
+        Ok(Inbox {
+            state: ipc.state_subscriber(8)?,
+            operator: ipc.operator_subscriber()?,
+            state_ready: ipc.listener(&prefix.state_event())?,
+        })
+    }
+}
+
+/// The command publisher, or `None` (the message printed) when a live controller already
+/// owns this prefix's command service.
+fn open_command(ipc: &Ipc) -> Result<Option<Publisher<Svc, CommandSample, ()>>> {
+    match ipc.command_publisher() {
+        Err(e @ contract::ports::PortError::Owned { .. }) => {
+            eprintln!("controller: {e}");
+            Ok(None)
+        }
+        other => Ok(Some(other?)),
+    }
+}
+
+/// What the outbox takes from configure: the options, the scenario (gains), the loop's
+/// timing, the model identity the commands carry and the control mode.
+struct OutboxSettings<'a> {
+    args: &'a ControllerArgs,
+    scenario: &'a Scenario,
+    timing: &'a Timing,
+    expect: Expect,
+    mode: ControlMode,
+}
+
+/// Open the telemetry port and the command event, and fill the outbox around the
+/// already opened `command` port (sequence numbers from 0, a fresh sender id).
+fn open_outbox<const N: usize>(
+    ipc: &Ipc,
+    prefix: &Prefix,
+    command: Publisher<Svc, CommandSample, ()>,
+    s: &OutboxSettings<'_>,
+) -> Result<Outbox<N>> {
+    let OutboxSettings { args, scenario, timing, expect, .. } = *s;
+    let c = &scenario.controller;
+    Ok(Outbox {
+        command,
+        telemetry: ipc.telemetry_publisher()?,
+        command_ready: ipc.notifier(&prefix.command_event())?,
+        expect,
+        published_hash: if args.test_wrong_model_hash { expect.model_hash ^ 0xdead_beef } else { expect.model_hash },
+        sender: wire::new_sender_id(),
+        seq_cmd: 0,
+        seq_tel: 0,
+        kp: std::array::from_fn(|i| c.kp[i]),
+        kd: std::array::from_fn(|i| c.kd[i]),
+        cmd_mode: match s.mode {
+            ControlMode::Torque => mode::TORQUE,
+            ControlMode::Impedance => mode::IMPEDANCE,
+        },
+        deadline_ns: timing.deadline_ns,
+        rate_hz: timing.rate_hz,
+        planned_duration_s: timing.duration_s,
+        info: ProcessInfo::default(),
+        remote_hw: args.remote_hardware,
+        last_answered: None,
+    })
+}
+
 impl<const N: usize> ControllerNode<N> {
     /// Check the options and the scenario (preflight before anything moves), build the
     /// controller and open the ports.
@@ -168,45 +236,12 @@ impl<const N: usize> ControllerNode<N> {
         };
         let ipc = Ipc::new(&prefix, "controller")?;
         // One commander per robot: a live controller on this prefix is named, and refused.
-        let command = match ipc.command_publisher() {
-            Err(e @ contract::ports::PortError::Owned { .. }) => {
-                eprintln!("controller: {e}");
-                return Ok(Configured::Refused(ExitCode::from(2)));
-            }
-            other => other?,
+        let Some(command) = open_command(&ipc)? else {
+            return Ok(Configured::Refused(ExitCode::from(2)));
         };
-        let inbox = Inbox {
-            state: ipc.state_subscriber(8)?,
-            operator: ipc.operator_subscriber()?,
-            state_ready: ipc.listener(&prefix.state_event())?,
-        };
-        let c = &scenario.controller;
-        let outbox = Outbox {
-            command,
-            telemetry: ipc.telemetry_publisher()?,
-            command_ready: ipc.notifier(&prefix.command_event())?,
-            expect,
-            published_hash: if args.test_wrong_model_hash {
-                expect.model_hash ^ 0xdead_beef
-            } else {
-                expect.model_hash
-            },
-            sender: wire::new_sender_id(),
-            seq_cmd: 0,
-            seq_tel: 0,
-            kp: std::array::from_fn(|i| c.kp[i]),
-            kd: std::array::from_fn(|i| c.kd[i]),
-            cmd_mode: match prepared.mode {
-                ControlMode::Torque => mode::TORQUE,
-                ControlMode::Impedance => mode::IMPEDANCE,
-            },
-            deadline_ns: timing.deadline_ns,
-            rate_hz: timing.rate_hz,
-            planned_duration_s: timing.duration_s,
-            info: ProcessInfo::default(),
-            remote_hw: args.remote_hardware,
-            last_answered: None,
-        };
+        let inbox = Inbox::open(&ipc, &prefix)?;
+        let settings = OutboxSettings { args: &args, scenario, timing: &timing, expect, mode: prepared.mode };
+        let outbox = open_outbox(&ipc, &prefix, command, &settings)?;
         let states = StateIntake::new(expect, ranges, timing.state_timeout_ns, timing.period_ns, args.remote_hardware);
         // Telemetry is the controller's too: one per prefix (the command service refused
         // a second controller already; this catches a race between two starting).
