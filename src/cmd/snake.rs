@@ -257,6 +257,42 @@ fn gait_figures<G: Gait>(
     split_pitch_yaw: bool,
     files: &mut Vec<PathBuf>,
 ) -> Result<ClampStats> {
+    let samples = sample_gait(model, gait, duration)?;
+    let limit = model.joints[0].limit.upper_rad.to_degrees();
+    let fig = if split_pitch_yaw {
+        let pitch: Vec<usize> = (0..N).filter(|&j| !SeedSinusoid::is_yaw(j)).collect();
+        let yaw: Vec<usize> = (0..N).filter(|&j| SeedSinusoid::is_yaw(j)).collect();
+        Figure::Panels {
+            title: title.into(),
+            panels: vec![
+                joint_panel(&samples, limit, "Pitch joints (1, 3, .., 9)", &pitch),
+                joint_panel(&samples, limit, "Yaw joints (2, 4, .., 10)", &yaw),
+            ],
+            cols: 2,
+        }
+    } else {
+        let all: Vec<usize> = (0..N).collect();
+        let mut p = joint_panel(&samples, limit, title, &all);
+        p.title = title.into();
+        Figure::Plot(p)
+    };
+    files.extend(figures::save(dir, &format!("{name}_joints"), (1400, 650), &fig)?);
+    let shape = shape_figure(model, gait, title, duration)?;
+    files.extend(figures::save(dir, &format!("{name}_shape"), (1400, 650), &shape)?);
+    Ok(samples.stats)
+}
+
+/// A gait sampled at 401 instants over its duration: each joint's clamped angle (deg)
+/// against time (s), the clamped samples alone, and the clamp counts.
+struct GaitSamples {
+    angles: Vec<Vec<(f64, f64)>>,
+    clamped: Vec<Vec<(f64, f64)>>,
+    stats: ClampStats,
+}
+
+/// Sample `gait` at `t = 0, dt, .., duration` (s, `dt = duration / 400`), clamped to the
+/// model's limits.
+fn sample_gait<G: Gait>(model: &Model<N>, gait: &G, duration: f64) -> Result<GaitSamples> {
     let dt = duration / 400.0;
     let mut stats = ClampStats::default();
     let (mut q, mut qd) = (JVec::<N>::zeros(), JVec::<N>::zeros());
@@ -273,45 +309,34 @@ fn gait_figures<G: Gait>(
             }
         }
     }
-    let limit = model.joints[0].limit.upper_rad.to_degrees();
-    let lim_lines = |p: &mut LinePlot| {
-        for v in [limit, -limit] {
-            let label = if v > 0.0 { format!("actuator limits ±{limit:.0}°") } else { String::new() };
-            p.hlines.push(figures::RefLine { value: v, label, color: RGBColor(200, 0, 0) });
-        }
-    };
-    let panel = |sub: &str, js: &[usize]| {
-        let mut p = LinePlot::new(sub, "t (s)", "joint angle (deg)");
-        for &j in js {
-            p.series.push(Series::line(format!("joint {}", j + 1), angles[j].clone()).with_color(figures::color(j)));
-        }
-        let marks: Vec<(f64, f64)> = js.iter().flat_map(|&j| clamped[j].iter().copied()).collect();
-        if !marks.is_empty() {
-            p.series.push(
-                Series::crosses(format!("clamped samples ({})", marks.len()), marks).with_color(RGBColor(0, 0, 0)),
-            );
-        }
-        lim_lines(&mut p);
-        p.y_range = Some((-limit * 1.35, limit * 1.35));
-        p
-    };
-    let fig = if split_pitch_yaw {
-        let pitch: Vec<usize> = (0..N).filter(|&j| !SeedSinusoid::is_yaw(j)).collect();
-        let yaw: Vec<usize> = (0..N).filter(|&j| SeedSinusoid::is_yaw(j)).collect();
-        Figure::Panels {
-            title: title.into(),
-            panels: vec![panel("Pitch joints (1, 3, .., 9)", &pitch), panel("Yaw joints (2, 4, .., 10)", &yaw)],
-            cols: 2,
-        }
-    } else {
-        let all: Vec<usize> = (0..N).collect();
-        let mut p = panel(title, &all);
-        p.title = title.into();
-        Figure::Plot(p)
-    };
-    files.extend(figures::save(dir, &format!("{name}_joints"), (1400, 650), &fig)?);
+    Ok(GaitSamples { angles, clamped, stats })
+}
 
-    // Body shapes at a few instants.
+/// Joint angles (deg) of the joints `js` against time, their clamped samples marked, and
+/// the actuator limits `+/- limit` (deg) as reference lines.
+fn joint_panel(samples: &GaitSamples, limit: f64, sub: &str, js: &[usize]) -> LinePlot {
+    let mut p = LinePlot::new(sub, "t (s)", "joint angle (deg)");
+    for &j in js {
+        p.series
+            .push(Series::line(format!("joint {}", j + 1), samples.angles[j].clone()).with_color(figures::color(j)));
+    }
+    let marks: Vec<(f64, f64)> = js.iter().flat_map(|&j| samples.clamped[j].iter().copied()).collect();
+    if !marks.is_empty() {
+        p.series
+            .push(Series::crosses(format!("clamped samples ({})", marks.len()), marks).with_color(RGBColor(0, 0, 0)));
+    }
+    for v in [limit, -limit] {
+        let label = if v > 0.0 { format!("actuator limits ±{limit:.0}°") } else { String::new() };
+        p.hlines.push(figures::RefLine { value: v, label, color: RGBColor(200, 0, 0) });
+    }
+    p.y_range = Some((-limit * 1.35, limit * 1.35));
+    p
+}
+
+/// Body shapes (FK of the clamped gait) at `t = 0, 1/4, 1/2, 3/4` of `duration` (s):
+/// top view on the ground plane (x-z) and side view (x-y), in m.
+fn shape_figure<G: Gait>(model: &Model<N>, gait: &G, title: &str, duration: f64) -> Result<Figure> {
+    let (mut q, mut qd) = (JVec::<N>::zeros(), JVec::<N>::zeros());
     let mut data = Data::new(model);
     let mut top = LinePlot::new("Top view: ground plane", "x (m)", "z (m)");
     let mut side = LinePlot::new("Side view", "x (m)", "y (up) (m)");
@@ -326,13 +351,7 @@ fn gait_figures<G: Gait>(
     }
     top.equal_aspect = true;
     side.equal_aspect = true;
-    files.extend(figures::save(
-        dir,
-        &format!("{name}_shape"),
-        (1400, 650),
-        &Figure::Panels { title: format!("{title}: body shape (FK)"), panels: vec![top, side], cols: 2 },
-    )?);
-    Ok(stats)
+    Ok(Figure::Panels { title: format!("{title}: body shape (FK)"), panels: vec![top, side], cols: 2 })
 }
 
 fn ivk_figures(dir: &Path, model: &Model<N>, run: &robot::snake::gaits::IvkRun<N>) -> Result<Vec<PathBuf>> {

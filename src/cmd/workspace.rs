@@ -142,8 +142,20 @@ fn branch_name(flipped: bool, positive: bool) -> &'static str {
     }
 }
 
+/// Draw the r-z cross-section on an `n` x `n` joint grid and the 3D point cloud; returns
+/// the figure files.
 fn draw(dir: &Path, model: &Model<3>, ws: &ElbowWorkspace, n: usize) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
+    let p = section_plot(model, ws, n);
+    files.extend(figures::save(dir, "workspace_section", (1000, 900), &Figure::Plot(p))?);
+    let p3 = cloud_plot(ws);
+    files.extend(figures::save(dir, "workspace_3d", (1000, 900), &Figure::ThreeD(p3))?);
+    Ok(files)
+}
+
+/// The r-z cross-section (m): the reachable region on an `n` x `n` grid of (q2, q3), its
+/// boundary, the seed's line and the arm at home.
+fn section_plot(model: &Model<3>, ws: &ElbowWorkspace, n: usize) -> LinePlot {
     let ik = ws.ik();
     let lim = |j: usize| {
         let (lo, hi) = ik.limits[j];
@@ -153,15 +165,6 @@ fn draw(dir: &Path, model: &Model<3>, ws: &ElbowWorkspace, n: usize) -> Result<V
             hi.min(std::f64::consts::PI).to_degrees()
         )
     };
-    // Filled region: each cell of the (q2, q3) grid maps to a quadrilateral of the section.
-    let pts = ws.section_samples(n);
-    let mut cells = Vec::with_capacity((n - 1) * (n - 1));
-    for i in 0..n - 1 {
-        for j in 0..n - 1 {
-            let at = |a: usize, b: usize| pts[a * n + b];
-            cells.push(vec![at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)]);
-        }
-    }
     let mut p = LinePlot::new(
         format!("Workspace cross-section (r-z plane), q2 {}, q3 {}, q1 free", lim(1), lim(2)),
         "r = sqrt(x² + y²) (m)",
@@ -169,7 +172,7 @@ fn draw(dir: &Path, model: &Model<3>, ws: &ElbowWorkspace, n: usize) -> Result<V
     );
     p.regions.push(Region {
         name: "reachable within the joint limits".into(),
-        polygons: cells,
+        polygons: section_cells(ws, n),
         color: RGBColor(170, 205, 240),
     });
     for (k, curve) in ws.section_boundary(400).into_iter().enumerate() {
@@ -193,9 +196,25 @@ fn draw(dir: &Path, model: &Model<3>, ws: &ElbowWorkspace, n: usize) -> Result<V
     p.series.push(Series::dots("", home).with_color(RGBColor(60, 60, 60)).with_style(Style::Dots(5)));
     p.equal_aspect = true;
     p.legend_lower = true;
-    files.extend(figures::save(dir, "workspace_section", (1000, 900), &Figure::Plot(p))?);
+    p
+}
 
-    // 3D cloud, coloured by height.
+/// Filled region: each cell of the `n` x `n` (q2, q3) grid maps to a quadrilateral of
+/// the section (r, z in m).
+fn section_cells(ws: &ElbowWorkspace, n: usize) -> Vec<Vec<(f64, f64)>> {
+    let pts = ws.section_samples(n);
+    let mut cells = Vec::with_capacity((n - 1) * (n - 1));
+    for i in 0..n - 1 {
+        for j in 0..n - 1 {
+            let at = |a: usize, b: usize| pts[a * n + b];
+            cells.push(vec![at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)]);
+        }
+    }
+    cells
+}
+
+/// The 3D workspace as a point cloud (m), in six height bands coloured by z.
+fn cloud_plot(ws: &ElbowWorkspace) -> Plot3d {
     let cloud = ws.cloud(24, 48);
     let (zmin, zmax) = cloud.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| (a.min(q.z), b.max(q.z)));
     let bands = 6;
@@ -214,14 +233,12 @@ fn draw(dir: &Path, model: &Model<3>, ws: &ElbowWorkspace, n: usize) -> Result<V
             color: Some(c),
         });
     }
-    let p3 = Plot3d {
+    Plot3d {
         title: "3D workspace: the section swept about z (point cloud)".into(),
         labels: ["x (m)".into(), "y (m)".into(), "z (m)".into()],
         series,
         notes: vec![format!("{} points", cloud.len())],
         yaw: 0.7,
         pitch: 0.45,
-    };
-    files.extend(figures::save(dir, "workspace_3d", (1000, 900), &Figure::ThreeD(p3))?);
-    Ok(files)
+    }
 }
