@@ -130,29 +130,30 @@ fn a_peer_sending_bad_samples_is_named_and_ignored_and_the_run_goes_on() {
     assert!((sent - 2..=sent).contains(&(rejected + ignored)), "{e}");
     assert!(e["first_reject"].as_str().unwrap().contains("unknown mode or request 99"), "{e}");
     // The monitor logged every request with its sender.
-    let rep = json(&mon_dir.join("report.json"));
-    let logged = rep["operator_requests"].as_array().unwrap();
+    let rep = monitor::report::read(&mon_dir).unwrap();
+    let logged = &rep.operator_requests;
     assert!(logged.len() as u64 >= sent - 2, "{} of {sent} requests logged", logged.len());
     assert!(
         logged
             .iter()
-            .all(|o| o["node"] == node.as_str() && o["pid"].as_i64() == Some(pid) && o["request"] == "unknown")
+            .all(|o| o.node.as_deref() == Some(node.as_str()) && o.pid == Some(pid as i32) && o.request == "unknown")
     );
     // The real peers sent nothing bad, so they are not listed; no second publisher got in.
-    let listed = rep["safety"]["bad_senders"].as_array().unwrap();
-    assert!(listed.is_empty(), "{listed:?}");
-    for s in ["command", "state", "telemetry"] {
-        assert_eq!(rep["streams"][s]["second_publisher"].as_u64(), Some(0), "{s}");
+    assert!(rep.safety.bad_senders.is_empty(), "{:?}", rep.safety.bad_senders);
+    let st = &rep.streams;
+    for (s, c) in [("command", &st.command), ("state", &st.state), ("telemetry", &st.telemetry)] {
+        assert_eq!(c.second_publisher, 0, "{s}");
     }
     let hw_doc = json(&hw_dir.join("hardware.json"));
     assert_eq!(hw_doc["rejected_commands"].as_u64(), Some(0), "{hw_doc}");
     assert_eq!(hw_doc["safe_stop_events"].as_u64(), Some(0), "the rogue caused a safe stop");
-    assert_eq!(rep["safety"]["safe_stop_events"].as_u64(), Some(0));
+    assert_eq!(rep.safety.safe_stop_events, 0);
     // A monitor of its own process locks its memory where that is safe.
     let can_lock = rtsys::setup::can_lock_all_future_memory();
-    assert_eq!(rep["machine"]["monitor"]["memory_locked"].as_bool(), Some(can_lock), "{}", rep["machine"]);
+    let locked = rep.machine.monitor.as_ref().map(|m| m.memory_locked);
+    assert_eq!(locked, Some(can_lock), "{:?}", rep.machine);
     // The arm kept tracking (rms: one VM stall may still cost a few mm at its worst).
-    assert!(rep["tracking"]["ee_error_rms_m"].as_f64().unwrap() < 1e-3, "{}", rep["tracking"]);
+    assert!(rep.tracking.ee_error_rms_m < 1e-3, "{:?}", rep.tracking);
     let out = std::fs::read_to_string(dir.join("monitor.out")).unwrap();
     assert!(out.contains(&format!("operator request `unknown` from node `{node}` (pid {pid}")), "{out}");
     // No safe stop at any time: the rogue never got between the controller and the arm.
