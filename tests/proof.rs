@@ -208,18 +208,22 @@ fn hold_and_resume_run(attempt: u32) -> (Report, PathBuf, String) {
 fn an_operator_hold_and_resume_keep_the_tip_on_its_reference_and_time_runs_on() {
     let _alone = alone();
     // A stall of the shared VM longer than the state timeout (20 periods) is a real
-    // loss of the hardware, which the run reports and which moves the tip; this test is
-    // about the hold and the resume, so it asks for a run without one (at most 3 tries).
+    // loss of the hardware, and skipped ticks fail the verdict's coverage; this test is
+    // about the hold and the resume, so it asks for a run without either (at most 3
+    // tries).
     let (r, out, p) = (1..=3)
         .map(hold_and_resume_run)
         .find(|(r, _, _)| {
-            let lost = r.safety.stale_states;
-            if lost > 0 {
-                eprintln!("hold/resume: the hardware was lost for {lost} ticks (a machine stall); running again");
+            let (lost, short) = (r.safety.stale_states, (r.ticks as f64) < 0.99 * r.rate_hz * r.planned_duration_s);
+            if lost > 0 || short {
+                eprintln!(
+                    "hold/resume: {lost} ticks without the hardware, {} ticks run (a machine stall); again",
+                    r.ticks
+                );
             }
-            lost == 0
+            lost == 0 && !short
         })
-        .expect("three runs, each with a loss of the hardware (a machine stall of 20 ms or more)");
+        .expect("three runs, each with a loss of the hardware or skipped ticks (machine stalls)");
     assert!(
         r.tracking.ee_error_max_m < 1e-3,
         "tip error {} m through the hold and the resume",

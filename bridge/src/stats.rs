@@ -7,22 +7,14 @@ use serde_json::{Value, json};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// A latency histogram (ns, 1 ns to 60 s, 3 digits).
+/// A latency histogram ([`contract::latency::histogram`]).
 pub fn histogram() -> Histogram<u64> {
-    Histogram::new_with_bounds(1, 60_000_000_000, 3).expect("valid histogram bounds")
+    contract::latency::histogram().expect("valid histogram bounds")
 }
 
 /// `{count, p50_ns, p90_ns, p99_ns, p999_ns, p9999_ns, max_ns}`, as in the run report.
 pub fn summary(h: &Histogram<u64>) -> Value {
-    json!({
-        "count": h.len(),
-        "p50_ns": h.value_at_quantile(0.5),
-        "p90_ns": h.value_at_quantile(0.9),
-        "p99_ns": h.value_at_quantile(0.99),
-        "p999_ns": h.value_at_quantile(0.999),
-        "p9999_ns": h.value_at_quantile(0.9999),
-        "max_ns": h.max(),
-    })
+    serde_json::to_value(contract::latency::LatencySummary::of(h)).unwrap_or_default()
 }
 
 /// Counters of one service in one direction.

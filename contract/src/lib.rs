@@ -11,6 +11,7 @@
 //! `docs/contract.md` describes the same contract for implementers in other languages.
 #![warn(missing_docs)]
 
+pub mod latency;
 pub mod names;
 pub mod ownership;
 pub mod ports;

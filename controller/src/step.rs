@@ -157,14 +157,17 @@ impl<const N: usize> Controller<N> {
             self.law.reset(&m.q);
             return self.hold_output(resume);
         }
+        // The attach sets the task's time for now: it does not advance again this tick.
+        let mut dt_task = dt;
         if self.sup.needs_attach() {
+            dt_task = 0.0;
             self.law.reset(&m.q);
             let tip = forward_kinematics(&self.model, &mut self.data, &m.q);
             jacobian_from_fk(&mut self.data);
             let v = self.data.jacobian.fixed_rows::<3>(0) * m.qd;
             self.sup.attach(t_s, tip.pos, DVec3::new(v[0], v[1], v[2]), tip.rot);
         }
-        let tr = self.sup.track(t_s, dt, m.force);
+        let tr = self.sup.track(t_s, dt_task, m.force);
         let (law_dt, after_gap) = self.sup.law_dt(dt);
         if after_gap {
             self.law.reset(&m.q);

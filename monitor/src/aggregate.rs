@@ -13,9 +13,10 @@ use hdrhistogram::Histogram;
 use serde::{Deserialize, Serialize};
 
 /// Highest latency the histograms resolve (ns): 100 s. Larger values are recorded as this.
-pub const LATENCY_HIGH_NS: u64 = 100_000_000_000;
+pub const LATENCY_HIGH_NS: u64 = contract::latency::HIGH_NS;
 /// Significant decimal digits of the latency histograms (0.1 % resolution).
-pub const LATENCY_SIGFIG: u8 = 3;
+pub const LATENCY_SIGFIG: u8 = contract::latency::SIGFIG;
+pub use contract::latency::LatencySummary;
 /// Deadline misses kept with their tick and time; all are counted.
 pub const DEADLINE_MISS_KEEP: usize = 1000;
 /// Rejected samples kept with their reason text; all are counted.
@@ -74,46 +75,9 @@ impl LatencyKind {
     }
 }
 
-/// Percentiles of one latency (ns); all 0 when `count` is 0.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct LatencySummary {
-    /// Values recorded.
-    pub count: u64,
-    /// Median (ns).
-    pub p50_ns: u64,
-    /// 90th percentile (ns).
-    pub p90_ns: u64,
-    /// 99th percentile (ns).
-    pub p99_ns: u64,
-    /// 99.9th percentile (ns).
-    pub p999_ns: u64,
-    /// 99.99th percentile (ns).
-    pub p9999_ns: u64,
-    /// Largest value (ns).
-    pub max_ns: u64,
-}
-
-impl LatencySummary {
-    /// Summary of a histogram of nanoseconds.
-    pub fn of(h: &Histogram<u64>) -> Self {
-        if h.is_empty() {
-            return LatencySummary::default();
-        }
-        LatencySummary {
-            count: h.len(),
-            p50_ns: h.value_at_quantile(0.5),
-            p90_ns: h.value_at_quantile(0.9),
-            p99_ns: h.value_at_quantile(0.99),
-            p999_ns: h.value_at_quantile(0.999),
-            p9999_ns: h.value_at_quantile(0.9999),
-            max_ns: h.max(),
-        }
-    }
-}
-
 /// A new latency histogram: 1 ns to [`LATENCY_HIGH_NS`], [`LATENCY_SIGFIG`] digits.
 pub fn latency_histogram() -> Result<Histogram<u64>, hdrhistogram::CreationError> {
-    Histogram::new_with_bounds(1, LATENCY_HIGH_NS, LATENCY_SIGFIG)
+    contract::latency::histogram()
 }
 
 /// The sample streams the monitor subscribes to.

@@ -26,15 +26,7 @@ impl<const N: usize> ClikRneaPd<N> {
 }
 
 impl<const N: usize> ControlLaw<N> for ClikRneaPd<N> {
-    fn name(&self) -> &'static str {
-        NAME
-    }
-    fn reset(&mut self, q: &JVec<N>) {
-        self.ik.q_d = *q;
-    }
-    fn joint_reference(&self) -> &JVec<N> {
-        &self.ik.q_d
-    }
+    ik_reference_law!();
     #[inline]
     fn update(
         &mut self,

@@ -13,6 +13,23 @@
 //! [`ControlLaw`], a variant of [`Law`] with one line in [`Law::configure`]'s match, and
 //! its name in [`contract::scenario::LAWS`] (`docs/control.md`).
 
+/// The [`ControlLaw`] methods of a law whose joint reference is its CLIK
+/// [`IkReference`] (the field `ik`) and whose name is its module's `NAME`: `name`,
+/// `reset` (the reference starts at the measured `q`) and `joint_reference`.
+macro_rules! ik_reference_law {
+    () => {
+        fn name(&self) -> &'static str {
+            NAME
+        }
+        fn reset(&mut self, q: &JVec<N>) {
+            self.ik.q_d = *q;
+        }
+        fn joint_reference(&self) -> &JVec<N> {
+            &self.ik.q_d
+        }
+    };
+}
+
 pub mod cartesian_impedance;
 pub mod clik_rnea_pd;
 pub mod computed_torque;

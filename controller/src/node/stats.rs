@@ -18,22 +18,14 @@ pub(crate) struct Histograms {
 
 impl Histograms {
     pub fn new() -> Result<Self, hdrhistogram::CreationError> {
-        let h = || Histogram::<u64>::new_with_bounds(1, 60_000_000_000, 3);
+        let h = contract::latency::histogram;
         Ok(Histograms { wake: h()?, compute: h()?, state_age: h()?, round_trip: h()? })
     }
 }
 
 /// `{count, p50_ns, ..., max_ns}` of a histogram, for `controller.json`.
 pub(crate) fn summary(h: &Histogram<u64>) -> serde_json::Value {
-    serde_json::json!({
-        "count": h.len(),
-        "p50_ns": h.value_at_quantile(0.5),
-        "p90_ns": h.value_at_quantile(0.9),
-        "p99_ns": h.value_at_quantile(0.99),
-        "p999_ns": h.value_at_quantile(0.999),
-        "p9999_ns": h.value_at_quantile(0.9999),
-        "max_ns": h.max(),
-    })
+    serde_json::to_value(contract::latency::LatencySummary::of(h)).unwrap_or_default()
 }
 
 /// Counters of the loop.

@@ -7,10 +7,10 @@ use std::io::{IsTerminal, Write};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-/// A latency histogram of nanoseconds, 1 ns to 60 s, 3 significant digits (the same
-/// bounds as the controller's and the monitor's).
+/// A latency histogram of nanoseconds with the bounds of every other one in the stack
+/// ([`contract::latency::histogram`]: 1 ns to 100 s, 3 significant digits).
 pub fn hist() -> Histogram<u64> {
-    Histogram::<u64>::new_with_bounds(1, 60_000_000_000, 3).expect("valid histogram bounds")
+    contract::latency::histogram().expect("valid histogram bounds")
 }
 
 /// Record one value (ns); 0 is recorded as 1 ns (the histogram's lowest value).
