@@ -37,25 +37,11 @@ CL=$!
 run client
 wait $CL || true
 
-row() { # label jq-expression
-  printf "| %s | %s | %s |\n" "$1" \
-    "$(jq -r "$2" "$OUT/no-client/report.json" 2>/dev/null || echo -)" \
-    "$(jq -r "$2" "$OUT/client/report.json" 2>/dev/null || echo -)"
-}
-us() { echo "(.latency.$1.$2 / 1000 | . * 10 | round / 10)"; }
+. scripts/report_table.sh
 {
   echo "| $D s at 1 kHz, --foxglove | no client | a client on every channel |"
   echo "|---|---:|---:|"
-  row ticks .ticks
-  row "deadline misses" .deadline_misses
-  row "miss fraction (%)" '(.deadline_misses / .ticks * 100 * 1000 | round / 1000)'
-  row verdict .verdict
-  for m in wake round_trip command_delivery; do
-    for p in p50_ns p99_ns p999_ns max_ns; do
-      row "$m ${p%_ns} (us)" "$(us $m $p)"
-    done
-  done
-  row "monitor missed samples" .safety.monitor_missed
+  report_rows "$OUT/no-client/report.json" "$OUT/client/report.json"
   echo
   echo "Client: $(head -1 "$OUT/client.log")"
 } | tee "$OUT/summary.md"

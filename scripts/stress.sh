@@ -39,25 +39,11 @@ run hog
 kill $HOG 2>/dev/null || true
 wait $HOG 2>/dev/null || true
 
-row() { # label jq-expression
-  printf "| %s | %s | %s |\n" "$1" \
-    "$(jq -r "$2" "$OUT/baseline/report.json" 2>/dev/null || echo -)" \
-    "$(jq -r "$2" "$OUT/hog/report.json" 2>/dev/null || echo -)"
-}
-us() { echo "(.latency.$1.$2 / 1000 | . * 10 | round / 10)"; }
+. scripts/report_table.sh
+A=$OUT/baseline/report.json B=$OUT/hog/report.json
 {
   echo "| $D s at 1 kHz | without hog | with stress-ng --cpu $CORES |"
   echo "|---|---:|---:|"
-  row ticks .ticks
-  row "deadline misses" .deadline_misses
-  row "miss fraction (%)" '(.deadline_misses / .ticks * 100 * 1000 | round / 1000)'
-  row overruns .overruns
-  row verdict .verdict
-  for m in wake round_trip command_delivery; do
-    for p in p50_ns p99_ns p999_ns max_ns; do
-      row "$m ${p%_ns} (us)" "$(us $m $p)"
-    done
-  done
-  row "monitor missed samples" .safety.monitor_missed
-  row "controller policy / priority" '"\(.machine.controller.policy) / \(.machine.controller.priority)"'
+  report_rows "$A" "$B"
+  report_row "controller policy / priority" '"\(.machine.controller.policy) / \(.machine.controller.priority)"' "$A" "$B"
 } | tee "$OUT/side-by-side.md"
