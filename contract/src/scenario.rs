@@ -277,8 +277,9 @@ struct FileSpec {
     #[allow(dead_code)]
     #[serde(default)]
     tip: Option<String>,
-    #[serde(default)]
-    description: Option<String>,
+    /// Free text for the reader; checked to be a string, not used.
+    #[serde(default, rename = "description")]
+    _description: Option<String>,
     rate_hz: Spanned<f64>,
     duration_s: Spanned<f64>,
     start: StartSpec,
@@ -616,7 +617,6 @@ impl Scenario {
     ) -> Result<Scenario, SpecError> {
         let cx = Cx { src: text, file: label };
         let f: FileSpec = toml::from_str(text).map_err(|e| SpecError::from_toml(text, label, &e))?;
-        let _ = &f.description;
         let dof = robot.chain.dof();
         let rate_hz = cx.num(&f.rate_hz, "rate_hz", MIN_RATE_HZ, MAX_RATE_HZ)?;
         let duration_s = cx.num(&f.duration_s, "duration_s", 1e-3, 1e6)?;

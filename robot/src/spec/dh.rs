@@ -17,8 +17,9 @@ use toml::Spanned;
 #[serde(deny_unknown_fields)]
 struct FileSpec {
     name: String,
-    #[serde(default)]
-    description: Option<String>,
+    /// Free text for the reader; checked to be a string, not used.
+    #[serde(default, rename = "description")]
+    _description: Option<String>,
     #[serde(default)]
     gravity_m_s2: Option<Spanned<[f64; 3]>>,
     dh: Vec<Spanned<RowSpec>>,
@@ -126,7 +127,6 @@ impl RobotSpec {
     pub fn parse_toml(src: &str, file: &str) -> Result<RobotSpec, SpecError> {
         let cx = Ctx { src, file };
         let spec: FileSpec = toml::from_str(src).map_err(|e| SpecError::from_toml(src, file, &e))?;
-        let _ = &spec.description;
         let gravity = parse_gravity(&cx, spec.gravity_m_s2.as_ref())?;
         if spec.dh.is_empty() {
             return Err(cx.err(0, "dh", "the table has no rows"));
