@@ -39,7 +39,14 @@ fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
     let scenario = |name: &str| root.join("config/scenarios").join(name).display().to_string();
     let (default, seed_line) = (scenario("default.toml"), scenario("seed-line.toml"));
     // Files every case finds in its folder: a malformed scenario, a used output folder.
+    // A start 9 m away, out of the 3 m arm's reach.
+    let arm = root.join("config/robots/arm.toml").display().to_string();
+    let far = std::fs::read_to_string(&default)
+        .unwrap()
+        .replace("\"../robots/arm.toml\"", &format!("{arm:?}"))
+        .replace("point_m = [1.70711, 0.0, 1.90711]", "point_m = [9.0, 0.0, 1.9]");
     let setup = |d: &Path| {
+        std::fs::write(d.join("far.toml"), &far).unwrap();
         std::fs::write(d.join("bad.toml"), "name = \"x\"\nrate_hz = [1\n").unwrap();
         std::fs::create_dir_all(d.join("used")).unwrap();
         std::fs::write(d.join("used/report.json"), "{}").unwrap();
@@ -63,6 +70,10 @@ fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
         (vec!["run", "--scenario", "bad.toml"], malformed.into()),
         (vec!["run", "--scenario", &seed_line], preflight.into()),
         (vec!["run", "--max-miss-fraction", "2"], fraction.into()),
+        (
+            vec!["run", "--scenario", "far.toml"],
+            "far.toml, [start]: the start pose (9.00000, 0.00000, 1.90000) m is not reached from the hint".into(),
+        ),
         (vec!["run", "--hardware", "bogus"], "invalid value 'bogus' for '--hardware <HARDWARE>'".into()),
         (vec!["run", "--max-csv-mb", "0"], "--max-csv-mb must be a positive number of MB, got 0".into()),
         (vec!["run", "--prefix", "bad/x"], prefix.into()),

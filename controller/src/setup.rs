@@ -16,8 +16,13 @@ use robot::{JVec, Model};
 pub enum SetupError {
     /// The start is not one value per joint, or its tip pose has no IK solution near
     /// the hint.
-    #[error(transparent)]
-    Start(#[from] robot::ik::start::StartError),
+    #[error("{}, [start]: {source}", path.display())]
+    Start {
+        /// The scenario file.
+        path: std::path::PathBuf,
+        /// What is wrong with its start.
+        source: robot::ik::start::StartError,
+    },
     /// The trajectory is infeasible.
     #[error("preflight refused the scenario: {0}")]
     Preflight(PreflightError),
@@ -29,7 +34,8 @@ pub enum SetupError {
 /// The start configuration: the scenario's joint values, or IK of its start pose from
 /// its hint.
 pub fn start_configuration<const N: usize>(model: &Model<N>, scenario: &Scenario) -> Result<JVec<N>, SetupError> {
-    Ok(robot::ik::start::start_configuration(model, &scenario.start())?)
+    robot::ik::start::start_configuration(model, &scenario.start())
+        .map_err(|source| SetupError::Start { path: scenario.path.clone(), source })
 }
 
 /// Walk the scenario's trajectory (one period of a periodic one) through IK.

@@ -288,7 +288,7 @@ fn start_of<const N: usize>(m: &Model<N>, s: &Scenario) -> Result<robot::JVec<N>
         );
     }
     robot::ik::start::start_configuration(m, &s.start())
-        .map_err(|e| anyhow::anyhow!("the scenario {}: {e}", s.path.display()))
+        .map_err(|e| anyhow::anyhow!("{}, [start]: {e}", s.path.display()))
 }
 
 /// `<custom>`: the model hash, its words, the contract version and the scenario's

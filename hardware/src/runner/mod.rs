@@ -57,7 +57,7 @@ impl<F: HardwareFactory> robot::DofVisitor for Visit<F> {
     fn visit<const N: usize>(self, model: robot::Model<N>) -> Result<ExitCode> {
         signals::install();
         let q0 = robot::ik::start::start_configuration(&model, &self.scenario.start())
-            .map_err(|e| anyhow::anyhow!("the scenario {}: {e}", self.scenario.path.display()))?;
+            .map_err(|e| anyhow::anyhow!("{}, [start]: {e}", self.scenario.path.display()))?;
         let expect = Expect::for_model(&model);
         let margin = if self.args.ignore_joint_limits { 10.0 } else { 0.2 };
         let ranges = Ranges::from_model(&model, margin, 3.0);

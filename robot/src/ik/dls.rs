@@ -391,6 +391,9 @@ impl<const N: usize> Posture<N> {
     }
 }
 
+/// The light damping of the Newton solvers ([`solve_position`], [`solve_pose`]).
+const NEWTON_DAMPING: Damping = Damping { lambda_max: 1e-3, w_threshold: 1e-3 };
+
 /// Position IK by damped Newton iterations from `q` (rad), to `tol_m`; returns the
 /// final error (m). Used by the preflight check; joint limits are not applied, so
 /// that a violation can be found and reported.
@@ -402,7 +405,7 @@ pub fn solve_position<const N: usize>(
     tol_m: f64,
     max_iter: usize,
 ) -> f64 {
-    let damping = Damping { lambda_max: 1e-3, w_threshold: 1e-3 };
+    let damping = NEWTON_DAMPING;
     let mut err = f64::INFINITY;
     for _ in 0..max_iter {
         forward_kinematics(model, data, q);
@@ -431,7 +434,7 @@ pub fn solve_pose<const N: usize>(
     tol: f64,
     max_iter: usize,
 ) -> (f64, f64) {
-    let damping = Damping { lambda_max: 1e-3, w_threshold: 1e-3 };
+    let damping = NEWTON_DAMPING;
     let mut err = (f64::INFINITY, f64::INFINITY);
     for _ in 0..max_iter {
         forward_kinematics(model, data, q);
