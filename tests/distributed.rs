@@ -14,7 +14,8 @@
 mod common;
 
 use common::{Output, Proc, alone, exe, prefix, root, tolerant_scenario};
-use serde_json::Value;
+use bridge::report::BridgeReport;
+use monitor::Report;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -161,9 +162,10 @@ fn wait_for(log: &Path, what: &str, timeout: Duration) -> bool {
     false
 }
 
-fn json(p: &Path) -> Value {
+/// A JSON file of a run folder (`report.json`, `bridge.json`), typed.
+fn json<T: serde::de::DeserializeOwned>(p: &Path) -> T {
     let t = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    serde_json::from_str(&t).unwrap()
+    serde_json::from_str(&t).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
 fn log_of(p: &Path) -> String {
@@ -246,28 +248,29 @@ fn a_remote_monitor_sees_the_same_run_as_a_local_one() {
         "remote monitor: {}",
         log_of(&dir.join("mon-b.log"))
     );
-    let (a, b) = (json(&ra.join("report.json")), json(&rb.join("report.json")));
+    let (a, b): (Report, Report) = (json(&ra.join("report.json")), json(&rb.join("report.json")));
     // The same samples, so the same figures: ticks, tracking, the controller's latencies.
-    assert!(a["ticks"].as_u64().unwrap() > 2500, "ticks {}", a["ticks"]);
-    for k in ["ticks", "deadline_misses"] {
-        assert_eq!(a[k], b[k], "{k}");
-    }
-    assert_eq!(a["tracking"]["ee_error_max_m"], b["tracking"]["ee_error_max_m"]);
+    assert!(a.ticks > 2500, "ticks {}", a.ticks);
+    assert_eq!(a.ticks, b.ticks, "ticks");
+    assert_eq!(a.deadline_misses, b.deadline_misses, "deadline_misses");
+    assert_eq!(a.tracking.ee_error_max_m, b.tracking.ee_error_max_m);
     // Open finding (docs/distributed.md): on this loaded VM the remote monitor misses
     // windows of 10-20 ms of every stream (telemetry 2195-2206 in one run; 86 samples
     // under a whole `cargo test --workspace`), which the loop's bridge put and the
     // monitor's bridge never received: at most 10 % here, a bound of the machine's load.
-    let missed = b["safety"]["monitor_missed"].as_u64().unwrap();
-    assert!(missed * 10 <= a["ticks"].as_u64().unwrap(), "the remote monitor missed {missed} samples");
+    let missed = b.safety.monitor_missed;
+    assert!(missed * 10 <= a.ticks, "the remote monitor missed {missed} samples");
     // The hardware publishes states before and after the controller's run: the two
     // monitors attach and stop at slightly different instants of that stream.
-    let states = |r: &Value| r["streams"]["state"]["accepted"].as_u64().unwrap() as f64;
-    let tel = |r: &Value| r["streams"]["telemetry"]["accepted"].as_u64().unwrap() as f64;
+    let states = |r: &Report| r.streams.state.accepted as f64;
+    let tel = |r: &Report| r.streams.telemetry.accepted as f64;
     assert!(tel(&a) - tel(&b) <= 0.1 * tel(&a), "telemetry {} vs {}", tel(&a), tel(&b));
     assert!((states(&a) - states(&b)).abs() < 0.1 * states(&a), "states {} vs {}", states(&a), states(&b));
     // Its own histogram: the network round trip it saw.
-    assert!(b["remote"]["network_round_trip"]["count"].as_u64().unwrap() > 10, "{}", b["remote"]);
-    assert!(b["remote"]["network_round_trip"]["p50_ns"].as_u64().unwrap() > 0);
+    let remote = b.remote.expect("the remote monitor's report has its remote section");
+    assert!(remote.network_round_trip.count > 10, "{remote:?}");
+    assert!(remote.network_round_trip.p50_ns > 0);
+    assert!(a.remote.is_none(), "the local monitor's report has no remote section");
 }
 
 /// Wait for a telemetry phase in the controller's samples.csv? Simpler: the operator
@@ -339,14 +342,14 @@ fn a_remote_operator_holds_and_stops_and_a_peer_without_the_right_credentials_is
     assert!(t0.elapsed() < Duration::from_secs(10));
     bridge.signal(libc::SIGINT);
     assert!(bridge.wait_timeout(Duration::from_secs(10)).is_some());
-    let stats = json(&dir.join("bridge.json"));
-    let r = &stats["refusals"];
-    assert!(r["access_denied_messages"].as_u64().unwrap() >= 1, "{r}");
-    assert!(r["tls_connections_refused"].as_u64().unwrap() >= 1, "{r}");
+    let stats: BridgeReport = json(&dir.join("bridge.json"));
+    let r = &stats.refusals;
+    assert!(r.access_denied_messages >= 1, "{r:?}");
+    assert!(r.tls_connections_refused >= 1, "{r:?}");
     let log = log_of(&dir.join("bridge-a.log"));
     assert!(log.contains("access control denied") && log.contains("refused a TLS connection"), "{log}");
     // Exactly the two operator requests of `op` reached the controller's machine.
-    assert_eq!(stats["import"]["operator"]["forwarded"], 2, "{stats}");
+    assert_eq!(stats.import["operator"].forwarded, 2, "{stats:?}");
 }
 
 /// A remote hardware side on host B, whose CLOCK_MONOTONIC is 100000 s ahead of A's, and
@@ -440,7 +443,7 @@ impl RemoteHw {
     }
 }
 
-fn finish(run: &mut Proc, out: &Path, log: &Path) -> Value {
+fn finish(run: &mut Proc, out: &Path, log: &Path) -> Report {
     assert!(run.wait_timeout(Duration::from_secs(90)).is_some(), "the run ends: {}", log_of(log));
     json(&out.join("report.json"))
 }
@@ -458,27 +461,25 @@ fn a_remote_hardware_side_with_another_clock_tracks_the_line_and_reports_the_net
     // Open finding: under load the bridged loop answers far fewer states (1771 of 4000
     // under a whole `cargo test --workspace`, 965 with a release build beside it, 3875
     // alone); a bound of the machine's load, not of the loop: that it ran.
-    assert!(rep["ticks"].as_u64().unwrap() > 500, "{}", rep["ticks"]);
+    assert!(rep.ticks > 500, "{}", rep.ticks);
     // The clocks differ by 100000 s, and still: no state refused or stale, no command
     // refused, no safe stop, and the arm tracks the line.
-    assert_eq!(rep["safety"]["rejected_commands"], 0, "{}", rep["safety"]);
-    assert_eq!(rep["safety"]["safe_stop_events"], 0);
-    assert!(rep["flags"]["hardware_lost_ticks"].as_u64().unwrap() < 50, "{}", rep["flags"]);
-    assert!(rep["tracking"]["ee_error_max_m"].as_f64().unwrap() < 0.005, "{}", rep["tracking"]);
-    let n = &rep["network"];
-    if n.is_null() {
+    assert_eq!(rep.safety.rejected_commands, 0, "{:?}", rep.safety);
+    assert_eq!(rep.safety.safe_stop_events, 0);
+    assert!(rep.flags.hardware_lost_ticks < 50, "{:?}", rep.flags);
+    assert!(rep.tracking.ee_error_max_m < 0.005, "{:?}", rep.tracking);
+    let Some(n) = rep.network else {
         // Open finding (docs/distributed.md): now and then the bridges' closing stats
         // exchange does not complete, and the report has no network section; the
         // launcher must then say so, never write a section it does not have.
         assert!(log.contains("the network's share of the round trip not added to the report"), "{log}");
         eprintln!("open finding: no network section in this run's report");
         return;
-    }
-    assert!(n["hardware_round_trip"]["count"].as_u64().unwrap() > 1000, "{n}");
-    let (rt, ct) =
-        (n["hardware_round_trip"]["p50_ns"].as_u64().unwrap(), n["controller_turnaround"]["p50_ns"].as_u64().unwrap());
-    assert!(rt > ct && ct > 0, "the round trip at the hardware contains the controller's turnaround: {n}");
-    assert_eq!(n["network_share_p50_ns"].as_u64().unwrap(), rt - ct);
+    };
+    assert!(n.hardware_round_trip.count > 1000, "{n:?}");
+    let (rt, ct) = (n.hardware_round_trip.p50_ns, n.controller_turnaround.p50_ns);
+    assert!(rt > ct && ct > 0, "the round trip at the hardware contains the controller's turnaround: {n:?}");
+    assert_eq!(n.network_share_p50_ns, rt - ct);
 }
 
 /// Host A's states over time from the run's states.csv would need the hardware's clock;
@@ -510,18 +511,18 @@ fn link_down_loss_and_a_killed_bridge_stop_the_arm_safely_and_the_loop_resumes()
         assert!(r.lab.ns_sh(&r.lab.a, &nft), "loss with nftables (apt-get install nftables)");
     }
     let rep = finish(&mut run, &out, &lab_dir.join("run.log"));
-    let (s, f) = (&rep["safety"], &rep["flags"]);
+    let (s, f) = (&rep.safety, &rep.flags);
     // The controller held while states were missing, and the arm was stopped safely...
-    assert!(f["hardware_lost_ticks"].as_u64().unwrap() > 0, "{f}");
-    assert!(s["safe_stop_events"].as_u64().unwrap() >= 1, "the watchdog stopped the arm: {s}");
+    assert!(f.hardware_lost_ticks > 0, "{f:?}");
+    assert!(s.safe_stop_events >= 1, "the watchdog stopped the arm: {s:?}");
     // ...and the loop resumed: the run reached its end with ticks after every fault, and
     // the last state is not in safe stop.
     // In the hardware clock, ticks answer states: none while the link is down (1 s), the
     // bridge is away (0.5 s) and Zenoh reconnects to its successor (1-3 s seen on this
     // VM), so about 8600 of 12000 at best; at least half the run ran. That the loop runs
     // again after the last fault is the last state's status, below.
-    assert!(rep["ticks"].as_u64().unwrap() > 6000, "{}", rep["ticks"]);
-    assert!(rep["tracking"]["samples"].as_u64().unwrap() > 1000, "{}", rep["tracking"]);
+    assert!(rep.ticks > 6000, "{}", rep.ticks);
+    assert!(rep.tracking.samples > 1000, "{:?}", rep.tracking);
     let states = std::fs::read_to_string(out.join("states.csv")).unwrap();
     let header: Vec<&str> = states.lines().next().unwrap().split(',').collect();
     let col = header.iter().position(|h| *h == "status").expect("states.csv has a status column");

@@ -22,7 +22,7 @@ use contract::names::Prefix;
 use contract::ports::{Ipc, PortError, drain, publish_in_place, wait_event};
 use contract::wire::{CommandSample, Expect, OperatorSample, StateSample, TelemetrySample};
 use rtsys::clock::now_ns;
-use serde_json::Value;
+use crate::report::BridgeReport;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::thread::JoinHandle;
@@ -128,9 +128,8 @@ impl Bridge {
             .session
             .declare_queryable(self.key("stats"))
             .callback(move |q| {
-                let mut v = stats.json(&dirs);
-                v["name"] = Value::from(name.clone());
-                let _ = q.reply(q.key_expr().clone(), v.to_string()).wait();
+                let r = BridgeReport { name: name.clone(), ..stats.report(&dirs) };
+                let _ = q.reply(q.key_expr().clone(), serde_json::to_string(&r).unwrap_or_default()).wait();
             })
             .wait()
             .map_err(zerr("declaring the stats queryable"))?;
@@ -224,13 +223,15 @@ impl Bridge {
     }
 
     /// This bridge's counters and histograms.
-    pub fn stats(&self) -> Value {
-        let mut v = self.stats.json(&self.opts.directions);
-        v["name"] = Value::from(self.opts.name.clone());
-        v["prefix"] = Value::from(self.opts.prefix.as_str());
-        v["export_services"] = self.opts.directions.export.iter().map(|s| s.name()).collect::<Vec<_>>().into();
-        v["import_services"] = self.opts.directions.import.iter().map(|s| s.name()).collect::<Vec<_>>().into();
-        v
+    pub fn stats(&self) -> BridgeReport {
+        let names = |l: &[Service]| l.iter().map(|s| s.name().to_string()).collect();
+        BridgeReport {
+            name: self.opts.name.clone(),
+            prefix: self.opts.prefix.as_str().to_string(),
+            export_services: names(&self.opts.directions.export),
+            import_services: names(&self.opts.directions.import),
+            ..self.stats.report(&self.opts.directions)
+        }
     }
 
     /// Samples refused on arrival so far.
@@ -244,14 +245,14 @@ impl Bridge {
     }
 
     /// The stats of the prefix's other bridges (`rtbot/<prefix>/bridge/*/stats`).
-    pub fn peer_stats(&self, timeout: Duration) -> Vec<Value> {
+    pub fn peer_stats(&self, timeout: Duration) -> Vec<BridgeReport> {
         let key = format!("rtbot/{}/bridge/*/stats", self.opts.prefix.as_str());
         let Ok(replies) = self.session.get(&key).timeout(timeout).wait() else { return vec![] };
         let mut out = Vec::new();
         while let Ok(r) = replies.recv() {
             if let Ok(s) = r.into_result()
-                && let Ok(v) = serde_json::from_slice::<Value>(&s.payload().to_bytes())
-                && v["name"] != self.opts.name.as_str()
+                && let Ok(v) = serde_json::from_slice::<BridgeReport>(&s.payload().to_bytes())
+                && v.name != self.opts.name
             {
                 out.push(v);
             }
@@ -265,7 +266,7 @@ impl Bridge {
     }
 
     /// Stop every thread and close the session; returns the final stats.
-    pub fn stop(mut self) -> Value {
+    pub fn stop(mut self) -> BridgeReport {
         self.halt();
         self.stats()
     }

@@ -14,6 +14,7 @@
 //! - [`certs`]: a CA and per-machine certificates (for tests and labs).
 //! - [`refusals`]: refused peers (TLS, access control) counted and logged.
 //! - [`stats`]: counters and latency histograms.
+//! - [`report`]: `bridge.json`, typed.
 #![warn(missing_docs)]
 
 pub mod bridge;
@@ -22,6 +23,7 @@ pub mod netconf;
 pub mod operator;
 pub mod owner;
 pub mod refusals;
+pub mod report;
 pub mod services;
 pub mod stats;
 

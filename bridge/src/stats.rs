@@ -3,18 +3,15 @@
 use crate::services::Service;
 use contract::wire::Reject;
 use hdrhistogram::Histogram;
-use serde_json::{Value, json};
+use crate::report::{BridgeLatency, BridgeReport, FlowReport, RefusalsReport};
+use contract::latency::LatencySummary;
+use std::collections::BTreeMap;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 /// A latency histogram ([`contract::latency::histogram`]).
 pub fn histogram() -> Histogram<u64> {
     contract::latency::histogram().expect("valid histogram bounds")
-}
-
-/// `{count, p50_ns, p90_ns, p99_ns, p999_ns, p9999_ns, max_ns}`, as in the run report.
-pub fn summary(h: &Histogram<u64>) -> Value {
-    serde_json::to_value(contract::latency::LatencySummary::of(h)).unwrap_or_default()
 }
 
 /// Counters of one service in one direction.
@@ -35,20 +32,16 @@ pub struct Flow {
 }
 
 impl Flow {
-    fn json(&self) -> Value {
-        let by: serde_json::Map<String, Value> = Reject::CODE_NAMES
-            .iter()
-            .zip(&self.refused_header)
-            .map(|(n, c)| (n.to_string(), json!(c.load(Ordering::Relaxed))))
-            .collect();
-        json!({
-            "received": self.received.load(Ordering::Relaxed),
-            "forwarded": self.forwarded.load(Ordering::Relaxed),
-            "refused_header": by,
-            "refused_size": self.refused_size.load(Ordering::Relaxed),
-            "refused_not_owner": self.refused_not_owner.load(Ordering::Relaxed),
-            "send_errors": self.send_errors.load(Ordering::Relaxed),
-        })
+    fn report(&self) -> FlowReport {
+        let get = |c: &AtomicU64| c.load(Ordering::Relaxed);
+        FlowReport {
+            received: get(&self.received),
+            forwarded: get(&self.forwarded),
+            refused_header: Reject::CODE_NAMES.iter().zip(&self.refused_header).map(|(n, c)| (n.to_string(), get(c))).collect(),
+            refused_size: get(&self.refused_size),
+            refused_not_owner: get(&self.refused_not_owner),
+            send_errors: get(&self.send_errors),
+        }
     }
 
     /// Every sample refused on arrival.
@@ -136,27 +129,29 @@ impl Stats {
         self.import.iter().map(Flow::refused).sum()
     }
 
-    /// The counters and histograms as JSON.
-    pub fn json(&self, directions: &crate::services::Directions) -> Value {
-        fn flows<'a>(list: &[Service], f: impl Fn(Service) -> &'a Flow) -> Value {
-            list.iter().map(|s| (s.name().to_string(), f(*s).json())).collect::<serde_json::Map<_, _>>().into()
+    /// The counters and histograms; the name and the service lists are the caller's.
+    pub fn report(&self, directions: &crate::services::Directions) -> BridgeReport {
+        fn flows<'a>(list: &[Service], f: impl Fn(Service) -> &'a Flow) -> BTreeMap<String, FlowReport> {
+            list.iter().map(|s| (s.name().to_string(), f(*s).report())).collect()
         }
         let (tls, access) = crate::refusals::counts();
-        json!({
-            "export": flows(&directions.export, |s| self.out(s)),
-            "import": flows(&directions.import, |s| self.inn(s)),
-            "refusals": {
-                "tls_connections_refused": tls,
-                "access_denied_messages": access,
-                "samples_refused_on_arrival": self.refused(),
+        let summary = |h: &Mutex<Histogram<u64>>| LatencySummary::of(&lock(h));
+        BridgeReport {
+            export: flows(&directions.export, |s| self.out(s)),
+            import: flows(&directions.import, |s| self.inn(s)),
+            refusals: RefusalsReport {
+                tls_connections_refused: tls,
+                access_denied_messages: access,
+                samples_refused_on_arrival: self.refused(),
             },
-            "latency": {
-                "hardware_round_trip": summary(&lock(&self.hardware_round_trip)),
-                "controller_turnaround": summary(&lock(&self.controller_turnaround)),
-                "network_round_trip": summary(&lock(&self.network_round_trip)),
+            latency: BridgeLatency {
+                hardware_round_trip: summary(&self.hardware_round_trip),
+                controller_turnaround: summary(&self.controller_turnaround),
+                network_round_trip: summary(&self.network_round_trip),
             },
-            "pings_lost": self.pings_lost.load(Ordering::Relaxed),
-        })
+            pings_lost: self.pings_lost.load(Ordering::Relaxed),
+            ..BridgeReport::default()
+        }
     }
 }
 
@@ -183,8 +178,9 @@ mod tests {
         s.inn(Service::State).refused_size.fetch_add(2, Ordering::Relaxed);
         assert_eq!(s.refused(), 6);
         let d = crate::services::Directions::new(vec![], vec![Service::Command]).unwrap();
-        let j = s.json(&d);
-        assert_eq!(j["import"]["command"]["refused_header"]["model_hash"], 3);
-        assert!(j["import"].get("state").is_none());
+        let r = s.report(&d);
+        assert_eq!(r.import["command"].refused_header["model_hash"], 3);
+        assert_eq!(r.refusals.samples_refused_on_arrival, 6);
+        assert!(!r.import.contains_key("state"));
     }
 }

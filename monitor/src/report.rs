@@ -7,7 +7,7 @@
 //! writing `report.json`. A folder with a partial report and no `report.json` is a run
 //! whose monitor was killed or whose machine stopped.
 //!
-//! Every key below is always present (numbers are 0 when nothing was measured; the
+//! Every key below is always present except `remote` and `network` (numbers are 0 when nothing was measured; the
 //! `samples`/`count` fields tell). Times are ns unless the key says otherwise.
 //!
 //! | key | type | meaning |
@@ -17,7 +17,10 @@
 //! | `ticks` | integer | controller ticks run (sum over controller starts of the last telemetry sequence number; includes ticks the monitor missed) |
 //! | `deadline_misses` | integer | ticks whose command was published after its deadline (max of the flags seen and the controller's own total) |
 //! | `overruns` | integer | releases the controller skipped (its `overruns_total`) |
-//! | `verdict` | `"pass"` / `"fail"` | pass iff `ticks > 0` and `deadline_misses <= max_miss_fraction * ticks` |
+//! | `planned_duration_s`, `stop_cause` | number, string or null | the duration the run was asked for (s); why the controller ended it (`duration`, `operator`, `signal`) |
+//! | `verdict` | `"pass"` / `"fail"` | pass only when the run did what it was asked: every rule of [`crate::verdict`] held |
+//! | `verdict_reasons` | array of strings | one plain sentence per failed rule (empty on a pass) |
+//! | `deadline_verdict` | `"pass"` / `"fail"` | the deadline rule alone: `ticks > 0` and `deadline_misses <= max_miss_fraction * ticks` |
 //! | `latency.{wake,compute,command_delivery,round_trip,state_age}` | object | `{count, p50_ns, p90_ns, p99_ns, p999_ns, p9999_ns, max_ns}` |
 //! | `tracking` | object | `ee_error_max_m`, `ee_error_rms_m` over ticks in phase RUNNING, `samples` |
 //! | `contact_force` | object | `mean_n`, `std_n` (population) of `|f|` over states flagged CONTACT while the controller is running, from the end of the wrench's ramp (`[wrench] ramp_s`) on, `samples` |
@@ -34,6 +37,11 @@
 //! | `flags` | object | counts of telemetry/state flags (see [`crate::aggregate::FlagCounts`]) |
 //! | `rejected_examples` | array | the first rejected samples: `{stream, reason, message, sequence}` |
 //! | `monitor_elapsed_s`, `observed_rate_hz`, `contract_version`, `model_hash`, `joints` | | context |
+//! | `recording` | object | whether every file of the run folder is whole |
+//! | `processes` | object | how each process ended, as the launcher saw it (`name -> exit status`; empty without the launcher) |
+//! | `operator_requests` | array | every operator request seen (the first 200), with its sender |
+//! | `remote` | object, only from a remote monitor | [`RemoteReport`]: endpoint, `network_round_trip`, `pings_lost`, `samples_refused_on_arrival`, `clocks` |
+//! | `network` | object, only with a remote hardware side | [`NetworkReport`]: `hardware_round_trip`, `controller_turnaround`, `network_share_p50_ns`, `clocks` |
 
 use crate::MonitorError;
 use crate::aggregate::{
@@ -352,6 +360,43 @@ pub struct Report {
     /// Every operator request seen (the first 200), with its sender.
     #[serde(default)]
     pub operator_requests: Vec<OperatorNote>,
+    /// Added by a remote monitor (`rtbot monitor --remote`): what it saw of the network.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub remote: Option<RemoteReport>,
+    /// Added by the launcher with a remote hardware side: the network's share of the
+    /// round trip.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub network: Option<NetworkReport>,
+}
+
+/// `report.json` -> `remote`: a monitor on another machine than the loop.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RemoteReport {
+    /// The Zenoh endpoint it watched through.
+    pub endpoint: String,
+    /// Pings to the loop's bridge and back, in this monitor's clock (ns).
+    pub network_round_trip: LatencySummary,
+    /// Pings without an answer.
+    pub pings_lost: u64,
+    /// Samples its bridge refused on arrival.
+    pub samples_refused_on_arrival: u64,
+    /// What can and cannot be measured across the two clocks.
+    pub clocks: String,
+}
+
+/// `report.json` -> `network`: the round trip with a remote hardware side, split.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NetworkReport {
+    /// A state's publish to the arrival at the hardware's bridge of the command
+    /// answering it, in the hardware's clock (ns).
+    pub hardware_round_trip: LatencySummary,
+    /// The state's arrival at the controller's bridge to the command's departure from
+    /// it, in the controller's clock (ns).
+    pub controller_turnaround: LatencySummary,
+    /// The difference of their medians: the links and both bridges' Zenoh stacks (ns).
+    pub network_share_p50_ns: u64,
+    /// Which clock each figure is in.
+    pub clocks: String,
 }
 
 impl LatencyReport {
@@ -489,6 +534,8 @@ impl Report {
             recording: RecordingReport { complete: true, problems: Vec::new() },
             processes: BTreeMap::new(),
             operator_requests: Vec::new(),
+            remote: None,
+            network: None,
         }
     }
 

@@ -168,7 +168,7 @@ fn floor(serve: Option<String>, to: Option<String>, count: u64, period_us: u64, 
         }
         rtsys::clock::sleep_until_ns(t0 + period_us * 1000);
     }
-    let mut v = bridge::stats::summary(&h);
+    let mut v = serde_json::to_value(contract::latency::LatencySummary::of(&h))?;
     v["lost"] = lost.into();
     println!("{v}");
     Ok(ExitCode::SUCCESS)
@@ -241,12 +241,11 @@ fn serve(a: RunArgs) -> Result<ExitCode> {
         let _ = c.wait();
     }
     let peers = b.peer_stats(Duration::from_millis(500));
-    let mut stats = b.stop();
-    stats["peers"] = peers.into();
-    let (tls, access) = bridge::refusals::counts();
+    let stats = bridge::report::BridgeReport { peers, ..b.stop() };
+    let r = &stats.refusals;
     println!(
-        "bridge: {} samples refused on arrival, {tls} TLS connections refused, {access} messages denied by access control",
-        stats["refusals"]["samples_refused_on_arrival"]
+        "bridge: {} samples refused on arrival, {} TLS connections refused, {} messages denied by access control",
+        r.samples_refused_on_arrival, r.tls_connections_refused, r.access_denied_messages
     );
     if let Some(dir) = &a.run_dir {
         std::fs::create_dir_all(dir).ok();

@@ -7,7 +7,9 @@ use bridge::{Access, NetConfig, Role, TlsFiles};
 use contract::names::Prefix;
 use contract::scenario::Scenario;
 use contract::wire::Expect;
-use serde_json::Value;
+use bridge::report::BridgeReport;
+use monitor::report::{NetworkReport, RemoteReport};
+use monitor::Report;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -105,31 +107,50 @@ pub fn monitor(cmd: MonitorCmd) -> Result<ExitCode> {
 
 /// Add the bridge's figures to the run folder: `bridge.json`, and a `remote` section in
 /// `report.json` and `report.md`.
-fn annotate(dir: &Path, endpoint: &str, stats: &Value) -> Result<()> {
+fn annotate(dir: &Path, endpoint: &str, stats: &BridgeReport) -> Result<()> {
     std::fs::write(dir.join("bridge.json"), serde_json::to_string_pretty(stats)?)?;
     let path = dir.join("report.json");
-    let Ok(text) = std::fs::read_to_string(&path) else { return Ok(()) };
-    let mut doc: Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    let rt = &stats["latency"]["network_round_trip"];
-    doc["remote"] = serde_json::json!({
-        "endpoint": endpoint,
-        "network_round_trip": rt,
-        "pings_lost": stats["pings_lost"],
-        "samples_refused_on_arrival": stats["refusals"]["samples_refused_on_arrival"],
-        "clocks": CLOCKS,
+    let Ok(mut doc) = read_json::<Report>(&path) else { return Ok(()) };
+    let rt = stats.latency.network_round_trip;
+    doc.remote = Some(RemoteReport {
+        endpoint: endpoint.to_string(),
+        network_round_trip: rt,
+        pings_lost: stats.pings_lost,
+        samples_refused_on_arrival: stats.refusals.samples_refused_on_arrival,
+        clocks: CLOCKS.to_string(),
     });
     std::fs::write(&path, serde_json::to_string_pretty(&doc)?)?;
+    let us = |ns: u64| ns as f64 / 1e3;
+    append_md(
+        dir,
+        &format!(
+            "\n## Remote\n\nWatched over Zenoh from {endpoint}. Network round trip (pings to the loop's bridge, {} of them, {} lost): p50 {:.1} us, p99 {:.1} us, max {:.1} us.\n\n{CLOCKS}\n",
+            rt.count,
+            stats.pings_lost,
+            us(rt.p50_ns),
+            us(rt.p99_ns),
+            us(rt.max_ns)
+        ),
+    )
+}
+
+/// A JSON file of the run folder, typed.
+fn read_json<T: serde::de::DeserializeOwned>(p: &Path) -> Result<T> {
+    let t = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+    serde_json::from_str(&t).with_context(|| format!("parsing {}", p.display()))
+}
+
+/// Append a section to the run folder's `report.md`, if it has one.
+fn append_md(dir: &Path, section: &str) -> Result<()> {
     let md = dir.join("report.md");
     if let Ok(mut text) = std::fs::read_to_string(&md) {
-        let us = |k: &str| rt[k].as_u64().unwrap_or(0) as f64 / 1e3;
-        text.push_str(&format!(
-            "\n## Remote\n\nWatched over Zenoh from {endpoint}. Network round trip (pings to the loop's bridge, {} of them, {} lost): p50 {:.1} us, p99 {:.1} us, max {:.1} us.\n\n{CLOCKS}\n",
-            rt["count"], stats["pings_lost"], us("p50_ns"), us("p99_ns"), us("max_ns")
-        ));
-        std::fs::write(&md, text)?;
+        text.push_str(section);
+        std::fs::write(&md, text).with_context(|| format!("writing {}", md.display()))?;
     }
     Ok(())
 }
+
+const NETWORK_CLOCKS: &str = "hardware_round_trip: a state's publish to the arrival at the hardware's bridge of the command answering it, in the hardware's clock; controller_turnaround: the state's arrival at this machine's bridge to the command's departure from it, in this machine's clock; network_share_p50_ns: the difference of their medians (the links and the two bridges' Zenoh stacks). The controller's own timings (wake, state_age, round_trip) are from each state's arrival here; command_delivery (publish here, receipt there) is across clocks and not meaningful.";
 
 /// With a remote hardware side: add the network's share of the round trip to the run's
 /// `report.json` and `report.md`, from the two bridges' figures in `bridge.json`: the
@@ -137,37 +158,27 @@ fn annotate(dir: &Path, endpoint: &str, stats: &Value) -> Result<()> {
 /// machine's bridge state arrival to command departure (this clock); the difference of
 /// their medians is the network's share (both bridges' hops included).
 pub fn network_share(dir: &Path) -> Result<()> {
-    let read = |p: PathBuf| -> Result<Value> {
-        let t = std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))?;
-        serde_json::from_str(&t).with_context(|| format!("parsing {}", p.display()))
-    };
-    let own = read(dir.join("bridge.json"))?;
-    let turnaround = own["latency"]["controller_turnaround"].clone();
-    let hw = own["peers"]
-        .as_array()
-        .and_then(|ps| ps.iter().find(|p| p["latency"]["hardware_round_trip"]["count"].as_u64().unwrap_or(0) > 0))
-        .map(|p| p["latency"]["hardware_round_trip"].clone())
-        .context("the hardware's bridge did not answer with its round trip")?;
-    let p50 = |v: &Value| v["p50_ns"].as_u64().unwrap_or(0);
-    let share = p50(&hw).saturating_sub(p50(&turnaround));
-    let mut doc = read(dir.join("report.json"))?;
-    doc["network"] = serde_json::json!({
-        "hardware_round_trip": hw,
-        "controller_turnaround": turnaround,
-        "network_share_p50_ns": share,
-        "clocks": "hardware_round_trip: a state's publish to the arrival at the hardware's bridge of the command answering it, in the hardware's clock; controller_turnaround: the state's arrival at this machine's bridge to the command's departure from it, in this machine's clock; network_share_p50_ns: the difference of their medians (the links and the two bridges' Zenoh stacks). The controller's own timings (wake, state_age, round_trip) are from each state's arrival here; command_delivery (publish here, receipt there) is across clocks and not meaningful.",
+    let own: BridgeReport = read_json(&dir.join("bridge.json"))?;
+    let turnaround = own.latency.controller_turnaround;
+    let hw = own.hardware_round_trip().context("the hardware's bridge did not answer with its round trip")?;
+    let share = hw.p50_ns.saturating_sub(turnaround.p50_ns);
+    let mut doc: Report = read_json(&dir.join("report.json"))?;
+    doc.network = Some(NetworkReport {
+        hardware_round_trip: hw,
+        controller_turnaround: turnaround,
+        network_share_p50_ns: share,
+        clocks: NETWORK_CLOCKS.to_string(),
     });
     std::fs::write(dir.join("report.json"), serde_json::to_string_pretty(&doc)?)?;
-    let md = dir.join("report.md");
-    if let Ok(mut text) = std::fs::read_to_string(&md) {
-        text.push_str(&format!(
+    let us = |ns: u64| ns as f64 / 1e3;
+    append_md(
+        dir,
+        &format!(
             "\n## Network (remote hardware side)\n\nRound trip at the hardware (state publish to command arrival, its clock): p50 {:.1} us, p99 {:.1} us; the controller's machine (state arrival to command departure): p50 {:.1} us; the network's share at p50: {:.1} us.\n",
-            p50(&hw) as f64 / 1e3,
-            hw["p99_ns"].as_u64().unwrap_or(0) as f64 / 1e3,
-            p50(&turnaround) as f64 / 1e3,
-            share as f64 / 1e3
-        ));
-        std::fs::write(&md, text)?;
-    }
-    Ok(())
+            us(hw.p50_ns),
+            us(hw.p99_ns),
+            us(turnaround.p50_ns),
+            us(share)
+        ),
+    )
 }

@@ -1,0 +1,88 @@
+//! `bridge.json`: what one bridge counted and measured, typed for its writers and readers
+//! (`rtbot bridge --run-dir`, the remote monitor, the stats query of a peer bridge).
+
+use contract::latency::LatencySummary;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Counters of one service in one direction.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FlowReport {
+    /// Samples taken in (from iceoryx2 for an export, from Zenoh for an import).
+    pub received: u64,
+    /// Samples passed on.
+    pub forwarded: u64,
+    /// Refused on arrival, by header reason (`magic`, `version`, `model_hash`, ...).
+    pub refused_header: BTreeMap<String, u64>,
+    /// Refused on arrival: not the size of the service's sample.
+    pub refused_size: u64,
+    /// Refused on arrival: another sender than the stream's live owner.
+    pub refused_not_owner: u64,
+    /// Zenoh or iceoryx2 refused to send.
+    pub send_errors: u64,
+}
+
+/// What was refused, all services.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RefusalsReport {
+    /// TLS handshakes that failed (no or a foreign certificate).
+    pub tls_connections_refused: u64,
+    /// Messages the access control denied.
+    pub access_denied_messages: u64,
+    /// Samples refused on arrival (size, header, owner).
+    pub samples_refused_on_arrival: u64,
+}
+
+/// The bridge's latency histograms, summarized (each in the clock of its own machine).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BridgeLatency {
+    /// On the hardware's machine: a state's publish to the arrival of the command
+    /// answering it (ns).
+    pub hardware_round_trip: LatencySummary,
+    /// On the controller's machine: a state's arrival to the departure of the command
+    /// answering it (ns).
+    pub controller_turnaround: LatencySummary,
+    /// Ping to the nearest other bridge of the prefix and back (ns).
+    pub network_round_trip: LatencySummary,
+}
+
+/// One bridge's counters and latencies (`bridge.json`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BridgeReport {
+    /// The bridge's name (its Zenoh key `rtbot/<prefix>/bridge/<name>`).
+    #[serde(default)]
+    pub name: String,
+    /// The run prefix it forwards.
+    #[serde(default)]
+    pub prefix: String,
+    /// Services sent from iceoryx2 to Zenoh.
+    #[serde(default)]
+    pub export_services: Vec<String>,
+    /// Services taken from Zenoh into iceoryx2.
+    #[serde(default)]
+    pub import_services: Vec<String>,
+    /// Per exported service.
+    pub export: BTreeMap<String, FlowReport>,
+    /// Per imported service.
+    pub import: BTreeMap<String, FlowReport>,
+    /// Refusals.
+    pub refusals: RefusalsReport,
+    /// Latencies.
+    pub latency: BridgeLatency,
+    /// Pings without an answer within their timeout.
+    pub pings_lost: u64,
+    /// The prefix's other bridges, as they answered at the end (only in `bridge.json`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub peers: Vec<BridgeReport>,
+}
+
+impl BridgeReport {
+    /// The hardware's round trip measured by whichever bridge of the run saw one
+    /// (this one or a peer), if any did.
+    pub fn hardware_round_trip(&self) -> Option<LatencySummary> {
+        std::iter::once(self)
+            .chain(&self.peers)
+            .map(|r| r.latency.hardware_round_trip)
+            .find(|h| h.count > 0)
+    }
+}
