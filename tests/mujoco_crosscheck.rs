@@ -4,8 +4,12 @@
 //! `C(q, qd) qd + g(q)` (RNEA) to 1e-6 relative, and the model hash the Python side
 //! recomputes from the MJCF equals `robot::Model::hash`.
 //!
-//! Runs `drivers/mujoco/crosscheck.py` with `python3` (or `$RTBOT_PYTHON`). Skipped,
-//! with a message, when `import mujoco` fails there (install: see drivers/mujoco/README.md).
+//! Runs `drivers/mujoco/crosscheck.py` with the Python the launcher would run the MuJoCo
+//! driver with (`$RTBOT_PYTHON`, else the venv `rtbot setup mujoco` makes, else
+//! `python3`). Skipped, with a message, when that Python cannot import the driver's
+//! packages (`cargo run --release -- setup mujoco` installs them; `.ci/run` does).
+
+mod common;
 
 use robot::dynamics::crba::crba;
 use robot::dynamics::rnea::bias;
@@ -21,18 +25,17 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-fn python() -> String {
-    std::env::var("RTBOT_PYTHON").unwrap_or_else(|_| "python3".into())
-}
-
-fn mujoco_available() -> bool {
-    Command::new(python()).args(["-c", "import mujoco"]).output().map(|o| o.status.success()).unwrap_or(false)
-}
 
 use robot::rng::XorShift as Rng;
 
 /// Largest relative residual of (M, bias) over the cases, as (mass, bias).
-fn crosscheck<const N: usize>(model: &Model<N>, robot_file: &str, scenario: Option<&str>, tag: &str) -> (f64, f64) {
+fn crosscheck<const N: usize>(
+    python: &str,
+    model: &Model<N>,
+    robot_file: &str,
+    scenario: Option<&str>,
+    tag: &str,
+) -> (f64, f64) {
     let dir = std::env::temp_dir().join(format!("rtbot-mj-crosscheck-{}-{tag}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let xml = dir.join("model.xml");
@@ -62,7 +65,7 @@ fn crosscheck<const N: usize>(model: &Model<N>, robot_file: &str, scenario: Opti
     let cases = dir.join("cases.json");
     std::fs::write(&cases, serde_json::json!({ "cases": states }).to_string()).unwrap();
     let out =
-        Command::new(python()).arg(root().join("drivers/mujoco/crosscheck.py")).arg(&xml).arg(&cases).output().unwrap();
+        Command::new(python).arg(root().join("drivers/mujoco/crosscheck.py")).arg(&xml).arg(&cases).output().unwrap();
     assert!(out.status.success(), "crosscheck.py failed: {}", String::from_utf8_lossy(&out.stderr));
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).expect("crosscheck.py prints JSON");
     assert_eq!(
@@ -112,15 +115,12 @@ fn load<const N: usize>(file: &str) -> Model<N> {
 
 #[test]
 fn mujoco_mass_matrix_and_bias_equal_crba_and_rnea() {
-    if !mujoco_available() {
-        println!(
-            "skipped: mujoco not installed (`{} -c \"import mujoco\"` failed; see drivers/mujoco/README.md)",
-            python()
-        );
+    let Some(py) = common::mujoco_python() else {
+        println!("skipped: the MuJoCo driver's Python packages are not installed (`cargo run --release -- setup mujoco`)");
         return;
-    }
+    };
     let arm: Model<3> = load("config/robots/arm.toml");
-    crosscheck(&arm, "config/robots/arm.toml", Some("config/scenarios/default.toml"), "arm");
+    crosscheck(&py, &arm, "config/robots/arm.toml", Some("config/scenarios/default.toml"), "arm");
     let snake: Model<10> = load("config/robots/snake.toml");
-    crosscheck(&snake, "config/robots/snake.toml", None, "snake");
+    crosscheck(&py, &snake, "config/robots/snake.toml", None, "snake");
 }
