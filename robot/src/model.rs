@@ -75,6 +75,35 @@ impl JointKind {
             JointKind::Prismatic => "prismatic",
         }
     }
+
+    /// A joint value in this kind's unit for messages: `-60.00 deg` or `0.2000 m`.
+    pub fn show(self, v: f64) -> JointValue {
+        JointValue { kind: self, v, per_s: false }
+    }
+
+    /// A joint speed in this kind's unit for messages: `1.234 rad/s` or `0.500 m/s`.
+    pub fn show_speed(self, v: f64) -> JointValue {
+        JointValue { kind: self, v, per_s: true }
+    }
+}
+
+/// A joint value or speed with its unit (see [`JointKind::show`]).
+#[derive(Clone, Copy, Debug)]
+pub struct JointValue {
+    kind: JointKind,
+    v: f64,
+    per_s: bool,
+}
+
+impl std::fmt::Display for JointValue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match (self.kind, self.per_s) {
+            (JointKind::Revolute, false) => write!(f, "{:.2} deg", self.v.to_degrees()),
+            (JointKind::Prismatic, false) => write!(f, "{:.4} m", self.v),
+            (JointKind::Revolute, true) => write!(f, "{:.3} rad/s", self.v),
+            (JointKind::Prismatic, true) => write!(f, "{:.3} m/s", self.v),
+        }
+    }
 }
 
 /// One joint.

@@ -5,7 +5,7 @@ use crate::JVec;
 use crate::data::Data;
 use crate::ik::dls::{position_manipulability, solve_position};
 use crate::kinematics::forward_kinematics;
-use crate::model::Model;
+use crate::model::{JointKind, Model};
 use crate::trajectory::Trajectory;
 use glam::DVec3;
 
@@ -19,7 +19,7 @@ pub enum PreflightError {
         distance_m: f64,
     },
     /// A joint passes a position limit.
-    #[error("joint {joint_number} ({name}) passes its limit {:.2} deg at t = {t_s:.3} s (it would reach {:.2} deg by the end; --ignore-joint-limits runs it anyway)", limit_rad.to_degrees(), worst_rad.to_degrees(), joint_number = joint + 1)]
+    #[error("joint {joint_number} ({name}) passes its limit {} at t = {t_s:.3} s (it would reach {} by the end; --ignore-joint-limits runs it anyway)", kind.show(*limit), kind.show(*worst), joint_number = joint + 1)]
     JointLimit {
         /// When it crosses (s).
         t_s: f64,
@@ -27,13 +27,15 @@ pub enum PreflightError {
         joint: usize,
         /// Joint name.
         name: String,
-        /// The limit (rad).
-        limit_rad: f64,
-        /// The most extreme value the joint reaches along the trajectory (rad).
-        worst_rad: f64,
+        /// Revolute (values in rad) or prismatic (values in m).
+        kind: JointKind,
+        /// The limit (rad or m, by `kind`).
+        limit: f64,
+        /// The most extreme value the joint reaches along the trajectory (rad or m).
+        worst: f64,
     },
     /// A joint would need more speed than its limit.
-    #[error("joint {joint_number} ({name}) needs {:.3} rad/s at t = {t_s:.3} s, above its limit {limit_rad_s:.3} rad/s", speed_rad_s, joint_number = joint + 1)]
+    #[error("joint {joint_number} ({name}) needs {} at t = {t_s:.3} s, above its limit {}", kind.show_speed(*speed), kind.show_speed(*limit_speed), joint_number = joint + 1)]
     VelocityLimit {
         /// When (s).
         t_s: f64,
@@ -41,10 +43,12 @@ pub enum PreflightError {
         joint: usize,
         /// Joint name.
         name: String,
-        /// Needed speed (rad/s).
-        speed_rad_s: f64,
-        /// Limit (rad/s).
-        limit_rad_s: f64,
+        /// Revolute (speeds in rad/s) or prismatic (m/s).
+        kind: JointKind,
+        /// Needed speed (rad/s or m/s, by `kind`).
+        speed: f64,
+        /// Limit (rad/s or m/s).
+        limit_speed: f64,
     },
     /// A point of the trajectory cannot be reached.
     #[error("the point ({:.5}, {:.5}, {:.5}) m at t = {t_s:.3} s is unreachable ({distance_m:.6} m from the workspace)", point.x, point.y, point.z)]
@@ -181,10 +185,10 @@ pub fn preflight<const N: usize>(
             report.q_max[i] = report.q_max[i].max(q[i]);
             if opts.check_limits
                 && first_limit.is_none()
-                && let Some(limit_rad) = model.joints[i].limit.violated_bound(q[i])
+                && let Some(limit) = model.joints[i].limit.violated_bound(q[i])
             {
                 let t_s = bisect_limit_crossing(model, &mut data, traj, opts, i, &q_prev, t);
-                first_limit = Some(LimitCrossing { t_s, joint: i, limit_rad });
+                first_limit = Some(LimitCrossing { t_s, joint: i, limit });
             }
         }
         report.samples += 1;
@@ -197,12 +201,12 @@ pub fn preflight<const N: usize>(
     Ok(report)
 }
 
-/// The first position-limit crossing found: when (s), which joint, which bound (rad).
+/// The first position-limit crossing found: when (s), which joint, which bound (rad or m).
 #[derive(Clone, Copy)]
 struct LimitCrossing {
     t_s: f64,
     joint: usize,
-    limit_rad: f64,
+    limit: f64,
 }
 
 /// The start configuration `q0` must put the end effector within 1e-6 m of the
@@ -240,8 +244,9 @@ fn check_speeds<const N: usize>(
                 t_s,
                 joint: i,
                 name: model.joints[i].name.clone(),
-                speed_rad_s: qd[i].abs(),
-                limit_rad_s: lim,
+                kind: model.joints[i].kind,
+                speed: qd[i].abs(),
+                limit_speed: lim,
             });
         }
     }
@@ -276,15 +281,11 @@ fn bisect_limit_crossing<const N: usize>(
     hi
 }
 
-/// The error for a limit crossing, with the most extreme angle the joint reaches (rad).
+/// The error for a limit crossing, with the most extreme value the joint reaches
+/// beyond that bound (its minimum past a lower bound, its maximum past an upper one).
 fn limit_error<const N: usize>(model: &Model<N>, report: &PreflightReport<N>, c: LimitCrossing) -> PreflightError {
     let i = c.joint;
-    let worst = if c.limit_rad < 0.0 { report.q_min[i] } else { report.q_max[i] };
-    PreflightError::JointLimit {
-        t_s: c.t_s,
-        joint: i,
-        name: model.joints[i].name.clone(),
-        limit_rad: c.limit_rad,
-        worst_rad: worst,
-    }
+    let j = &model.joints[i];
+    let worst = if c.limit == j.limit.lower_rad { report.q_min[i] } else { report.q_max[i] };
+    PreflightError::JointLimit { t_s: c.t_s, joint: i, name: j.name.clone(), kind: j.kind, limit: c.limit, worst }
 }

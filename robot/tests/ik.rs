@@ -212,3 +212,38 @@ fn a_start_pose_is_solved_to_the_pose_and_bad_starts_are_named() {
         other => panic!("{other:?}"),
     }
 }
+
+/// A chain with a prismatic joint: CLIK follows a line that moves the quill (z) and the
+/// two revolute joints (x, y) at once, to micrometres, and the quill's displacement (m)
+/// is the line's descent.
+#[test]
+fn clik_follows_a_line_on_the_scara_with_its_prismatic_quill() {
+    let m = scara();
+    let mut d = Data::new(&m);
+    let mut q = JVec::<3>::new(0.3, 0.9, 0.02);
+    forward_kinematics(&m, &mut d, &q);
+    let start = d.tool.pos;
+    let line = Line {
+        start,
+        direction: DVec3::new(-0.1, 0.1, -0.12).normalize(),
+        length_m: 0.15,
+        duration_s: 2.0,
+        profile: Profile::Quintic,
+    };
+    let traj = Trajectory::Once(line);
+    let clik = Clik { gain_per_s: 50.0, damping: Damping::default(), task: Task::Position, enforce_limits: true };
+    let dt = 1e-3;
+    let mut worst = 0.0f64;
+    for k in 0..=2000 {
+        let s = clik.step(&m, &mut d, &mut q, &traj.sample(k as f64 * dt), &DMat3::IDENTITY, dt);
+        assert!(s.limit_violation.is_none(), "{:?}", s.limit_violation);
+        worst = worst.max(s.error_m);
+    }
+    assert!(worst < 1e-5, "max deviation {worst} m");
+    forward_kinematics(&m, &mut d, &q);
+    let end = start + line.direction * line.length_m;
+    assert!((d.tool.pos - end).length() < 1e-6, "ends at {:?}, not {end:?}", d.tool.pos);
+    // The quill points down (-z): its displacement grew by the line's descent.
+    let descent = start.z - end.z;
+    assert!((q[2] - 0.02 - descent).abs() < 1e-6, "quill at {} m, descent {descent} m", q[2]);
+}

@@ -26,11 +26,11 @@ fn seed_line_violates_joint_3_at_5_859_s() {
     let err = preflight(&m, &Trajectory::Once(line), &start_q(line.start), &PreflightOptions::default(), &|_| None)
         .unwrap_err();
     match &err {
-        PreflightError::JointLimit { t_s, joint, limit_rad, worst_rad, .. } => {
+        PreflightError::JointLimit { t_s, joint, limit, worst, .. } => {
             assert_eq!(*joint, 2);
             assert!((t_s - 5.859).abs() < 5e-4, "t = {t_s}");
-            assert!((limit_rad.to_degrees() + 60.0).abs() < 1e-9);
-            assert!((worst_rad.to_degrees() + 62.80).abs() < 0.01, "{}", worst_rad.to_degrees());
+            assert!((limit.to_degrees() + 60.0).abs() < 1e-9);
+            assert!((worst.to_degrees() + 62.80).abs() < 0.01, "{}", worst.to_degrees());
         }
         other => panic!("expected a joint limit, got {other:?}"),
     }
@@ -88,4 +88,29 @@ fn unreachable_and_mismatched_starts_are_reported() {
     let err =
         preflight(&m, &Trajectory::Once(line), &JVec::zeros(), &PreflightOptions::default(), &|_| None).unwrap_err();
     assert!(matches!(err, PreflightError::StartMismatch { .. }));
+}
+
+/// On the scara a line down past the quill's travel (0 to 0.2 m) is refused at the
+/// prismatic joint, its limit given in metres.
+#[test]
+fn a_line_past_the_scaras_quill_travel_is_refused_in_metres() {
+    let m = scara();
+    let q0 = JVec::<3>::new(0.3, 0.9, 0.05);
+    let mut d = robot::Data::new(&m);
+    robot::kinematics::forward_kinematics(&m, &mut d, &q0);
+    let line =
+        Line { start: d.tool.pos, direction: -DVec3::Z, length_m: 0.3, duration_s: 3.0, profile: Profile::Constant };
+    let err = preflight(&m, &Trajectory::Once(line), &q0, &PreflightOptions::default(), &|_| None).unwrap_err();
+    match &err {
+        PreflightError::JointLimit { t_s, joint, limit, worst, .. } => {
+            assert_eq!(*joint, 2, "the quill");
+            assert!((limit - 0.2).abs() < 1e-12, "the quill's upper limit: {limit} m");
+            assert!((worst - 0.35).abs() < 1e-4, "it would reach 0.05 + 0.3 m: {worst} m");
+            // 0.15 m of 0.3 m at constant speed over 3 s: at 1.5 s.
+            assert!((t_s - 1.5).abs() < 5e-3, "t = {t_s}");
+        }
+        other => panic!("expected the quill's limit, got {other:?}"),
+    }
+    let msg = err.to_string();
+    assert!(msg.contains("joint 3") && msg.contains(" m") && !msg.contains("deg"), "{msg}");
 }

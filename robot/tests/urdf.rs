@@ -110,7 +110,11 @@ fn malformed_xml_is_located() {
     let text = edit(BASE, "<child link=\"l2\"/>", "<child link=\"l2\">");
     let e = RobotSpec::parse(&text, LABEL).unwrap_err();
     assert_eq!(e.field, "(xml)");
-    assert!(e.line > 1 && e.message.contains("malformed XML"), "{e}");
+    assert!(e.message.contains("malformed XML"), "{e}");
+    // The unclosed <child> is closed by </joint>: the parser stops at that line.
+    let unclosed = line_of(&text, "<child link=\"l2\">");
+    let closing = text.lines().enumerate().skip(unclosed).find(|(_, l)| l.contains("</joint>")).map(|(i, _)| i + 1);
+    assert_eq!(Some(e.line), closing, "{e}");
 }
 
 #[test]
@@ -139,8 +143,9 @@ fn two_parents_and_loops_are_refused() {
         "<joint name=\"back\" type=\"fixed\"><parent link=\"tool\"/><child link=\"base\"/></joint>\n  <link name=\"finger_link\">",
     );
     let e = RobotSpec::parse_with_tip(&text, LABEL, Some("tool")).unwrap_err();
-    assert!(e.message.contains("loop"), "{e}");
-    assert_eq!(e.line, line_of(&text, "<joint name=\"j1\""), "{e}");
+    assert!(e.message.contains("loop (") && e.message.contains("joint `back` closes it, making `base` a child"), "{e}");
+    assert_eq!(e.line, line_of(&text, "<joint name=\"back\""), "{e}");
+    assert!(e.field.ends_with("joint[@name=\"back\"]"), "{e}");
     // Two trees.
     let text = edit(BASE, "<link name=\"tool\"/>", "<link name=\"tool\"/>\n  <link name=\"stray\"/>");
     let e = rejected(&text, "stray", "link[@name=\"stray\"]");
@@ -346,4 +351,11 @@ fn sampled_workspace_of_the_scara_lies_in_its_reach() {
     let mut m = s.clone();
     m.joints[2].limit.upper_rad = f64::INFINITY;
     assert!(robot::workspace::sample_tip_positions(&m, 10, 3).is_none());
+}
+
+#[test]
+fn the_snake_keeps_its_hash_of_before_joint_kinds_existed() {
+    let text = std::fs::read_to_string(format!("{}/../config/robots/snake.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let m: Model<10> = RobotSpec::parse(&text, "snake.toml").unwrap().chain.into_model().unwrap();
+    assert_eq!(m.hash, 0x3370_93b4_7e27_48a7, "the snake's model numbers changed");
 }

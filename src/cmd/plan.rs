@@ -35,6 +35,7 @@ use robot::ik::dls::solve_position;
 use robot::kinematics::{forward_kinematics, skeleton};
 use robot::preflight::{PreflightError, PreflightOptions, preflight};
 use robot::trajectory::Trajectory;
+use robot::model::JointKind;
 use robot::{Data, DofVisitor, JVec, Model};
 use rtbot::launch::check::{self, Refused};
 use rtsys::rundir::create_run_dir;
@@ -157,19 +158,33 @@ fn effort_violation<const N: usize>(model: &Model<N>, rows: &[Row<N>]) -> Option
 struct Crossing {
     joint: usize,
     t_s: f64,
-    limit_rad: f64,
-    worst_rad: f64,
+    kind: JointKind,
+    /// rad or m, by `kind`.
+    limit: f64,
+    worst: f64,
 }
 
 impl Crossing {
     fn note(&self) -> String {
         format!(
-            "joint {} passes its limit {:.0}° at t = {:.3} s (reaches {:.2}°): computed with --ignore-joint-limits",
+            "joint {} passes its limit {} at t = {:.3} s (reaches {}): computed with --ignore-joint-limits",
             self.joint + 1,
-            self.limit_rad.to_degrees(),
+            self.kind.show(self.limit),
             self.t_s,
-            self.worst_rad.to_degrees()
+            self.kind.show(self.worst)
         )
+    }
+
+    /// `plan.json`'s `limit_crossing`: the values in deg for a revolute joint
+    /// (`limit_deg`, `worst_deg`), in m for a prismatic one (`limit_m`, `worst_m`).
+    fn json(&self) -> serde_json::Value {
+        let (unit, scale) = if self.kind == JointKind::Prismatic { ("m", 1.0) } else { ("deg", 1f64.to_degrees()) };
+        json!({
+            "joint": self.joint + 1,
+            "t_s": self.t_s,
+            format!("limit_{unit}"): self.limit * scale,
+            format!("worst_{unit}"): self.worst * scale,
+        })
     }
 }
 
@@ -300,8 +315,8 @@ fn run_preflight<const N: usize>(
     let mut crossing = None;
     match preflight(model, traj, q0, &opts, distance) {
         Ok(_) => {}
-        Err(PreflightError::JointLimit { t_s, joint, limit_rad, worst_rad, .. }) if a.ignore_joint_limits => {
-            crossing = Some(Crossing { joint, t_s, limit_rad, worst_rad });
+        Err(PreflightError::JointLimit { t_s, joint, kind, limit, worst, .. }) if a.ignore_joint_limits => {
+            crossing = Some(Crossing { joint, t_s, kind, limit, worst });
             let lifted = PreflightOptions { check_limits: false, ..opts };
             preflight(&model.without_position_limits(), traj, q0, &lifted, distance)
                 .map_err(|e| PlanError::Refused(e.to_string()))?;
@@ -369,9 +384,7 @@ fn summarize<const N: usize>(o: &Outcome<'_, N>, dir: &Path, files: &[PathBuf]) 
         "duration_s": horizon,
         "rows": rows.len(),
         "ignore_joint_limits": a.ignore_joint_limits,
-        "limit_crossing": crossing.map(|c| json!({
-            "joint": c.joint + 1, "t_s": c.t_s, "limit_deg": c.limit_rad.to_degrees(), "worst_deg": c.worst_rad.to_degrees()
-        })),
+        "limit_crossing": crossing.map(Crossing::json),
         "max_deviation_from_line_m": max_dev,
         "max_tracking_error_m": max_err,
         "max_abs_torque_nm": max_tau,
@@ -529,8 +542,9 @@ fn draw_joints<const N: usize>(f: &Figs<'_>, rows: &[Row<N>], crossing: Option<&
     p.notes = notes.clone();
     if let Some(c) = crossing {
         p.hlines.push(RefLine {
-            value: c.limit_rad.to_degrees(),
-            label: format!("joint {} limit {:.0}°", c.joint + 1, c.limit_rad.to_degrees()),
+            // In the plot's scale (every joint's value x 180/pi).
+            value: c.limit * deg,
+            label: format!("joint {} limit {}", c.joint + 1, c.kind.show(c.limit)),
             color: red,
         });
         p.vlines.push(RefLine { value: c.t_s, label: format!("limit crossed at t = {:.3} s", c.t_s), color: red });

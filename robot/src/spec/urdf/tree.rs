@@ -75,14 +75,7 @@ impl<'r> Tree<'r> {
     fn check_roots(&self, cx: &Cx, roots: &[usize]) -> Result<(), SpecError> {
         let links = &self.robot.links;
         match roots {
-            [] => {
-                let j = &self.robot.joints[0];
-                Err(cx.err(
-                    j.at,
-                    j.path.clone(),
-                    "the joints form a loop: every link has a parent, so none is the root",
-                ))
-            }
+            [] => Err(self.loop_error(cx, 0, "every link has a parent, so none is the root")),
             [_] => Ok(()),
             [_, second, ..] => {
                 let names: Vec<&str> = roots.iter().map(|&r| links[r].name.as_str()).collect();
@@ -111,15 +104,44 @@ impl<'r> Tree<'r> {
                 }
             }
             if self.parent_joint[l].is_some() {
-                let j = &self.robot.joints[self.parent_joint[start].expect("not the root")];
-                return Err(cx.err(
-                    j.at,
-                    j.path.clone(),
-                    format!("the joints form a loop through link `{}`", self.robot.links[start].name),
-                ));
+                return Err(self.loop_error(cx, start, "its links do not reach the root"));
             }
         }
         Ok(())
+    }
+
+    /// The loop reached from link `start` by its parents, located at the joint that
+    /// closes it: the parent joint of the loop's first link in the file.
+    fn loop_error(&self, cx: &Cx, start: usize, why: &str) -> SpecError {
+        let n = self.robot.links.len();
+        let mut l = start;
+        for _ in 0..n {
+            l = self.parent_joint[l].map_or(l, |k| self.ends[k].0);
+        }
+        // `l` is on the loop now; collect it.
+        let mut cycle = vec![l];
+        while let Some(k) = self.parent_joint[*cycle.last().unwrap_or(&l)] {
+            let p = self.ends[k].0;
+            if p == l || cycle.len() > n {
+                break;
+            }
+            cycle.push(p);
+        }
+        let first = cycle.iter().copied().min().unwrap_or(l);
+        let k = self.parent_joint[first].unwrap_or(0);
+        let j = &self.robot.joints[k];
+        let mut names: Vec<&str> = cycle.iter().rev().map(|&i| self.robot.links[i].name.as_str()).collect();
+        names.push(names[0]);
+        cx.err(
+            j.at,
+            j.path.clone(),
+            format!(
+                "the joints form a loop ({}): {why}; joint `{}` closes it, making `{}` a child",
+                names.join(" -> "),
+                j.name,
+                self.robot.links[first].name
+            ),
+        )
     }
 
     /// The joints from the root to `link`, root first.
