@@ -544,7 +544,10 @@ fn draw_joints<const N: usize>(f: &Figs<'_>, rows: &[Row<N>], crossing: Option<&
         p.hlines.push(RefLine {
             // In the plot's scale (every joint's value x 180/pi).
             value: c.limit * deg,
-            label: format!("joint {} limit {}", c.joint + 1, c.kind.show(c.limit)),
+            label: match c.kind {
+                JointKind::Revolute => format!("joint {} limit {:.0}°", c.joint + 1, c.limit.to_degrees()),
+                JointKind::Prismatic => format!("joint {} limit {}", c.joint + 1, c.kind.show(c.limit)),
+            },
             color: red,
         });
         p.vlines.push(RefLine { value: c.t_s, label: format!("limit crossed at t = {:.3} s", c.t_s), color: red });
