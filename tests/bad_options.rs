@@ -76,6 +76,7 @@ fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
         ),
         (vec!["run", "--hardware", "bogus"], "invalid value 'bogus' for '--hardware <HARDWARE>'".into()),
         (vec!["run", "--max-csv-mb", "0"], "--max-csv-mb must be a positive number of MB, got 0".into()),
+        (vec!["run", "--foxglove-hz", "0"], "--foxglove-hz must be in (0, 10000] Hz, got 0".into()),
         (vec!["run", "--prefix", "bad/x"], prefix.into()),
         (vec!["run", "--out", "used"], used.into()),
         (vec!["plan", "missing.toml"], missing.into()),

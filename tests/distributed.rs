@@ -13,8 +13,8 @@
 
 mod common;
 
-use common::{Output, Proc, alone, exe, prefix, root, tolerant_scenario};
 use bridge::report::BridgeReport;
+use common::{Output, Proc, alone, exe, prefix, root, tolerant_scenario};
 use monitor::Report;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};

@@ -68,7 +68,9 @@ fn a_client_gets_the_run_live_and_a_stalled_one_does_not_grow_the_monitor() {
     let (sc, d, addr) = (tolerant_scenario(), dir.display().to_string(), format!("127.0.0.1:{port}"));
     let _hw = hardware_in(&sc, Kind::Sim, &p, &[]);
     let monitor_args = ["--scenario", &sc, "--prefix", &p, "--run-dir", &d, "--view", "none", "--no-lock-memory"];
-    let mon = spawn("monitor", &[&monitor_args[..], &["--foxglove", &addr]].concat());
+    // Every sample live (the default is 100 Hz per stream), so that the stalled client
+    // below is offered the full stream.
+    let mon = spawn("monitor", &[&monitor_args[..], &["--foxglove", &addr, "--foxglove-hz", "1000"]].concat());
     let _ctl = controller_in(&sc, &p, "30", &[]);
 
     let mut ws = connect(port);

@@ -25,7 +25,6 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-
 use robot::rng::XorShift as Rng;
 
 /// Largest relative residual of (M, bias) over the cases, as (mass, bias).
@@ -116,7 +115,9 @@ fn load<const N: usize>(file: &str) -> Model<N> {
 #[test]
 fn mujoco_mass_matrix_and_bias_equal_crba_and_rnea() {
     let Some(py) = common::mujoco_python() else {
-        println!("skipped: the MuJoCo driver's Python packages are not installed (`cargo run --release -- setup mujoco`)");
+        println!(
+            "skipped: the MuJoCo driver's Python packages are not installed (`cargo run --release -- setup mujoco`)"
+        );
         return;
     };
     let arm: Model<3> = load("config/robots/arm.toml");

@@ -16,13 +16,13 @@
 
 use crate::netconf::{ConfigError, NetConfig};
 use crate::owner::Owner;
+use crate::report::BridgeReport;
 use crate::services::{Directions, Service, Wire, bytes_of, from_bytes};
 use crate::stats::Stats;
 use contract::names::Prefix;
 use contract::ports::{Ipc, PortError, drain, publish_in_place, wait_event};
 use contract::wire::{CommandSample, Expect, OperatorSample, StateSample, TelemetrySample};
 use rtsys::clock::now_ns;
-use crate::report::BridgeReport;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::thread::JoinHandle;

@@ -80,9 +80,6 @@ impl BridgeReport {
     /// The hardware's round trip measured by whichever bridge of the run saw one
     /// (this one or a peer), if any did.
     pub fn hardware_round_trip(&self) -> Option<LatencySummary> {
-        std::iter::once(self)
-            .chain(&self.peers)
-            .map(|r| r.latency.hardware_round_trip)
-            .find(|h| h.count > 0)
+        std::iter::once(self).chain(&self.peers).map(|r| r.latency.hardware_round_trip).find(|h| h.count > 0)
     }
 }

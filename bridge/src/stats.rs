@@ -1,10 +1,10 @@
 //! What a bridge counts and measures, shared by its threads (off any control loop).
 
+use crate::report::{BridgeLatency, BridgeReport, FlowReport, RefusalsReport};
 use crate::services::Service;
+use contract::latency::LatencySummary;
 use contract::wire::Reject;
 use hdrhistogram::Histogram;
-use crate::report::{BridgeLatency, BridgeReport, FlowReport, RefusalsReport};
-use contract::latency::LatencySummary;
 use std::collections::BTreeMap;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -37,7 +37,11 @@ impl Flow {
         FlowReport {
             received: get(&self.received),
             forwarded: get(&self.forwarded),
-            refused_header: Reject::CODE_NAMES.iter().zip(&self.refused_header).map(|(n, c)| (n.to_string(), get(c))).collect(),
+            refused_header: Reject::CODE_NAMES
+                .iter()
+                .zip(&self.refused_header)
+                .map(|(n, c)| (n.to_string(), get(c)))
+                .collect(),
             refused_size: get(&self.refused_size),
             refused_not_owner: get(&self.refused_not_owner),
             send_errors: get(&self.send_errors),

@@ -3,13 +3,13 @@
 //! this machine's iceoryx2 under the same prefix, and the normal monitor runs on them.
 
 use anyhow::{Context, Result};
+use bridge::report::BridgeReport;
 use bridge::{Access, NetConfig, Role, TlsFiles};
 use contract::names::Prefix;
 use contract::scenario::Scenario;
 use contract::wire::Expect;
-use bridge::report::BridgeReport;
-use monitor::report::{NetworkReport, RemoteReport};
 use monitor::Report;
+use monitor::report::{NetworkReport, RemoteReport};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 

@@ -113,7 +113,7 @@ fn start(args: &Args, c: &Checked, run_dir: &Path, view: monitor::ViewMode) -> R
         mon.push("--no-mcap".into());
     }
     if let Some(a) = &args.foxglove {
-        mon.extend(["--foxglove".into(), a.clone()]);
+        mon.extend(["--foxglove".into(), a.clone(), "--foxglove-hz".into(), args.foxglove_hz.to_string()]);
     }
     if args.remote_hardware.is_some() {
         mon.push("--other-clocks".into());

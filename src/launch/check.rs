@@ -69,6 +69,9 @@ pub struct RunArgs {
     /// (default 127.0.0.1:8765: loopback unless another address is given).
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = monitor::mcap::DEFAULT_LIVE_ADDR)]
     pub foxglove: Option<String>,
+    /// The live view's rate per stream (Hz, up to 10000); run.mcap keeps every sample.
+    #[arg(long, value_name = "HZ", default_value_t = monitor::mcap::live::DEFAULT_LIVE_HZ, allow_negative_numbers = true)]
+    pub foxglove_hz: f64,
     /// The hardware side is on another machine: reach it through the `rtbot bridge` at
     /// this endpoint (`tls/<host>:<port>`) instead of starting one here; hardware clock.
     #[arg(long, value_name = "ENDPOINT")]
@@ -101,6 +104,7 @@ impl Default for RunArgs {
             max_csv_mb: 2000.0,
             no_mcap: false,
             foxglove: None,
+            foxglove_hz: monitor::mcap::live::DEFAULT_LIVE_HZ,
             remote_hardware: None,
             tls_dir: PathBuf::from("certs"),
             name: None,
@@ -171,6 +175,7 @@ pub fn check(args: &RunArgs) -> Result<Checked, Refused> {
     if !(args.max_csv_mb.is_finite() && args.max_csv_mb > 0.0) {
         return Err(Refused(format!("--max-csv-mb must be a positive number of MB, got {}", args.max_csv_mb)));
     }
+    monitor::mcap::live::check_rate(args.foxglove_hz).map_err(Refused)?;
     let kind =
         registry::find(&args.hardware).ok_or_else(|| Refused(format!("unknown --hardware {}", args.hardware)))?;
     python::check(kind).map_err(refuse)?;

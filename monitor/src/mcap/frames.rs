@@ -20,6 +20,8 @@ use std::path::Path;
 trait BodyFk: Send {
     /// Fill `bodies` with the pose of every body (base frame) and return the tool's.
     fn poses(&mut self, q: &[f64], bodies: &mut Vec<Pose>) -> Pose;
+    /// A copy with fresh work buffers.
+    fn boxed_clone(&self) -> Box<dyn BodyFk>;
 }
 
 struct Fk<const N: usize> {
@@ -37,6 +39,10 @@ impl<const N: usize> BodyFk for Fk<N> {
         bodies.clear();
         bodies.extend_from_slice(&self.data.body);
         tool
+    }
+
+    fn boxed_clone(&self) -> Box<dyn BodyFk> {
+        Box::new(Fk { model: self.model.clone(), data: Data::new(&self.model) })
     }
 }
 
@@ -62,6 +68,19 @@ pub struct Frames {
     pub joints: Vec<String>,
     fk: Box<dyn BodyFk>,
     poses: Vec<Pose>,
+}
+
+impl Clone for Frames {
+    fn clone(&self) -> Self {
+        Frames {
+            root: self.root.clone(),
+            bodies: self.bodies.clone(),
+            tool: self.tool.clone(),
+            joints: self.joints.clone(),
+            fk: self.fk.boxed_clone(),
+            poses: self.poses.clone(),
+        }
+    }
 }
 
 impl Frames {

@@ -12,10 +12,12 @@
 //! - [`frames`]: FK of every link as `FrameTransforms`, the URDF.
 //! - [`scene`]: the arm line and the contact-force arrow.
 //! - [`writer`]: the recorder of the thread.
+//! - [`live`]: which samples the live server gets (`--foxglove-hz`, 100 Hz per stream).
 
 pub mod clock;
 pub mod frames;
 pub mod from_csv;
+pub mod live;
 pub mod messages;
 pub mod scene;
 pub mod writer;
@@ -60,6 +62,19 @@ pub struct Summary {
     pub busy_ns: u64,
     /// Messages written per topic.
     pub counts: std::collections::BTreeMap<&'static str, u64>,
+    /// Samples the live server got, and those kept from it ([`live::Decimator`]).
+    pub live_passed: u64,
+    /// See `live_passed`.
+    pub live_skipped: u64,
+    /// The live view's rate per stream (Hz).
+    pub live_hz: f64,
+}
+
+/// The live view: its own recorder (a context without a file), its server, its share.
+struct Live {
+    rec: Recorder,
+    server: WebSocketServerHandle,
+    share: live::Decimator,
 }
 
 /// The sink of the monitor that feeds the recorder thread.
@@ -110,20 +125,28 @@ fn start_server(rec: &Recorder, addr: &str) -> Result<WebSocketServerHandle, Str
 
 impl McapSink {
     /// Start the recorder: `file` (a new file, none for a live-only view) and, with
-    /// `live`, the WebSocket server on that address. `label` names it in messages.
-    pub fn start(file: Option<&Path>, live: Option<&str>, setup: Setup) -> Result<McapSink, String> {
-        let rec = Recorder::open(file, setup)?;
-        let server = live.map(|a| start_server(&rec, a)).transpose()?;
+    /// `live`, the WebSocket server on that address with its rate per stream (Hz).
+    pub fn start(file: Option<&Path>, live: Option<(&str, f64)>, setup: Setup) -> Result<McapSink, String> {
+        let view = match live {
+            Some((a, hz)) => {
+                live::check_rate(hz)?;
+                let rec = Recorder::open(None, setup.clone())?;
+                let server = start_server(&rec, a)?;
+                Some(Live { rec, server, share: live::Decimator::new(hz) })
+            }
+            None => None,
+        };
+        let rec = file.map(|f| Recorder::open(Some(f), setup)).transpose()?;
         let (tx, rx) = sync_channel::<Msg>(QUEUE_EVENTS);
         let error = Arc::new(Mutex::new(None));
         let err = error.clone();
         let thread = std::thread::Builder::new()
             .name("mcap".into())
-            .spawn(move || record(rx, rec, server, err))
+            .spawn(move || record(rx, rec, view, err))
             .map_err(|e| format!("cannot start the recorder thread: {e}"))?;
         let label = match (file, live) {
             (Some(p), _) => p.to_path_buf(),
-            (None, Some(a)) => PathBuf::from(format!("ws://{a}")),
+            (None, Some((a, _))) => PathBuf::from(format!("ws://{a}")),
             (None, None) => PathBuf::from("(nothing)"),
         };
         Ok(McapSink { label, tx: Some(tx), thread: Some(thread), error, dropped: 0 })
@@ -157,11 +180,12 @@ impl McapSink {
     }
 }
 
-/// The recorder thread: handle events, flush every [`writer::FLUSH_NS`], close.
+/// The recorder thread: handle events (the file every one, the live view its share),
+/// flush the file every [`writer::FLUSH_NS`], close.
 fn record(
     rx: std::sync::mpsc::Receiver<Msg>,
-    mut rec: Recorder,
-    server: Option<WebSocketServerHandle>,
+    mut rec: Option<Recorder>,
+    mut live: Option<Live>,
     error: Arc<Mutex<Option<String>>>,
 ) -> Result<Summary, String> {
     let mut sum = Summary::default();
@@ -171,7 +195,14 @@ fn record(
         match rx.recv_timeout(wait) {
             Ok(Msg::Event(ev)) => {
                 let t0 = now_ns();
-                rec.handle(&ev);
+                if let Some(r) = &mut rec {
+                    r.handle(&ev);
+                }
+                if let Some(l) = &mut live
+                    && l.share.pass(&ev)
+                {
+                    l.rec.handle(&ev);
+                }
                 sum.busy_ns += now_ns() - t0;
                 sum.events += 1;
             }
@@ -179,18 +210,23 @@ fn record(
             Err(RecvTimeoutError::Timeout) => {}
         }
         if now_ns() >= next_flush {
-            if let Err(e) = rec.flush() {
+            if let Some(r) = &mut rec
+                && let Err(e) = r.flush()
+            {
                 *error.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
-                rec.drop_file();
+                r.drop_file();
             }
             next_flush = now_ns() + writer::FLUSH_NS;
         }
     }
-    if let Some(s) = server {
-        s.stop().wait_blocking();
+    if let Some(l) = live {
+        l.server.stop().wait_blocking();
+        (sum.live_passed, sum.live_skipped, sum.live_hz) = (l.share.passed, l.share.skipped, l.share.rate_hz());
     }
-    sum.counts = rec.counts.clone();
-    rec.close()?;
+    if let Some(r) = rec {
+        sum.counts = r.counts.clone();
+        r.close()?;
+    }
     Ok(sum)
 }
 
@@ -227,6 +263,14 @@ impl Sink for McapSink {
             sum.counts.values().sum::<u64>(),
             size as f64 / 1e6
         );
+        if sum.live_passed + sum.live_skipped > 0 {
+            println!(
+                "monitor: the live view got {} of {} samples (at most {} Hz per stream, and every event)",
+                sum.live_passed,
+                sum.live_passed + sum.live_skipped,
+                sum.live_hz
+            );
+        }
         if self.dropped > 0 {
             return Err(io::Error::other(format!(
                 "{} samples found its queue ({QUEUE_EVENTS}) full and are not in it",

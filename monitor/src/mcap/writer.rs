@@ -86,6 +86,7 @@ impl Channels {
 }
 
 /// What the recorder needs to start.
+#[derive(Clone)]
 pub struct Setup {
     /// The robot's frames and FK.
     pub frames: Frames,

@@ -60,6 +60,11 @@ pub struct MonitorArgs {
     /// 127.0.0.1:8765, loopback only unless another address is given).
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = crate::mcap::DEFAULT_LIVE_ADDR)]
     pub foxglove: Option<String>,
+    /// The live view's rate per stream (Hz, up to 10000): at most this many samples a
+    /// second of each stream go to the live server, plus every one that changes its log
+    /// channels (a deadline miss, a safe stop...); run.mcap keeps every sample.
+    #[arg(long, value_name = "HZ", default_value_t = crate::mcap::live::DEFAULT_LIVE_HZ)]
+    pub foxglove_hz: f64,
     /// Largest size of samples.csv and of states.csv (MB; about 2.4 and 1.2 GB per hour
     /// at 1 kHz for the 3-joint arm): a file that reaches it stops there, and the report
     /// says so.
@@ -101,6 +106,7 @@ impl Default for MonitorArgs {
             no_samples: false,
             no_mcap: false,
             foxglove: None,
+            foxglove_hz: crate::mcap::live::DEFAULT_LIVE_HZ,
             max_csv_mb: 2000.0,
             poll_ms: 10,
             no_lock_memory: false,

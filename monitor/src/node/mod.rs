@@ -215,7 +215,7 @@ impl MonitorNode {
     /// `run.mcap` (unless `--no-mcap`) and the live server (with `--foxglove`).
     fn open_mcap(&mut self) -> Result<()> {
         use crate::mcap::{ClockMap, McapSink, Setup, frames};
-        let live = self.args.foxglove.as_deref();
+        let live = self.args.foxglove.as_deref().map(|a| (a, self.args.foxglove_hz));
         if self.args.no_mcap && live.is_none() {
             return Ok(());
         }
@@ -238,8 +238,8 @@ impl MonitorNode {
         let setup = Setup { frames, description, clock: ClockMap::now(), run };
         let file = (!self.args.no_mcap).then(|| self.run_dir.join(crate::mcap::FILE_NAME));
         let sink = McapSink::start(file.as_deref(), live, setup).map_err(anyhow::Error::msg)?;
-        if let Some(a) = live {
-            println!("monitor: serving the run live for Foxglove on ws://{a}");
+        if let Some((a, hz)) = live {
+            println!("monitor: serving the run live for Foxglove on ws://{a} (at most {hz} Hz per stream)");
         }
         self.sinks.push(Box::new(sink));
         Ok(())
@@ -560,5 +560,6 @@ fn check_options(args: &MonitorArgs) -> Result<()> {
     if !(args.max_csv_mb.is_finite() && args.max_csv_mb > 0.0) {
         bail!("--max-csv-mb must be a positive number of MB, got {}", args.max_csv_mb);
     }
+    crate::mcap::live::check_rate(args.foxglove_hz).map_err(anyhow::Error::msg)?;
     Ok(())
 }

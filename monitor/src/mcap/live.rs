@@ -1,0 +1,157 @@
+//! The live view's share of the samples. The live server has a foxglove context of its
+//! own, apart from the recording's, and gets at most one sample per stream every period
+//! (`--foxglove-hz`, [`DEFAULT_LIVE_HZ`] by default: a screen shows no more), plus every sample that changes
+//! what its logs say (a deadline miss, hardware lost or back, the run's end, a status
+//! change, a rejected command), so its log channels are the recording's. `run.mcap`
+//! keeps every sample. On a machine whose cores the loop uses, a client on every
+//! channel at the full rate cost the loop measurable wake-up latency
+//! (`docs/foxglove.md`); a tenth of the messages costs a tenth of the encoding.
+
+use super::writer::Event;
+use contract::wire::{Status, TelemetryFlags};
+
+/// The live view's rate per stream by default (Hz).
+pub const DEFAULT_LIVE_HZ: f64 = 100.0;
+/// The highest `--foxglove-hz` (Hz): the loop's highest rate.
+pub const MAX_LIVE_HZ: f64 = 10_000.0;
+
+/// `--foxglove-hz` must be in (0, [`MAX_LIVE_HZ`]] Hz.
+pub fn check_rate(hz: f64) -> Result<(), String> {
+    if hz.is_finite() && hz > 0.0 && hz <= MAX_LIVE_HZ {
+        Ok(())
+    } else {
+        Err(format!("--foxglove-hz must be in (0, {MAX_LIVE_HZ}] Hz, got {hz}"))
+    }
+}
+
+/// Decides which samples the live view gets (pure).
+#[derive(Clone, Debug)]
+pub struct Decimator {
+    period_ns: u64,
+    next_telemetry_ns: u64,
+    next_state_ns: u64,
+    next_command_ns: u64,
+    last_flags: Option<TelemetryFlags>,
+    last_status: Option<Status>,
+    last_rejected: u64,
+    /// Samples passed to the live view.
+    pub passed: u64,
+    /// Samples kept from it (all of them are in the recording).
+    pub skipped: u64,
+}
+
+/// Whether a sample at `t_ns` is due, given the stream's next due time; moves it on.
+fn due(next_ns: &mut u64, t_ns: u64, period_ns: u64) -> bool {
+    if t_ns >= *next_ns {
+        *next_ns = t_ns.saturating_add(period_ns);
+        true
+    } else {
+        false
+    }
+}
+
+impl Decimator {
+    /// At most `hz` samples per second of each stream (see [`check_rate`]).
+    pub fn new(hz: f64) -> Self {
+        Decimator {
+            period_ns: (1e9 / hz).round() as u64,
+            next_telemetry_ns: 0,
+            next_state_ns: 0,
+            next_command_ns: 0,
+            last_flags: None,
+            last_status: None,
+            last_rejected: 0,
+            passed: 0,
+            skipped: 0,
+        }
+    }
+
+    /// The rate it passes each stream at (Hz).
+    pub fn rate_hz(&self) -> f64 {
+        1e9 / self.period_ns as f64
+    }
+
+    /// Whether the live view gets `ev`.
+    pub fn pass(&mut self, ev: &Event) -> bool {
+        let pass = match ev {
+            Event::Telemetry(s) => {
+                let lost = TelemetryFlags::HARDWARE_LOST;
+                let changed = self.last_flags.is_none_or(|f| f.contains(lost) != s.flags.contains(lost));
+                self.last_flags = Some(s.flags);
+                let event = s.flags.intersects(TelemetryFlags::DEADLINE_MISS | TelemetryFlags::FINAL) || changed;
+                due(&mut self.next_telemetry_ns, s.header.publish_time_ns, self.period_ns) || event
+            }
+            Event::State(s) => {
+                let event = self.last_status != Some(s.status) || s.rejected_commands != self.last_rejected;
+                self.last_status = Some(s.status);
+                self.last_rejected = s.rejected_commands;
+                due(&mut self.next_state_ns, s.header.publish_time_ns, self.period_ns) || event
+            }
+            Event::Command(c) => due(&mut self.next_command_ns, c.header.publish_time_ns, self.period_ns),
+            Event::Operator(..) => true,
+        };
+        if pass {
+            self.passed += 1
+        } else {
+            self.skipped += 1
+        }
+        pass
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use contract::wire::{StateSample, TelemetrySample};
+
+    fn telemetry(t_ns: u64, flags: TelemetryFlags) -> Event {
+        let mut s = TelemetrySample::default();
+        s.header.publish_time_ns = t_ns;
+        s.flags = flags;
+        Event::Telemetry(s)
+    }
+
+    fn state(t_ns: u64, status: Status, rejected: u64) -> Event {
+        let mut s = StateSample::default();
+        s.header.publish_time_ns = t_ns;
+        s.status = status;
+        s.rejected_commands = rejected;
+        Event::State(s)
+    }
+
+    #[test]
+    fn a_1_khz_stream_reaches_the_live_view_at_100_hz() {
+        let mut d = Decimator::new(DEFAULT_LIVE_HZ);
+        let passed =
+            (0..1000u64).filter(|k| d.pass(&telemetry(1_000_000 + k * 1_000_000, TelemetryFlags::empty()))).count();
+        assert_eq!(passed, 100);
+        assert_eq!((d.passed, d.skipped), (100, 900));
+        let mut all = Decimator::new(1000.0);
+        assert!((0..1000u64).all(|k| all.pass(&telemetry(1_000_000 + k * 1_000_000, TelemetryFlags::empty()))));
+    }
+
+    #[test]
+    fn the_rate_is_checked() {
+        assert!(check_rate(100.0).is_ok() && check_rate(MAX_LIVE_HZ).is_ok());
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, 20_000.0] {
+            assert!(check_rate(bad).unwrap_err().contains("--foxglove-hz"), "{bad}");
+        }
+    }
+
+    #[test]
+    fn every_sample_that_changes_the_logs_reaches_the_live_view() {
+        let mut d = Decimator::new(DEFAULT_LIVE_HZ);
+        assert!(d.pass(&telemetry(1_000_000, TelemetryFlags::empty())));
+        assert!(!d.pass(&telemetry(2_000_000, TelemetryFlags::empty())));
+        assert!(d.pass(&telemetry(3_000_000, TelemetryFlags::DEADLINE_MISS)), "a miss");
+        assert!(d.pass(&telemetry(4_000_000, TelemetryFlags::HARDWARE_LOST)), "hardware lost");
+        assert!(!d.pass(&telemetry(5_000_000, TelemetryFlags::HARDWARE_LOST)), "still lost: nothing new");
+        assert!(d.pass(&telemetry(6_000_000, TelemetryFlags::empty())), "hardware back");
+        assert!(d.pass(&telemetry(7_000_000, TelemetryFlags::FINAL)), "the run's end");
+        assert!(d.pass(&state(1_000_000, Status::empty(), 0)));
+        assert!(!d.pass(&state(2_000_000, Status::empty(), 0)));
+        assert!(d.pass(&state(3_000_000, Status::SAFE_STOP | Status::WATCHDOG, 0)), "a safe stop");
+        assert!(d.pass(&state(4_000_000, Status::SAFE_STOP | Status::WATCHDOG, 1)), "a rejected command");
+        assert!(!d.pass(&state(5_000_000, Status::SAFE_STOP | Status::WATCHDOG, 1)));
+    }
+}
