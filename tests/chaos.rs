@@ -50,6 +50,7 @@ fn a_short_chaos_run_has_no_violation() {
         .expect("run rtbot chaos");
     let text = String::from_utf8_lossy(&r.stdout);
     println!("{text}");
+    let reports = monitor_reports(&out);
     let _ = std::fs::remove_dir_all(&out);
     assert!(r.status.success(), "chaos exit {:?}:\n{text}\n{}", r.status, String::from_utf8_lossy(&r.stderr));
     assert_eq!(text.lines().filter(|l| l.starts_with("event")).count(), 4, "{text}");
@@ -59,4 +60,39 @@ fn a_short_chaos_run_has_no_violation() {
     assert!(text.contains("no /dev/shm or node file of the run's"), "{text}");
     assert!(text.contains("a new run on the prefix publishes"), "{text}");
     assert!(text.contains("end: the run's verdict") && text.contains("PASS"), "{text}");
+    assert!(text.contains("end: the last monitor's ownership: owners"), "{text}");
+    // Every monitor's report (the killed one's partial one too): each restart of the
+    // controller and of the hardware side was a take-over, never a second publisher,
+    // and nothing of theirs was ignored.
+    assert_eq!(reports.len(), 2, "the killed monitor's and the last one's");
+    for (dir, r) in &reports {
+        let s = &r.streams;
+        for (name, c) in [("telemetry", &s.telemetry), ("state", &s.state), ("command", &s.command)] {
+            assert_eq!(c.second_publisher, 0, "{dir} {name}: {c:?}");
+        }
+        for reason in ["not_owner", "ignored_sender"] {
+            assert_eq!(r.safety.rejected_by_reason.get(reason), Some(&0), "{dir}: {:?}", r.safety.rejected_by_reason);
+        }
+        assert!(r.safety.bad_senders.is_empty(), "{dir}: {:?}", r.safety.bad_senders);
+        assert!(!r.verdict_reasons.iter().any(|v| v.contains("second")), "{dir}: {:?}", r.verdict_reasons);
+    }
+    // The controller and the hardware side were killed before the monitor: its first
+    // report saw both take over.
+    let first = &reports[0].1.streams;
+    assert!(first.telemetry.owners >= 2 && first.command.owners >= 2 && first.state.owners >= 2, "{first:?}");
+}
+
+/// The report of each monitor of the chaos run, in order: `report.json`, or the partial
+/// one of a killed monitor.
+fn monitor_reports(out: &std::path::Path) -> Vec<(String, monitor::Report)> {
+    let mut dirs: Vec<_> = std::fs::read_dir(out).expect("the run folders").flatten().map(|e| e.path()).collect();
+    dirs.retain(|d| d.file_name().is_some_and(|n| n.to_string_lossy().starts_with("monitor-")));
+    dirs.sort();
+    dirs.iter()
+        .map(|d| {
+            let file = [d.join("report.json"), d.join("report.partial.json")].into_iter().find(|f| f.exists());
+            let text = std::fs::read_to_string(file.expect("a report")).expect("read the report");
+            (d.display().to_string(), serde_json::from_str(&text).expect("a report"))
+        })
+        .collect()
 }

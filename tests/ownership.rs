@@ -1,7 +1,9 @@
 //! One robot, one controller, one hardware side (docs/contract.md, ownership): a second
 //! controller or hardware side on a running prefix is refused at start and named; the
-//! run goes on and passes; observers are free (two monitors write the same report); no
-//! process outlives the launcher; an interrupted run fails.
+//! run goes on and passes; a
+//! controller or hardware side restarted at once after a SIGKILL takes over, never a
+//! second publisher; observers are free (two monitors write the same report); no process
+//! outlives the launcher; an interrupted run fails.
 
 mod common;
 use common::*;
@@ -80,6 +82,84 @@ fn a_second_controller_and_a_second_hardware_side_are_refused_and_the_run_passes
     assert_eq!(r.streams.command.second_publisher + r.streams.state.second_publisher, 0);
     assert_eq!(r.verdict, monitor::Verdict::Pass, "{:?}", r.verdict_reasons);
     assert_eq!(st.and_then(|s| s.code()), Some(0));
+}
+
+/// `rtbot monitor` on `prefix` into `dir`.
+fn monitor_in(sc: &str, prefix: &str, dir: &Path, extra: &[&str]) -> Proc {
+    let mut c = Command::new(exe());
+    c.args(["monitor", "--scenario", sc, "--prefix", prefix, "--view", "none", "--no-lock-memory", "--run-dir"]);
+    c.arg(dir).args(extra).current_dir(root());
+    Proc::spawn("monitor", c, &Output::Stderr).unwrap()
+}
+
+/// The gap between the last sample of one sender and the first of the next in `log`
+/// (publish times, ms), for the output: whether the restart came within the monitor's
+/// silence rule ([`monitor::aggregate::OWNER_TAKEOVER_NS`]).
+fn restart_gap_ms(log: &[contract::wire::Header]) -> Option<f64> {
+    let i = log.windows(2).position(|w| w[0].sender_id != w[1].sender_id)?;
+    Some(log[i + 1].publish_time_ns.saturating_sub(log[i].publish_time_ns) as f64 * 1e-6)
+}
+
+#[test]
+fn a_controller_and_a_hardware_side_restarted_at_once_take_over_and_nothing_is_refused() {
+    let (p, sc, dir) = (prefix("fast"), tolerant_scenario(), tmp("fast"));
+    let (mon_dir, ctl_dir) = (dir.join("monitor"), dir.join("controller"));
+    let mut w = Watch::new(&p);
+    let mut mon = monitor_in(&sc, &p, &mon_dir, &["--faults-expected", "--max-miss-fraction", "1"]);
+    assert!(until(Duration::from_secs(30), || mon_dir.join("report.partial.json").exists()), "monitor not up");
+    let mut hw = hardware_in(&sc, Kind::Sim, &p, &[]);
+    let mut ctl = controller_in(&sc, &p, "60", &[]);
+    let running = |t: &contract::wire::TelemetrySample| t.phase == contract::wire::phase::RUNNING;
+    assert!(w.until_telemetry(Duration::from_secs(30), running), "never ran");
+    // The controller SIGKILLed and a new one started at once (it runs to its end).
+    ctl.kill();
+    let ctl_dir_s = ctl_dir.display().to_string();
+    let mut ctl = controller_in(&sc, &p, "12", &["--run-dir", &ctl_dir_s]);
+    let first_ctl = w.telemetry_log.last().map(|(_, t)| t.header.sender_id);
+    let new_ctl = |t: &contract::wire::TelemetrySample| Some(t.header.sender_id) != first_ctl && running(t);
+    assert!(w.until_telemetry(Duration::from_secs(30), new_ctl), "the new controller never ran");
+    // Then the hardware side.
+    hw.kill();
+    let _hw = hardware_in(&sc, Kind::Sim, &p, &[]);
+    let first_hw = w.state_log.last().map(|(_, s)| s.header.sender_id);
+    assert!(w.until_state(Duration::from_secs(30), |s| Some(s.header.sender_id) != first_hw), "no new hardware");
+    let back = |t: &contract::wire::TelemetrySample| {
+        running(t) && !t.flags.contains(contract::wire::TelemetryFlags::HARDWARE_LOST)
+    };
+    assert!(w.until_telemetry(Duration::from_secs(30), back), "not running again on the new hardware");
+    assert!(ctl.wait_timeout(Duration::from_secs(60)).is_some_and(|s| s.success()), "the controller's end");
+    assert!(mon.wait_timeout(Duration::from_secs(30)).is_some_and(|s| s.success()), "the monitor's end");
+    w.pump(Duration::from_millis(50));
+    let tel: Vec<_> = w.telemetry_log.iter().map(|(_, t)| t.header).collect();
+    let states: Vec<_> = w.state_log.iter().map(|(_, s)| s.header).collect();
+    println!(
+        "restart gaps: controller {:?} ms, hardware side {:?} ms (publish times)",
+        restart_gap_ms(&tel),
+        restart_gap_ms(&states)
+    );
+    let r: Report = monitor::report::read(&mon_dir).expect("the monitor's report");
+    println!("verdict {:?}: {:?}", r.verdict, r.verdict_reasons);
+    let s = &r.streams;
+    for (name, c) in [("telemetry", &s.telemetry), ("state", &s.state), ("command", &s.command)] {
+        // A take-over, not a second publisher; nothing refused, nothing missed beyond the
+        // dead time (each sender's sequence is whole).
+        assert_eq!(c.second_publisher, 0, "{name}: {c:?}");
+        assert_eq!((c.senders, c.owners), (2, 2), "{name}: {c:?}");
+        assert_eq!((c.rejected, c.missed, c.missed_before_attach), (0, 0, 0), "{name}: {c:?}");
+        assert_eq!(c.accepted, c.received, "{name}: {c:?}");
+    }
+    assert!(!r.verdict_reasons.iter().any(|v| v.contains("second")), "{:?}", r.verdict_reasons);
+    assert!(r.safety.bad_senders.is_empty(), "{:?}", r.safety.bad_senders);
+    // Neither peer ignored its new counterpart (each may refuse it as not the owner until
+    // the old one's timeout, never for longer): the first hardware side took the new
+    // controller's commands, the new controller the new hardware side's states.
+    let hw1 = w.state_log.iter().rev().find(|(_, s)| Some(s.header.sender_id) == first_hw).unwrap().1;
+    assert_eq!(hw1.ignored_commands, 0, "the first hardware side ignored commands of the new controller");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ctl_dir.join("controller.json")).unwrap()).unwrap();
+    for b in doc["bad_senders"].as_array().expect("bad_senders") {
+        assert_eq!(b["ignored"], 0, "the new controller ignored a publisher: {b}");
+    }
 }
 
 #[test]

@@ -3,10 +3,12 @@
 //! refused when it is created, [`crate::ports::PortError::Owned`]); and every receiver
 //! takes samples of one publisher only ([`Owner`]): the first valid one it hears, until
 //! that one has been silent for a take-over time (the hardware's watchdog, the
-//! controller's state timeout). A sample of another publisher meanwhile is refused
-//! ([`Reject::NotOwner`]), counted and its publisher named. So a new controller can take
-//! over an arm its dead predecessor left in a safe stop, and never one a live controller
-//! commands.
+//! controller's state timeout), or until the receiver finds it gone ([`Owner::release`]:
+//! the monitor looks the owner up in iceoryx2 when another publisher's sample comes). A
+//! sample of another publisher meanwhile is refused ([`Reject::NotOwner`]), counted and
+//! its publisher named; it is not a bad sample ([`crate::senders`] does not count it
+//! towards ignoring its publisher). So a new controller can take over an arm its dead
+//! predecessor left in a safe stop, and never one a live controller commands.
 
 use crate::wire::Reject;
 
@@ -67,6 +69,12 @@ impl Owner {
         Ok(())
     }
 
+    /// The owner is gone (its publisher left the service, or its node is dead, as the
+    /// receiver looked up): the next valid sample of any publisher takes over at once.
+    pub fn release(&mut self) {
+        self.origin = None;
+    }
+
     /// The owner now, if any.
     pub fn origin(&self) -> Option<u128> {
         self.origin
@@ -93,5 +101,15 @@ mod tests {
         assert_eq!((o.origin(), o.owners, o.refused), (Some(2), 2, 2));
         assert_eq!(o.intruders().collect::<Vec<_>>(), vec![2]);
         assert!(matches!(o.admit(1, 1200), Err(Reject::NotOwner { .. })), "the old owner cannot take it back at once");
+    }
+
+    #[test]
+    fn a_released_owner_is_taken_over_at_once() {
+        let mut o = Owner::new(100);
+        assert_eq!(o.admit(1, 1000), Ok(()));
+        o.release();
+        assert_eq!(o.admit(2, 1001), Ok(()), "the owner is gone: no wait for the take-over time");
+        assert_eq!((o.origin(), o.owners, o.refused), (Some(2), 2, 0));
+        assert!(matches!(o.admit(3, 1002), Err(Reject::NotOwner { .. })), "the new owner is alive");
     }
 }

@@ -330,8 +330,44 @@ impl Ipc {
             .collect())
     }
 
-    /// Reports of the publishers in `ledger` that sent at least one bad sample, named
-    /// where they are still connected to `service`. Off the control loop.
+    /// Whether the publisher `origin` of `service` is alive: `Some(false)` when it is no
+    /// longer connected to the service (iceoryx2 removed it with its dead node) or its
+    /// node is dead, `Some(true)` when its node is alive, `None` when that cannot be told
+    /// (the service or the node could not be read). Reads iceoryx2's shared memory and
+    /// node files: off the control loop.
+    pub fn publisher_alive<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        service: &str,
+        origin: u128,
+    ) -> Option<bool> {
+        use iceoryx2::node::NodeView;
+        use iceoryx2::service::port_factory::PortFactory as _;
+        let factory = self.pubsub::<T>(service, 1).ok()?;
+        let mut node = None;
+        factory.dynamic_config().list_publishers(|d| {
+            if d.publisher_id.value() == origin {
+                node = Some(d.node_id.value());
+                return CallbackProgression::Stop;
+            }
+            CallbackProgression::Continue
+        });
+        let Some(node) = node else { return Some(false) };
+        let mut alive = None;
+        Node::<Svc>::list(self.node.config(), |state| {
+            match &state {
+                NodeState::Alive(v) if v.id().value() == node => alive = Some(true),
+                NodeState::Dead(v) if v.id().value() == node => alive = Some(false),
+                _ => return CallbackProgression::Continue,
+            }
+            CallbackProgression::Stop
+        })
+        .ok()?;
+        alive
+    }
+
+    /// Reports of the publishers in `ledger` that sent at least one bad sample or were
+    /// refused as not the owner, named where they are still connected to `service`. Off
+    /// the control loop.
     pub fn bad_sender_reports<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         service: &str,
@@ -340,7 +376,7 @@ impl Ipc {
         let nodes = self.publisher_nodes::<T>(service).unwrap_or_default();
         ledger
             .records()
-            .filter(|r| r.rejected + r.ignored > 0)
+            .filter(|r| r.refused_any())
             .map(|r| {
                 let n = nodes.iter().find(|p| p.origin == r.origin);
                 crate::senders::SenderReport::new(

@@ -12,7 +12,11 @@
 //! samples (a torque beyond the limit for 16 ms, say; the hardware's watchdog has put
 //! the arm in safe stop by then anyway) is heard again a second later, while a peer
 //! that keeps sending bad samples stays ignored. A restarted peer is a new publisher
-//! and starts with a clean record. The ledger is a fixed array: no
+//! and starts with a clean record. A valid sample refused only because another
+//! publisher owns the service ([`Reject::NotOwner`], [`crate::ownership`]) is not a bad
+//! sample: it is counted on its own (`not_owner`) and never gets its publisher ignored,
+//! so a restarted peer that speaks before its dead predecessor's take-over time is over
+//! is heard as soon as it owns the service. The ledger is a fixed array: no
 //! allocation, fit for the control loop. Names (node, pid) are looked up off the loop
 //! with [`crate::ports::Ipc::publisher_nodes`].
 
@@ -38,6 +42,8 @@ pub struct SenderRecord {
     pub rejected: u64,
     /// Samples dropped unread because the publisher is ignored.
     pub ignored: u64,
+    /// Valid samples refused because another publisher owns the service (not bad).
+    pub not_owner: u64,
     /// The current run of bad samples.
     pub bad_in_a_row: u32,
     /// Why its first bad sample was rejected.
@@ -54,6 +60,12 @@ impl SenderRecord {
     /// unread until [`IGNORE_FOR_NS`] after the last bad one).
     pub fn is_ignored(&self, ignore_after: u32) -> bool {
         self.bad_in_a_row >= ignore_after
+    }
+
+    /// Whether it sent anything that was not used: a bad sample, an ignored one, or one
+    /// refused because another publisher owns the service (its report names it).
+    pub fn refused_any(&self) -> bool {
+        self.rejected + self.ignored + self.not_owner > 0
     }
 }
 
@@ -98,6 +110,11 @@ impl SenderLedger {
                 r.accepted += 1;
                 r.bad_in_a_row = 0;
                 Ok(())
+            }
+            // Valid, but another publisher owns the service: not a bad sample.
+            Err(e @ Reject::NotOwner { .. }) => {
+                r.not_owner += 1;
+                Err(e)
             }
             Err(e) => {
                 r.rejected += 1;
@@ -173,6 +190,9 @@ pub struct SenderReport {
     pub rejected: u64,
     /// Samples dropped unread while it was ignored.
     pub ignored: u64,
+    /// Valid samples refused because another publisher owned the service.
+    #[serde(default)]
+    pub not_owner: u64,
     /// Whether it is ignored (its latest [`IGNORE_AFTER`] or more samples were bad).
     pub is_ignored: bool,
     /// Times it became ignored after having been heard.
@@ -192,6 +212,7 @@ impl SenderReport {
             accepted: r.accepted,
             rejected: r.rejected,
             ignored: r.ignored,
+            not_owner: r.not_owner,
             is_ignored: r.is_ignored(ignore_after),
             times_ignored: r.times_ignored,
             first_reject: r.first_reject.map(|e| e.to_string()),
@@ -207,11 +228,12 @@ impl SenderReport {
             (None, None) => "a publisher that is gone".to_string(),
         };
         format!(
-            "{who} on `{}`: {} accepted, {} rejected, {} ignored{}{}",
+            "{who} on `{}`: {} accepted, {} rejected, {} ignored, {} refused (not the owner){}{}",
             self.service,
             self.accepted,
             self.rejected,
             self.ignored,
+            self.not_owner,
             if self.is_ignored { " - IGNORED" } else { "" },
             self.first_reject.as_ref().map(|r| format!(" (first: {r})")).unwrap_or_default()
         )
@@ -249,6 +271,21 @@ mod tests {
         let rec = *l.get(7).unwrap();
         assert_eq!((rec.accepted, rec.rejected, rec.ignored, rec.first_reject), (1, 5, 1, Some(BAD)));
         assert_eq!((rec.times_ignored, l.get(8).unwrap().accepted), (1, 1));
+    }
+
+    #[test]
+    fn a_valid_sample_of_a_publisher_that_is_not_the_owner_is_not_a_bad_sample() {
+        let mut l = SenderLedger::new(2);
+        let not_owner = Reject::NotOwner { owner_for_ms: 5 };
+        for _ in 0..10 {
+            assert_eq!(l.judge(3, 0, || Err(not_owner)), Err(not_owner));
+        }
+        assert!(!l.is_ignored(3), "refused for ownership only: never ignored");
+        // Once it owns the service its samples are used at once.
+        assert_eq!(l.judge(3, 1, || Ok(())), Ok(()));
+        let r = *l.get(3).unwrap();
+        assert_eq!((r.accepted, r.rejected, r.ignored, r.not_owner, r.first_reject), (1, 0, 0, 10, None));
+        assert!(r.refused_any());
     }
 
     #[test]

@@ -77,12 +77,13 @@ class SenderLedger:
     """contract::senders::SenderLedger: per-publisher records keyed by the sample's
     origin (iceoryx2's UniquePublisherId value); a publisher is ignored after
     IGNORE_AFTER bad samples in a row, for IGNORE_FOR_NS after its latest bad one; then
-    its next sample is validated again. At most SENDER_SLOTS records; the least recently
+    its next sample is validated again. A valid sample refused as not the owner's is not
+    a bad one (counted as not_owner). At most SENDER_SLOTS records; the least recently
     seen makes room."""
 
     def __init__(self) -> None:
         # origin -> [accepted, rejected, ignored, bad_in_a_row, first_reject, last_seen,
-        #            ignored_at_ns, times_ignored]
+        #            ignored_at_ns, times_ignored, not_owner]
         self.records: dict[int, list] = {}
         self.clock = 0
 
@@ -93,7 +94,7 @@ class SenderLedger:
         if r is None:
             if len(self.records) >= SENDER_SLOTS:
                 del self.records[min(self.records, key=lambda o: self.records[o][5])]
-            r = [0, 0, 0, 0, None, 0, 0, 0]
+            r = [0, 0, 0, 0, None, 0, 0, 0, 0]
             self.records[origin] = r
         r[5] = self.clock
         if r[3] >= IGNORE_AFTER and now < r[6] + IGNORE_FOR_NS:
@@ -103,6 +104,8 @@ class SenderLedger:
         if why is None:
             r[0] += 1
             r[3] = 0
+        elif why == "not_owner":
+            r[8] += 1
         else:
             r[1] += 1
             r[3] += 1
@@ -118,9 +121,9 @@ class SenderLedger:
         """hardware.json's `bad_senders` (the node name is not looked up here; the pid
         comes from the iceoryx2 id, whose bits 64-95 are the maker's pid)."""
         return [{"service": service, "publisher_id": f"{o:032x}", "node": None, "pid": (o >> 64) & 0xFFFFFFFF,
-                 "accepted": r[0], "rejected": r[1], "ignored": r[2], "is_ignored": r[3] >= IGNORE_AFTER,
-                 "times_ignored": r[7], "first_reject": r[4]}
-                for o, r in self.records.items() if r[1] + r[2] > 0]
+                 "accepted": r[0], "rejected": r[1], "ignored": r[2], "not_owner": r[8],
+                 "is_ignored": r[3] >= IGNORE_AFTER, "times_ignored": r[7], "first_reject": r[4]}
+                for o, r in self.records.items() if r[1] + r[2] + r[8] > 0]
 
 
 u16, u32, i32, u64, f64 = ctypes.c_uint16, ctypes.c_uint32, ctypes.c_int32, ctypes.c_uint64, ctypes.c_double

@@ -133,6 +133,10 @@ pub struct StreamCounts {
     /// (refused: a second controller or hardware side).
     #[serde(default)]
     pub second_publisher: u64,
+    /// Publishers that owned the stream in turn: 1, plus one per take-over by a
+    /// restarted controller or hardware side.
+    #[serde(default)]
+    pub owners: u64,
 }
 
 /// Senders tracked at once per stream (more are evicted oldest first; their counts stay).
@@ -155,9 +159,11 @@ impl Default for Stream {
     }
 }
 
-/// A publisher silent for this long may be replaced by another on its stream (a
-/// restarted process takes longer than this to start); another one within it is a
-/// second controller or hardware side, refused (ns).
+/// A publisher silent for this long may be replaced by another on its stream; another
+/// one within it is a second controller or hardware side, refused (ns). This is the
+/// fallback: the monitor's node looks the owner up in iceoryx2 when another publisher's
+/// sample comes, and a dead owner is taken over at once ([`Aggregator::owner_gone`]),
+/// however fast its successor started.
 pub const OWNER_TAKEOVER_NS: u64 = 100_000_000;
 
 impl Stream {
@@ -480,7 +486,7 @@ impl Aggregator {
         let checked = checked.and_then(|()| {
             let s = self.stream_mut(stream);
             let r = s.owner.admit(origin, h.publish_time_ns);
-            s.counts.second_publisher = s.owner.refused;
+            (s.counts.second_publisher, s.counts.owners) = (s.owner.refused, s.owner.owners);
             r
         });
         checked.map_err(|r| self.reject(stream, h, r))
@@ -688,6 +694,22 @@ impl Aggregator {
             .missed_before_attach
             .saturating_add(self.state.counts.missed_before_attach)
             .saturating_add(self.command.counts.missed_before_attach)
+    }
+
+    /// The publisher (origin) that owns a stream now, if any.
+    pub fn owner(&self, stream: StreamKind) -> Option<u128> {
+        match stream {
+            StreamKind::Telemetry => self.telemetry.owner.origin(),
+            StreamKind::State => self.state.owner.origin(),
+            StreamKind::Command => self.command.owner.origin(),
+        }
+    }
+
+    /// The owner of `stream` is gone (the caller found its publisher disconnected or its
+    /// node dead): the next valid sample of another publisher takes the stream over at
+    /// once, not a second publisher.
+    pub fn owner_gone(&mut self, stream: StreamKind) {
+        self.stream_mut(stream).owner.release();
     }
 
     /// Samples of a second publisher on a stream while its publisher was alive: a

@@ -5,6 +5,10 @@
 //! files) at once; the controller and the hardware side only count in their loops and
 //! name at exit. A publisher that sends [`contract::senders::IGNORE_AFTER`] bad samples
 //! in a row is ignored here too: its samples no longer reach the statistics.
+//!
+//! It also tells whether a stream's owner ([`contract::ownership`]) is still there when
+//! another publisher's sample comes ([`Peers::owner_gone`]): a controller or hardware
+//! side restarted at once after a SIGKILL is a take-over, not a second publisher.
 
 use crate::aggregate::StreamKind;
 use contract::ports::{Ipc, PublisherNode};
@@ -21,10 +25,18 @@ const LOOKUPS_PER_S: u32 = 8;
 /// Lines about bad publishers not yet taken, at most this many (older ones dropped).
 const NOTICES_KEEP: usize = 64;
 
+/// A stream's owner found alive is not looked up again for this long (ns): a live
+/// second publisher (only possible on a service created without the contract's
+/// `max_publishers(1)`) costs at most 20 lookups a second.
+const OWNER_RECHECK_NS: u64 = 50_000_000;
+
 /// Per-stream ledgers and the names of bad publishers.
 #[derive(Default)]
 pub struct Peers {
     ledgers: [SenderLedger; 3],
+    /// Per stream: the owner last found alive (or not known dead) and until when that
+    /// answer stands (ns).
+    owner_checked: [(u128, u64); 3],
     names: HashMap<u128, PublisherNode>,
     window_start_ns: u64,
     lookups_in_window: u32,
@@ -81,15 +93,48 @@ impl Peers {
             } else {
                 format!("monitor: bad {} sample from {who}: {e}", stream.name())
             };
-            if self.notices.len() >= NOTICES_KEEP {
-                self.notices.remove(0);
-            }
-            self.notices.push(line);
+            self.notice(line);
         }
         r
     }
 
-    /// The lines about bad publishers since the last call.
+    /// Whether `owner`, the publisher that owns `stream`, is gone: no longer connected to
+    /// the service (iceoryx2 removed it with its dead node, as a restarted peer's node
+    /// does when it is created) or its node dead. Asked when a sample of another
+    /// publisher comes; a live owner is not asked about again for [`OWNER_RECHECK_NS`].
+    /// When it cannot be told, `false` (the aggregator's silence rule decides). A gone
+    /// owner gives one line.
+    pub fn owner_gone(&mut self, ipc: &Ipc, stream: StreamKind, owner: u128, now_ns: u64) -> bool {
+        let checked = &mut self.owner_checked[index(stream)];
+        if checked.0 == owner && now_ns < checked.1 {
+            return false;
+        }
+        let svc = service(ipc, stream);
+        let alive = match stream {
+            StreamKind::Telemetry => ipc.publisher_alive::<TelemetrySample>(&svc, owner),
+            StreamKind::State => ipc.publisher_alive::<StateSample>(&svc, owner),
+            StreamKind::Command => ipc.publisher_alive::<CommandSample>(&svc, owner),
+        };
+        if alive != Some(false) {
+            *checked = (owner, now_ns.saturating_add(OWNER_RECHECK_NS));
+            return false;
+        }
+        let pid = contract::ports::pid_of_iceoryx2_id(owner);
+        self.notice(format!(
+            "monitor: the {} publisher of pid {pid} is gone; the next one takes the stream over",
+            stream.name()
+        ));
+        true
+    }
+
+    fn notice(&mut self, line: String) {
+        if self.notices.len() >= NOTICES_KEEP {
+            self.notices.remove(0);
+        }
+        self.notices.push(line);
+    }
+
+    /// The lines about publishers (bad ones, gone owners) since the last call.
     pub fn take_notices(&mut self) -> Vec<String> {
         std::mem::take(&mut self.notices)
     }
@@ -122,12 +167,13 @@ impl Peers {
         n
     }
 
-    /// Reports of every publisher that sent a bad sample, on all streams.
+    /// Reports of every publisher that sent a bad sample or was refused as not the
+    /// owner, on all streams.
     pub fn reports(&self, ipc: &Ipc) -> Vec<SenderReport> {
         let mut out = Vec::new();
         for s in [StreamKind::Telemetry, StreamKind::State, StreamKind::Command] {
             let ledger = &self.ledgers[index(s)];
-            for r in ledger.records().filter(|r| r.rejected + r.ignored > 0) {
+            for r in ledger.records().filter(|r| r.refused_any()) {
                 let n = self.names.get(&r.origin);
                 out.push(SenderReport::new(
                     &service(ipc, s),

@@ -21,7 +21,7 @@
 //! | `latency.{wake,compute,command_delivery,round_trip,state_age}` | object | `{count, p50_ns, p90_ns, p99_ns, p999_ns, p9999_ns, max_ns}` |
 //! | `tracking` | object | `ee_error_max_m`, `ee_error_rms_m` over ticks in phase RUNNING, `samples` |
 //! | `contact_force` | object | `mean_n`, `std_n` (population) of `|f|` over states flagged CONTACT while the controller is running, from the end of the wrench's ramp (`[wrench] ramp_s`) on, `samples` |
-//! | `safety` | object | `safe_stop_events`, `rejected_commands` (by the hardware), `rejected_samples` (by the monitor), `monitor_missed` (sequence gaps), `missed_before_attach`, `rejected_states` (by the controller), `stale_states`, `missed_commands`, `rejected_by_reason`, `bad_senders` (`[{service, publisher_id, node, pid, accepted, rejected, ignored, is_ignored, first_reject}]`: every publisher that sent the monitor a bad sample, named) |
+//! | `safety` | object | `safe_stop_events`, `rejected_commands` (by the hardware), `rejected_samples` (by the monitor), `monitor_missed` (sequence gaps), `missed_before_attach`, `rejected_states` (by the controller), `stale_states`, `missed_commands`, `rejected_by_reason`, `bad_senders` (`[{service, publisher_id, node, pid, accepted, rejected, ignored, not_owner, is_ignored, first_reject}]`: every publisher that sent the monitor a bad sample or was refused as not the owner, named) |
 //! | `machine` | object | `cpu`, `cores`, `kernel`, and `controller` / `hardware` / `monitor`: `{pid, core, policy, priority, memory_locked, dma_latency_held}` or `null` if never heard from |
 //! | `deadline_miss_ticks` | array | the first 1000 misses: `{tick, t_s, time_s, publish_after_release_ns}` |
 //! | `deadline_miss_ticks_truncated` | bool | more misses happened than listed |
@@ -30,7 +30,7 @@
 //! | `incomplete`, `incomplete_reason` | bool, string or null | the run ended without the controller's FINAL telemetry, and why (always `true` in `report.partial.json`, with the time it was written) |
 //! | `scenario` | object | `name`, `path` |
 //! | `prefix`, `clock` | string, string or null | the run prefix; the clock mode (as given to the monitor) |
-//! | `streams.{telemetry,state,command}` | object | `{received, accepted, rejected, missed, missed_before_attach, out_of_order, senders}` |
+//! | `streams.{telemetry,state,command}` | object | `{received, accepted, rejected, missed, missed_before_attach, out_of_order, senders, second_publisher, owners}` (`second_publisher`: samples of another publisher refused while the owner was alive; `owners`: publishers that owned the stream in turn, one more per restart) |
 //! | `flags` | object | counts of telemetry/state flags (see [`crate::aggregate::FlagCounts`]) |
 //! | `rejected_examples` | array | the first rejected samples: `{stream, reason, message, sequence}` |
 //! | `monitor_elapsed_s`, `observed_rate_hz`, `contract_version`, `model_hash`, `joints` | | context |
@@ -171,8 +171,8 @@ pub struct SafetyReport {
     pub missed_commands: u64,
     /// The monitor's rejects per reason.
     pub rejected_by_reason: BTreeMap<String, u64>,
-    /// Every publisher that sent the monitor a bad sample, named (see
-    /// [`crate::peers`]); filled in by the monitor process, empty from
+    /// Every publisher that sent the monitor a bad sample or was refused as not the
+    /// owner, named (see [`crate::peers`]); filled in by the monitor process, empty from
     /// [`Report::build`].
     pub bad_senders: Vec<contract::senders::SenderReport>,
 }
@@ -503,6 +503,26 @@ impl Report {
         }
     }
 
+    /// What the ownership counters say against a run in which every publisher is the
+    /// stack's own, restarts included (`rtbot chaos`): samples of a second publisher
+    /// refused, samples refused as not the owner, publishers ignored. Empty when none.
+    pub fn ownership_problems(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let st = &self.streams;
+        for (name, c) in [("telemetry", &st.telemetry), ("state", &st.state), ("command", &st.command)] {
+            if c.second_publisher > 0 {
+                out.push(format!("{} {name} samples of a second publisher refused", c.second_publisher));
+            }
+        }
+        for reason in ["not_owner", "ignored_sender"] {
+            let n = self.safety.rejected_by_reason.get(reason).copied().unwrap_or(0);
+            if n > 0 {
+                out.push(format!("{n} samples rejected as `{reason}`"));
+            }
+        }
+        out
+    }
+
     /// The verdict, its reasons, the deadline figures.
     fn verdict_section(&self, m: &mut String) {
         let _ = writeln!(m, "**Verdict: {}**\n", self.verdict.as_str().to_uppercase());
@@ -734,6 +754,7 @@ pub fn prewarm_partial_report(mut report: Report, buf: &mut Vec<u8>) -> Result<u
         accepted: u64::MAX,
         rejected: u64::MAX,
         ignored: u64::MAX,
+        not_owner: u64::MAX,
         is_ignored: true,
         times_ignored: u32::MAX,
         first_reject: Some(text(256)),

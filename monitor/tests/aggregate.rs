@@ -82,6 +82,29 @@ fn a_second_controller_while_the_first_is_alive_is_refused_without_disturbing_ei
 }
 
 #[test]
+fn a_successor_of_a_gone_owner_takes_over_at_once_however_soon_it_speaks() {
+    let mut a = aggregator();
+    for seq in 1..=5 {
+        a.on_telemetry(&telemetry(seq)).unwrap();
+    }
+    let first = a.owner(StreamKind::Telemetry).expect("an owner");
+    // Restarted 1 ms after the last sample (well within the silence rule's take-over
+    // time): the node found the first publisher gone.
+    a.owner_gone(StreamKind::Telemetry);
+    for seq in 1..=3 {
+        a.on_telemetry(&later(telemetry_from(0x9999, seq), 1_000_000)).unwrap();
+    }
+    assert_ne!(a.owner(StreamKind::Telemetry), Some(first));
+    let t = a.stream(StreamKind::Telemetry);
+    assert_eq!((t.senders, t.owners, t.second_publisher, t.rejected), (2, 2, 0, 0));
+    assert_eq!(a.ticks(), 8);
+    let r = monitor::verdict::judge(&a, &monitor::VerdictRules::deadline_only(0.005), 1000.0, None);
+    assert!(!r.reasons.iter().any(|s| s.contains("second")), "{:?}", r.reasons);
+    // The new owner is alive: the old one (or any other) is a second publisher now.
+    assert!(matches!(a.on_telemetry(&later(telemetry(6), 1_000_000)), Err(Reject::NotOwner { .. })));
+}
+
+#[test]
 fn verdict_rule() {
     assert_eq!(verdict(0, 0, 0.001), Verdict::Fail, "no tick is no pass");
     assert_eq!(verdict(10, 0, 0.0), Verdict::Pass);

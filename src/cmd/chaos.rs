@@ -12,6 +12,8 @@
 //! - monitor killed: the rows it had written are still there (and parse), at most the
 //!   last second of states is missing from its `states.csv`, its `report.partial.json`
 //!   is valid and says incomplete, and the new monitor records;
+//! - every monitor's report (the killed one's partial one, the last one's): each restart
+//!   was a take-over, no sample was refused as a second publisher's or ignored;
 //!
 //! and at the end that no iceoryx2 service of the run's prefix, and no shared-memory or
 //! node file made by any of the run's processes (killed ones included), is left behind, and that
@@ -609,16 +611,40 @@ fn check_killed_monitor_files(dir: &Path, newest_ns: u64, ev: &mut Event) {
         .and_then(|t| serde_json::from_str::<monitor::Report>(&t).ok());
     match partial {
         Some(r) if r.incomplete && r.incomplete_reason.is_some() => {
-            ev.say(format!(" partial report ({} ticks, incomplete);", r.ticks))
+            ev.say(format!(" partial report ({} ticks, incomplete);", r.ticks));
+            match ownership(&r) {
+                Ok(line) => ev.say(format!(" {line};")),
+                Err(e) => ev.fail(format!("the killed monitor's {e}")),
+            }
         }
         Some(r) => ev.fail(format!("the partial report does not say incomplete: {}", r.incomplete)),
         None => ev.fail("no valid report.partial.json in the killed monitor's folder".into()),
     }
 }
 
+/// The ownership counters of a monitor's report: every restart a take-over (the owners
+/// per stream), no sample refused as a second publisher's or not the owner's, no
+/// publisher ignored. `Err` says what was seen.
+fn ownership(r: &monitor::Report) -> std::result::Result<String, String> {
+    let s = &r.streams;
+    let owners =
+        format!("owners: telemetry {}, state {}, command {}", s.telemetry.owners, s.state.owners, s.command.owners);
+    match r.ownership_problems() {
+        p if p.is_empty() => Ok(format!("ownership: {owners}, no second publisher, none ignored")),
+        p => Err(format!("report ({owners}): {}", p.join(", "))),
+    }
+}
+
 fn check_verdict(mon_dir: &Path, violations: &mut Vec<String>) {
     match monitor::report::read(mon_dir) {
         Ok(r) => {
+            match ownership(&r) {
+                Ok(line) => println!("end: the last monitor's {line}"),
+                Err(e) => {
+                    println!("end: VIOLATION: the last monitor's {e}");
+                    violations.push(format!("the last monitor's {e}"));
+                }
+            }
             println!(
                 "end: the run's verdict (the last monitor's report; faults expected: the chaos run ends it with an operator's stop, and coverage, lost hardware, safe stops, rejected commands, tracking and force are reported, not judged): {}{}",
                 r.verdict.as_str().to_uppercase(),

@@ -286,6 +286,7 @@ impl MonitorNode {
             agg.set_clock(now);
         }
         drain_from(&subs.telemetry, |origin, s| {
+            hand_over(agg, peers, ipc, StreamKind::Telemetry, origin, now);
             let r = peers.judge(ipc, StreamKind::Telemetry, origin, now, || agg.on_telemetry_from(origin, s));
             match r {
                 Err(Reject::IgnoredSender { bad_in_a_row }) => {
@@ -296,6 +297,7 @@ impl MonitorNode {
             }
         });
         drain_from(&subs.states, |origin, s| {
+            hand_over(agg, peers, ipc, StreamKind::State, origin, now);
             let r = peers.judge(ipc, StreamKind::State, origin, now, || agg.on_state_from(origin, s));
             match r {
                 Err(Reject::IgnoredSender { bad_in_a_row }) => {
@@ -309,6 +311,7 @@ impl MonitorNode {
             }
         });
         drain_from(&subs.commands, |origin, s| {
+            hand_over(agg, peers, ipc, StreamKind::Command, origin, now);
             match peers.judge(ipc, StreamKind::Command, origin, now, || agg.on_command_from(origin, s)) {
                 Err(Reject::IgnoredSender { bad_in_a_row }) => {
                     agg.ignored(StreamKind::Command, origin, &s.header, bad_in_a_row);
@@ -515,6 +518,18 @@ impl MonitorNode {
             return Ok(ExitCode::from(EXIT_VERDICT_FAILED));
         }
         Ok(ExitCode::SUCCESS)
+    }
+}
+
+/// A sample of `origin` on `stream`, which another publisher owns: if that owner is gone
+/// (a restarted controller or hardware side, however fast it started), `origin` may take
+/// the stream over rather than be refused as a second publisher.
+fn hand_over(agg: &mut Aggregator, peers: &mut Peers, ipc: &Ipc, stream: StreamKind, origin: u128, now: u64) {
+    if let Some(owner) = agg.owner(stream)
+        && owner != origin
+        && peers.owner_gone(ipc, stream, owner, now)
+    {
+        agg.owner_gone(stream);
     }
 }
 
