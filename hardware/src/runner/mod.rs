@@ -147,7 +147,9 @@ pub struct HardwareNode<const N: usize, H: Hardware<N>> {
 }
 
 impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
-    /// Check the options, configure the hardware and open the ports.
+    /// Check the options, open the ports (the state service first: a second hardware
+    /// side on a prefix is refused here, [`contract::ports::PortError::Owned`]), then
+    /// configure the hardware.
     pub fn configure(
         args: HardwareArgs,
         scenario: &Scenario,
@@ -165,14 +167,18 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
             clock: args.clock,
         };
         let prefix = Prefix::new(&args.prefix)?;
-        hw.configure().map_err(|e| anyhow::anyhow!(e))?;
         let ipc = Ipc::new(&prefix, "hardware")?;
+        // The state service first: a prefix that has its hardware side already refuses
+        // this one ([`contract::ports::PortError::Owned`]) before the driver touches
+        // the arm.
+        let states = ipc.state_publisher()?;
         let ports = Ports {
             commands: ipc.command_subscriber(16)?,
-            states: ipc.state_publisher()?,
+            states,
             command_ready: ipc.listener(&prefix.command_event())?,
             state_ready: ipc.notifier(&prefix.state_event())?,
         };
+        hw.configure().map_err(|e| anyhow::anyhow!(e))?;
         // The watchdog is a time: `watchdog_periods` periods of the scenario's own rate
         // (20 ms for 20 periods at 1 kHz), also when `--rate` runs the loop faster.
         let h = &scenario.hardware;
