@@ -1,6 +1,6 @@
 //! One robot, one controller, one hardware side (docs/contract.md, ownership): a second
-//! controller or hardware side on a running prefix is refused at start and named; the
-//! run goes on and passes; a
+//! controller or hardware side on a running prefix is refused at start and named (also
+//! one that loses the race for the telemetry port); the run goes on and passes; a
 //! controller or hardware side restarted at once after a SIGKILL takes over, never a
 //! second publisher; observers are free (two monitors write the same report); no process
 //! outlives the launcher; an interrupted run fails.
@@ -160,6 +160,16 @@ fn a_controller_and_a_hardware_side_restarted_at_once_take_over_and_nothing_is_r
     for b in doc["bad_senders"].as_array().expect("bad_senders") {
         assert_eq!(b["ignored"], 0, "the new controller ignored a publisher: {b}");
     }
+}
+
+#[test]
+fn a_controller_that_loses_the_telemetry_port_exits_2_naming_its_owner() {
+    let (p, sc) = (prefix("teltaken"), tolerant_scenario());
+    let rival = contract::ports::Ipc::new(&contract::names::Prefix::new(&p).unwrap(), "rival").unwrap();
+    let _telemetry = rival.telemetry_publisher().unwrap();
+    let (code, err) = second("controller", &sc, &p, Duration::from_secs(60));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("already has its controller") && err.contains(&format!("rtbot-{p}-rival")), "{err}");
 }
 
 #[test]

@@ -36,7 +36,8 @@ use contract::names::Prefix;
 use contract::ports::{Ipc, Svc, wait_event};
 use contract::scenario::{ControlMode, Scenario};
 use contract::wire::{
-    self, CommandSample, Expect, OperatorSample, ProcessInfo, Ranges, StateSample, TelemetryFlags, mode, stop_cause,
+    self, CommandSample, Expect, OperatorSample, ProcessInfo, Ranges, StateSample, TelemetryFlags, TelemetrySample,
+    mode, stop_cause,
 };
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::publisher::Publisher;
@@ -156,10 +157,11 @@ impl Inbox {
     }
 }
 
-/// The command publisher, or `None` (the message printed) when a live controller already
-/// owns this prefix's command service.
-fn open_command(ipc: &Ipc) -> Result<Option<Publisher<Svc, CommandSample, ()>>> {
-    match ipc.command_publisher() {
+/// The publisher `opened`, or `None` (the message, naming the owner, printed) when a live
+/// controller already owns the service: the command service, or the telemetry service
+/// (a race between two controllers starting at once).
+fn owned_or_refused<P>(opened: Result<P, contract::ports::PortError>) -> Result<Option<P>> {
+    match opened {
         Err(e @ contract::ports::PortError::Owned { .. }) => {
             eprintln!("controller: {e}");
             Ok(None)
@@ -178,19 +180,19 @@ struct OutboxSettings<'a> {
     mode: ControlMode,
 }
 
-/// Open the telemetry port and the command event, and fill the outbox around the
-/// already opened `command` port (sequence numbers from 0, a fresh sender id).
+/// Open the command event, and fill the outbox around the already opened `command` and
+/// `telemetry` ports (sequence numbers from 0, a fresh sender id).
 fn open_outbox<const N: usize>(
     ipc: &Ipc,
     prefix: &Prefix,
-    command: Publisher<Svc, CommandSample, ()>,
+    (command, telemetry): (Publisher<Svc, CommandSample, ()>, Publisher<Svc, TelemetrySample, ()>),
     s: &OutboxSettings<'_>,
 ) -> Result<Outbox<N>> {
     let OutboxSettings { args, scenario, timing, expect, .. } = *s;
     let c = &scenario.controller;
     Ok(Outbox {
         command,
-        telemetry: ipc.telemetry_publisher()?,
+        telemetry,
         command_ready: ipc.notifier(&prefix.command_event())?,
         expect,
         published_hash: if args.test_wrong_model_hash { expect.model_hash ^ 0xdead_beef } else { expect.model_hash },
@@ -236,15 +238,18 @@ impl<const N: usize> ControllerNode<N> {
         };
         let ipc = Ipc::new(&prefix, "controller")?;
         // One commander per robot: a live controller on this prefix is named, and refused.
-        let Some(command) = open_command(&ipc)? else {
+        // Telemetry is the controller's too: one per prefix (the command service refused
+        // a second controller already; this catches a race between two starting).
+        let Some(command) = owned_or_refused(ipc.command_publisher())? else {
+            return Ok(Configured::Refused(ExitCode::from(2)));
+        };
+        let Some(telemetry) = owned_or_refused(ipc.telemetry_publisher())? else {
             return Ok(Configured::Refused(ExitCode::from(2)));
         };
         let inbox = Inbox::open(&ipc, &prefix)?;
         let settings = OutboxSettings { args: &args, scenario, timing: &timing, expect, mode: prepared.mode };
-        let outbox = open_outbox(&ipc, &prefix, command, &settings)?;
+        let outbox = open_outbox(&ipc, &prefix, (command, telemetry), &settings)?;
         let states = StateIntake::new(expect, ranges, timing.state_timeout_ns, timing.period_ns, args.remote_hardware);
-        // Telemetry is the controller's too: one per prefix (the command service refused
-        // a second controller already; this catches a race between two starting).
         let period_ns = timing.period_ns;
         Ok(Configured::Ready(Box::new(ControllerNode {
             args,
