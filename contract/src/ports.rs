@@ -11,7 +11,7 @@ use crate::wire::{CommandSample, OperatorSample, StateSample, TelemetrySample};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::{PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError};
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
@@ -64,6 +64,17 @@ pub enum PortError {
         /// How long it has published (s).
         for_s: u64,
     },
+    /// The service has all the subscribers it takes ([`MAX_SUBSCRIBERS`]).
+    #[error(
+        "`{service}` already has the {max} subscribers a service takes (the controller or the hardware side, and up to {} monitors or other observers): stop one, or raise `max_subscribers` in contract::ports for every process",
+        max - 1
+    )]
+    Crowded {
+        /// Service name.
+        service: String,
+        /// [`MAX_SUBSCRIBERS`].
+        max: usize,
+    },
     /// A port could not be created.
     #[error("cannot create a {what} on `{service}`: {message}")]
     Port {
@@ -92,6 +103,10 @@ fn owned(service: &str, owner: &PublisherNode) -> PortError {
 
 /// Capacity of the buffers of subscribers that must not miss samples (the monitor).
 pub const MONITOR_BUFFER: usize = 8192;
+
+/// Subscribers a publish-subscribe service takes: the controller or the hardware side,
+/// and up to seven monitors or other observers (a bridge, a test's watcher).
+pub const MAX_SUBSCRIBERS: usize = 8;
 
 /// Quiet iceoryx2's own console logger (it writes to stderr) down to errors.
 pub fn quiet_iceoryx2_log() {
@@ -135,7 +150,7 @@ impl Ipc {
             .subscriber_max_buffer_size(MONITOR_BUFFER)
             .subscriber_max_borrowed_samples(4)
             .max_publishers(max_publishers(service))
-            .max_subscribers(8)
+            .max_subscribers(MAX_SUBSCRIBERS)
             .max_nodes(16)
             .enable_safe_overflow(true)
             .open_or_create()
@@ -197,7 +212,12 @@ impl Ipc {
             .subscriber_builder()
             .buffer_size(buffer.clamp(1, MONITOR_BUFFER))
             .create()
-            .map_err(|e| PortError::Port { what: "subscriber", service: service.into(), message: format!("{e:?}") })
+            .map_err(|e| match e {
+                SubscriberCreateError::ExceedsMaxSupportedSubscribers => {
+                    PortError::Crowded { service: service.into(), max: MAX_SUBSCRIBERS }
+                }
+                e => PortError::Port { what: "subscriber", service: service.into(), message: format!("{e:?}") },
+            })
     }
 
     /// Notifier of an event service.
