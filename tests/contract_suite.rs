@@ -189,6 +189,31 @@ fn refuses_bad_peers_and_bad_commands(k: Kind) {
     assert!(applied, "{k:?}: another publisher's valid command was not applied");
 }
 
+/// One hardware side per prefix: a second one started on a running prefix exits 2,
+/// saying that the state service has its hardware side, and the first goes on
+/// publishing.
+fn a_second_hardware_side_is_refused(k: Kind) {
+    if !available(k) {
+        return;
+    }
+    let (p, sc) = (prefix(&format!("second-{}", k.0)), scenario());
+    let mut w = Watch::new(&p);
+    let _hw = hardware_in(&sc, k, &p, &[]);
+    assert!(w.until_state(Duration::from_secs(30), |_| true), "{k:?}: no state");
+    let first = w.state_log[0].1.header.sender_id;
+    let mut second = Proc::spawn("second", hardware_command(&sc, k, &p, &[]), &Output::Piped).unwrap();
+    let code = second.wait_timeout(Duration::from_secs(60)).and_then(|s| s.code());
+    let mut err = String::new();
+    if let Some(mut e) = second.take_stderr() {
+        let _ = std::io::Read::read_to_string(&mut e, &mut err);
+    }
+    assert_eq!(code, Some(2), "{k:?}: a second hardware side must exit 2: {err}");
+    assert!(err.contains("state") && err.contains("already has its hardware side"), "{k:?}: {err}");
+    let n = w.state_log.len();
+    assert!(w.until_state(Duration::from_secs(10), |_| true), "{k:?}: the first stopped publishing");
+    assert!(w.state_log[n - 1..].iter().all(|(_, s)| s.header.sender_id == first), "{k:?}: another sender's states");
+}
+
 macro_rules! suite {
     ($($name:ident: $kind:expr),*) => {$(
         mod $name {
@@ -199,6 +224,8 @@ macro_rules! suite {
             fn watchdog_safe_stop_and_recovery() { super::watchdog_safe_stop_and_recovery($kind) }
             #[test]
             fn refuses_bad_peers_and_bad_commands() { super::refuses_bad_peers_and_bad_commands($kind) }
+            #[test]
+            fn a_second_hardware_side_is_refused() { super::a_second_hardware_side_is_refused($kind) }
         }
     )*};
 }

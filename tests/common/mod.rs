@@ -127,6 +127,12 @@ pub fn hardware_of(kind: Kind, prefix: &str, extra: &[&str]) -> Proc {
 
 /// A hardware side of `kind` on scenario file `sc`, started as the launcher starts it.
 pub fn hardware_in(sc: &str, kind: Kind, prefix: &str, extra: &[&str]) -> Proc {
+    let cmd = hardware_command(sc, kind, prefix, extra);
+    Proc::spawn(kind.0, cmd, &Output::Stderr).expect("start the hardware side")
+}
+
+/// The command line of [`hardware_in`], not started.
+pub fn hardware_command(sc: &str, kind: Kind, prefix: &str, extra: &[&str]) -> Command {
     let mut a: Vec<String> = vec!["--no-rt".into()];
     a.extend(extra.iter().map(|s| s.to_string()));
     let mut cmd = if kind == Kind::External {
@@ -141,7 +147,7 @@ pub fn hardware_in(sc: &str, kind: Kind, prefix: &str, extra: &[&str]) -> Proc {
         plan.command(rtbot::launch::Role::Hardware, &a)
     };
     cmd.current_dir(root());
-    Proc::spawn(kind.0, cmd, &Output::Stderr).expect("start the hardware side")
+    cmd
 }
 
 pub fn controller(prefix: &str, duration: &str, extra: &[&str]) -> Proc {
