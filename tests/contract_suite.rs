@@ -139,8 +139,8 @@ fn refuses_bad_peers_and_bad_commands(k: Kind) {
     );
 
     // A publisher that keeps sending bad commands is ignored: after IGNORE_AFTER bad ones
-    // in a row, even a valid command of it is dropped (counted); another publisher's
-    // valid command is applied.
+    // in a row, even a valid command of it is dropped (counted); once it is gone, another
+    // publisher's valid command is applied.
     let valid = |c: &mut CommandSample, sender: u64, seq: u64| {
         c.header = Header::new(kind::COMMAND, &ex, sender);
         c.header.sequence = seq;
