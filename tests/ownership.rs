@@ -173,6 +173,36 @@ fn a_controller_that_loses_the_telemetry_port_exits_2_naming_its_owner() {
 }
 
 #[test]
+fn a_hardware_side_whose_controller_is_gone_for_good_ends_after_its_safe_stop() {
+    let (p, dir) = (prefix("lost"), tmp("lost"));
+    std::fs::create_dir_all(&dir).unwrap();
+    // The tolerant scenario (200 ms watchdog) with [hardware] exit_after_controller_lost_s.
+    let text = std::fs::read_to_string(tolerant_scenario()).unwrap();
+    assert!(text.contains("\n[hardware]\n"), "the scenario has a [hardware] table");
+    let sc = dir.join("lost.toml");
+    std::fs::write(&sc, text.replace("\n[hardware]\n", "\n[hardware]\nexit_after_controller_lost_s = 0.5\n")).unwrap();
+    let sc = sc.display().to_string();
+    let mut w = Watch::new(&p);
+    let mut hw = Proc::spawn("hardware", hardware_command(&sc, Kind::Sim, &p, &[]), &Output::Piped).unwrap();
+    let mut ctl = controller_in(&sc, &p, "60", &[]);
+    assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == contract::wire::phase::RUNNING), "never ran");
+    assert!(hw.try_status().is_none(), "the hardware side ended while its controller ran");
+    ctl.kill();
+    let safe_stop = |s: &contract::wire::StateSample| s.status.contains(contract::wire::Status::SAFE_STOP);
+    assert!(w.until_state(Duration::from_secs(10), safe_stop), "no safe stop");
+    let st = hw.wait_timeout(Duration::from_secs(30));
+    let mut out = String::new();
+    if let Some(mut o) = hw.take_stdout() {
+        let _ = o.read_to_string(&mut out);
+    }
+    assert_eq!(st.and_then(|s| s.code()), Some(0), "the hardware side must end by itself, exit 0: {out}");
+    assert!(out.contains("no controller for") && out.contains("exit_after_controller_lost_s"), "{out}");
+    // It ended in its safe stop: its last state says so.
+    w.pump(Duration::from_millis(50));
+    assert!(w.state_log.last().is_some_and(|(_, s)| safe_stop(s)), "the last state is not in a safe stop");
+}
+
+#[test]
 fn two_monitors_write_the_same_report() {
     let (p, sc) = (prefix("twomon"), tolerant_scenario());
     let (a, b) = (tmp("mon-a"), tmp("mon-b"));

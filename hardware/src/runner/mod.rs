@@ -285,9 +285,9 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
         let gone = now_ns().saturating_sub(self.last.received_ns) > limit && self.last.received_ns > 0;
         if gone {
             println!(
-                "{}: no controller for {:.0} s after the safe stop; ending (the scenario's hardware.exit_after_controller_lost_s)",
+                "{}: no controller for {} s, in a safe stop; ending (the scenario's hardware.exit_after_controller_lost_s)",
                 self.hw.name(),
-                limit as f64 * 1e-9
+                limit as f64 / 1e9
             );
         }
         gone
