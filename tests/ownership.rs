@@ -1,7 +1,9 @@
 //! One robot, one controller, one hardware side (docs/contract.md, ownership): a second
-//! controller or hardware side on a running prefix is refused at start and named; the
-//! run goes on and passes; observers are free (two monitors write the same report); no
-//! process outlives the launcher; an interrupted run fails.
+//! controller or hardware side on a running prefix is refused at start and named (also
+//! one that loses the race for the telemetry port); the run goes on and passes; a
+//! controller or hardware side restarted at once after a SIGKILL takes over, never a
+//! second publisher; observers are free (two monitors write the same report); no process
+//! outlives the launcher; an interrupted run fails.
 
 mod common;
 use common::*;
@@ -80,6 +82,124 @@ fn a_second_controller_and_a_second_hardware_side_are_refused_and_the_run_passes
     assert_eq!(r.streams.command.second_publisher + r.streams.state.second_publisher, 0);
     assert_eq!(r.verdict, monitor::Verdict::Pass, "{:?}", r.verdict_reasons);
     assert_eq!(st.and_then(|s| s.code()), Some(0));
+}
+
+/// `rtbot monitor` on `prefix` into `dir`.
+fn monitor_in(sc: &str, prefix: &str, dir: &Path, extra: &[&str]) -> Proc {
+    let mut c = Command::new(exe());
+    c.args(["monitor", "--scenario", sc, "--prefix", prefix, "--view", "none", "--no-lock-memory", "--run-dir"]);
+    c.arg(dir).args(extra).current_dir(root());
+    Proc::spawn("monitor", c, &Output::Stderr).unwrap()
+}
+
+/// The gap between the last sample of one sender and the first of the next in `log`
+/// (publish times, ms), for the output: whether the restart came within the monitor's
+/// silence rule ([`monitor::aggregate::OWNER_TAKEOVER_NS`]).
+fn restart_gap_ms(log: &[contract::wire::Header]) -> Option<f64> {
+    let i = log.windows(2).position(|w| w[0].sender_id != w[1].sender_id)?;
+    Some(log[i + 1].publish_time_ns.saturating_sub(log[i].publish_time_ns) as f64 * 1e-6)
+}
+
+#[test]
+fn a_controller_and_a_hardware_side_restarted_at_once_take_over_and_nothing_is_refused() {
+    let (p, sc, dir) = (prefix("fast"), tolerant_scenario(), tmp("fast"));
+    let (mon_dir, ctl_dir) = (dir.join("monitor"), dir.join("controller"));
+    let mut w = Watch::new(&p);
+    let mut mon = monitor_in(&sc, &p, &mon_dir, &["--faults-expected", "--max-miss-fraction", "1"]);
+    assert!(until(Duration::from_secs(30), || mon_dir.join("report.partial.json").exists()), "monitor not up");
+    let mut hw = hardware_in(&sc, Kind::Sim, &p, &[]);
+    let mut ctl = controller_in(&sc, &p, "60", &[]);
+    let running = |t: &contract::wire::TelemetrySample| t.phase == contract::wire::phase::RUNNING;
+    assert!(w.until_telemetry(Duration::from_secs(30), running), "never ran");
+    // The controller SIGKILLed and a new one started at once (it runs to its end).
+    ctl.kill();
+    let ctl_dir_s = ctl_dir.display().to_string();
+    let mut ctl = controller_in(&sc, &p, "12", &["--run-dir", &ctl_dir_s]);
+    let first_ctl = w.telemetry_log.last().map(|(_, t)| t.header.sender_id);
+    let new_ctl = |t: &contract::wire::TelemetrySample| Some(t.header.sender_id) != first_ctl && running(t);
+    assert!(w.until_telemetry(Duration::from_secs(30), new_ctl), "the new controller never ran");
+    // Then the hardware side.
+    hw.kill();
+    let _hw = hardware_in(&sc, Kind::Sim, &p, &[]);
+    let first_hw = w.state_log.last().map(|(_, s)| s.header.sender_id);
+    assert!(w.until_state(Duration::from_secs(30), |s| Some(s.header.sender_id) != first_hw), "no new hardware");
+    let back = |t: &contract::wire::TelemetrySample| {
+        running(t) && !t.flags.contains(contract::wire::TelemetryFlags::HARDWARE_LOST)
+    };
+    assert!(w.until_telemetry(Duration::from_secs(30), back), "not running again on the new hardware");
+    assert!(ctl.wait_timeout(Duration::from_secs(60)).is_some_and(|s| s.success()), "the controller's end");
+    assert!(mon.wait_timeout(Duration::from_secs(30)).is_some_and(|s| s.success()), "the monitor's end");
+    w.pump(Duration::from_millis(50));
+    let tel: Vec<_> = w.telemetry_log.iter().map(|(_, t)| t.header).collect();
+    let states: Vec<_> = w.state_log.iter().map(|(_, s)| s.header).collect();
+    println!(
+        "restart gaps: controller {:?} ms, hardware side {:?} ms (publish times)",
+        restart_gap_ms(&tel),
+        restart_gap_ms(&states)
+    );
+    let r: Report = monitor::report::read(&mon_dir).expect("the monitor's report");
+    println!("verdict {:?}: {:?}", r.verdict, r.verdict_reasons);
+    let s = &r.streams;
+    for (name, c) in [("telemetry", &s.telemetry), ("state", &s.state), ("command", &s.command)] {
+        // A take-over, not a second publisher; nothing refused, nothing missed beyond the
+        // dead time (each sender's sequence is whole).
+        assert_eq!(c.second_publisher, 0, "{name}: {c:?}");
+        assert_eq!((c.senders, c.owners), (2, 2), "{name}: {c:?}");
+        assert_eq!((c.rejected, c.missed, c.missed_before_attach), (0, 0, 0), "{name}: {c:?}");
+        assert_eq!(c.accepted, c.received, "{name}: {c:?}");
+    }
+    assert!(!r.verdict_reasons.iter().any(|v| v.contains("second")), "{:?}", r.verdict_reasons);
+    assert!(r.safety.bad_senders.is_empty(), "{:?}", r.safety.bad_senders);
+    // Neither peer ignored its new counterpart (each may refuse it as not the owner until
+    // the old one's timeout, never for longer): the first hardware side took the new
+    // controller's commands, the new controller the new hardware side's states.
+    let hw1 = w.state_log.iter().rev().find(|(_, s)| Some(s.header.sender_id) == first_hw).unwrap().1;
+    assert_eq!(hw1.ignored_commands, 0, "the first hardware side ignored commands of the new controller");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ctl_dir.join("controller.json")).unwrap()).unwrap();
+    for b in doc["bad_senders"].as_array().expect("bad_senders") {
+        assert_eq!(b["ignored"], 0, "the new controller ignored a publisher: {b}");
+    }
+}
+
+#[test]
+fn a_controller_that_loses_the_telemetry_port_exits_2_naming_its_owner() {
+    let (p, sc) = (prefix("teltaken"), tolerant_scenario());
+    let rival = contract::ports::Ipc::new(&contract::names::Prefix::new(&p).unwrap(), "rival").unwrap();
+    let _telemetry = rival.telemetry_publisher().unwrap();
+    let (code, err) = second("controller", &sc, &p, Duration::from_secs(60));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("already has its controller") && err.contains(&format!("rtbot-{p}-rival")), "{err}");
+}
+
+#[test]
+fn a_hardware_side_whose_controller_is_gone_for_good_ends_after_its_safe_stop() {
+    let (p, dir) = (prefix("lost"), tmp("lost"));
+    std::fs::create_dir_all(&dir).unwrap();
+    // The tolerant scenario (200 ms watchdog) with [hardware] exit_after_controller_lost_s.
+    let text = std::fs::read_to_string(tolerant_scenario()).unwrap();
+    assert!(text.contains("\n[hardware]\n"), "the scenario has a [hardware] table");
+    let sc = dir.join("lost.toml");
+    std::fs::write(&sc, text.replace("\n[hardware]\n", "\n[hardware]\nexit_after_controller_lost_s = 0.5\n")).unwrap();
+    let sc = sc.display().to_string();
+    let mut w = Watch::new(&p);
+    let mut hw = Proc::spawn("hardware", hardware_command(&sc, Kind::Sim, &p, &[]), &Output::Piped).unwrap();
+    let mut ctl = controller_in(&sc, &p, "60", &[]);
+    assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == contract::wire::phase::RUNNING), "never ran");
+    assert!(hw.try_status().is_none(), "the hardware side ended while its controller ran");
+    ctl.kill();
+    let safe_stop = |s: &contract::wire::StateSample| s.status.contains(contract::wire::Status::SAFE_STOP);
+    assert!(w.until_state(Duration::from_secs(10), safe_stop), "no safe stop");
+    let st = hw.wait_timeout(Duration::from_secs(30));
+    let mut out = String::new();
+    if let Some(mut o) = hw.take_stdout() {
+        let _ = o.read_to_string(&mut out);
+    }
+    assert_eq!(st.and_then(|s| s.code()), Some(0), "the hardware side must end by itself, exit 0: {out}");
+    assert!(out.contains("no controller for") && out.contains("exit_after_controller_lost_s"), "{out}");
+    // It ended in its safe stop: its last state says so.
+    w.pump(Duration::from_millis(50));
+    assert!(w.state_log.last().is_some_and(|(_, s)| safe_stop(s)), "the last state is not in a safe stop");
 }
 
 #[test]

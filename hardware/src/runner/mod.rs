@@ -147,7 +147,9 @@ pub struct HardwareNode<const N: usize, H: Hardware<N>> {
 }
 
 impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
-    /// Check the options, configure the hardware and open the ports.
+    /// Check the options, open the ports (the state service first: a second hardware
+    /// side on a prefix is refused here, [`contract::ports::PortError::Owned`]), then
+    /// configure the hardware.
     pub fn configure(
         args: HardwareArgs,
         scenario: &Scenario,
@@ -165,14 +167,18 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
             clock: args.clock,
         };
         let prefix = Prefix::new(&args.prefix)?;
-        hw.configure().map_err(|e| anyhow::anyhow!(e))?;
         let ipc = Ipc::new(&prefix, "hardware")?;
+        // The state service first: a prefix that has its hardware side already refuses
+        // this one ([`contract::ports::PortError::Owned`]) before the driver touches
+        // the arm.
+        let states = ipc.state_publisher()?;
         let ports = Ports {
             commands: ipc.command_subscriber(16)?,
-            states: ipc.state_publisher()?,
+            states,
             command_ready: ipc.listener(&prefix.command_event())?,
             state_ready: ipc.notifier(&prefix.state_event())?,
         };
+        hw.configure().map_err(|e| anyhow::anyhow!(e))?;
         // The watchdog is a time: `watchdog_periods` periods of the scenario's own rate
         // (20 ms for 20 periods at 1 kHz), also when `--rate` runs the loop faster.
         let h = &scenario.hardware;
@@ -279,9 +285,9 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
         let gone = now_ns().saturating_sub(self.last.received_ns) > limit && self.last.received_ns > 0;
         if gone {
             println!(
-                "{}: no controller for {:.0} s after the safe stop; ending (the scenario's hardware.exit_after_controller_lost_s)",
+                "{}: no controller for {} s, in a safe stop; ending (the scenario's hardware.exit_after_controller_lost_s)",
                 self.hw.name(),
-                limit as f64 * 1e-9
+                limit as f64 / 1e9
             );
         }
         gone
