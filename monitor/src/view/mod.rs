@@ -115,10 +115,13 @@ pub fn status_line(agg: &Aggregator, live: &LiveInfo) -> String {
         let s = agg.summary(k);
         format!("{}/{}/{}/{}", us(s.p50_ns), us(s.p99_ns), us(s.p999_ns), us(s.max_ns))
     };
-    let (phase, err_mm) = match agg.last_telemetry() {
-        Some(t) => (phase_name(t.phase), t.tracking_error_m * 1e3),
-        None => ("no-telemetry", 0.0),
+    let (phase, err_now) = match agg.last_telemetry() {
+        Some(t) if t.tracking_error_m.is_finite() => (phase_name(t.phase), format!("{:.3}", t.tracking_error_m * 1e3)),
+        Some(t) => (phase_name(t.phase), "unknown".into()),
+        None => ("no-telemetry", "unknown".into()),
     };
+    // The report's figures (running ticks), beside the instantaneous error.
+    let tr = agg.tracking();
     let (force, st) = match agg.last_state() {
         Some(s) => {
             let w = &s.wrench;
@@ -127,7 +130,7 @@ pub fn status_line(agg: &Aggregator, live: &LiveInfo) -> String {
         None => (0.0, "no-state".into()),
     };
     format!(
-        "[monitor {:.0}s] {phase} ticks {} ({:.0} Hz) | p50/p99/p99.9/max wake {} compute {} rt {} cmd {} | misses {} overruns {} | err {:.3} mm | F {:.2} N | {st} | rejected {} missed {}",
+        "[monitor {:.0}s] {phase} ticks {} ({:.0} Hz) | p50/p99/p99.9/max wake {} compute {} rt {} cmd {} | misses {} overruns {} | tip error now {err_now} mm, running max {:.3} rms {:.3} mm | F {:.2} N | {st} | rejected {} missed {}",
         live.elapsed_s,
         agg.ticks(),
         live.tick_rate_hz,
@@ -137,7 +140,8 @@ pub fn status_line(agg: &Aggregator, live: &LiveInfo) -> String {
         lat(LatencyKind::CommandDelivery),
         agg.deadline_misses(),
         agg.overruns(),
-        err_mm,
+        tr.max() * 1e3,
+        tr.rms() * 1e3,
         force,
         agg.rejected_samples(),
         agg.monitor_missed(),
