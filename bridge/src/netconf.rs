@@ -178,9 +178,16 @@ impl NetConfig {
         Ok(v)
     }
 
-    /// The Zenoh configuration, with the TLS files checked first.
+    /// What [`NetConfig::to_zenoh`] refuses, without making a configuration: the
+    /// endpoints' form (`tls/<host>:<port>`) and the TLS files (readable PEM files).
+    pub fn check(&self) -> Result<(), ConfigError> {
+        self.to_json()?;
+        self.tls.check()
+    }
+
+    /// The Zenoh configuration, with the endpoints and the TLS files checked first.
     pub fn to_zenoh(&self) -> Result<zenoh::Config, ConfigError> {
-        self.tls.check()?;
+        self.check()?;
         let v = self.to_json()?;
         zenoh::Config::from_json5(&v.to_string()).map_err(|e| ConfigError::Zenoh(e.to_string()))
     }

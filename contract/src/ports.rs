@@ -181,6 +181,30 @@ impl Ipc {
         })
     }
 
+    /// Whether a new controller and hardware side may start on this prefix: the refusal
+    /// one of them would get when its command, state or telemetry service already has a
+    /// live publisher ([`PortError::Owned`]), or exists with another sample layout
+    /// ([`PortError::IncompatiblePeer`]). Looks only at services that exist (creates
+    /// none); other failures are left to the processes to report. Off the control loop.
+    pub fn check_unowned(&self) -> Result<(), PortError> {
+        let p = &self.prefix;
+        self.check_service::<CommandSample>(&p.command())?;
+        self.check_service::<StateSample>(&p.state())?;
+        self.check_service::<TelemetrySample>(&p.telemetry())
+    }
+
+    fn check_service<T: Debug + ZeroCopySend + Copy + 'static>(&self, service: &str) -> Result<(), PortError> {
+        let Ok(sn) = ServiceName::new(service) else { return Ok(()) };
+        if !Svc::does_exist(&sn, self.node.config(), MessagingPattern::PublishSubscribe).unwrap_or(false) {
+            return Ok(());
+        }
+        match self.publisher_nodes::<T>(service) {
+            Ok(pubs) => pubs.iter().find(|p| p.alive).map_or(Ok(()), |owner| Err(owned(service, owner))),
+            Err(e @ PortError::IncompatiblePeer { .. }) => Err(e),
+            Err(_) => Ok(()),
+        }
+    }
+
     /// The live publisher of `service`, if any (dead ones are cleaned up when a node is
     /// created).
     fn live_publisher<T: Debug + ZeroCopySend + Copy + 'static>(&self, service: &str) -> Option<PublisherNode> {

@@ -25,14 +25,7 @@ pub struct RemoteArgs {
     pub name: Option<String>,
 }
 
-/// This host's name.
-pub fn hostname() -> String {
-    let mut buf = [0u8; 256];
-    // SAFETY: gethostname writes at most buf.len() bytes into our buffer.
-    let ok = unsafe { libc::gethostname(buf.as_mut_ptr().cast(), buf.len()) } == 0;
-    let end = buf.iter().position(|&b| b == 0).unwrap_or(0);
-    if ok && end > 0 { String::from_utf8_lossy(&buf[..end]).into_owned() } else { "rtbot".into() }
-}
+pub use rtbot::launch::hostname;
 
 impl RemoteArgs {
     /// The machine name.

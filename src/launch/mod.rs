@@ -26,6 +26,16 @@ pub fn repo_file(rel: &str) -> Option<PathBuf> {
     [PathBuf::from(rel), repo_root().join(rel)].into_iter().find(|p| p.exists())
 }
 
+/// This host's name (the default machine name of the commands that reach another
+/// machine: their certificate's common name).
+pub fn hostname() -> String {
+    let mut buf = [0u8; 256];
+    // SAFETY: gethostname writes at most buf.len() bytes into our buffer.
+    let ok = unsafe { libc::gethostname(buf.as_mut_ptr().cast(), buf.len()) } == 0;
+    let end = buf.iter().position(|&b| b == 0).unwrap_or(0);
+    if ok && end > 0 { String::from_utf8_lossy(&buf[..end]).into_owned() } else { "rtbot".into() }
+}
+
 /// The three roles of a run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Role {
