@@ -1,6 +1,8 @@
 //! Every option and scenario value the processes would refuse is refused by `rtbot run`,
 //! `plan`, `bench` and `chaos` before anything starts or any folder is made: exit code
-//! 2, the process's own message (each cause once), nothing written.
+//! 2, the process's own message (each cause once), nothing written. Among them: a prefix
+//! a live hardware side owns, a Foxglove address in use, a remote endpoint without its
+//! certificates, an `--out` under a file.
 
 mod common;
 use std::path::{Path, PathBuf};
@@ -50,7 +52,25 @@ fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
         std::fs::write(d.join("bad.toml"), "name = \"x\"\nrate_hz = [1\n").unwrap();
         std::fs::create_dir_all(d.join("used")).unwrap();
         std::fs::write(d.join("used/report.json"), "{}").unwrap();
+        std::fs::write(d.join("file"), "not a folder").unwrap();
     };
+    // A live hardware side (publishing on its own clock) owns this prefix's state service.
+    let live = common::prefix("live");
+    let mut w = common::Watch::new(&live);
+    let _hw = common::hardware(&live, &["--clock", "hardware"]);
+    assert!(w.until_state(std::time::Duration::from_secs(30), |_| true), "the hardware side never published");
+    drop(w);
+    let owned =
+        format!("--prefix {live}: `rtbot/{live}/state` already has its hardware side: node `rtbot-{live}-hardware`");
+    // An address in use while the cases run.
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let taken_addr = taken.local_addr().unwrap().to_string();
+    let in_use = format!("--foxglove {taken_addr}: cannot serve there: Address already in use");
+    let under_file = "--out file/sub: cannot be made: file is not a folder";
+    let negative = |opt: &str, v: &str, why: &str| {
+        format!("invalid value '{v}' for '--{opt} <{}>': {why}", opt.to_uppercase().replace('-', "_"))
+    };
+    let remote = "tls/127.0.0.1:7447";
     let missing = "missing.toml: cannot read: No such file or directory (os error 2)";
     let malformed = "bad.toml:2:";
     let preflight = "joint 3 (q3) passes its limit -60.00 deg at t = 5.859 s";
@@ -78,12 +98,30 @@ fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
         (vec!["run", "--max-csv-mb", "0"], "--max-csv-mb must be a positive number of MB, got 0".into()),
         (vec!["run", "--prefix", "bad/x"], prefix.into()),
         (vec!["run", "--out", "used"], used.into()),
+        (vec!["run", "--out", "file/sub"], under_file.into()),
+        (vec!["run", "--prefix", &live], owned.clone()),
+        (vec!["run", "--foxglove", "notanaddr"], "--foxglove notanaddr: `notanaddr` is not HOST:PORT".into()),
+        (vec!["run", "--foxglove", &taken_addr], in_use),
+        (
+            vec!["run", "--remote-hardware", "bogus"],
+            "--remote-hardware bogus: endpoint `bogus` is not `tls/<host>:<port>`".into(),
+        ),
+        (
+            vec!["run", "--remote-hardware", remote, "--tls-dir", "nocerts", "--name", "me"],
+            "--tls-dir nocerts: TLS file nocerts/ca.pem: No such file or directory (os error 2)".into(),
+        ),
+        (
+            vec!["run", "--max-miss-fraction", "-0.1"],
+            negative("max-miss-fraction", "-0.1", "must be in [0, 1], got -0.1"),
+        ),
+        (vec!["run", "--cpus", "-1"], negative("cpus", "-1", "invalid digit found in string")),
         (vec!["plan", "missing.toml"], missing.into()),
         (vec!["plan", "bad.toml"], malformed.into()),
         (vec!["plan", &default, "--dt", "0"], "--dt 0: must be in (0, 0.1] s".into()),
         (vec!["plan", &default, "--dt", "-1"], "--dt -1: must be in (0, 0.1] s".into()),
         (vec!["plan", &seed_line], preflight.into()),
         (vec!["plan", &default, "--out", "used"], used.into()),
+        (vec!["plan", &default, "--out", "file/sub"], under_file.into()),
         (vec!["bench", "--rates", "1000,50000"], rate.into()),
         (vec!["bench", "--duration", "0"], dur("0")),
         (vec!["bench", "--duration", "-1"], dur("-1")),
@@ -93,6 +131,8 @@ fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
         (vec!["bench", "--scenario", &seed_line], preflight.into()),
         (vec!["bench", "--compute-ticks", "0"], "--compute-ticks must be at least 1, got 0".into()),
         (vec!["bench", "--out", "used"], used.into()),
+        (vec!["bench", "--out", "file/sub"], under_file.into()),
+        (vec!["bench", "--compute-ticks", "-1"], negative("compute-ticks", "-1", "invalid digit found in string")),
         (vec!["chaos", "--duration", "0"], dur("0")),
         (vec!["chaos", "--duration", "-1"], dur("-1")),
         (vec!["chaos", "--scenario", "missing.toml"], missing.into()),
@@ -105,6 +145,16 @@ fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
         ),
         (vec!["chaos", "--prefix", "bad/x"], prefix.into()),
         (vec!["chaos", "--out", "used"], used.into()),
+        (vec!["chaos", "--out", "file/sub"], under_file.into()),
+        (vec!["chaos", "--prefix", &live], owned.clone()),
+        (
+            vec!["chaos", "--max-miss-fraction", "-0.1"],
+            negative("max-miss-fraction", "-0.1", "must be in [0, 1], got -0.1"),
+        ),
+        (
+            vec!["chaos", "--seed", "-1"],
+            negative("seed", "-1", "must be a whole number from 0 to 18446744073709551615, got -1"),
+        ),
     ];
     for (i, (args, want)) in cases.iter().enumerate() {
         let d = work_dir(i);
@@ -127,4 +177,5 @@ fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
         assert_eq!(files_in(&d), before, "{what}: nothing written");
         std::fs::remove_dir_all(&d).unwrap();
     }
+    drop(taken);
 }

@@ -91,11 +91,11 @@ pub struct Args {
     #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Tick rates (Hz), 100 to 10000.
-    #[arg(long, value_delimiter = ',', default_value = "1000,2000,5000,10000")]
+    #[arg(long, value_delimiter = ',', default_value = "1000,2000,5000,10000", allow_negative_numbers = true)]
     pub rates: Vec<u32>,
     /// Cores: the controller's (the floor thread and the ping side run there too), then
     /// the hardware's (the pong side) [default: the last two, as `rtbot run`].
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub cpus: Option<Vec<usize>>,
     /// Output folder (default runs/<timestamp>-bench/); must be new or empty.
     #[arg(long)]
@@ -113,11 +113,11 @@ pub struct Args {
     #[arg(long, value_enum, value_delimiter = ',', default_value = "floor,ipc,compute,system")]
     pub stages: Vec<Stage>,
     /// Controller ticks timed in the compute stage [default: 1000000, or 100000 with --quick].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub compute_ticks: Option<u64>,
     /// Round trips per event-woken and socket measurement (busy-polling runs 5 times as
     /// many) [default: 20000, or 2000 with --quick].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub round_trips: Option<u64>,
 }
 

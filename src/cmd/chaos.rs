@@ -37,10 +37,10 @@ pub struct Args {
     #[arg(long, default_value_t = 60.0, allow_negative_numbers = true)]
     pub duration: f64,
     /// Seed of the event schedule.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = parse_seed, allow_negative_numbers = true)]
     pub seed: u64,
     /// At most this many events (default: as many as fit in --duration).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub events: Option<usize>,
     /// Scenario file.
     #[arg(long, default_value = "config/scenarios/default.toml")]
@@ -60,7 +60,7 @@ pub struct Args {
     #[arg(long)]
     pub rt: bool,
     /// The run's allowed fraction of deadline misses (the monitors' `--max-miss-fraction`).
-    #[arg(long, value_parser = rtbot::launch::check::parse_fraction)]
+    #[arg(long, value_parser = rtbot::launch::check::parse_fraction, allow_negative_numbers = true)]
     pub max_miss_fraction: Option<f64>,
 }
 
@@ -377,7 +377,15 @@ fn check(args: &Args) -> Result<(Scenario, PathBuf), check::Refused> {
     if let Some(out) = &args.out {
         check::fresh_folder(out)?;
     }
+    if let Some(p) = &args.prefix {
+        check::prefix_free(p)?;
+    }
     Ok((sc, path))
+}
+
+/// `--seed`: a whole number from 0 to 2^64 - 1.
+fn parse_seed(s: &str) -> Result<u64, String> {
+    s.parse().map_err(|_| format!("must be a whole number from 0 to {}, got {s}", u64::MAX))
 }
 
 /// Run `rtbot chaos`.

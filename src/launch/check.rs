@@ -2,7 +2,7 @@
 //! anything starts or any folder is made: a refusal has the process's own message,
 //! exit code 2, and nothing is written. `rtbot plan`, `bench` and `chaos` make the same
 //! checks with the functions here ([`scenario`], [`cpus`], [`fresh_folder`],
-//! [`preflight`], [`rate`], [`duration`]).
+//! [`preflight`], [`rate`], [`duration`], [`prefix_free`]).
 
 use super::python;
 use contract::scenario::{ClockMode, Scenario, check_duration, check_rate};
@@ -47,13 +47,13 @@ pub struct RunArgs {
     pub view: ViewMode,
     /// Largest fraction of ticks that may miss their deadline for the run to pass
     /// (default: the scenario's `[verdict] max_miss_fraction`, else 0.005).
-    #[arg(long, value_parser = parse_fraction)]
+    #[arg(long, value_parser = parse_fraction, allow_negative_numbers = true)]
     pub max_miss_fraction: Option<f64>,
     /// Do not ask for SCHED_FIFO, mlockall or cpu_dma_latency (nor the monitor's mlockall).
     #[arg(long)]
     pub no_rt: bool,
     /// Cores for the controller and the hardware side (default: the last two cores).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub cpus: Option<Vec<usize>>,
     /// Do not draw the run's figures.
     #[arg(long)]
@@ -177,9 +177,17 @@ pub fn check(args: &RunArgs) -> Result<Checked, Refused> {
     if let Some(out) = &args.out {
         fresh_folder(out)?;
     }
+    if let Some(addr) = &args.foxglove {
+        foxglove(addr)?;
+    }
+    if let Some(endpoint) = &args.remote_hardware {
+        let name = args.name.clone().unwrap_or_else(super::hostname);
+        remote(("--remote-hardware", endpoint), &args.tls_dir, &name)?;
+    }
     let lifted =
         controller::setup::Lifted { joint_limits: args.ignore_joint_limits, effort_limits: args.ignore_effort_limits };
     preflight(&scenario, lifted)?;
+    prefix_free(&prefix)?;
     Ok(Checked { scenario, scenario_path, rate_hz, duration_s, prefix, kind, cpus })
 }
 
@@ -196,10 +204,11 @@ pub fn cpus(given: Option<&[usize]>) -> Result<Vec<usize>, Refused> {
     Ok(c.to_vec())
 }
 
-/// `--out` must be new or an empty folder (an earlier run is never overwritten).
+/// `--out` must be new or an empty folder (an earlier run is never overwritten); a new
+/// one must be one the file system lets us make.
 pub fn fresh_folder(out: &Path) -> Result<(), Refused> {
     if !out.exists() {
-        return Ok(());
+        return creatable(out);
     }
     if !out.is_dir() {
         return Err(refuse(rtsys::rundir::RunDirError::NotAFolder(out.to_path_buf())));
@@ -209,6 +218,67 @@ pub fn fresh_folder(out: &Path) -> Result<(), Refused> {
         Ok(true) => Err(refuse(rtsys::rundir::RunDirError::NotEmpty(out.to_path_buf()))),
         Err(e) => Err(Refused(format!("--out {}: {e}", out.display()))),
     }
+}
+
+/// A folder `out` that does not exist can be made: its nearest existing ancestor is a
+/// folder we may write in.
+fn creatable(out: &Path) -> Result<(), Refused> {
+    let cannot = |why: String| Refused(format!("--out {}: cannot be made: {why}", out.display()));
+    for anc in out.ancestors().skip(1) {
+        let anc = if anc.as_os_str().is_empty() { Path::new(".") } else { anc };
+        match std::fs::metadata(anc) {
+            Ok(m) if m.is_dir() => return writable(anc).map_err(|e| cannot(format!("{}: {e}", anc.display()))),
+            Ok(_) => return Err(cannot(format!("{} is not a folder", anc.display()))),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+            Err(e) => return Err(cannot(format!("{}: {e}", anc.display()))),
+        }
+    }
+    Ok(())
+}
+
+/// Whether this process may make entries in the folder `dir`.
+fn writable(dir: &Path) -> std::io::Result<()> {
+    use std::os::unix::ffi::OsStrExt;
+    let c = std::ffi::CString::new(dir.as_os_str().as_bytes()).map_err(std::io::Error::other)?;
+    // SAFETY: `c` is a NUL-terminated path that outlives the call.
+    if unsafe { libc::access(c.as_ptr(), libc::W_OK | libc::X_OK) } == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
+    }
+}
+
+/// `--foxglove ADDR`: an address the monitor can serve on (`HOST:PORT`, free now: it is
+/// bound and released).
+pub fn foxglove(addr: &str) -> Result<(), Refused> {
+    let (host, port) = monitor::mcap::parse_addr(addr).map_err(|e| Refused(format!("--foxglove {addr}: {e}")))?;
+    std::net::TcpListener::bind((host.as_str(), port))
+        .map(drop)
+        .map_err(|e| Refused(format!("--foxglove {addr}: cannot serve there: {e}")))
+}
+
+/// An endpoint of another machine's bridge (`option` and its value, `tls/<host>:<port>`)
+/// and this machine's TLS files in `tls_dir` for the certificate name `name`: what the
+/// bridge would refuse.
+pub fn remote((option, endpoint): (&str, &str), tls_dir: &Path, name: &str) -> Result<(), Refused> {
+    let net = bridge::NetConfig {
+        listen: vec![],
+        connect: vec![endpoint.to_string()],
+        tls: bridge::TlsFiles::in_dir(tls_dir, name),
+        access: bridge::Access::default(),
+    };
+    net.check().map_err(|e| match e {
+        bridge::netconf::ConfigError::TlsFile { .. } => Refused(format!("--tls-dir {}: {e}", tls_dir.display())),
+        _ => Refused(format!("{option} {endpoint}: {e}")),
+    })
+}
+
+/// No live controller or hardware side owns the services of `prefix` (the processes
+/// would refuse to start beside them): the refusal names the owner.
+pub fn prefix_free(prefix: &str) -> Result<(), Refused> {
+    let p = contract::names::Prefix::new(prefix).map_err(refuse)?;
+    let ipc = contract::ports::Ipc::new(&p, "launch-check").map_err(refuse)?;
+    ipc.check_unowned().map_err(|e| Refused(format!("--prefix {prefix}: {e}")))
 }
 
 /// The controller's own preflight (and the start configuration the hardware needs).
