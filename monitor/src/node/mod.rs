@@ -73,6 +73,8 @@ struct Timers {
     next_flush_ns: u64,
     last_ticks: u64,
     final_at_ns: Option<u64>,
+    /// A frame was drawn after the FINAL telemetry (its figures are the report's).
+    final_drawn: bool,
     signal_at_ns: Option<u64>,
     deadline_ns: Option<u64>,
 }
@@ -384,9 +386,12 @@ impl MonitorNode {
     }
 
     fn draw(&mut self, now: u64) {
-        if self.tui.is_none() || now < self.timers.next_draw_ns {
+        // The run's last frame, its figures final, as soon as the FINAL telemetry is in.
+        let last = self.agg.final_seen() && !self.timers.final_drawn;
+        if self.tui.is_none() || (now < self.timers.next_draw_ns && !last) {
             return;
         }
+        self.timers.final_drawn = self.agg.final_seen();
         let elapsed = now - self.timers.start_ns;
         self.live.elapsed_s = elapsed as f64 * 1e-9;
         // The figures of the report as it stands, and the verdict so far.
