@@ -167,20 +167,65 @@ fn the_verdict_so_far_gives_the_reasons_and_the_final_one_says_so() {
 fn a_small_terminal_hides_sections_and_says_which() {
     let a = run(7.6e-4);
     let s = screen(&a);
-    // 100 x 26: no room for the joints and the plots.
+    // 100 x 26: no room for the joints and the plots (the header takes 4 rows: its
+    // second line is wrapped).
     let b = draw(&s, 100, 26);
     let last = row(&b, 25);
-    assert!(last.trim_end() == "hidden (terminal 100x26, the view needs 36 lines): plots, joints", "{last}");
+    assert!(last.trim_end() == "hidden (terminal 100x26, the view needs 37 lines): plots, joints", "{last}");
     assert!(row(&b, 0).starts_with("rtbot monitor"));
-    assert!(row(&b, 5).starts_with("controller pid 42"), "process lines kept: {}", row(&b, 5));
-    assert!(row(&b, 8).starts_with("┌latency"));
-    assert!(row(&b, 16).starts_with("┌misses and safety"));
+    assert!(row(&b, 6).starts_with("controller pid 42"), "process lines kept: {}", row(&b, 6));
+    assert!(row(&b, 9).starts_with("┌latency"));
+    assert!(row(&b, 17).starts_with("┌misses and safety"));
     // Below the minimum: a summary that says what is hidden.
     let b = draw(&s, 50, 10);
     assert_eq!(row(&b, 0).trim_end(), "rtbot monitor");
     assert_eq!(row(&b, 1).trim_end(), "running · ticks 375 · misses 1");
     let all: String = (0..10).map(|y| row(&b, y)).collect();
     assert!(all.contains("terminal 50x10 is smaller than the"), "{all}");
+}
+
+#[test]
+fn a_narrow_terminal_wraps_the_header_between_its_parts() {
+    let a = run(7.6e-4);
+    let s = screen(&a);
+    // Each part of the header, as the full-width view shows it.
+    let parts = [
+        "rtbot monitor  prefix t",
+        "folder runs/x",
+        "up 3 s",
+        "Ctrl-C ends the run and writes the report",
+        "phase running (running the task)",
+        "t 0.37 of 0.5 s",
+        "ticks 375",
+        "1000 Hz",
+        "deadline 1.00ms",
+        "misses 1",
+        "overruns 0",
+        "controller flags: none",
+        "hardware: in contact",
+    ];
+    for w in [72, 80, 100, 110] {
+        let b = draw(&s, w, 40);
+        // The header: the rows above the verdict line.
+        let head: Vec<String> = (0..40)
+            .map(|y| row(&b, y))
+            .take_while(|r| !r.starts_with("so far "))
+            .map(|r| r.trim_end().into())
+            .collect();
+        assert!(head.len() > 3 && head.len() < 12, "{w} columns: {head:#?}");
+        for p in parts {
+            assert_eq!(head.iter().filter(|r| r.contains(p)).count(), 1, "{w} columns: {p:?} whole, once: {head:#?}");
+        }
+        for r in &head {
+            assert!(!r.starts_with(" · ") && !r.ends_with(" ·"), "{w} columns: a row starts or ends a part: {r:?}");
+            let words: Vec<&str> = r.split(" · ").collect();
+            assert!(words.iter().all(|x| parts.contains(x)), "{w} columns: {r:?} is made of whole parts");
+        }
+        // The sections below keep their order, after the wrapped header.
+        assert!(row(&b, head.len() as u16).starts_with("so far PASS"), "{w} columns");
+        assert!(row(&b, head.len() as u16 + 2).starts_with("controller pid 42"), "{w} columns");
+        assert!(row(&b, head.len() as u16 + 5).starts_with("┌latency"), "{w} columns");
+    }
 }
 
 #[test]

@@ -7,9 +7,10 @@
 //! latencies (p50 .. p99.99, max, the max as a share of the deadline, and a sparkline of
 //! each second's max with the deadline at its top), the tip error and the contact force
 //! as time plots, the joints, and side by side the newest deadline misses with the
-//! safety counters and the log pane. A terminal too small for all of it drops the
-//! joints, then the plots, then the process lines, and says on its last line what is
-//! hidden; below [`MIN_WIDTH`] x [`MIN_HEIGHT`] only a short summary is shown.
+//! safety counters and the log pane. A terminal too narrow for a header line wraps it
+//! between its parts (none is cut); one too short for all of it drops the joints, then
+//! the plots, then the process lines, and says on its last line what is hidden; below
+//! [`MIN_WIDTH`] x [`MIN_HEIGHT`] only a short summary is shown.
 
 use super::logs::Logs;
 use super::{LiveInfo, phase_name, phase_words, status_words, telemetry_flag_words};
@@ -35,7 +36,6 @@ pub const HISTORY_S: usize = 60;
 /// Samples per second of the time plots (one per redraw).
 pub const PLOT_HZ: usize = 4;
 
-const HEADER_H: u16 = 3;
 const VERDICT_H: u16 = 2;
 const PROCESSES_H: u16 = 3;
 const LATENCY_H: u16 = LatencyKind::ALL.len() as u16 + 3;
@@ -189,6 +189,8 @@ pub fn render(frame: &mut Frame, s: &Screen) {
     if area.width < MIN_WIDTH || area.height < MIN_HEIGHT {
         return render_summary(frame, s, area);
     }
+    let head = header_lines(s, area.width);
+    let header_h = head.len() as u16;
     let joints_h = s.joint_names.len() as u16 + 3;
     let mut shown = vec![Optional::Processes, Optional::Plots, Optional::Joints];
     let height = |shown: &[Optional], hidden_line: bool| {
@@ -200,7 +202,7 @@ pub fn render(frame: &mut Frame, s: &Screen) {
                 Optional::Processes => PROCESSES_H,
             })
             .sum();
-        HEADER_H + VERDICT_H + LATENCY_H + BOTTOM_MIN_H + opt + u16::from(hidden_line)
+        header_h + VERDICT_H + LATENCY_H + BOTTOM_MIN_H + opt + u16::from(hidden_line)
     };
     let full = height(&shown, false);
     while height(&shown, shown.len() < 3) > area.height {
@@ -209,7 +211,7 @@ pub fn render(frame: &mut Frame, s: &Screen) {
     let hidden: Vec<Optional> =
         [Optional::Processes, Optional::Plots, Optional::Joints].into_iter().filter(|o| !shown.contains(o)).collect();
     let on = |o| shown.contains(&o);
-    let mut c = vec![Constraint::Length(HEADER_H), Constraint::Length(VERDICT_H)];
+    let mut c = vec![Constraint::Length(header_h), Constraint::Length(VERDICT_H)];
     c.push(Constraint::Length(if on(Optional::Processes) { PROCESSES_H } else { 0 }));
     c.push(Constraint::Length(LATENCY_H));
     c.push(Constraint::Length(if on(Optional::Plots) { PLOTS_H } else { 0 }));
@@ -217,7 +219,7 @@ pub fn render(frame: &mut Frame, s: &Screen) {
     c.push(Constraint::Min(BOTTOM_MIN_H));
     c.push(Constraint::Length(u16::from(!hidden.is_empty())));
     let r = Layout::vertical(c).split(area);
-    header(frame, s, r[0]);
+    frame.render_widget(Paragraph::new(head), r[0]);
     verdict(frame, s, r[1]);
     if on(Optional::Processes) {
         processes(frame, s, r[2]);
@@ -259,7 +261,8 @@ fn render_summary(frame: &mut Frame, s: &Screen, area: Rect) {
     frame.render_widget(Paragraph::new(lines).wrap(Wrap { trim: true }), area);
 }
 
-fn header(frame: &mut Frame, s: &Screen, area: Rect) {
+/// The header's three lines, each a list of parts, packed into rows of `width`.
+fn header_lines(s: &Screen, width: u16) -> Vec<Line<'static>> {
     let (live, rep) = (&s.live, &s.report);
     let (ph, words, t_s, flags) = match &s.telemetry {
         Some(t) => (phase_name(t.phase), phase_words(t.phase), t.t_s, telemetry_flag_words(t.flags)),
@@ -268,30 +271,74 @@ fn header(frame: &mut Frame, s: &Screen, area: Rect) {
     let hw = s.state.map_or_else(|| "no state yet".to_string(), |st| status_words(st.status));
     let misses =
         Span::styled(format!("misses {}", rep.deadline_misses), if rep.deadline_misses > 0 { red() } else { green() });
-    let lines = vec![
-        Line::from(vec![
-            Span::styled("rtbot monitor", bold()),
-            Span::raw(format!(
-                "  prefix {} · folder {} · up {:.0} s · Ctrl-C ends the run and writes the report",
-                live.prefix, live.run_dir, live.elapsed_s
-            )),
-        ]),
-        Line::from(vec![
-            Span::raw("phase "),
-            Span::styled(ph, bold()),
-            Span::raw(format!(
-                " ({words}) · t {t_s:.2} of {} s · ticks {} · {:.0} Hz · deadline {} · ",
-                rep.planned_duration_s,
-                rep.ticks,
-                live.tick_rate_hz,
-                us(live.deadline_ns)
-            )),
-            misses,
-            Span::raw(format!(" · overruns {}", rep.overruns)),
-        ]),
-        Line::from(format!("controller flags: {flags} · hardware: {hw}")),
+    let raw = |t: String| vec![Span::raw(t)];
+    let title = vec![
+        vec![Span::styled("rtbot monitor", bold()), Span::raw(format!("  prefix {}", live.prefix))],
+        raw(format!("folder {}", live.run_dir)),
+        raw(format!("up {:.0} s", live.elapsed_s)),
+        raw("Ctrl-C ends the run and writes the report".into()),
     ];
-    frame.render_widget(Paragraph::new(lines), area);
+    let run = vec![
+        vec![Span::raw("phase "), Span::styled(ph, bold()), Span::raw(format!(" ({words})"))],
+        raw(format!("t {t_s:.2} of {} s", rep.planned_duration_s)),
+        raw(format!("ticks {}", rep.ticks)),
+        raw(format!("{:.0} Hz", live.tick_rate_hz)),
+        raw(format!("deadline {}", us(live.deadline_ns))),
+        vec![misses],
+        raw(format!("overruns {}", rep.overruns)),
+    ];
+    let status = vec![raw(format!("controller flags: {flags}")), raw(format!("hardware: {hw}"))];
+    [title, run, status].into_iter().flat_map(|parts| pack(parts, width)).collect()
+}
+
+/// `parts` joined by ` · ` into rows at most `width` wide, each part whole on one row
+/// (a part wider than `width` alone is broken at the width).
+fn pack(parts: Vec<Vec<Span<'static>>>, width: u16) -> Vec<Line<'static>> {
+    let width = usize::from(width.max(1));
+    let mut rows: Vec<Vec<Span<'static>>> = vec![Vec::new()];
+    let mut used = 0;
+    for part in parts {
+        let w: usize = part.iter().map(Span::width).sum();
+        if used > 0 && used + 3 + w <= width {
+            rows.last_mut().expect("a row").push(Span::raw(" · "));
+            used += 3;
+        } else if used > 0 {
+            rows.push(Vec::new());
+            used = 0;
+        }
+        for span in part {
+            for piece in break_span(span, width.saturating_sub(used), width) {
+                if used > 0 && used + piece.width() > width {
+                    rows.push(Vec::new());
+                    used = 0;
+                }
+                used += piece.width();
+                rows.last_mut().expect("a row").push(piece);
+            }
+        }
+    }
+    rows.into_iter().map(Line::from).collect()
+}
+
+/// `span` in pieces: the first at most `first` wide, the others at most `width`.
+fn break_span(span: Span<'static>, first: usize, width: usize) -> Vec<Span<'static>> {
+    if span.width() <= first {
+        return vec![span];
+    }
+    let (mut out, mut cur, mut room) = (Vec::new(), String::new(), first);
+    for ch in span.content.chars() {
+        let w = Span::raw(ch.to_string()).width();
+        if w > room && !cur.is_empty() {
+            out.push(Span::styled(std::mem::take(&mut cur), span.style));
+            room = width;
+        }
+        cur.push(ch);
+        room = room.saturating_sub(w);
+    }
+    if !cur.is_empty() {
+        out.push(Span::styled(cur, span.style));
+    }
+    out
 }
 
 fn verdict_line(s: &Screen) -> Line<'static> {
@@ -516,5 +563,23 @@ fn source_tag(source: &str) -> &'static str {
         "hardware" => "hw",
         "monitor" => "mon",
         _ => "?",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn texts(lines: &[Line]) -> Vec<String> {
+        lines.iter().map(|l| l.spans.iter().map(|s| s.content.as_ref()).collect()).collect()
+    }
+
+    #[test]
+    fn parts_are_packed_whole_and_one_wider_than_the_row_is_broken_at_its_width() {
+        let p = |t: &str| vec![Span::raw(t.to_string())];
+        let rows = pack(vec![p("ab"), p("cd"), p("0123456789"), p("e")], 7);
+        assert_eq!(texts(&rows), ["ab · cd", "0123456", "789 · e"]);
+        let rows = pack(vec![p("ab"), p("cd"), p("e")], 6);
+        assert_eq!(texts(&rows), ["ab", "cd · e"]);
     }
 }
