@@ -44,13 +44,17 @@ impl Tmux {
     }
     /// Capture until `pred` holds (or `timeout`).
     fn until(&self, timeout: Duration, pred: impl Fn(&[String]) -> bool) -> Option<Vec<String>> {
+        self.until_every(Duration::from_millis(200), timeout, pred)
+    }
+    /// [`Tmux::until`], capturing every `every`.
+    fn until_every(&self, every: Duration, timeout: Duration, pred: impl Fn(&[String]) -> bool) -> Option<Vec<String>> {
         let t0 = Instant::now();
         while t0.elapsed() < timeout {
             let c = self.capture();
             if pred(&c) {
                 return Some(c);
             }
-            std::thread::sleep(Duration::from_millis(200));
+            std::thread::sleep(every);
         }
         None
     }
@@ -83,15 +87,36 @@ fn shell(dir: &Path, duration: &str) -> String {
     )
 }
 
+/// The header's rows: those above the verdict line (three in 140 columns, more where
+/// its lines wrap).
+fn header(c: &[String]) -> &[String] {
+    let n = c.iter().take(12).position(|l| l.starts_with("so far ") || l.starts_with("verdict ")).unwrap_or(0);
+    &c[..n]
+}
+
 fn on_view(c: &[String]) -> bool {
-    c.first().is_some_and(|l| l.starts_with("rtbot monitor  prefix"))
-        && c.get(1).is_some_and(|l| l.contains(" · ticks "))
+    c.first().is_some_and(|l| l.starts_with("rtbot monitor  prefix")) && header_part(c, "ticks ").is_some()
+}
+
+/// The value of the header's part `key...` (parts are joined by ` · `).
+fn header_part(c: &[String], key: &str) -> Option<String> {
+    header(c).iter().flat_map(|l| l.split(" · ")).find_map(|p| p.trim().strip_prefix(key).map(str::to_string))
+}
+
+/// The word after `key` in `line`, up to the next space or comma.
+fn word_after<'a>(line: &'a str, key: &str) -> &'a str {
+    let at = line.find(key).unwrap_or_else(|| panic!("{key:?} in {line:?}")) + key.len();
+    line[at..].split([' ', ',', '─']).next().unwrap()
 }
 
 fn ticks(c: &[String]) -> u64 {
-    let l = &c[1];
-    let at = l.find(" · ticks ").expect("ticks on row 1") + " · ticks ".len();
-    l[at..].split(' ').next().unwrap().parse().expect("a tick count")
+    header_part(c, "ticks ").and_then(|v| v.parse().ok()).expect("a tick count")
+}
+
+/// The frame drawn after the controller's FINAL telemetry: its verdict line says
+/// `verdict`, not `so far`.
+fn final_frame(c: &[String]) -> bool {
+    on_view(c) && c.get(3).is_some_and(|l| l.starts_with("verdict ")) && frame_problem(c).is_none()
 }
 
 /// What is wrong with `c` as one frame of the 140 x 45 layout (each label on its row,
@@ -180,6 +205,12 @@ fn the_live_view_in_a_real_terminal() {
     }
     let counts: Vec<u64> = frames.iter().map(|f| ticks(f)).collect();
     assert!(counts.windows(2).all(|w| w[0] <= w[1]) && counts.last() > counts.first(), "ticks grow: {counts:?}");
+    // The run's last frame, drawn once the controller's FINAL telemetry is in (shown for
+    // the monitor's linger, 300 ms): its figures are final. Captured as often as tmux can.
+    let last = t
+        .until_every(Duration::ZERO, Duration::from_secs(90), |c| final_frame(c) || exit_code(c).is_some())
+        .filter(|c| final_frame(c))
+        .unwrap_or_else(|| panic!("the final frame of the view was not seen:\n{}", t.capture_all().join("\n")));
     // The end: the terminal back, the usual lines, no box left.
     t.until(Duration::from_secs(90), |c| exit_code(c).is_some()).expect("the run ends");
     let end = t.capture_all();
@@ -195,10 +226,17 @@ fn the_live_view_in_a_real_terminal() {
         assert!(screen.contains(l), "{l:?} after the view:\n{screen}");
     }
     assert!(!screen.contains("┌latency") && !screen.contains("so far "), "the view is gone:\n{screen}");
-    // The report gives the figures the view gave (the last frame's tip error title).
-    let rep: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
-    assert!(rep["tracking"]["ee_error_max_m"].as_f64().unwrap() > 0.0, "a moving robot tracks with some error");
+    // The report gives the figures the view's last frame gave: ticks and misses (row 1),
+    // the tip error's max and RMS (its plot's title, row 16), at the view's precision.
+    let rep: monitor::Report = monitor::report::read(&dir).expect("report.json");
+    let shown = |row: usize, key: &str| word_after(&last[row], key).to_string();
+    let frame = last.join("\n");
+    assert_eq!(ticks(&last), rep.ticks, "ticks:\n{frame}");
+    assert_eq!(header_part(&last, "misses "), Some(rep.deadline_misses.to_string()), "misses:\n{frame}");
+    let mm = |m: f64| format!("{:.3}", m * 1e3);
+    assert_eq!(shown(16, "tip error (mm): max "), mm(rep.tracking.ee_error_max_m), "tip error max:\n{frame}");
+    assert_eq!(shown(16, ", RMS "), mm(rep.tracking.ee_error_rms_m), "tip error RMS:\n{frame}");
+    assert!(rep.tracking.ee_error_max_m > 0.0, "a moving robot tracks with some error");
     assert!(dir.join("monitor.log").is_file() && dir.join("controller.log").is_file());
     drop(t);
     let _ = std::fs::remove_dir_all(&dir);
@@ -212,7 +250,13 @@ fn the_live_view_in_a_real_terminal() {
         .until(Duration::from_secs(5), |c| c.len() == 26 && c[25].starts_with("hidden (terminal 100x26"))
         .unwrap_or_else(|| panic!("a 100x26 frame says what is hidden:\n{}", t.capture().join("\n")));
     assert!(on_view(&small), "{}", small.join("\n"));
-    assert!(small[8].starts_with("┌latency"), "{}", small.join("\n"));
+    // The header wraps between its parts: none is cut.
+    let head = header(&small).join("\n");
+    assert_eq!(head.matches("Ctrl-C ends the run and writes the report").count(), 1, "{}", small.join("\n"));
+    for key in ["folder ", "up ", "deadline ", "misses ", "overruns ", "hardware: "] {
+        assert!(header_part(&small, key).is_some(), "{key:?} in the header:\n{}", small.join("\n"));
+    }
+    assert!(small.iter().any(|l| l.starts_with("┌latency")), "{}", small.join("\n"));
     assert!(small.iter().all(|l| l.chars().count() <= 100), "{}", small.join("\n"));
     assert_eq!(small.join("\n").matches("rtbot monitor").count(), 1, "{}", small.join("\n"));
     t.resize(60, 12);
