@@ -179,3 +179,20 @@ fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
     }
     drop(taken);
 }
+
+#[test]
+fn without_out_a_default_runs_that_cannot_hold_run_folders_is_refused() {
+    let default = common::root().join("config/scenarios/default.toml").display().to_string();
+    let want = "runs (the default folder of run folders; --out gives another): exists and is not a folder";
+    for (i, args) in [vec!["run"], vec!["plan", &default], vec!["bench"], vec!["chaos"]].iter().enumerate() {
+        let d = work_dir(100 + i);
+        std::fs::write(d.join("runs"), "a file, not a folder").unwrap();
+        let o = Command::new(common::exe()).args(args).current_dir(&d).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        let what = format!("rtbot {}", args.join(" "));
+        assert_eq!(o.status.code(), Some(2), "{what}: exit code 2\n{err}");
+        assert_eq!(err.matches(want).count(), 1, "{what}: says {want:?} once:\n{err}");
+        assert_eq!(files_in(&d), ["runs"], "{what}: nothing written");
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+}

@@ -159,9 +159,7 @@ impl Plan {
         if args.stages.contains(&Stage::System) {
             check::preflight(&arm, controller::setup::Lifted::default())?;
         }
-        if let Some(out) = &args.out {
-            check::fresh_folder(out)?;
-        }
+        check::out_folder(args.out.as_deref())?;
         Ok(Plan { duration_s, compute_ticks, round_trips, cpus, arm, snake })
     }
 

@@ -374,9 +374,7 @@ fn check(args: &Args) -> Result<(Scenario, PathBuf), check::Refused> {
         return Err(check::Refused(format!("--safe-stop-slack-ms must be a number of ms >= 0, got {s}")));
     }
     check::preflight(&sc, controller::setup::Lifted::default())?;
-    if let Some(out) = &args.out {
-        check::fresh_folder(out)?;
-    }
+    check::out_folder(args.out.as_deref())?;
     if let Some(p) = &args.prefix {
         check::prefix_free(p)?;
     }

@@ -79,9 +79,7 @@ fn check(a: &Args) -> Result<Scenario, Refused> {
         return Err(Refused(format!("--dt {}: must be in (0, 0.1] s", a.dt)));
     }
     let (sc, _) = check::scenario(&a.scenario)?;
-    if let Some(out) = &a.out {
-        check::fresh_folder(out)?;
-    }
+    check::out_folder(a.out.as_deref())?;
     Ok(sc)
 }
 

@@ -1,7 +1,7 @@
 //! `rtbot run`'s options, and every check the processes would make, made before
 //! anything starts or any folder is made: a refusal has the process's own message,
 //! exit code 2, and nothing is written. `rtbot plan`, `bench` and `chaos` make the same
-//! checks with the functions here ([`scenario`], [`cpus`], [`fresh_folder`],
+//! checks with the functions here ([`scenario`], [`cpus`], [`out_folder`],
 //! [`preflight`], [`rate`], [`duration`], [`prefix_free`]).
 
 use super::python;
@@ -174,9 +174,7 @@ pub fn check(args: &RunArgs) -> Result<Checked, Refused> {
     let kind =
         registry::find(&args.hardware).ok_or_else(|| Refused(format!("unknown --hardware {}", args.hardware)))?;
     python::check(kind).map_err(refuse)?;
-    if let Some(out) = &args.out {
-        fresh_folder(out)?;
-    }
+    out_folder(args.out.as_deref())?;
     if let Some(addr) = &args.foxglove {
         foxglove(addr)?;
     }
@@ -204,26 +202,41 @@ pub fn cpus(given: Option<&[usize]>) -> Result<Vec<usize>, Refused> {
     Ok(c.to_vec())
 }
 
-/// `--out` must be new or an empty folder (an earlier run is never overwritten); a new
-/// one must be one the file system lets us make.
+/// The run folder: `--out` ([`fresh_folder`]) or, without it, one under `runs/` in the
+/// current folder, which must be a folder this process may write in, or one it can make.
+pub fn out_folder(out: Option<&Path>) -> Result<(), Refused> {
+    let Some(out) = out else {
+        let runs = Path::new("runs");
+        let label = "runs (the default folder of run folders; --out gives another)";
+        return match std::fs::metadata(runs) {
+            Ok(m) if m.is_dir() => writable(runs).map_err(|e| Refused(format!("{label}: {e}"))),
+            Ok(_) => Err(Refused(format!("{label}: exists and is not a folder"))),
+            Err(_) => creatable(runs, label),
+        };
+    };
+    fresh_folder(out)
+}
+
+/// `--out` must be new or an empty folder (an earlier run is never overwritten), and one
+/// the file system lets us make or write in.
 pub fn fresh_folder(out: &Path) -> Result<(), Refused> {
     if !out.exists() {
-        return creatable(out);
+        return creatable(out, &format!("--out {}", out.display()));
     }
     if !out.is_dir() {
         return Err(refuse(rtsys::rundir::RunDirError::NotAFolder(out.to_path_buf())));
     }
     match std::fs::read_dir(out).map(|mut d| d.next().is_some()) {
-        Ok(false) => Ok(()),
+        Ok(false) => writable(out).map_err(|e| Refused(format!("--out {}: {e}", out.display()))),
         Ok(true) => Err(refuse(rtsys::rundir::RunDirError::NotEmpty(out.to_path_buf()))),
         Err(e) => Err(Refused(format!("--out {}: {e}", out.display()))),
     }
 }
 
-/// A folder `out` that does not exist can be made: its nearest existing ancestor is a
-/// folder we may write in.
-fn creatable(out: &Path) -> Result<(), Refused> {
-    let cannot = |why: String| Refused(format!("--out {}: cannot be made: {why}", out.display()));
+/// A folder `out` (named `label` in the refusal) that does not exist can be made: its
+/// nearest existing ancestor is a folder we may write in.
+fn creatable(out: &Path, label: &str) -> Result<(), Refused> {
+    let cannot = |why: String| Refused(format!("{label}: cannot be made: {why}"));
     for anc in out.ancestors().skip(1) {
         let anc = if anc.as_os_str().is_empty() { Path::new(".") } else { anc };
         match std::fs::metadata(anc) {
