@@ -185,9 +185,12 @@ fn a_runs_mcap_has_every_channel_and_agrees_with_its_csv_files_and_report() {
     let (sh, samples) = csv_rows(&dir.join("samples.csv"));
     let (_, states) = csv_rows(&dir.join("states.csv"));
     assert!(samples.len() > 1000 && states.len() > 1000, "a 3 s run at 1 kHz");
-    for t in ["/telemetry", "/tip/pose", "/tip/reference"] {
+    for t in ["/telemetry", "/tip/reference"] {
         assert_eq!(topics[t].len(), samples.len(), "{t}: one per row of samples.csv");
     }
+    let ee_x = col(&sh, "ee_x");
+    let measured = samples.iter().filter(|r| !r[ee_x].is_empty()).count();
+    assert_eq!(topics["/tip/pose"].len(), measured, "/tip/pose: one per row with a measured tip");
     for t in ["/joint_states", "/tf", "/contact_force"] {
         assert_eq!(topics[t].len(), states.len(), "{t}: one per row of states.csv");
     }

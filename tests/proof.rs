@@ -143,7 +143,15 @@ fn a_hardware_side_that_dies_fails_the_run() {
         (args.iter().any(|a| a == "hardware-sim") && args.iter().any(|a| a == &p)).then(|| e.file_name())
     });
     let pid: i32 = hw.expect("the hardware side runs").to_string_lossy().parse().unwrap();
+    // It freezes first, until the controller has held for 100 ticks without a state
+    // (ticks that measured nothing), then dies.
     // SAFETY: kill(2) on a process of this test's run.
+    unsafe { libc::kill(pid, libc::SIGSTOP) };
+    let lost = |t: &contract::wire::TelemetrySample| t.flags.contains(contract::wire::TelemetryFlags::HARDWARE_LOST);
+    assert!(w.until_telemetry(Duration::from_secs(30), lost), "the controller never called the hardware lost");
+    let first = w.telemetry_log.iter().find(|(_, t)| lost(t)).unwrap().1.header.tick;
+    assert!(w.until_telemetry(Duration::from_secs(30), |t| lost(t) && t.header.tick >= first + 100));
+    // SAFETY: as above.
     unsafe { libc::kill(pid, libc::SIGKILL) };
     let st = launcher.wait_timeout(Duration::from_secs(60));
     assert_eq!(st.and_then(|s| s.code()), Some(3), "a run whose hardware died must fail");
@@ -154,6 +162,33 @@ fn a_hardware_side_that_dies_fails_the_run() {
         r.verdict_reasons
     );
     assert!(r.verdict_reasons.iter().any(|s| s.contains("less than 99 %")), "{:?}", r.verdict_reasons);
+    // The ticks after the kill measured nothing: their measured cells are empty, and
+    // the figures of this folder draw no line to the origin from them.
+    let rows = rows(&out);
+    let lost = |r: &HashMap<String, String>| num(r, "flags").unwrap() as u32 & 4 != 0;
+    let n_lost = rows.iter().filter(|r| lost(r)).count();
+    assert!(n_lost >= 100, "{n_lost} hardware-lost rows");
+    for row in &rows {
+        for (k, v) in row.iter().filter(|(k, _)| measured_column(k)) {
+            assert_eq!(v.is_empty(), lost(row), "tick {}: `{k}` is `{v}`", row["tick"]);
+        }
+    }
+    let f = Command::new(exe()).arg("figures").arg(&out).output().unwrap();
+    assert!(f.status.success(), "{}", String::from_utf8_lossy(&f.stderr));
+    for name in ["rt_ee_path.png", "rt_joint_angles.png", "rt_contact_force.png", "rt_torques.png"] {
+        assert!(std::fs::read(out.join(name)).unwrap().starts_with(b"\x89PNG"), "{name}");
+    }
+}
+
+/// A column of `samples.csv` that holds what the tick measured (or commanded from it).
+fn measured_column(k: &str) -> bool {
+    let joint = |stem: &str| k.strip_prefix(stem).is_some_and(|i| i.parse::<u32>().is_ok());
+    let timing = ["state_age_ns", "round_trip_ns", "measured_at_ns"];
+    joint("q")
+        || joint("tau")
+        || k.starts_with("force_")
+        || timing.contains(&k)
+        || (k.starts_with("ee_") && !k.starts_with("ee_ref"))
 }
 
 #[test]

@@ -42,6 +42,23 @@ fn push_vals(line: &mut String, scratch: &mut String, v: &[f64]) {
     }
 }
 
+/// [`push_vals`] when `known`, else as many empty fields.
+fn push_known(line: &mut String, scratch: &mut String, known: bool, v: &[f64]) {
+    if known {
+        push_vals(line, scratch, v);
+    } else {
+        v.iter().for_each(|_| line.push(','));
+    }
+}
+
+/// `,n` when `known`, else an empty field.
+fn push_known_u(line: &mut String, known: bool, n: u64) {
+    line.push(',');
+    if known {
+        let _ = write!(line, "{n}");
+    }
+}
+
 /// Header of `samples.csv` for `n` joints (no trailing newline).
 ///
 /// `t_s` (run time, s), `t_traj_s` (trajectory time, s), `tick`, `phase`, `flags`,
@@ -52,7 +69,12 @@ fn push_vals(line: &mut String, scratch: &mut String, v: &[f64]) {
 /// was measured, m), `force_x,y,z` (N), `tracking_error_m` (`|ee_ref_at_ee - ee|`, m),
 /// `orientation_error_rad`, `joint_error_rad` (these three empty when unknown),
 /// `publish_ns` and `measured_at_ns` (CLOCK_MONOTONIC ns of the telemetry sample and of
-/// the measurement it used; 0 for none).
+/// the measurement it used).
+///
+/// A tick without a fresh state (`HARDWARE_LOST`, flags bit 2) measured nothing: its
+/// `state_age_ns`, `round_trip_ns`, `q*`, `tau*` (no torque was commanded: the
+/// controller sent `HOLD`), `ee_*` (not `ee_ref*`), `force_*` and `measured_at_ns` are
+/// empty, as are the tracking columns.
 pub fn samples_header(n: usize) -> String {
     let mut h = String::from(
         "t_s,t_traj_s,tick,phase,flags,wake_latency_ns,compute_ns,state_age_ns,round_trip_ns,command_delivery_ns",
@@ -69,6 +91,29 @@ pub fn samples_header(n: usize) -> String {
     push_cols(&mut h, "force", &xyz);
     h.push_str(",tracking_error_m,orientation_error_rad,joint_error_rad,publish_ns,measured_at_ns");
     h
+}
+
+/// Whether the `samples.csv` column `name` holds what its tick measured (or, `tau*`,
+/// commanded from a measurement): these are the cells left empty on a tick without a
+/// fresh state (`HARDWARE_LOST`).
+pub fn measured_column(name: &str) -> bool {
+    let joint =
+        |stem: &str| name.strip_prefix(stem).is_some_and(|i| !i.is_empty() && i.bytes().all(|b| b.is_ascii_digit()));
+    let tip = name.starts_with("ee_") && !name.starts_with("ee_ref");
+    joint("q")
+        || joint("tau")
+        || tip
+        || name.starts_with("ee_ref_at_ee")
+        || name.starts_with("force_")
+        || matches!(
+            name,
+            "state_age_ns"
+                | "round_trip_ns"
+                | "measured_at_ns"
+                | "tracking_error_m"
+                | "orientation_error_rad"
+                | "joint_error_rad"
+        )
 }
 
 /// Header of `states.csv` for `n` joints (no trailing newline).
@@ -140,37 +185,29 @@ impl<W: Write> CsvRecorder<W> {
             return Ok(());
         }
         let (n, l, sc) = (self.n, &mut self.line, &mut self.scratch);
+        let measured = !s.flags.contains(TelemetryFlags::HARDWARE_LOST);
+        let tracked = measured && !s.flags.contains(TelemetryFlags::TRACKING_UNKNOWN);
         l.clear();
         push_num(l, sc, s.t_s);
         l.remove(0);
         push_num(l, sc, s.t_traj_s);
-        let _ = write!(
-            l,
-            ",{},{},{},{},{},{},{},{}",
-            s.header.tick,
-            s.phase,
-            s.flags.bits(),
-            s.wake_latency_ns,
-            s.compute_ns,
-            s.state_age_ns,
-            s.round_trip_ns,
-            s.command_delivery_ns
-        );
-        for v in [&s.q_d[..n], &s.q[..n], &s.tau[..n], &s.ee_ref, &s.ee_ref_quat, &s.ee, &s.ee_quat] {
-            push_vals(l, sc, v);
-        }
-        if s.flags.contains(TelemetryFlags::TRACKING_UNKNOWN) {
-            l.push_str(",,,");
-        } else {
-            push_vals(l, sc, &s.ee_ref_at_ee);
-        }
-        push_vals(l, sc, &s.force);
-        if s.flags.contains(TelemetryFlags::TRACKING_UNKNOWN) {
-            l.push_str(",,,");
-        } else {
-            push_vals(l, sc, &[s.tracking_error_m, s.orientation_error_rad, s.joint_error_rad]);
-        }
-        let _ = write!(l, ",{},{}", s.header.publish_time_ns, s.measured_at_ns);
+        let (h, f) = (&s.header, s.flags.bits());
+        let _ = write!(l, ",{},{},{f},{},{}", h.tick, s.phase, s.wake_latency_ns, s.compute_ns);
+        push_known_u(l, measured, s.state_age_ns);
+        push_known_u(l, measured, s.round_trip_ns);
+        let _ = write!(l, ",{}", s.command_delivery_ns);
+        push_vals(l, sc, &s.q_d[..n]);
+        push_known(l, sc, measured, &s.q[..n]);
+        push_known(l, sc, measured, &s.tau[..n]);
+        push_vals(l, sc, &s.ee_ref);
+        push_vals(l, sc, &s.ee_ref_quat);
+        push_known(l, sc, measured, &s.ee);
+        push_known(l, sc, measured, &s.ee_quat);
+        push_known(l, sc, tracked, &s.ee_ref_at_ee);
+        push_known(l, sc, measured, &s.force);
+        push_known(l, sc, tracked, &[s.tracking_error_m, s.orientation_error_rad, s.joint_error_rad]);
+        let _ = write!(l, ",{}", h.publish_time_ns);
+        push_known_u(l, measured, s.measured_at_ns);
         self.emit()
     }
 
@@ -217,6 +254,54 @@ impl<W: Write> CsvRecorder<W> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The cells of one `samples.csv` row of `s` (3 joints), by header name.
+    fn cells(s: &TelemetrySample) -> Vec<(String, String)> {
+        let mut rec = CsvRecorder::samples(Vec::new(), 3).unwrap();
+        rec.telemetry(s).unwrap();
+        let text = String::from_utf8(rec.into_inner()).unwrap();
+        let mut lines = text.lines();
+        let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+        let row: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+        assert_eq!(head.len(), row.len());
+        head.into_iter().zip(row).collect()
+    }
+
+    #[test]
+    fn a_tick_without_a_state_has_empty_measured_cells_and_its_reference() {
+        let mut s = TelemetrySample::default();
+        s.header.tick = 7;
+        s.q_d[..3].copy_from_slice(&[0.1, 0.2, 0.3]);
+        s.ee_ref = [0.5, 0.0, 0.25];
+        s.ee_quat = [0.0, 0.0, 0.0, 1.0];
+        s.flags = TelemetryFlags::HARDWARE_LOST | TelemetryFlags::TRACKING_UNKNOWN;
+        let unmeasured = |k: &str| {
+            let joint = |stem: &str| k.strip_prefix(stem).is_some_and(|i| i.parse::<u32>().is_ok());
+            let lost = ["state_age_ns", "round_trip_ns", "measured_at_ns", "tracking_error_m"];
+            let unknown = ["orientation_error_rad", "joint_error_rad"];
+            joint("q")
+                || joint("tau")
+                || (k.starts_with("ee_") && !k.starts_with("ee_ref"))
+                || k.starts_with("ee_ref_at_ee")
+                || k.starts_with("force_")
+                || lost.contains(&k)
+                || unknown.contains(&k)
+        };
+        let row = cells(&s);
+        assert_eq!(row.iter().filter(|(k, _)| unmeasured(k)).count(), 3 + 3 + 3 + 4 + 3 + 3 + 6);
+        for (k, v) in &row {
+            assert_eq!(v.is_empty(), unmeasured(k), "{k} = `{v}`");
+            assert_eq!(measured_column(k), unmeasured(k), "{k}");
+        }
+        // With a state whose instant has no reference: measured, the errors unknown.
+        s.flags = TelemetryFlags::TRACKING_UNKNOWN;
+        let by = |s: &TelemetrySample, k: &str| cells(s).into_iter().find(|c| c.0 == k).unwrap().1;
+        assert_eq!((by(&s, "q1"), by(&s, "tracking_error_m"), by(&s, "ee_qw")), ("0".into(), "".into(), "1".into()));
+        // With a state and a reference: every cell a number.
+        s.flags = TelemetryFlags::empty();
+        assert!(cells(&s).iter().all(|(_, v)| v.parse::<f64>().is_ok()), "{:?}", cells(&s));
+        assert_eq!((by(&s, "tick"), by(&s, "q_d2"), by(&s, "ee_ref_z")), ("7".into(), "0.2".into(), "0.25".into()));
+    }
 
     #[test]
     fn numbers_are_the_shortest_that_round_trip() {

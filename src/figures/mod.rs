@@ -444,14 +444,17 @@ where
     }
     for (i, s) in p.series.iter().enumerate() {
         let c = s.color.unwrap_or_else(|| color(i));
-        let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|q| q.0.is_finite() && q.1.is_finite()).collect();
+        let runs = finite_runs(&s.points, |q| q.0.is_finite() && q.1.is_finite());
+        let pts = runs.iter().flatten().copied();
         let anno = match s.style {
-            Style::Line(wd) => chart.draw_series(LineSeries::new(pts, c.stroke_width(wd))).pe()?,
-            Style::Dashed(wd) => chart.draw_series(DashedLineSeries::new(pts, 8, 5, c.stroke_width(wd))).pe()?,
-            Style::Dots(r) => chart.draw_series(pts.into_iter().map(|q| Circle::new(q, r, c.filled()))).pe()?,
-            Style::Crosses(r) => {
-                chart.draw_series(pts.into_iter().map(|q| Cross::new(q, r, c.stroke_width(2)))).pe()?
+            Style::Line(wd) => {
+                chart.draw_series(runs.iter().flat_map(|r| LineSeries::new(r.clone(), c.stroke_width(wd)))).pe()?
             }
+            Style::Dashed(wd) => chart
+                .draw_series(runs.iter().flat_map(|r| DashedLineSeries::new(r.clone(), 8, 5, c.stroke_width(wd))))
+                .pe()?,
+            Style::Dots(r) => chart.draw_series(pts.map(|q| Circle::new(q, r, c.filled()))).pe()?,
+            Style::Crosses(r) => chart.draw_series(pts.map(|q| Cross::new(q, r, c.stroke_width(2)))).pe()?,
         };
         if !s.name.is_empty() {
             let style = s.style;
@@ -551,10 +554,18 @@ fn draw_3d<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, p: &Plot3d) -> Res
     let map = |q: &[f64; 3]| (q[0], q[2], q[1]);
     for (i, s) in p.series.iter().enumerate() {
         let col = s.color.unwrap_or_else(|| color(i));
-        let pts: Vec<(f64, f64, f64)> = s.points.iter().filter(|q| q.iter().all(|v| v.is_finite())).map(map).collect();
+        let runs: Vec<Vec<(f64, f64, f64)>> = finite_runs(&s.points, |q| q.iter().all(|v| v.is_finite()))
+            .into_iter()
+            .map(|r| r.iter().map(map).collect())
+            .collect();
+        let pts: Vec<(f64, f64, f64)> = runs.iter().flatten().copied().collect();
         let anno = match s.style {
-            Style::Line(w) => chart.draw_series(LineSeries::new(pts, col.stroke_width(w))).pe()?,
-            Style::Dashed(w) => chart.draw_series(DashedLineSeries::new(pts, 8, 5, col.stroke_width(w))).pe()?,
+            Style::Line(w) => {
+                chart.draw_series(runs.iter().flat_map(|r| LineSeries::new(r.clone(), col.stroke_width(w)))).pe()?
+            }
+            Style::Dashed(w) => chart
+                .draw_series(runs.iter().flat_map(|r| DashedLineSeries::new(r.clone(), 8, 5, col.stroke_width(w))))
+                .pe()?,
             Style::Dots(rad) => chart.draw_series(pts.into_iter().map(|q| Circle::new(q, rad, col.filled()))).pe()?,
             Style::Crosses(rad) => {
                 chart.draw_series(pts.into_iter().map(|q| Cross::new(q, rad, col.stroke_width(2)))).pe()?
@@ -636,6 +647,12 @@ pub fn percentile_plot(title: &str, hists: &[(String, &Histogram<u64>)], deadlin
     p
 }
 
+/// The runs of consecutive points that `ok` accepts: a line breaks where a point is
+/// missing (a NaN, an empty cell), it is not drawn across the gap.
+fn finite_runs<P: Copy>(points: &[P], ok: impl Fn(&P) -> bool) -> Vec<Vec<P>> {
+    points.split(|p| !ok(p)).filter(|r| !r.is_empty()).map(<[P]>::to_vec).collect()
+}
+
 /// A histogram of non-negative nanosecond values (NaN and negatives skipped).
 pub fn histogram_ns(values: impl Iterator<Item = f64>) -> Result<Histogram<u64>> {
     let mut h = Histogram::<u64>::new_with_bounds(1, 3_600_000_000_000, 3).context("creating a histogram")?;
@@ -648,6 +665,15 @@ pub fn histogram_ns(values: impl Iterator<Item = f64>) -> Result<Histogram<u64>>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_line_breaks_at_a_missing_point() {
+        let nan = f64::NAN;
+        let pts = [(0.0, 1.0), (1.0, 2.0), (2.0, nan), (nan, 0.0), (4.0, 3.0), (5.0, nan)];
+        let runs = finite_runs(&pts, |q| q.0.is_finite() && q.1.is_finite());
+        assert_eq!(runs, vec![vec![(0.0, 1.0), (1.0, 2.0)], vec![(4.0, 3.0)]]);
+        assert!(finite_runs(&[(nan, nan)], |q: &(f64, f64)| q.0.is_finite()).is_empty());
+    }
 
     #[test]
     fn percentile_labels() {

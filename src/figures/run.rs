@@ -3,6 +3,8 @@
 
 use super::{Figure, LinePlot, SIZE, Series, histogram_ns, percentile_plot, save};
 use anyhow::{Context, Result, bail};
+use contract::wire::TelemetryFlags;
+use monitor::record::measured_column;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -62,7 +64,23 @@ impl Table {
             }
             rows += 1;
         }
-        Ok(Table { cols: names.into_iter().zip(data).collect(), rows })
+        let mut t = Table { cols: names.into_iter().zip(data).collect(), rows };
+        t.drop_unmeasured();
+        Ok(t)
+    }
+
+    /// A tick without a fresh state (`HARDWARE_LOST` in `flags`) measured nothing: its
+    /// measured cells are NaN, a break in the lines (the monitor writes them empty;
+    /// older folders have 0 there).
+    fn drop_unmeasured(&mut self) {
+        let Some(flags) = self.cols.get("flags") else { return };
+        let bit = TelemetryFlags::HARDWARE_LOST.bits();
+        let lost: Vec<bool> = flags.iter().map(|&f| f.is_finite() && (f as u32) & bit != 0).collect();
+        for (_, col) in self.cols.iter_mut().filter(|(name, _)| measured_column(name)) {
+            for (v, _) in col.iter_mut().zip(&lost).filter(|(_, l)| **l) {
+                *v = f64::NAN;
+            }
+        }
     }
 
     fn get(&self, name: &str) -> Option<&[f64]> {
@@ -227,5 +245,25 @@ mod tests {
         assert!(t.get("extra").unwrap()[1].is_nan());
         assert_eq!(t.count("q_d"), 1);
         assert_eq!(t.count("tau"), 0);
+    }
+
+    #[test]
+    fn a_tick_without_a_state_is_a_gap_in_the_measured_columns_only() {
+        // Tick 1 without a state, as the monitor writes it (empty) and as older folders
+        // did (0): no point of the tip, joints or force; the reference is kept.
+        let text = "t_s,flags,q_d1,q1,tau1,ee_ref_x,ee_x,force_z,round_trip_ns\n\
+                    0,0,1,1.5,2,0.5,0.6,9,100\n\
+                    0.001,132,1,,,0.5,,,\n\
+                    0.002,132,1,0,0,0.5,0,0,0\n\
+                    0.003,128,1,1.25,3,0.5,0.7,8,90\n";
+        let t = Table::parse(text, "test").unwrap();
+        let finite = |c: &str| t.get(c).unwrap().iter().map(|v| v.is_finite()).collect::<Vec<_>>();
+        for c in ["q1", "tau1", "ee_x", "force_z", "round_trip_ns"] {
+            assert_eq!(finite(c), [true, false, false, true], "{c}");
+        }
+        for c in ["t_s", "q_d1", "ee_ref_x"] {
+            assert_eq!(finite(c), [true; 4], "{c}");
+        }
+        assert_eq!(t.get("ee_x").unwrap()[3], 0.7);
     }
 }

@@ -37,7 +37,9 @@ bitflags! {
         const DEADLINE_MISS = 1;
         /// Releases were skipped before this tick.
         const OVERRUN = 2;
-        /// No fresh state from the hardware: the controller holds.
+        /// No fresh state from the hardware: the controller holds. The measurement
+        /// (`q`, `ee`, `ee_quat`, `force`, `measured_at_ns`, `state_age_ns`,
+        /// `round_trip_ns`) and `tau` are then 0 (`ee_quat` the identity) and mean nothing.
         const HARDWARE_LOST = 4;
         /// The last sample of the run.
         const FINAL = 8;

@@ -51,9 +51,20 @@ impl<'a> Row<'a, '_> {
         let s = self.raw(col)?;
         s.parse().map_err(|e| self.err(format!("column `{col}`: `{s}` is not a whole number ({e})")))
     }
+    /// An empty field is 0 (what the sample carries when nothing was measured).
+    fn u_or_0(&self, col: &str) -> Result<u64, CsvError> {
+        if self.raw(col)?.is_empty() { Ok(0) } else { self.u(col) }
+    }
     fn fill(&self, out: &mut [f64], cols: &[String]) -> Result<(), CsvError> {
         for (o, c) in out.iter_mut().zip(cols) {
             *o = self.f(c)?;
+        }
+        Ok(())
+    }
+    /// [`Row::fill`] where empty fields are 0.
+    fn fill_or_0(&self, out: &mut [f64], cols: &[String]) -> Result<(), CsvError> {
+        for (o, c) in out.iter_mut().zip(cols) {
+            *o = self.opt(c)?.unwrap_or(0.0);
         }
         Ok(())
     }
@@ -129,22 +140,24 @@ fn telemetry_row(r: &Row, n: usize, misses_before: u64) -> Result<TelemetrySampl
         flags: TelemetryFlags::from_bits_retain(r.u("flags")? as u32),
         wake_latency_ns: r.u("wake_latency_ns")?,
         compute_ns: r.u("compute_ns")?,
-        state_age_ns: r.u("state_age_ns")?,
-        round_trip_ns: r.u("round_trip_ns")?,
+        state_age_ns: r.u_or_0("state_age_ns")?,
+        round_trip_ns: r.u_or_0("round_trip_ns")?,
         command_delivery_ns: r.u("command_delivery_ns")?,
-        measured_at_ns: r.u("measured_at_ns")?,
+        measured_at_ns: r.u_or_0("measured_at_ns")?,
         ..Default::default()
     };
     s.header.tick = r.u("tick")?;
     r.fill(&mut s.q_d[..n], &joints("q_d", n))?;
-    r.fill(&mut s.q[..n], &joints("q", n))?;
-    r.fill(&mut s.tau[..n], &joints("tau", n))?;
+    // A tick without a state (`HARDWARE_LOST`) has its measured fields empty: 0 here,
+    // as the telemetry sample carried them.
+    r.fill_or_0(&mut s.q[..n], &joints("q", n))?;
+    r.fill_or_0(&mut s.tau[..n], &joints("tau", n))?;
     let (xyz, quat) = (["_x", "_y", "_z"], ["_qx", "_qy", "_qz", "_qw"]);
     r.fill(&mut s.ee_ref, &names("ee_ref", &xyz))?;
     r.fill(&mut s.ee_ref_quat, &names("ee_ref", &quat))?;
-    r.fill(&mut s.ee, &names("ee", &xyz))?;
-    r.fill(&mut s.ee_quat, &names("ee", &quat))?;
-    r.fill(&mut s.force, &names("force", &xyz))?;
+    r.fill_or_0(&mut s.ee, &names("ee", &xyz))?;
+    r.fill_or_0(&mut s.ee_quat, &names("ee", &quat))?;
+    r.fill_or_0(&mut s.force, &names("force", &xyz))?;
     match (r.opt("tracking_error_m")?, r.opt("orientation_error_rad")?, r.opt("joint_error_rad")?) {
         (Some(a), Some(b), Some(c)) => {
             s.tracking_error_m = a;
@@ -217,6 +230,25 @@ mod tests {
         let back = states(&text, "states.csv").unwrap();
         assert_eq!(back[0].q[..3], s.q[..3]);
         assert_eq!((back[0].header.sequence, back[0].wrench[0]), (9, 9.75));
+    }
+
+    #[test]
+    fn a_tick_without_a_state_reads_back_with_its_reference_and_nothing_measured() {
+        let mut t = TelemetrySample { flags: TelemetryFlags::HARDWARE_LOST, ..Default::default() };
+        t.header.tick = 3;
+        t.q_d[..3].copy_from_slice(&[0.5, -0.5, 0.25]);
+        t.ee_ref = [1.0, 0.0, 2.0];
+        let mut rec = CsvRecorder::samples(Vec::new(), 3).unwrap();
+        rec.telemetry(&t).unwrap();
+        let text = String::from_utf8(rec.into_inner()).unwrap();
+        assert!(text.lines().nth(1).unwrap().contains(",,,"), "{text}");
+        let (back, _) = samples(&text, "samples.csv").unwrap();
+        assert_eq!(
+            (back[0].header.tick, back[0].q_d[..3].to_vec(), back[0].ee_ref),
+            (3, t.q_d[..3].to_vec(), t.ee_ref)
+        );
+        assert!(back[0].flags.contains(TelemetryFlags::HARDWARE_LOST | TelemetryFlags::TRACKING_UNKNOWN));
+        assert_eq!((back[0].q[..3].to_vec(), back[0].force, back[0].measured_at_ns), (vec![0.0; 3], [0.0; 3], 0));
     }
 
     #[test]

@@ -59,6 +59,10 @@ fn nums(d: &str) -> Value {
     json!({"type": "array", "items": {"type": "number"}, "description": d})
 }
 
+fn nums_or_null(d: &str) -> Value {
+    json!({"type": ["array", "null"], "items": {"type": "number"}, "description": d})
+}
+
 fn text(d: &str) -> Value {
     json!({"type": "string", "description": d})
 }
@@ -119,12 +123,12 @@ pub fn telemetry_schema() -> Vec<u8> {
         "overruns_total": int("releases skipped so far"),
         "deadline_misses_total": int("deadline misses so far"),
         "q_d": nums("desired q (rad)"),
-        "q": nums("measured q used by the tick (rad)"),
-        "tau": nums("commanded total torque (N m)"),
+        "q": nums_or_null("measured q used by the tick (rad); null without a fresh state (HARDWARE_LOST)"),
+        "tau": nums_or_null("commanded total torque (N m); null without a fresh state (the controller sent HOLD)"),
         "tracking_error_m": {"type": ["number", "null"], "description": "|reference - tip| at the measurement (m); null when unknown"},
         "orientation_error_rad": {"type": ["number", "null"], "description": "as above, orientation (rad)"},
         "joint_error_rad": {"type": ["number", "null"], "description": "largest |q_d - q| (rad)"},
-        "force": nums("measured tip force (N)"),
+        "force": nums_or_null("measured tip force (N); null without a fresh state"),
     });
     schema("rtbot.Telemetry", "What the control loop did at each tick", p)
 }
@@ -221,18 +225,21 @@ struct TelemetryMsg<'a> {
     overruns_total: u64,
     deadline_misses_total: u64,
     q_d: &'a [f64],
-    q: &'a [f64],
-    tau: &'a [f64],
+    q: Option<&'a [f64]>,
+    tau: Option<&'a [f64]>,
     tracking_error_m: Option<f64>,
     orientation_error_rad: Option<f64>,
     joint_error_rad: Option<f64>,
-    force: &'a [f64; 3],
+    force: Option<&'a [f64; 3]>,
 }
 
-/// `rtbot.Telemetry` of a telemetry sample for `n` joints, into `out`.
+/// `rtbot.Telemetry` of a telemetry sample for `n` joints, into `out`. A tick without a
+/// fresh state (`HARDWARE_LOST`) measured nothing: `q`, `tau`, `force` and the errors
+/// are null.
 pub fn telemetry(s: &TelemetrySample, n: usize, out: &mut Vec<u8>) {
     let n = n.min(contract::wire::MAX_JOINTS);
-    let known = !s.flags.contains(TelemetryFlags::TRACKING_UNKNOWN);
+    let measured = !s.flags.contains(TelemetryFlags::HARDWARE_LOST);
+    let known = measured && !s.flags.contains(TelemetryFlags::TRACKING_UNKNOWN);
     let m = TelemetryMsg {
         publish_ns: s.header.publish_time_ns,
         tick: s.header.tick,
@@ -251,12 +258,12 @@ pub fn telemetry(s: &TelemetrySample, n: usize, out: &mut Vec<u8>) {
         overruns_total: s.overruns_total,
         deadline_misses_total: s.deadline_misses_total,
         q_d: &s.q_d[..n],
-        q: &s.q[..n],
-        tau: &s.tau[..n],
+        q: measured.then_some(&s.q[..n]),
+        tau: measured.then_some(&s.tau[..n]),
         tracking_error_m: known.then_some(s.tracking_error_m),
         orientation_error_rad: known.then_some(s.orientation_error_rad),
         joint_error_rad: known.then_some(s.joint_error_rad),
-        force: &s.force,
+        force: measured.then_some(&s.force),
     };
     write(out, &m);
 }
@@ -311,6 +318,13 @@ mod tests {
         let v: Value = serde_json::from_slice(&out).unwrap();
         assert!(v["tracking_error_m"].is_null());
         assert_eq!(v["deadline_miss"], true);
+        assert_eq!(v["q"].as_array().map(Vec::len), Some(3), "measured, the errors unknown");
+        let lost = TelemetrySample { flags: t.flags | TelemetryFlags::HARDWARE_LOST, ..t };
+        let mut lost_out = Vec::new();
+        telemetry(&lost, 3, &mut lost_out);
+        let l: Value = serde_json::from_slice(&lost_out).unwrap();
+        assert!(["q", "tau", "force", "tracking_error_m"].iter().all(|k| l[k].is_null()), "{l}");
+        assert_eq!(l["q_d"].as_array().map(Vec::len), Some(3), "the reference is kept");
         let schema: Value = serde_json::from_slice(&telemetry_schema()).unwrap();
         for key in v.as_object().unwrap().keys() {
             assert!(schema["properties"].get(key).is_some(), "`{key}` is not in the schema");

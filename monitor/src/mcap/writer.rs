@@ -217,9 +217,12 @@ impl Recorder {
                 orientation: Some(Quaternion { x: q[0], y: q[1], z: q[2], w: q[3] }),
             }),
         };
-        self.ch.tip_pose.log_with_time(&pose(s.ee, s.ee_quat), t);
+        // A tick without a fresh state measured no tip: no pose (its 0 is not one).
+        if !s.flags.contains(TelemetryFlags::HARDWARE_LOST) {
+            self.ch.tip_pose.log_with_time(&pose(s.ee, s.ee_quat), t);
+            self.count(m::TOPIC_TIP_POSE);
+        }
         self.ch.tip_reference.log_with_time(&pose(s.ee_ref, s.ee_ref_quat), t);
-        self.count(m::TOPIC_TIP_POSE);
         self.count(m::TOPIC_TIP_REFERENCE);
         self.loop_events(s, t);
     }
@@ -349,4 +352,31 @@ enum Which {
     Operator,
     Safety,
     Loop,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use robot::spec::RobotSpec;
+
+    fn recorder() -> Recorder {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/robots/arm.toml");
+        let spec = RobotSpec::parse(&std::fs::read_to_string(path).unwrap(), path).unwrap();
+        let frames = Frames::new(&spec).unwrap();
+        let setup = Setup { frames, description: Err("none".into()), clock: ClockMap::now(), run: BTreeMap::new() };
+        Recorder::open(None, setup).unwrap()
+    }
+
+    #[test]
+    fn a_tick_without_a_state_has_no_tip_pose_but_its_reference_and_telemetry() {
+        let mut r = recorder();
+        let mut t = TelemetrySample::default();
+        for tick in 0..5 {
+            t.header.tick = tick;
+            t.flags.set(TelemetryFlags::HARDWARE_LOST, tick >= 2);
+            r.handle(&Event::Telemetry(t));
+        }
+        let count = |topic| r.counts.get(topic).copied().unwrap_or(0);
+        assert_eq!((count(m::TOPIC_TIP_POSE), count(m::TOPIC_TIP_REFERENCE), count(m::TOPIC_TELEMETRY)), (2, 5, 5));
+    }
 }
