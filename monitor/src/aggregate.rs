@@ -540,7 +540,8 @@ impl Aggregator {
         self.ticks.update(sender, s.header.sequence);
         self.record(LatencyKind::Wake, s.wake_latency_ns);
         self.record(LatencyKind::Compute, s.compute_ns);
-        if s.phase != phase::WAITING {
+        // A tick without a fresh state used none: its 0 is no age.
+        if s.phase != phase::WAITING && !s.flags.contains(TelemetryFlags::HARDWARE_LOST) {
             self.record(LatencyKind::StateAge, s.state_age_ns);
         }
         if s.round_trip_ns > 0 {

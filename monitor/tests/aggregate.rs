@@ -233,6 +233,11 @@ fn latencies_from_telemetry() {
             t.phase = phase::WAITING;
             t.round_trip_ns = 0; // no state answered yet
         }
+        if (50..60).contains(&seq) {
+            // The hardware lost while running: no state, no age (the sample's 0).
+            t.flags = TelemetryFlags::HARDWARE_LOST | TelemetryFlags::TRACKING_UNKNOWN;
+            (t.state_age_ns, t.round_trip_ns) = (0, 0);
+        }
         a.on_telemetry(&t).unwrap();
     }
     let w = a.summary(LatencyKind::Wake);
@@ -240,8 +245,10 @@ fn latencies_from_telemetry() {
     assert!(w.p50_ns >= 49_900 && w.p50_ns <= 50_100, "{w:?}");
     assert!(w.max_ns >= 99_900 && w.max_ns <= 100_100);
     assert_eq!(a.summary(LatencyKind::Compute).count, 100);
-    assert_eq!(a.summary(LatencyKind::RoundTrip).count, 99);
-    assert_eq!(a.summary(LatencyKind::StateAge).count, 99);
+    assert_eq!(a.summary(LatencyKind::RoundTrip).count, 89);
+    let age = a.summary(LatencyKind::StateAge);
+    assert_eq!(age.count, 89, "only the ticks that had a state");
+    assert!(age.p50_ns >= 29_900, "{age:?}");
 }
 
 #[test]
