@@ -3,7 +3,7 @@
 mod common;
 
 use common::*;
-use contract::wire::{Reject, Status, TelemetryFlags, phase};
+use contract::wire::{FUTURE_MARGIN_NS, Reject, Status, TelemetryFlags, phase};
 use monitor::aggregate::{DEADLINE_MISS_KEEP, StreamKind};
 use monitor::{LatencyKind, Report, RunMeta, Verdict, verdict};
 
@@ -304,6 +304,33 @@ fn rejected_samples_are_counted_by_reason_and_not_used() {
     let r = Report::build(&a, &RunMeta::default());
     assert_eq!(r.safety.rejected_samples, 9);
     assert_eq!(r.safety.rejected_by_reason["non_finite"], 2);
+}
+
+#[test]
+fn a_state_published_in_the_future_is_refused_and_counted_by_its_reason() {
+    let mut a = aggregator();
+    // The monitor's clock is the real one: the check reads it again before refusing.
+    let now = rtsys::clock::now_ns();
+    a.set_clock(now);
+    let mut s = state(1);
+    s.header.publish_time_ns = now;
+    a.on_state(&s).unwrap();
+    // 2 s ahead, with a command receipt it would record as a delivery latency.
+    let mut f = state(2);
+    f.header.publish_time_ns = now + 2_000_000_000;
+    (f.command_sequence, f.command_publish_ns, f.command_receive_ns) = (7, 1_000, 9_000);
+    let r = a.on_state(&f);
+    assert!(matches!(r, Err(Reject::FromTheFuture { margin_ns: FUTURE_MARGIN_NS, .. })), "{r:?}");
+    // Within the margin: accepted.
+    let mut s = state(3);
+    s.header.publish_time_ns = now + FUTURE_MARGIN_NS / 2;
+    a.on_state(&s).unwrap();
+    let st = a.stream(StreamKind::State);
+    assert_eq!((st.received, st.accepted, st.rejected, st.missed), (3, 2, 1, 0));
+    assert_eq!(a.rejected_by_code()[code("future_publish_time")], 1);
+    assert_eq!(a.summary(LatencyKind::CommandDelivery).count, 0, "nothing of it was aggregated");
+    let rep = Report::build(&a, &RunMeta::default());
+    assert_eq!(rep.safety.rejected_by_reason["future_publish_time"], 1);
 }
 
 #[test]

@@ -181,3 +181,43 @@ impl OperatorIntake {
         stop
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use contract::names::Prefix;
+    use contract::ports::{Ipc, publish_in_place};
+    use contract::scenario::Scenario;
+    use contract::wire::{FUTURE_MARGIN_NS, Header};
+
+    #[test]
+    fn a_state_published_in_the_future_is_refused_and_counted_by_its_reason() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/scenarios/default.toml");
+        let model = Scenario::load(std::path::Path::new(path)).unwrap().robot.chain.into_model::<3>().unwrap();
+        let expect = Expect::for_model(&model);
+        let prefix = Prefix::new(&format!("t{}-intake-future", std::process::id())).unwrap();
+        let ipc = Ipc::new(&prefix, "intake-test").unwrap();
+        let (publisher, sub) = (ipc.state_publisher().unwrap(), ipc.state_subscriber(16).unwrap());
+        let mut intake =
+            StateIntake::<3>::new(expect, Ranges::from_model(&model, 0.2, 3.0), 20_000_000, 1_000_000, false);
+        // The intake's clock is the real one: the check reads it again before refusing.
+        let now = rtsys::clock::now_ns();
+        for (seq, t) in [(1, now), (2, now + 2_000_000_000), (3, now + FUTURE_MARGIN_NS / 2)] {
+            publish_in_place(&publisher, |s| {
+                s.header = Header::new(kind::STATE, &expect, 1);
+                (s.header.sequence, s.header.publish_time_ns) = (seq, t);
+                s.control_mode = mode::TORQUE;
+                s.q[..3].copy_from_slice(&[0.0, 0.7, -0.7]);
+            })
+            .unwrap();
+        }
+        let mut c = Counters::default();
+        let flags = intake.drain(&sub, &mut c, now);
+        assert!(flags.contains(TelemetryFlags::STATE_REJECTED));
+        let code = Reject::CODE_NAMES.iter().position(|n| *n == "future_publish_time").unwrap();
+        assert_eq!((c.rejected_states, c.rejected_by_code[code]), (1, 1));
+        assert!(matches!(c.first_reject, Some(Reject::FromTheFuture { margin_ns: FUTURE_MARGIN_NS, .. })));
+        // Within the margin is not the future: the newest state is the third.
+        assert_eq!(intake.newest.map(|s| s.header.sequence), Some(3));
+    }
+}
