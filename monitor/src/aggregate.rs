@@ -6,8 +6,8 @@
 use crate::check::SampleCheck;
 use contract::ownership::Owner;
 use contract::wire::{
-    CONTRACT_VERSION, CommandSample, Header, MAGIC, ProcessInfo, Reject, SequenceTracker, StateSample, Status,
-    TelemetryFlags, TelemetrySample, kind, phase,
+    CommandSample, Header, MAGIC, ProcessInfo, Reject, SequenceTracker, StateSample, Status, TelemetryFlags,
+    TelemetrySample, kind, phase,
 };
 use hdrhistogram::Histogram;
 use serde::{Deserialize, Serialize};
@@ -120,7 +120,8 @@ pub struct StreamCounts {
     pub accepted: u64,
     /// Samples that failed validation (counted, not used).
     pub rejected: u64,
-    /// Samples missed by the monitor: gaps in a sender's sequence numbers.
+    /// Samples missed by the monitor: gaps in a sender's sequence numbers that no
+    /// received sample (rejected ones included) fills: samples that never arrived.
     pub missed: u64,
     /// Samples a sender published before the monitor first heard from it (its first
     /// sequence number minus 1): the monitor started late or the peer restarted.
@@ -144,6 +145,9 @@ const MAX_SENDERS: usize = 64;
 #[derive(Clone, Debug)]
 struct Stream {
     trackers: Vec<(u128, SequenceTracker)>,
+    /// Per publisher: samples refused unread (bad magic, another kind) since its last
+    /// sequence number; they arrived, so they close as much of its next gap.
+    unread: Vec<(u128, u64)>,
     counts: StreamCounts,
     /// The one publisher the stream has at a time ([`contract::ownership`]).
     owner: Owner,
@@ -151,7 +155,12 @@ struct Stream {
 
 impl Default for Stream {
     fn default() -> Self {
-        Stream { trackers: Vec::new(), counts: StreamCounts::default(), owner: Owner::new(OWNER_TAKEOVER_NS) }
+        Stream {
+            trackers: Vec::new(),
+            unread: Vec::new(),
+            counts: StreamCounts::default(),
+            owner: Owner::new(OWNER_TAKEOVER_NS),
+        }
     }
 }
 
@@ -165,6 +174,7 @@ impl Stream {
     /// one tracker per publisher and payload `sender_id` (a publisher that changes its
     /// sender id is a sender of its own).
     fn observe(&mut self, origin: u128, h: &Header) {
+        let unread = self.take_unread(origin);
         let same = |(o, t): &(u128, SequenceTracker)| *o == origin && t.senders > 0 && t.sender_id == h.sender_id;
         let i = match self.trackers.iter().position(same) {
             Some(i) => i,
@@ -173,20 +183,38 @@ impl Stream {
                     self.trackers.remove(0);
                 }
                 self.counts.senders += 1;
-                self.counts.missed_before_attach =
-                    self.counts.missed_before_attach.saturating_add(h.sequence.saturating_sub(1));
+                let before = h.sequence.saturating_sub(1).saturating_sub(unread);
+                self.counts.missed_before_attach = self.counts.missed_before_attach.saturating_add(before);
                 self.trackers.push((origin, SequenceTracker::default()));
                 self.trackers.len() - 1
             }
         };
         let t = &mut self.trackers[i].1;
         let out_of_order = t.out_of_order;
-        let gap = t.observe(h);
+        let gap = t.observe(h).saturating_sub(unread);
         // The gaps are summed here, saturating: the tracker's own sum is kept at 0 so
         // that absurd sequence numbers from a faulty peer cannot overflow it.
         t.missed = 0;
         self.counts.missed = self.counts.missed.saturating_add(gap);
         self.counts.out_of_order += t.out_of_order - out_of_order;
+    }
+
+    /// A sample of `origin` arrived whose header is not read (bad magic, another kind).
+    fn arrived_unread(&mut self, origin: u128) {
+        match self.unread.iter_mut().find(|(o, _)| *o == origin) {
+            Some((_, n)) => *n = n.saturating_add(1),
+            None => {
+                if self.unread.len() >= MAX_SENDERS {
+                    self.unread.remove(0);
+                }
+                self.unread.push((origin, 1));
+            }
+        }
+    }
+
+    fn take_unread(&mut self, origin: u128) -> u64 {
+        let i = self.unread.iter().position(|(o, _)| *o == origin);
+        i.map_or(0, |i| self.unread.swap_remove(i).1)
     }
 }
 
@@ -446,12 +474,19 @@ impl Aggregator {
         self.now_ns = Some(now_ns);
     }
 
-    /// A sample of this contract and kind carries a meaningful sequence number even when
-    /// it is refused for another reason (model hash, ranges): it is accounted for, so that
-    /// a refused sample is never counted as missed.
+    /// Sequence accounting of a received sample, refused or not, so that a refused
+    /// sample is never counted as missed. A header with the contract's magic and the
+    /// stream's kind is read for its `sender_id` and `sequence`, at any
+    /// `contract_version` (every version keeps the header's layout) and whatever else
+    /// it fails (model hash, ranges). Of any other (bad magic, another kind) nothing is
+    /// read: it arrived from its iceoryx2 publisher, and closes one sample of that
+    /// publisher's next gap.
     fn observe_if_ours(&mut self, stream: StreamKind, origin: u128, h: &Header) {
-        if h.magic == MAGIC && h.contract_version == CONTRACT_VERSION && h.kind == stream.kind() {
-            self.stream_mut(stream).observe(origin, h);
+        let s = self.stream_mut(stream);
+        if h.magic == MAGIC && h.kind == stream.kind() {
+            s.observe(origin, h);
+        } else {
+            s.arrived_unread(origin);
         }
     }
 
@@ -677,7 +712,8 @@ impl Aggregator {
         }
     }
 
-    /// Samples the monitor missed on all streams (sequence gaps).
+    /// Samples that never arrived, on all streams (sequence gaps; rejected samples
+    /// arrived and are not counted).
     pub fn monitor_missed(&self) -> u64 {
         self.telemetry.counts.missed.saturating_add(self.state.counts.missed).saturating_add(self.command.counts.missed)
     }

@@ -21,7 +21,7 @@
 //! | `latency.{wake,compute,command_delivery,round_trip,state_age}` | object | `{count, p50_ns, p90_ns, p99_ns, p999_ns, p9999_ns, max_ns}` |
 //! | `tracking` | object | `ee_error_max_m`, `ee_error_rms_m` over ticks in phase RUNNING, `samples` |
 //! | `contact_force` | object | `mean_n`, `std_n` (population) of `|f|` over states flagged CONTACT while the controller is running, from the end of the wrench's ramp (`[wrench] ramp_s`) on, `samples` |
-//! | `safety` | object | `safe_stop_events`, `rejected_commands` (by the hardware), `rejected_samples` (by the monitor), `monitor_missed` (sequence gaps), `missed_before_attach`, `rejected_states` (by the controller), `stale_states`, `missed_commands`, `rejected_by_reason`, `bad_senders` (`[{service, publisher_id, node, pid, accepted, rejected, ignored, is_ignored, first_reject}]`: every publisher that sent the monitor a bad sample, named) |
+//! | `safety` | object | `safe_stop_events`, `rejected_commands` (by the hardware), `rejected_samples` (by the monitor), `monitor_missed` (samples that never arrived: sequence gaps, rejected samples not included), `missed_before_attach`, `rejected_states` (by the controller), `stale_states`, `missed_commands`, `rejected_by_reason`, `bad_senders` (`[{service, publisher_id, node, pid, accepted, rejected, ignored, is_ignored, first_reject}]`: every publisher that sent the monitor a bad sample, named) |
 //! | `machine` | object | `cpu`, `cores`, `kernel`, and `controller` / `hardware` / `monitor`: `{pid, core, policy, priority, memory_locked, dma_latency_held}` or `null` if never heard from |
 //! | `deadline_miss_ticks` | array | the first 1000 misses: `{tick, t_s, time_s, publish_after_release_ns}` |
 //! | `deadline_miss_ticks_truncated` | bool | more misses happened than listed |
@@ -159,7 +159,8 @@ pub struct SafetyReport {
     pub rejected_commands: u64,
     /// Samples the monitor rejected (all streams).
     pub rejected_samples: u64,
-    /// Samples the monitor missed (sequence gaps, all streams).
+    /// Samples that never arrived (sequence gaps, all streams; a rejected sample arrived
+    /// and is not among them).
     pub monitor_missed: u64,
     /// Samples published before the monitor attached to their sender.
     pub missed_before_attach: u64,

@@ -31,6 +31,35 @@ fn sequence_gaps_are_counted_as_monitor_missed() {
     assert_eq!(a.ticks(), 10);
 }
 
+#[test]
+fn rejected_samples_arrived_and_are_never_counted_as_missed() {
+    let mut a = aggregator();
+    // One publisher, sequences 1..=20; five refused for their header.
+    for seq in 1..=20 {
+        let mut t = telemetry(seq);
+        match seq {
+            1 | 5 | 15 => t.header.magic = 0xdead_beef,
+            9 => t.header.contract_version = 99,
+            10 => t.header.model_hash ^= 1,
+            _ => {}
+        }
+        let r = a.on_telemetry(&t);
+        assert_eq!(r.is_err(), [1, 5, 9, 10, 15].contains(&seq), "{seq}: {r:?}");
+    }
+    let t = a.stream(StreamKind::Telemetry);
+    assert_eq!((t.received, t.accepted, t.rejected), (20, 15, 5));
+    assert_eq!((t.missed, t.missed_before_attach, t.out_of_order, t.senders), (0, 0, 0, 1));
+    assert_eq!((a.monitor_missed(), a.rejected_samples()), (0, 5));
+    // A sample that never arrived is missed; one refused unread beside it is not.
+    let mut t = telemetry(22);
+    t.header.magic = 0;
+    a.on_telemetry(&t).unwrap_err();
+    a.on_telemetry(&telemetry(24)).unwrap();
+    assert_eq!((a.monitor_missed(), a.rejected_samples()), (2, 6), "21 and 23 never arrived");
+    let r = Report::build(&a, &RunMeta::default());
+    assert_eq!((r.safety.monitor_missed, r.safety.rejected_samples), (2, 6));
+}
+
 /// A sample of `sender` published `later_ns` after the synthetic schedule (a peer that
 /// restarted that much later).
 fn later(mut t: contract::wire::TelemetrySample, later_ns: u64) -> contract::wire::TelemetrySample {
