@@ -148,11 +148,13 @@ fn a_hardware_side_that_dies_fails_the_run() {
     // SAFETY: kill(2) on a process of this test's run.
     unsafe { libc::kill(pid, libc::SIGSTOP) };
     let lost = |t: &contract::wire::TelemetrySample| t.flags.contains(contract::wire::TelemetryFlags::HARDWARE_LOST);
-    assert!(w.until_telemetry(Duration::from_secs(30), lost), "the controller never called the hardware lost");
-    let first = w.telemetry_log.iter().find(|(_, t)| lost(t)).unwrap().1.header.tick;
-    assert!(w.until_telemetry(Duration::from_secs(30), |t| lost(t) && t.header.tick >= first + 100));
+    let called_lost = w.until_telemetry(Duration::from_secs(30), lost);
+    let first = w.telemetry_log.iter().find(|(_, t)| lost(t)).map_or(0, |(_, t)| t.header.tick);
+    let held = called_lost && w.until_telemetry(Duration::from_secs(30), |t| lost(t) && t.header.tick >= first + 100);
+    // Killed before any assertion: a stopped process would outlive a failed test.
     // SAFETY: as above.
     unsafe { libc::kill(pid, libc::SIGKILL) };
+    assert!(called_lost && held, "the controller did not hold 100 ticks without a state ({called_lost}, {held})");
     let st = launcher.wait_timeout(Duration::from_secs(60));
     assert_eq!(st.and_then(|s| s.code()), Some(3), "a run whose hardware died must fail");
     let r: Report = monitor::report::read(&out).unwrap();
@@ -162,8 +164,8 @@ fn a_hardware_side_that_dies_fails_the_run() {
         r.verdict_reasons
     );
     assert!(r.verdict_reasons.iter().any(|s| s.contains("less than 99 %")), "{:?}", r.verdict_reasons);
-    // The ticks after the kill measured nothing: their measured cells are empty, and
-    // the figures of this folder draw no line to the origin from them.
+    // The ticks without a state measured nothing: their measured cells are empty (no
+    // 0 a figure would draw as a point at the origin), and this folder's figures draw.
     let rows = rows(&out);
     let lost = |r: &HashMap<String, String>| num(r, "flags").unwrap() as u32 & 4 != 0;
     let n_lost = rows.iter().filter(|r| lost(r)).count();
