@@ -3,7 +3,7 @@
 mod common;
 
 use common::*;
-use contract::wire::{Reject, Status, TelemetryFlags, phase};
+use contract::wire::{FUTURE_MARGIN_NS, Reject, Status, TelemetryFlags, phase};
 use monitor::aggregate::{DEADLINE_MISS_KEEP, StreamKind};
 use monitor::{LatencyKind, Report, RunMeta, Verdict, verdict};
 
@@ -29,6 +29,35 @@ fn sequence_gaps_are_counted_as_monitor_missed() {
     assert_eq!(a.missed_before_attach(), 4);
     // Ticks count what the controller ran (its sequence), not what the monitor received.
     assert_eq!(a.ticks(), 10);
+}
+
+#[test]
+fn rejected_samples_arrived_and_are_never_counted_as_missed() {
+    let mut a = aggregator();
+    // One publisher, sequences 1..=20; five refused for their header.
+    for seq in 1..=20 {
+        let mut t = telemetry(seq);
+        match seq {
+            1 | 5 | 15 => t.header.magic = 0xdead_beef,
+            9 => t.header.contract_version = 99,
+            10 => t.header.model_hash ^= 1,
+            _ => {}
+        }
+        let r = a.on_telemetry(&t);
+        assert_eq!(r.is_err(), [1, 5, 9, 10, 15].contains(&seq), "{seq}: {r:?}");
+    }
+    let t = a.stream(StreamKind::Telemetry);
+    assert_eq!((t.received, t.accepted, t.rejected), (20, 15, 5));
+    assert_eq!((t.missed, t.missed_before_attach, t.out_of_order, t.senders), (0, 0, 0, 1));
+    assert_eq!((a.monitor_missed(), a.rejected_samples()), (0, 5));
+    // A sample that never arrived is missed; one refused unread beside it is not.
+    let mut t = telemetry(22);
+    t.header.magic = 0;
+    a.on_telemetry(&t).unwrap_err();
+    a.on_telemetry(&telemetry(24)).unwrap();
+    assert_eq!((a.monitor_missed(), a.rejected_samples()), (2, 6), "21 and 23 never arrived");
+    let r = Report::build(&a, &RunMeta::default());
+    assert_eq!((r.safety.monitor_missed, r.safety.rejected_samples), (2, 6));
 }
 
 /// A sample of `sender` published `later_ns` after the synthetic schedule (a peer that
@@ -256,6 +285,11 @@ fn latencies_from_telemetry() {
             t.phase = phase::WAITING;
             t.round_trip_ns = 0; // no state answered yet
         }
+        if (50..60).contains(&seq) {
+            // The hardware lost while running: no state, no age (the sample's 0).
+            t.flags = TelemetryFlags::HARDWARE_LOST | TelemetryFlags::TRACKING_UNKNOWN;
+            (t.state_age_ns, t.round_trip_ns) = (0, 0);
+        }
         a.on_telemetry(&t).unwrap();
     }
     let w = a.summary(LatencyKind::Wake);
@@ -263,8 +297,10 @@ fn latencies_from_telemetry() {
     assert!(w.p50_ns >= 49_900 && w.p50_ns <= 50_100, "{w:?}");
     assert!(w.max_ns >= 99_900 && w.max_ns <= 100_100);
     assert_eq!(a.summary(LatencyKind::Compute).count, 100);
-    assert_eq!(a.summary(LatencyKind::RoundTrip).count, 99);
-    assert_eq!(a.summary(LatencyKind::StateAge).count, 99);
+    assert_eq!(a.summary(LatencyKind::RoundTrip).count, 89);
+    let age = a.summary(LatencyKind::StateAge);
+    assert_eq!(age.count, 89, "only the ticks that had a state");
+    assert!(age.p50_ns >= 29_900, "{age:?}");
 }
 
 #[test]
@@ -320,6 +356,33 @@ fn rejected_samples_are_counted_by_reason_and_not_used() {
     let r = Report::build(&a, &RunMeta::default());
     assert_eq!(r.safety.rejected_samples, 9);
     assert_eq!(r.safety.rejected_by_reason["non_finite"], 2);
+}
+
+#[test]
+fn a_state_published_in_the_future_is_refused_and_counted_by_its_reason() {
+    let mut a = aggregator();
+    // The monitor's clock is the real one: the check reads it again before refusing.
+    let now = rtsys::clock::now_ns();
+    a.set_clock(now);
+    let mut s = state(1);
+    s.header.publish_time_ns = now;
+    a.on_state(&s).unwrap();
+    // 2 s ahead, with a command receipt it would record as a delivery latency.
+    let mut f = state(2);
+    f.header.publish_time_ns = now + 2_000_000_000;
+    (f.command_sequence, f.command_publish_ns, f.command_receive_ns) = (7, 1_000, 9_000);
+    let r = a.on_state(&f);
+    assert!(matches!(r, Err(Reject::FromTheFuture { margin_ns: FUTURE_MARGIN_NS, .. })), "{r:?}");
+    // Within the margin: accepted.
+    let mut s = state(3);
+    s.header.publish_time_ns = now + FUTURE_MARGIN_NS / 2;
+    a.on_state(&s).unwrap();
+    let st = a.stream(StreamKind::State);
+    assert_eq!((st.received, st.accepted, st.rejected, st.missed), (3, 2, 1, 0));
+    assert_eq!(a.rejected_by_code()[code("future_publish_time")], 1);
+    assert_eq!(a.summary(LatencyKind::CommandDelivery).count, 0, "nothing of it was aggregated");
+    let rep = Report::build(&a, &RunMeta::default());
+    assert_eq!(rep.safety.rejected_by_reason["future_publish_time"], 1);
 }
 
 #[test]
