@@ -26,13 +26,13 @@
 //! (x8 from 30 to 100 joints against x3.3 for RNEA).
 //!
 //! URDF arms (`ur5` = `config/robots/ur5-like.urdf`, 6 joints; `panda` =
-//! `panda-like.urdf` to `panda_hand_tcp`, 7 joints), medians of the quietest runs of
-//! issue 12 (the VM shared with other builds; loaded runs read up to x2):
+//! `panda-like.urdf` to `panda_hand_tcp`, 7 joints), medians on 2026-12-19, the machine
+//! otherwise idle (runs beside other builds read up to x2):
 //!
-//! | robot | FK     | Jacobian | RNEA         | CRBA         | forward dynamics |
-//! |-------|--------|----------|--------------|--------------|------------------|
-//! | ur5   | 166 ns | 176 ns   | 0.26-0.29 us | 0.35-0.76 us | 0.69-0.75 us     |
-//! | panda | 131-172 ns | 166-196 ns | 0.33-0.47 us | 0.60 us  | 0.82-0.92 us     |
+//! | robot | FK     | Jacobian | RNEA   | CRBA   | forward dynamics |
+//! |-------|--------|----------|--------|--------|------------------|
+//! | ur5   | 135 ns | 145 ns   | 279 ns | 353 ns | 643 ns           |
+//! | panda | 161 ns | 162 ns   | 305 ns | 449 ns | 736 ns           |
 //!
 //! Pinocchio 4.1 on a 7-joint Panda-like arm, this machine: RNEA 0.80 us, CRBA
 //! 0.39 us, ABA 1.65 us, frame Jacobian 0.36 us (issue 12's targets: RNEA at most

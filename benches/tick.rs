@@ -9,11 +9,11 @@
 //!
 //! The URDF arms (`ur5`: 6 joints, `panda`: 7 joints to `panda_hand_tcp`): `pose_tick`
 //! is the tick's compute with a full-pose CLIK step ([`PoseTick`]), `rnea_with_fk` RNEA
-//! including its FK, and the tick's parts. Medians of the quietest runs (issue 12,
-//! the VM shared with other builds): pose tick 0.65-0.71 us (6) and 0.69 us (7),
-//! RNEA with FK 0.26-0.31 us (6) and 0.33-0.38 us (7); parts (6 / 7 joints): FK +
-//! Jacobian 141 / 161 ns, 6 x 6 DLS factor + two solves 187 / 195 ns, Jdot qd 56 /
-//! 63 ns. Loaded runs read up to x1.6 (`docs/robots.md`). Targets: 0.7 / 0.8 us and
+//! including its FK, and the tick's parts. Medians on 2026-12-19, the machine otherwise
+//! idle: pose tick 649 ns (6) and 669 ns (7), RNEA with FK 263 ns (6) and 300 ns (7);
+//! parts (6 / 7 joints): FK + Jacobian 138 / 142 ns, 6 x 6 DLS factor + two solves
+//! 191 / 209 ns, Jdot qd 49 / 55 ns. Runs beside other builds read up to x1.6
+//! (`docs/robots.md`). Targets: 0.7 / 0.8 us and
 //! 0.35 / 0.40 us; Pinocchio 4.1: J + 3x3 solve + RNEA 1.27-1.30 us, RNEA 0.80 us.
 //!
 //! `rtbot bench` measures the same tick per call (median and tail over 1e6 ticks);
