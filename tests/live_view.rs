@@ -240,8 +240,12 @@ fn the_live_view_in_a_real_terminal() {
     assert!(dir.join("monitor.log").is_file() && dir.join("controller.log").is_file());
     drop(t);
     let _ = std::fs::remove_dir_all(&dir);
+    resize_and_interrupt();
+}
 
-    // A resize to a small terminal, back, then Ctrl-C.
+/// The second part of the real-terminal test: a resize to a small terminal and back,
+/// then Ctrl-C.
+fn resize_and_interrupt() {
     let dir = out_dir("small");
     let t = Tmux::start("small", 140, 45, &shell(&dir, "30"));
     t.until(Duration::from_secs(60), on_view).expect("the live view appears");

@@ -84,12 +84,15 @@ fn a_second_controller_and_a_second_hardware_side_are_refused_and_the_run_passes
     assert_eq!(st.and_then(|s| s.code()), Some(0));
 }
 
-/// `rtbot monitor` on `prefix` into `dir`.
+/// `rtbot monitor` on `prefix` into `dir`, its output in `dir` + `.log`.
 fn monitor_in(sc: &str, prefix: &str, dir: &Path, extra: &[&str]) -> Proc {
     let mut c = Command::new(exe());
     c.args(["monitor", "--scenario", sc, "--prefix", prefix, "--view", "none", "--no-lock-memory", "--run-dir"]);
     c.arg(dir).args(extra).current_dir(root());
-    Proc::spawn("monitor", c, &Output::Stderr).unwrap()
+    if let Some(parent) = dir.parent() {
+        std::fs::create_dir_all(parent).unwrap();
+    }
+    Proc::spawn("monitor", c, &Output::File(dir.with_extension("log"))).unwrap()
 }
 
 /// The gap between the last sample of one sender and the first of the next in `log`
@@ -132,11 +135,18 @@ fn a_controller_and_a_hardware_side_restarted_at_once_take_over_and_nothing_is_r
     w.pump(Duration::from_millis(50));
     let tel: Vec<_> = w.telemetry_log.iter().map(|(_, t)| t.header).collect();
     let states: Vec<_> = w.state_log.iter().map(|(_, s)| s.header).collect();
-    println!(
-        "restart gaps: controller {:?} ms, hardware side {:?} ms (publish times)",
-        restart_gap_ms(&tel),
-        restart_gap_ms(&states)
-    );
+    let (gap_ctl, gap_hw) = (restart_gap_ms(&tel), restart_gap_ms(&states));
+    println!("restart gaps: controller {gap_ctl:?} ms, hardware side {gap_hw:?} ms (publish times)");
+    // Within the silence rule's 100 ms only the lookup can have handed the stream over,
+    // and it says so; a slower restart (a loaded machine) is the silence rule's.
+    let log = std::fs::read_to_string(mon_dir.with_extension("log")).unwrap_or_default();
+    let rule_ms = monitor::aggregate::OWNER_TAKEOVER_NS as f64 * 1e-6;
+    for (gap, stream) in [(gap_ctl, "telemetry"), (gap_hw, "state")] {
+        if gap.is_some_and(|g| g < rule_ms) {
+            let said = format!("the {stream} publisher of pid");
+            assert!(log.contains(&said) && log.contains("is gone; the next one takes"), "{stream}: {log}");
+        }
+    }
     let r: Report = monitor::report::read(&mon_dir).expect("the monitor's report");
     println!("verdict {:?}: {:?}", r.verdict, r.verdict_reasons);
     let s = &r.streams;
@@ -248,7 +258,10 @@ fn no_process_outlives_a_killed_launcher() {
     let (p, sc, out) = (prefix("orphan"), tolerant_scenario(), tmp("orphan"));
     let mut w = Watch::new(&p);
     let mut run = launcher(&sc, &p, "20", &out, &[]);
-    assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == contract::wire::phase::RUNNING));
+    // Half a second into the run: RUNNING comes within 0.1 s of the start here, before
+    // the monitor's first drain has taken any telemetry.
+    let running = |t: &contract::wire::TelemetrySample| t.phase == contract::wire::phase::RUNNING;
+    assert!(w.until_telemetry(Duration::from_secs(30), |t| running(t) && t.header.tick >= 500));
     assert!(processes_of(&p).len() >= 3, "the three children run");
     run.kill();
     let gone = until(Duration::from_secs(20), || processes_of(&p).is_empty());
@@ -264,7 +277,9 @@ fn an_interrupted_run_fails_with_its_reason() {
     let (p, sc, out) = (prefix("sigint"), tolerant_scenario(), tmp("sigint"));
     let mut w = Watch::new(&p);
     let mut run = launcher(&sc, &p, "20", &out, &[]);
-    assert!(w.until_telemetry(Duration::from_secs(30), |t| t.phase == contract::wire::phase::RUNNING));
+    // Half a second into the run (the monitor has drained by then), as above.
+    let running = |t: &contract::wire::TelemetrySample| t.phase == contract::wire::phase::RUNNING;
+    assert!(w.until_telemetry(Duration::from_secs(30), |t| running(t) && t.header.tick >= 500));
     run.signal(libc::SIGINT);
     let st = run.wait_timeout(Duration::from_secs(60));
     assert_eq!(st.and_then(|s| s.code()), Some(3), "a failed verdict exits 3");

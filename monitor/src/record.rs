@@ -74,7 +74,8 @@ fn push_known_u(line: &mut String, known: bool, n: u64) {
 /// A tick without a fresh state (`HARDWARE_LOST`, flags bit 2) measured nothing: its
 /// `state_age_ns`, `round_trip_ns`, `q*`, `tau*` (no torque was commanded: the
 /// controller sent `HOLD`), `ee_*` (not `ee_ref*`), `force_*` and `measured_at_ns` are
-/// empty, as are the tracking columns.
+/// empty, as are the tracking columns; `command_delivery_ns` stays the delivery of the
+/// last command the hardware reported.
 pub fn samples_header(n: usize) -> String {
     let mut h = String::from(
         "t_s,t_traj_s,tick,phase,flags,wake_latency_ns,compute_ns,state_age_ns,round_trip_ns,command_delivery_ns",

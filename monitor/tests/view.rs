@@ -239,3 +239,37 @@ fn a_resized_terminal_holds_one_frame_only() {
     // What is on the resized screen is exactly a fresh frame of that size.
     assert_eq!(*term.backend().buffer(), draw(&s, 90, 30));
 }
+
+fn live_info() -> LiveInfo {
+    LiveInfo {
+        elapsed_s: 3.0,
+        tick_rate_hz: 1000.0,
+        run_dir: "runs/x".into(),
+        prefix: "t".into(),
+        deadline_ns: 1_000_000,
+    }
+}
+
+/// Line mode gives the tip error now beside the report's running max and RMS, and
+/// `unknown` (never a perfect 0) on a tick that has none.
+#[test]
+fn the_status_line_gives_the_error_now_and_the_reports_figures() {
+    let mut a = run(7e-4);
+    let rep = Report::build(&a, &RunMeta { rate_hz: Some(1000.0), ..Default::default() });
+    let line = monitor::view::status_line(&a, &live_info());
+    let want = format!(
+        "tip error now 0.020 mm, running max {:.3} rms {:.3} mm",
+        rep.tracking.ee_error_max_m * 1e3,
+        rep.tracking.ee_error_rms_m * 1e3
+    );
+    assert!(line.contains(&want), "{line}\nwants {want}");
+    assert!(want.contains("max 0.700"), "{want}");
+    for flag in [TelemetryFlags::TRACKING_UNKNOWN, TelemetryFlags::HARDWARE_LOST] {
+        let mut t = telemetry(TICKS + 1);
+        t.flags |= flag;
+        t.tracking_error_m = 0.0;
+        a.on_telemetry(&t).unwrap();
+        let line = monitor::view::status_line(&a, &live_info());
+        assert!(line.contains("tip error now unknown, running max"), "{flag:?}: {line}");
+    }
+}

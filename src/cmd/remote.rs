@@ -103,7 +103,10 @@ pub fn monitor(cmd: MonitorCmd) -> Result<ExitCode> {
 fn annotate(dir: &Path, endpoint: &str, stats: &BridgeReport) -> Result<()> {
     std::fs::write(dir.join("bridge.json"), serde_json::to_string_pretty(stats)?)?;
     let path = dir.join("report.json");
-    let Ok(mut doc) = read_json::<Report>(&path) else { return Ok(()) };
+    if !path.exists() {
+        return Ok(());
+    }
+    let mut doc: Report = read_json(&path)?;
     let rt = stats.latency.network_round_trip;
     doc.remote = Some(RemoteReport {
         endpoint: endpoint.to_string(),

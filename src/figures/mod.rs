@@ -513,8 +513,9 @@ fn draw_notes<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, notes: &[String]
     Ok(())
 }
 
-fn draw_3d<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, p: &Plot3d) -> Result<()> {
-    // Equal spans on all axes around the data's centre (plot axes: x, z up, y).
+/// The centre of the finite points of a 3-D plot and the half span that gives all axes
+/// equal spans around it.
+fn bounds_3d(p: &Plot3d) -> ([f64; 3], f64) {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     for q in p.series.iter().flat_map(|s| s.points.iter()) {
@@ -530,7 +531,12 @@ fn draw_3d<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, p: &Plot3d) -> Res
         hi = [1.0; 3];
     }
     let span = (0..3).map(|k| hi[k] - lo[k]).fold(1e-6, f64::max) * 0.55;
-    let c: Vec<f64> = (0..3).map(|k| 0.5 * (lo[k] + hi[k])).collect();
+    ([0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k])), span)
+}
+
+fn draw_3d<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, p: &Plot3d) -> Result<()> {
+    // Equal spans on all axes around the data's centre (plot axes: x, z up, y).
+    let (c, span) = bounds_3d(p);
     let r = |k: usize| (c[k] - span)..(c[k] + span);
     let mut chart = ChartBuilder::on(root)
         .caption(&p.title, (FONT, 22).into_font().style(FontStyle::Bold))

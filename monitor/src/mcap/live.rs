@@ -40,10 +40,20 @@ pub struct Decimator {
     pub skipped: u64,
 }
 
-/// Whether a sample at `t_ns` is due, given the stream's next due time; moves it on.
+/// Whether a sample at `t_ns` is due on a stream whose next slot is `next_ns`; moves the
+/// slot on. Slots lie on a grid of `period_ns`, and a sample within half a period
+/// before its slot takes it, so publish-time jitter does not drop samples (a 1 kHz
+/// stream at 1000 Hz passes whole). A first sample, one more than a period past its
+/// slot (after a gap) or two periods before it (a clock that went back) starts the
+/// grid again from itself.
 fn due(next_ns: &mut u64, t_ns: u64, period_ns: u64) -> bool {
-    if t_ns >= *next_ns {
+    let resync =
+        *next_ns == 0 || t_ns >= next_ns.saturating_add(period_ns) || t_ns.saturating_add(2 * period_ns) < *next_ns;
+    if resync {
         *next_ns = t_ns.saturating_add(period_ns);
+        true
+    } else if t_ns.saturating_add(period_ns / 2) >= *next_ns {
+        *next_ns = next_ns.saturating_add(period_ns);
         true
     } else {
         false
@@ -124,10 +134,43 @@ mod tests {
         let mut d = Decimator::new(DEFAULT_LIVE_HZ);
         let passed =
             (0..1000u64).filter(|k| d.pass(&telemetry(1_000_000 + k * 1_000_000, TelemetryFlags::empty()))).count();
-        assert_eq!(passed, 100);
-        assert_eq!((d.passed, d.skipped), (100, 900));
+        // One per 10 ms slot from the first sample on; the slot at 1 s is taken half a
+        // period early, inside the second.
+        assert_eq!(passed, 101);
+        assert_eq!((d.passed, d.skipped), (101, 899));
         let mut all = Decimator::new(1000.0);
         assert!((0..1000u64).all(|k| all.pass(&telemetry(1_000_000 + k * 1_000_000, TelemetryFlags::empty()))));
+    }
+
+    /// Publish times jitter by microseconds: the rate holds and no sample is lost at the
+    /// stream's own rate.
+    #[test]
+    fn jittered_publish_times_keep_the_rate() {
+        let mut rng = robot::rng::XorShift::from_state(7);
+        let times: Vec<u64> = (0..10_000u64)
+            .map(|k| 1_000_000 + k * 1_000_000 + (rng.uniform(-5e3, 5e3) as i64 + 5_000) as u64)
+            .collect();
+        let mut d = Decimator::new(DEFAULT_LIVE_HZ);
+        let n = times.iter().filter(|t| d.pass(&telemetry(**t, TelemetryFlags::empty()))).count();
+        // One per 10 ms slot from the first sample on (the last slot, at 10 s, is taken
+        // half a period early).
+        assert!((1000..=1001).contains(&n), "100 Hz over 10 s: {n}");
+        let mut all = Decimator::new(1000.0);
+        assert!(
+            times.iter().all(|t| all.pass(&telemetry(*t, TelemetryFlags::empty()))),
+            "1000 Hz passes a 1 kHz stream whole"
+        );
+    }
+
+    #[test]
+    fn a_gap_or_a_clock_that_went_back_starts_the_grid_again() {
+        let mut d = Decimator::new(DEFAULT_LIVE_HZ);
+        assert!(d.pass(&telemetry(1_000_000_000, TelemetryFlags::empty())));
+        assert!(!d.pass(&telemetry(1_001_000_000, TelemetryFlags::empty())));
+        assert!(d.pass(&telemetry(5_000_000_000, TelemetryFlags::empty())), "after a 4 s gap");
+        assert!(d.pass(&telemetry(2_000_000_000, TelemetryFlags::empty())), "a clock 3 s back");
+        assert!(!d.pass(&telemetry(2_001_000_000, TelemetryFlags::empty())));
+        assert!(d.pass(&telemetry(2_010_000_000, TelemetryFlags::empty())));
     }
 
     #[test]

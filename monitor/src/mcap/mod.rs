@@ -255,14 +255,16 @@ impl Sink for McapSink {
     fn close(mut self: Box<Self>) -> io::Result<()> {
         let sum = self.finish().map_err(io::Error::other)?;
         let per = if sum.events > 0 { sum.busy_ns as f64 / sum.events as f64 * 1e-3 } else { 0.0 };
-        let size = std::fs::metadata(&self.label).map_or(0, |m| m.len());
-        println!(
-            "monitor: {}: {} samples recorded, {} messages, {:.1} MB, {per:.1} us per sample in its writer thread",
-            self.label.display(),
-            sum.events,
-            sum.counts.values().sum::<u64>(),
-            size as f64 / 1e6
-        );
+        // A live-only sink (`--no-mcap --foxglove`) has no file to speak of.
+        if let Ok(meta) = std::fs::metadata(&self.label) {
+            println!(
+                "monitor: {}: {} samples recorded, {} messages, {:.1} MB, {per:.1} us per sample in its writer thread",
+                self.label.display(),
+                sum.events,
+                sum.counts.values().sum::<u64>(),
+                meta.len() as f64 / 1e6
+            );
+        }
         if sum.live_passed + sum.live_skipped > 0 {
             println!(
                 "monitor: the live view got {} of {} samples (at most {} Hz per stream, and every event)",

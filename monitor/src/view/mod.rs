@@ -115,8 +115,11 @@ pub fn status_line(agg: &Aggregator, live: &LiveInfo) -> String {
         let s = agg.summary(k);
         format!("{}/{}/{}/{}", us(s.p50_ns), us(s.p99_ns), us(s.p999_ns), us(s.max_ns))
     };
+    let unknown = TelemetryFlags::TRACKING_UNKNOWN | TelemetryFlags::HARDWARE_LOST;
     let (phase, err_now) = match agg.last_telemetry() {
-        Some(t) if t.tracking_error_m.is_finite() => (phase_name(t.phase), format!("{:.3}", t.tracking_error_m * 1e3)),
+        Some(t) if !t.flags.intersects(unknown) && t.tracking_error_m.is_finite() => {
+            (phase_name(t.phase), format!("{:.3} mm", t.tracking_error_m * 1e3))
+        }
         Some(t) => (phase_name(t.phase), "unknown".into()),
         None => ("no-telemetry", "unknown".into()),
     };
@@ -130,7 +133,7 @@ pub fn status_line(agg: &Aggregator, live: &LiveInfo) -> String {
         None => (0.0, "no-state".into()),
     };
     format!(
-        "[monitor {:.0}s] {phase} ticks {} ({:.0} Hz) | p50/p99/p99.9/max wake {} compute {} rt {} cmd {} | misses {} overruns {} | tip error now {err_now} mm, running max {:.3} rms {:.3} mm | F {:.2} N | {st} | rejected {} missed {}",
+        "[monitor {:.0}s] {phase} ticks {} ({:.0} Hz) | p50/p99/p99.9/max wake {} compute {} rt {} cmd {} | misses {} overruns {} | tip error now {err_now}, running max {:.3} rms {:.3} mm | F {:.2} N | {st} | rejected {} missed {}",
         live.elapsed_s,
         agg.ticks(),
         live.tick_rate_hz,

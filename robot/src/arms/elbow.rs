@@ -10,7 +10,7 @@ use crate::JVec;
 use crate::data::Data;
 use crate::ik::{IkError, LimitViolation};
 use crate::kinematics::forward_kinematics;
-use crate::model::Model;
+use crate::model::{JointKind, Model};
 use glam::DVec3;
 
 /// Which of the (up to four) solutions.
@@ -88,9 +88,9 @@ impl ElbowIk {
         (0..3).find_map(|j| {
             let (lo, hi) = self.limits[j];
             if q[j] < lo {
-                Some(LimitViolation { joint: j, value_rad: q[j], limit_rad: lo })
+                Some(LimitViolation { joint: j, kind: JointKind::Revolute, value: q[j], limit: lo })
             } else if q[j] > hi {
-                Some(LimitViolation { joint: j, value_rad: q[j], limit_rad: hi })
+                Some(LimitViolation { joint: j, kind: JointKind::Revolute, value: q[j], limit: hi })
             } else {
                 None
             }
@@ -156,7 +156,7 @@ impl ElbowIk {
                     }
                 }
                 Some(v) => {
-                    let excess = (v.value_rad - v.limit_rad).abs();
+                    let excess = (v.value - v.limit).abs();
                     if excess < least_excess {
                         least_excess = excess;
                         least_bad = Some(v);

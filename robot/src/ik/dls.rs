@@ -362,7 +362,7 @@ impl Clik {
         for i in 0..N {
             if let Some(limit) = model.joints[i].limit.violated_bound(next[i]) {
                 if violation.is_none() {
-                    violation = Some(LimitViolation { joint: i, value_rad: next[i], limit_rad: limit });
+                    violation = Some(LimitViolation { joint: i, kind: model.joints[i].kind, value: next[i], limit });
                 }
                 if self.enforce_limits {
                     next[i] = limit;

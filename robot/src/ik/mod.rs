@@ -12,20 +12,22 @@ use glam::DVec3;
 pub struct LimitViolation {
     /// Joint index (0-based).
     pub joint: usize,
-    /// Where the joint would be (rad).
-    pub value_rad: f64,
-    /// The limit it passes (rad).
-    pub limit_rad: f64,
+    /// Revolute (values in rad) or prismatic (in m).
+    pub kind: crate::model::JointKind,
+    /// Where the joint would be (rad or m, by `kind`).
+    pub value: f64,
+    /// The limit it passes (rad or m).
+    pub limit: f64,
 }
 
 impl std::fmt::Display for LimitViolation {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "joint {} at {:.2} deg passes its limit {:.2} deg",
+            "joint {} at {} passes its limit {}",
             self.joint + 1,
-            self.value_rad.to_degrees(),
-            self.limit_rad.to_degrees()
+            self.kind.show(self.value),
+            self.kind.show(self.limit)
         )
     }
 }
