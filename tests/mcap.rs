@@ -194,8 +194,7 @@ fn a_runs_mcap_has_every_channel_and_agrees_with_its_csv_files_and_report() {
     for t in ["/joint_states", "/tf", "/contact_force"] {
         assert_eq!(topics[t].len(), states.len(), "{t}: one per row of states.csv");
     }
-    let report: monitor::Report =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    let report = monitor::report::read(dir).expect("report.json");
     assert_eq!(topics["/commands"].len() as u64, report.streams.command.accepted);
     // The same ticks, in the same order, as samples.csv.
     let tick = col(&sh, "tick");

@@ -614,7 +614,37 @@ impl Report {
         self.task_section(&mut m);
         self.safety_section(&mut m);
         self.machine_section(&mut m);
+        self.network_sections(&mut m);
         m
+    }
+
+    /// `remote` (a remote monitor) and `network` (a remote hardware side), when present.
+    fn network_sections(&self, m: &mut String) {
+        let us = |ns: u64| ns as f64 / 1e3;
+        if let Some(r) = &self.remote {
+            let rt = &r.network_round_trip;
+            let _ = writeln!(
+                m,
+                "\n## Remote\n\nWatched over Zenoh from {}. Network round trip (pings to the loop's bridge, {} of them, {} lost): p50 {:.1} us, p99 {:.1} us, max {:.1} us.\n\n{}",
+                r.endpoint,
+                rt.count,
+                r.pings_lost,
+                us(rt.p50_ns),
+                us(rt.p99_ns),
+                us(rt.max_ns),
+                r.clocks
+            );
+        }
+        if let Some(n) = &self.network {
+            let _ = writeln!(
+                m,
+                "\n## Network (remote hardware side)\n\nRound trip at the hardware (state publish to command arrival, its clock): p50 {:.1} us, p99 {:.1} us; the controller's machine (state arrival to command departure): p50 {:.1} us; the network's share at p50: {:.1} us.",
+                us(n.hardware_round_trip.p50_ns),
+                us(n.hardware_round_trip.p99_ns),
+                us(n.controller_turnaround.p50_ns),
+                us(n.network_share_p50_ns)
+            );
+        }
     }
 
     /// The latency table and what each latency is.
@@ -896,32 +926,40 @@ pub fn read(dir: &Path) -> Result<Report, MonitorError> {
     Ok(serde_json::from_str(&text)?)
 }
 
+/// Change the `report.json` of `dir` with `change`, then write it and `report.md` again
+/// (atomically). Returns the changed report.
+pub fn rewrite(dir: &Path, change: impl FnOnce(&mut Report)) -> Result<Report, MonitorError> {
+    let p = report_path(dir);
+    let mut report = read(dir)?;
+    change(&mut report);
+    let md = dir.join("report.md");
+    rtsys::files::write_atomic(&md, report.markdown().as_bytes(), true).map_err(|e| MonitorError::io(&md, e))?;
+    rtsys::files::write_atomic(&p, serde_json::to_string_pretty(&report)?.as_bytes(), true)
+        .map_err(|e| MonitorError::io(&p, e))?;
+    Ok(report)
+}
+
 /// The launcher's findings folded into the report of `dir`: how each process ended
 /// (`processes`), what went wrong (`reasons`, each a verdict reason: any makes the
-/// verdict fail) and files that are missing (`problems`, into `recording`). `report.json` and `report.md` are rewritten atomically. Returns the
-/// amended report.
+/// verdict fail) and files that are missing (`problems`, into `recording`). `report.json`
+/// and `report.md` are rewritten atomically. Returns the amended report.
 pub fn amend(
     dir: &Path,
     reasons: &[String],
     processes: &[(String, String)],
     problems: &[String],
 ) -> Result<Report, MonitorError> {
-    let p = report_path(dir);
-    let mut report = read(dir)?;
-    report.processes = processes.iter().cloned().collect();
-    report.recording.problems.extend_from_slice(problems);
-    report.recording.complete = report.recording.problems.is_empty();
-    for r in reasons {
-        if !report.verdict_reasons.contains(r) {
-            report.verdict_reasons.push(r.clone());
+    rewrite(dir, |report| {
+        report.processes = processes.iter().cloned().collect();
+        report.recording.problems.extend_from_slice(problems);
+        report.recording.complete = report.recording.problems.is_empty();
+        for r in reasons {
+            if !report.verdict_reasons.contains(r) {
+                report.verdict_reasons.push(r.clone());
+            }
         }
-    }
-    if !report.verdict_reasons.is_empty() {
-        report.verdict = Verdict::Fail;
-    }
-    let md = dir.join("report.md");
-    rtsys::files::write_atomic(&md, report.markdown().as_bytes(), true).map_err(|e| MonitorError::io(&md, e))?;
-    rtsys::files::write_atomic(&p, serde_json::to_string_pretty(&report)?.as_bytes(), true)
-        .map_err(|e| MonitorError::io(&p, e))?;
-    Ok(report)
+        if !report.verdict_reasons.is_empty() {
+            report.verdict = Verdict::Fail;
+        }
+    })
 }

@@ -318,3 +318,36 @@ fn the_kept_compressor_writes_what_hdrhistogram_writes_and_reads_back() {
         assert_eq!(back, h, "{n} values: the round trip changed the histogram");
     }
 }
+
+/// A section added after the run (a remote monitor's, the launcher's network share) is
+/// part of the report: written to both files, and still there when the launcher amends
+/// the report afterwards.
+#[test]
+fn sections_added_after_the_run_survive_a_later_amend() {
+    use contract::latency::LatencySummary;
+    use monitor::report::{NetworkReport, amend, rewrite};
+    let dir = tempfile::tempdir().unwrap();
+    let a = fed();
+    write_report(dir.path(), &Report::build(&a, &meta()), &a).unwrap();
+    let hw = LatencySummary { count: 10, p50_ns: 900_000, p99_ns: 990_000, ..Default::default() };
+    let ct = LatencySummary { count: 10, p50_ns: 100_000, ..Default::default() };
+    rewrite(dir.path(), |r| {
+        r.network = Some(NetworkReport {
+            hardware_round_trip: hw,
+            controller_turnaround: ct,
+            network_share_p50_ns: 800_000,
+            clocks: "the clocks".into(),
+        })
+    })
+    .unwrap();
+    amend(dir.path(), &["a reason".into()], &[], &[]).unwrap();
+    let r = monitor::report::read(dir.path()).unwrap();
+    assert_eq!(r.network.as_ref().map(|n| n.network_share_p50_ns), Some(800_000));
+    assert!(r.remote.is_none());
+    let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    assert!(
+        md.contains("## Network (remote hardware side)") && md.contains("the network's share at p50: 800.0 us"),
+        "{md}"
+    );
+    assert!(md.contains("a reason") && !md.contains("## Remote"), "{md}");
+}

@@ -8,7 +8,6 @@ use bridge::{Access, NetConfig, Role, TlsFiles};
 use contract::names::Prefix;
 use contract::scenario::Scenario;
 use contract::wire::Expect;
-use monitor::Report;
 use monitor::report::{NetworkReport, RemoteReport};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -102,47 +101,18 @@ pub fn monitor(cmd: MonitorCmd) -> Result<ExitCode> {
 /// `report.json` and `report.md`.
 fn annotate(dir: &Path, endpoint: &str, stats: &BridgeReport) -> Result<()> {
     std::fs::write(dir.join("bridge.json"), serde_json::to_string_pretty(stats)?)?;
-    let path = dir.join("report.json");
-    if !path.exists() {
+    if !dir.join("report.json").exists() {
         return Ok(());
     }
-    let mut doc: Report = read_json(&path)?;
-    let rt = stats.latency.network_round_trip;
-    doc.remote = Some(RemoteReport {
-        endpoint: endpoint.to_string(),
-        network_round_trip: rt,
-        pings_lost: stats.pings_lost,
-        samples_refused_on_arrival: stats.refusals.samples_refused_on_arrival,
-        clocks: CLOCKS.to_string(),
-    });
-    std::fs::write(&path, serde_json::to_string_pretty(&doc)?)?;
-    let us = |ns: u64| ns as f64 / 1e3;
-    append_md(
-        dir,
-        &format!(
-            "\n## Remote\n\nWatched over Zenoh from {endpoint}. Network round trip (pings to the loop's bridge, {} of them, {} lost): p50 {:.1} us, p99 {:.1} us, max {:.1} us.\n\n{CLOCKS}\n",
-            rt.count,
-            stats.pings_lost,
-            us(rt.p50_ns),
-            us(rt.p99_ns),
-            us(rt.max_ns)
-        ),
-    )
-}
-
-/// A JSON file of the run folder, typed.
-fn read_json<T: serde::de::DeserializeOwned>(p: &Path) -> Result<T> {
-    let t = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-    serde_json::from_str(&t).with_context(|| format!("parsing {}", p.display()))
-}
-
-/// Append a section to the run folder's `report.md`, if it has one.
-fn append_md(dir: &Path, section: &str) -> Result<()> {
-    let md = dir.join("report.md");
-    if let Ok(mut text) = std::fs::read_to_string(&md) {
-        text.push_str(section);
-        std::fs::write(&md, text).with_context(|| format!("writing {}", md.display()))?;
-    }
+    monitor::report::rewrite(dir, |doc| {
+        doc.remote = Some(RemoteReport {
+            endpoint: endpoint.to_string(),
+            network_round_trip: stats.latency.network_round_trip,
+            pings_lost: stats.pings_lost,
+            samples_refused_on_arrival: stats.refusals.samples_refused_on_arrival,
+            clocks: CLOCKS.to_string(),
+        })
+    })?;
     Ok(())
 }
 
@@ -154,27 +124,18 @@ const NETWORK_CLOCKS: &str = "hardware_round_trip: a state's publish to the arri
 /// machine's bridge state arrival to command departure (this clock); the difference of
 /// their medians is the network's share (both bridges' hops included).
 pub fn network_share(dir: &Path) -> Result<()> {
-    let own: BridgeReport = read_json(&dir.join("bridge.json"))?;
+    let p = dir.join("bridge.json");
+    let text = std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))?;
+    let own: BridgeReport = serde_json::from_str(&text).with_context(|| format!("parsing {}", p.display()))?;
     let turnaround = own.latency.controller_turnaround;
     let hw = own.hardware_round_trip().context("the hardware's bridge did not answer with its round trip")?;
-    let share = hw.p50_ns.saturating_sub(turnaround.p50_ns);
-    let mut doc: Report = read_json(&dir.join("report.json"))?;
-    doc.network = Some(NetworkReport {
-        hardware_round_trip: hw,
-        controller_turnaround: turnaround,
-        network_share_p50_ns: share,
-        clocks: NETWORK_CLOCKS.to_string(),
-    });
-    std::fs::write(dir.join("report.json"), serde_json::to_string_pretty(&doc)?)?;
-    let us = |ns: u64| ns as f64 / 1e3;
-    append_md(
-        dir,
-        &format!(
-            "\n## Network (remote hardware side)\n\nRound trip at the hardware (state publish to command arrival, its clock): p50 {:.1} us, p99 {:.1} us; the controller's machine (state arrival to command departure): p50 {:.1} us; the network's share at p50: {:.1} us.\n",
-            us(hw.p50_ns),
-            us(hw.p99_ns),
-            us(turnaround.p50_ns),
-            us(share)
-        ),
-    )
+    monitor::report::rewrite(dir, |doc| {
+        doc.network = Some(NetworkReport {
+            hardware_round_trip: hw,
+            controller_turnaround: turnaround,
+            network_share_p50_ns: hw.p50_ns.saturating_sub(turnaround.p50_ns),
+            clocks: NETWORK_CLOCKS.to_string(),
+        })
+    })?;
+    Ok(())
 }
