@@ -76,18 +76,18 @@ echo "distributed: 2/4 hardware clock, one host, ${D} s"
 fg "$PA" "$BIN" run --clock hardware --duration "$D" --view none --no-figures --out "$OUT/local" > "$OUT/local.log" 2>&1 || true
 
 echo "distributed: 3/4 hardware side on the other host (clock 100000 s ahead), ${D} s"
-bg "$OUT/bridge-b.log" on "$PB" "$BIN" bridge --role hardware --hardware sim --prefix remote --listen "tls/$B:7447" \
+bg "$OUT/bridge-b.log" on "$PB" "$BIN" bridge --role hardware --hardware sim --prefix remote --listen "quic/$B:7447" \
   "${TLS[@]}" --name host-b --commanders host-a --run-dir "$OUT/remote-hw"
 wait_line "$OUT/bridge-b.log" "bridge: prefix"
 fg "$PA" "$BIN" run --duration "$D" --view none --no-figures --out "$OUT/remote" --prefix remote \
-  --remote-hardware "tls/$B:7447" "${TLS[@]}" --name host-a > "$OUT/remote.log" 2>&1 || true
+  --remote-hardware "quic/$B:7447" "${TLS[@]}" --name host-a > "$OUT/remote.log" 2>&1 || true
 kill -INT "${PIDS[-1]}"; wait "${PIDS[-1]}" 2>/dev/null || true
 
 echo "distributed: 4/4 a remote monitor on two robots at once, ${D} s"
 for r in 1 2; do
-  bg "$OUT/loop$r-bridge.log" on "$PA" "$BIN" bridge --prefix "robot$r" --listen "tls/$A:745$r" "${TLS[@]}" --name host-a
+  bg "$OUT/loop$r-bridge.log" on "$PA" "$BIN" bridge --prefix "robot$r" --listen "quic/$A:745$r" "${TLS[@]}" --name host-a
   wait_line "$OUT/loop$r-bridge.log" "bridge: prefix"
-  bg "$OUT/mon$r.log" on "$PB" "$BIN" monitor --prefix "robot$r" --remote "tls/$A:745$r" "${TLS[@]}" --name host-b \
+  bg "$OUT/mon$r.log" on "$PB" "$BIN" monitor --prefix "robot$r" --remote "quic/$A:745$r" "${TLS[@]}" --name host-b \
     --view none --run-dir "$OUT/mon$r" --duration $((D + 60))
   wait_line "$OUT/mon$r.log" "over Zenoh"
 done

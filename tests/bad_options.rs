@@ -70,7 +70,7 @@ fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
     let negative = |opt: &str, v: &str, why: &str| {
         format!("invalid value '{v}' for '--{opt} <{}>': {why}", opt.to_uppercase().replace('-', "_"))
     };
-    let remote = "tls/127.0.0.1:7447";
+    let remote = "quic/127.0.0.1:7447";
     let missing = "missing.toml: cannot read: No such file or directory (os error 2)";
     let malformed = "bad.toml:2:";
     let preflight = "joint 3 (q3) passes its limit -60.00 deg at t = 5.859 s";
@@ -105,7 +105,7 @@ fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
         (vec!["run", "--foxglove", &taken_addr], in_use),
         (
             vec!["run", "--remote-hardware", "bogus"],
-            "--remote-hardware bogus: endpoint `bogus` is not `tls/<host>:<port>`".into(),
+            "--remote-hardware bogus: endpoint `bogus` is not `quic/<host>:<port>` or `tls/<host>:<port>`".into(),
         ),
         (
             vec!["run", "--remote-hardware", remote, "--tls-dir", "nocerts", "--name", "me"],

@@ -182,7 +182,7 @@ fn loop_bridge(lab: &Lab, p: &str, sc: &str, dir: &Path) -> Proc {
             "--prefix",
             p,
             "--listen",
-            &format!("tls/{ADDR_A}:7447"),
+            &format!("quic/{ADDR_A}:7447"),
             "--tls-dir",
             &lab.tls(),
             "--name",
@@ -228,7 +228,7 @@ fn a_remote_monitor_sees_the_same_run_as_a_local_one() {
         lab.spawn(h, &a, &dir.join(log))
     };
     let mut local = mon(&lab.a, &ra, &[], "mon-a.log");
-    let remote_args = ["--remote", &format!("tls/{ADDR_A}:7447"), "--tls-dir", &lab.tls(), "--name", "host-b"];
+    let remote_args = ["--remote", &format!("quic/{ADDR_A}:7447"), "--tls-dir", &lab.tls(), "--name", "host-b"];
     let mut remote = mon(&lab.b, &rb, &remote_args, "mon-b.log");
     assert!(
         wait_for(&dir.join("mon-b.log"), "over Zenoh", Duration::from_secs(20)),
@@ -254,10 +254,9 @@ fn a_remote_monitor_sees_the_same_run_as_a_local_one() {
     assert_eq!(a.ticks, b.ticks, "ticks");
     assert_eq!(a.deadline_misses, b.deadline_misses, "deadline_misses");
     assert_eq!(a.tracking.ee_error_max_m, b.tracking.ee_error_max_m);
-    // Open finding (docs/distributed.md): on this loaded VM the remote monitor misses
-    // windows of 10-20 ms of every stream (telemetry 2195-2206 in one run; 86 samples
-    // under a whole `cargo test --workspace`), which the loop's bridge put and the
-    // monitor's bridge never received: at most 10 % here, a bound of the machine's load.
+    // Over QUIC nothing of the telemetry is lost (it goes with congestion control block);
+    // commands and states go with drop, so a loaded VM may lose a few of them on the way.
+    assert_eq!(b.streams.telemetry.missed, 0, "telemetry missed by the remote monitor");
     let missed = b.safety.monitor_missed;
     assert!(missed * 10 <= a.ticks, "the remote monitor missed {missed} samples");
     // The hardware publishes states before and after the controller's run: the two
@@ -286,7 +285,7 @@ fn operator(lab: &Lab, p: &str, sc: &str, request: &str, name: &str, tls: &str, 
             "--scenario",
             sc,
             "--remote",
-            &format!("tls/{ADDR_A}:7447"),
+            &format!("quic/{ADDR_A}:7447"),
             "--tls-dir",
             tls,
             "--name",
@@ -400,7 +399,7 @@ impl RemoteHw {
             "--run-dir",
             dir.to_str().unwrap(),
         ];
-        let (listen, tls) = (format!("tls/{ADDR_B}:7447"), lab.tls());
+        let (listen, tls) = (format!("quic/{ADDR_B}:7447"), lab.tls());
         a[6] = &listen;
         a[8] = &tls;
         if child {
@@ -433,7 +432,7 @@ impl RemoteHw {
             "--out",
             out.to_str().unwrap(),
             "--remote-hardware",
-            &format!("tls/{ADDR_B}:7447"),
+            &format!("quic/{ADDR_B}:7447"),
             "--tls-dir",
             &self.lab.tls(),
             "--name",

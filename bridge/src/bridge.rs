@@ -4,9 +4,10 @@
 //! - **Export** (iceoryx2 to Zenoh): a subscriber of `rtbot/<prefix>/<service>` woken by
 //!   the service's event (`command-ready`, `state-ready`) or polled every millisecond
 //!   (telemetry, operator); each sample's bytes are put, unchanged, on the Zenoh key of the
-//!   same name (express; commands and states at real-time priority, dropped rather than
-//!   queued behind a congested link, since a late command is worth nothing; telemetry and
-//!   operator requests never dropped).
+//!   same name (express; commands and states dropped rather than queued behind a
+//!   congested link, since a late command is worth nothing; telemetry and operator
+//!   requests never dropped). The priorities set below take effect only where QoS is on:
+//!   [`NetConfig`] selects Zenoh's low-latency transport, which has no priority queues.
 //! - **Import** (Zenoh to iceoryx2): each arriving payload must have the sample's exact
 //!   size and pass the header check (magic, contract version, kind, model hash, joint
 //!   count); commands and states must come from the stream's one live sender

@@ -1,11 +1,13 @@
 //! Refusals, counted and logged: peers Zenoh refused (a TLS handshake that failed, a
 //! message its access control denied) and samples the bridge refused on arrival.
 //!
-//! Zenoh 1.10 reports its refusals only through `tracing` (the TLS listener: "invalid peer
-//! certificate ..." at warn, "Can not accept TLS connection" at debug; the access control at trace level, "... is
-//! unauthorized to ..."); [`install`] sets a `tracing` layer that listens to exactly these
-//! two targets, counts the refusals and prints them (the first ones in full, then a count
-//! per second), and passes Zenoh's own warnings and errors to stderr.
+//! Zenoh 1.10 reports its refusals only through `tracing` (the TLS and QUIC listeners:
+//! "invalid peer certificate ..." at warn, "Can not accept TLS connection" at debug; the
+//! access control at trace level, "... is unauthorized to ..."); [`install`] sets a
+//! `tracing` layer that listens to exactly these targets, counts the refusals and prints
+//! them (the first ones in full, then a count per second), and passes Zenoh's other
+//! warnings and errors to stderr. `RTBOT_ZENOH_LOG` (a `tracing` target list such as
+//! `zenoh_transport=debug`) shows more of Zenoh, to diagnose a link.
 
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -19,7 +21,8 @@ pub static TLS_REFUSED: AtomicU64 = AtomicU64::new(0);
 /// Messages denied by the access-control rules.
 pub static ACCESS_DENIED: AtomicU64 = AtomicU64::new(0);
 
-const TLS_TARGET: &str = "zenoh_link_tls";
+/// The TLS listeners: TLS over TCP, and QUIC (TLS 1.3 inside, the same certificates).
+const TLS_TARGETS: [&str; 3] = ["zenoh_link_tls", "zenoh_link_quic", "zenoh_link_commons::quic"];
 const ACL_TARGET: &str = "zenoh::net::routing::interceptor::access_control";
 /// Refusals printed in full before only counts are printed.
 const PRINT_FIRST: u64 = 8;
@@ -40,13 +43,17 @@ pub fn classify(target: &str, message: &str) -> Option<Refusal> {
     let tls_refusal = message.starts_with("Can not accept TLS connection")
         || message.contains("invalid peer certificate")
         || message.contains("peer sent no certificates");
-    if target.starts_with(TLS_TARGET) && tls_refusal {
+    if is_tls_listener(target) && tls_refusal {
         Some(Refusal::Tls)
     } else if target.starts_with(ACL_TARGET) && message.contains(" is unauthorized to ") {
         Some(Refusal::Access)
     } else {
         None
     }
+}
+
+fn is_tls_listener(target: &str) -> bool {
+    TLS_TARGETS.iter().any(|t| target.starts_with(t))
 }
 
 struct Message(String);
@@ -68,7 +75,14 @@ impl<S: tracing::Subscriber> Layer<S> for Counter {
         let target = event.metadata().target();
         let mut m = Message(String::new());
         event.record(&mut m);
-        let Some(kind) = classify(target, &m.0) else { return };
+        let Some(kind) = classify(target, &m.0) else {
+            // The listeners' other warnings (not passed to the shown layer, which would
+            // print a refusal a second time, with Zenoh's misleading file-limit hint).
+            if is_tls_listener(target) && *event.metadata().level() <= tracing::Level::WARN {
+                eprintln!("bridge ({}): {target}: {}", self.role, m.0);
+            }
+            return;
+        };
         let n = match kind {
             Refusal::Tls => TLS_REFUSED.fetch_add(1, Ordering::Relaxed) + 1,
             Refusal::Access => ACCESS_DENIED.fetch_add(1, Ordering::Relaxed) + 1,
@@ -98,9 +112,17 @@ impl<S: tracing::Subscriber> Layer<S> for Counter {
 /// Install the counting layer (and Zenoh's warnings to stderr) as this process's
 /// `tracing` subscriber. A second call, or another subscriber already set, is harmless.
 pub fn install(role: &str) {
-    let counted =
-        Targets::new().with_target(TLS_TARGET, LevelFilter::DEBUG).with_target(ACL_TARGET, LevelFilter::TRACE);
-    let shown = Targets::new().with_default(LevelFilter::WARN);
+    let counted = TLS_TARGETS
+        .iter()
+        .fold(Targets::new(), |t, target| t.with_target(*target, LevelFilter::DEBUG))
+        .with_target(ACL_TARGET, LevelFilter::TRACE);
+    // `RTBOT_ZENOH_LOG` (a `tracing` target list, e.g. `zenoh_transport=debug`) shows
+    // more of Zenoh than its warnings, to diagnose a link.
+    let shown = std::env::var("RTBOT_ZENOH_LOG").ok().and_then(|v| v.parse::<Targets>().ok()).unwrap_or_else(|| {
+        TLS_TARGETS
+            .iter()
+            .fold(Targets::new().with_default(LevelFilter::WARN), |t, target| t.with_target(*target, LevelFilter::OFF))
+    });
     let _ = tracing_subscriber::registry()
         .with(Counter { role: role.to_string() }.with_filter(counted))
         .with(tracing_subscriber::fmt::layer().with_writer(std::io::stderr).with_filter(shown))
@@ -139,6 +161,15 @@ mod tests {
             Some(Refusal::Tls)
         );
         assert_eq!(classify("zenoh_link_tls::unicast", "Accepted TLS connection on ..."), None);
+        // What zenoh 1.10.2's QUIC listener logs (at warn) for a certificate of another CA.
+        assert_eq!(
+            classify(
+                "zenoh_link_commons::quic::unicast",
+                "QUIC acceptor failed: TransportError(Error { code: Code::crypto(33), frame: None, reason: \"invalid peer certificate: BadSignature\" })"
+            ),
+            Some(Refusal::Tls)
+        );
+        assert_eq!(classify("zenoh_link_commons::quic::unicast", "QUIC acceptor failed: timeout"), None);
         assert_eq!(classify("zenoh::other", "x is unauthorized to y"), None);
     }
 }

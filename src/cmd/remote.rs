@@ -15,7 +15,7 @@ use std::process::ExitCode;
 /// How to reach another machine's bridge.
 #[derive(clap::Args, Clone, Debug, Default, PartialEq)]
 pub struct RemoteArgs {
-    /// Reach the loop on another machine: the endpoint of its `rtbot bridge`, `tls/<host>:<port>`.
+    /// Reach the loop on another machine: the endpoint of its `rtbot bridge`, `quic/<host>:<port>`.
     #[arg(long, value_name = "ENDPOINT")]
     pub remote: Option<String>,
     /// Folder with `ca.pem`, `<name>.pem`, `<name>.key` (`rtbot bridge certs`).

@@ -73,7 +73,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "HZ", default_value_t = monitor::mcap::live::DEFAULT_LIVE_HZ, allow_negative_numbers = true)]
     pub foxglove_hz: f64,
     /// The hardware side is on another machine: reach it through the `rtbot bridge` at
-    /// this endpoint (`tls/<host>:<port>`) instead of starting one here; hardware clock.
+    /// this endpoint (`quic/<host>:<port>`) instead of starting one here; hardware clock.
     #[arg(long, value_name = "ENDPOINT")]
     pub remote_hardware: Option<String>,
     /// With --remote-hardware: folder with `ca.pem`, `<name>.pem`, `<name>.key`.
@@ -275,7 +275,7 @@ pub fn foxglove(addr: &str) -> Result<(), Refused> {
         .map_err(|e| Refused(format!("--foxglove {addr}: cannot serve there: {e}")))
 }
 
-/// An endpoint of another machine's bridge (`option` and its value, `tls/<host>:<port>`)
+/// An endpoint of another machine's bridge (`option` and its value, `quic/<host>:<port>`)
 /// and this machine's TLS files in `tls_dir` for the certificate name `name`: what the
 /// bridge would refuse.
 pub fn remote((option, endpoint): (&str, &str), tls_dir: &Path, name: &str) -> Result<(), Refused> {
