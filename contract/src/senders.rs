@@ -16,7 +16,10 @@
 //! publisher owns the service ([`Reject::NotOwner`], [`crate::ownership`]) is not a bad
 //! sample: it is counted on its own (`not_owner`) and never gets its publisher ignored,
 //! so a restarted peer that speaks before its dead predecessor's take-over time is over
-//! is heard as soon as it owns the service. The ledger is a fixed array: no
+//! is heard as soon as it owns the service. Nor is a valid command refused only for
+//! being late ([`Reject::is_late`]): a link that stalls for 40 ms delivers a burst of
+//! them, and ignoring their sender for a second would keep the arm stopped after the
+//! link is back; they are refused and counted, the sender stays heard. The ledger is a fixed array: no
 //! allocation, fit for the control loop. Names (node, pid) are looked up off the loop
 //! with [`crate::ports::Ipc::publisher_nodes`].
 
@@ -114,6 +117,13 @@ impl SenderLedger {
             // Valid, but another publisher owns the service: not a bad sample.
             Err(e @ Reject::NotOwner { .. }) => {
                 r.not_owner += 1;
+                Err(e)
+            }
+            // Valid, but late (a link that held it back): refused and counted, and the
+            // run of bad samples neither grows nor ends.
+            Err(e) if e.is_late() => {
+                r.rejected += 1;
+                r.first_reject.get_or_insert(e);
                 Err(e)
             }
             Err(e) => {
@@ -286,6 +296,27 @@ mod tests {
         let r = *l.get(3).unwrap();
         assert_eq!((r.accepted, r.rejected, r.ignored, r.not_owner, r.first_reject), (1, 0, 0, 10, None));
         assert!(r.refused_any());
+    }
+
+    #[test]
+    fn late_commands_are_refused_but_never_get_their_sender_ignored() {
+        let mut l = SenderLedger::new(2);
+        let late = Reject::OutOfRange { field: "release_time_ns", index: 0, value: 100.0, limit: 200.0 };
+        let early = Reject::OutOfRange { field: "release_time_ns", index: 0, value: 300.0, limit: 200.0 };
+        let torque = Reject::OutOfRange { field: "tau_ff_nm", index: 1, value: 300.0, limit: 200.0 };
+        assert!(late.is_late() && !early.is_late() && !torque.is_late());
+        for _ in 0..10 {
+            assert_eq!(l.judge(4, 0, || Err(late)), Err(late));
+        }
+        assert!(!l.is_ignored(4), "refused for lateness only: never ignored");
+        assert_eq!(l.judge(4, 1, || Ok(())), Ok(()));
+        let r = *l.get(4).unwrap();
+        assert_eq!((r.accepted, r.rejected, r.ignored, r.first_reject), (1, 10, 0, Some(late)));
+        // Released too far ahead is a clock or a sender gone wrong: a bad sample.
+        for _ in 0..2 {
+            assert_eq!(l.judge(4, 2, || Err(early)), Err(early));
+        }
+        assert!(l.is_ignored(4));
     }
 
     #[test]

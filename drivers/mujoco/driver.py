@@ -106,6 +106,12 @@ class SenderLedger:
             r[3] = 0
         elif why == "not_owner":
             r[8] += 1
+        elif why == "late":
+            # Reject::is_late: refused and counted, the run of bad ones unchanged.
+            r[1] += 1
+            if r[4] is None:
+                r[4] = "out_of_range"
+            return "out_of_range"
         else:
             r[1] += 1
             r[3] += 1
@@ -206,6 +212,18 @@ class Ranges:
         self.qd_max = info.velocity * 3.0
         self.tau_max = info.effort
         self.qdd_max, self.kp_max, self.kd_max, self.force_max = 1e4, 1e6, 1e5, 1e4
+
+
+def release_check(release_ns: int, now: int, period_ns: int, max_age_ns: int) -> str | None:
+    """CommandGate's release check: "late" when released more than max_age_ns before now
+    (counted as out_of_range, not held against the sender), out_of_range when more than
+    two periods ahead of now and of a fresh reading of the clock."""
+    if release_ns + max_age_ns < now:
+        return "late"
+    ahead = 2 * period_ns
+    if release_ns > now + ahead and release_ns > now_ns() + ahead:
+        return "out_of_range"
+    return None
 
 
 def validate(c: CommandSample, raw: bytes, expect_hash: int, n: int, r: Ranges) -> str | None:
@@ -614,6 +632,8 @@ def main(argv=None) -> int:
     rejected_since_state = False
     senders = SenderLedger()
     owner = Owner(watchdog_ns)
+    # RELEASE_MAX_AGE_NS, or the watchdog time in the hardware clock (CommandGate::with_max_age).
+    max_age_ns = watchdog_ns if args.clock == "hardware" else 1_000_000_000
     lost_ns = int(info.exit_after_controller_lost_s * 1e9)
     wait_timeout = iox2.Duration.from_nanos(period_ns * 3 // 2)
     st = StateSample()
@@ -659,7 +679,9 @@ def main(argv=None) -> int:
             raw = ctypes.string_at(s.payload_ptr, ctypes.sizeof(CommandSample))
             s.delete()
             c = CommandSample.from_buffer_copy(raw)
-            why = senders.judge(origin, now, lambda: validate(c, raw, info.model_hash, n, ranges) or owner.admit(origin, now))
+            why = senders.judge(origin, now, lambda: validate(c, raw, info.model_hash, n, ranges)
+                                or release_check(c.release_time_ns, now, period_ns, max_age_ns)
+                                or owner.admit(origin, now))
             if why is None:
                 newest = c
             else:

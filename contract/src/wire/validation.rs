@@ -133,6 +133,14 @@ impl Reject {
     /// Number of codes.
     pub const CODES: usize = 12;
 
+    /// A command refused only for its age: released before `limit`, the receiver's clock
+    /// minus the allowed age (`OutOfRange` of `release_time_ns`, value below limit). The
+    /// link delayed it; its sender is not broken ([`crate::senders`] does not hold it
+    /// against the sender).
+    pub fn is_late(&self) -> bool {
+        matches!(self, Reject::OutOfRange { field: "release_time_ns", value, limit, .. } if value < limit)
+    }
+
     /// `(reason name, count)` for per-code counters, for reports.
     pub fn by_reason(counts: &[u64; Reject::CODES]) -> impl Iterator<Item = (&'static str, u64)> + '_ {
         Reject::CODE_NAMES.iter().copied().zip(counts.iter().copied())
