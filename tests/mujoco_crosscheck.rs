@@ -32,7 +32,7 @@ fn crosscheck<const N: usize>(
     python: &str,
     model: &Model<N>,
     robot_file: &str,
-    scenario: Option<&str>,
+    extra: &[&str],
     tag: &str,
 ) -> (f64, f64) {
     let dir = std::env::temp_dir().join(format!("rtbot-mj-crosscheck-{}-{tag}", std::process::id()));
@@ -40,9 +40,7 @@ fn crosscheck<const N: usize>(
     let xml = dir.join("model.xml");
     let mut export = Command::new(env!("CARGO_BIN_EXE_rtbot"));
     export.current_dir(root()).args(["export", "mjcf", robot_file, "--out"]).arg(&xml);
-    if let Some(s) = scenario {
-        export.args(["--scenario", s]);
-    }
+    export.args(extra);
     let out = export.output().unwrap();
     assert!(out.status.success(), "rtbot export mjcf failed: {}", String::from_utf8_lossy(&out.stderr));
 
@@ -107,9 +105,9 @@ fn crosscheck<const N: usize>(
     (worst_m, worst_b)
 }
 
-fn load<const N: usize>(file: &str) -> Model<N> {
+fn load<const N: usize>(file: &str, tip: Option<&str>) -> Model<N> {
     let text = std::fs::read_to_string(root().join(file)).unwrap();
-    RobotSpec::parse(&text, file).unwrap().chain.into_model::<N>().unwrap()
+    RobotSpec::parse_with_tip(&text, file, tip).unwrap().chain.into_model::<N>().unwrap()
 }
 
 #[test]
@@ -120,8 +118,26 @@ fn mujoco_mass_matrix_and_bias_equal_crba_and_rnea() {
         );
         return;
     };
-    let arm: Model<3> = load("config/robots/arm.toml");
-    crosscheck(&py, &arm, "config/robots/arm.toml", Some("config/scenarios/default.toml"), "arm");
-    let snake: Model<10> = load("config/robots/snake.toml");
-    crosscheck(&py, &snake, "config/robots/snake.toml", None, "snake");
+    let arm: Model<3> = load("config/robots/arm.toml", None);
+    crosscheck(&py, &arm, "config/robots/arm.toml", &["--scenario", "config/scenarios/default.toml"], "arm");
+    let snake: Model<10> = load("config/robots/snake.toml", None);
+    crosscheck(&py, &snake, "config/robots/snake.toml", &[], "snake");
+}
+
+/// The URDF arms: rotated joint frames, axes other than z (the MJCF export has no
+/// prismatic joints yet, so the SCARA is not here).
+#[test]
+fn mujoco_agrees_on_the_urdf_arms() {
+    let Some(py) = common::mujoco_python() else {
+        println!(
+            "skipped: the MuJoCo driver's Python packages are not installed (`cargo run --release -- setup mujoco`)"
+        );
+        return;
+    };
+    let ur5: Model<6> = load("config/robots/ur5-like.urdf", None);
+    crosscheck(&py, &ur5, "config/robots/ur5-like.urdf", &[], "ur5-like");
+    // The arm to its flange-side tool point (the default leaf is a finger: 8 joints).
+    let tcp = "panda_hand_tcp";
+    let panda: Model<7> = load("config/robots/panda-like.urdf", Some(tcp));
+    crosscheck(&py, &panda, "config/robots/panda-like.urdf", &["--tip", tcp], "panda-like");
 }
