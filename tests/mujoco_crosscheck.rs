@@ -124,8 +124,7 @@ fn mujoco_mass_matrix_and_bias_equal_crba_and_rnea() {
     crosscheck(&py, &snake, "config/robots/snake.toml", &[], "snake");
 }
 
-/// The URDF arms: rotated joint frames, axes other than z (the MJCF export has no
-/// prismatic joints yet, so the SCARA is not here).
+/// The URDF arms: rotated joint frames, axes other than z, a prismatic joint (SCARA).
 #[test]
 fn mujoco_agrees_on_the_urdf_arms() {
     let Some(py) = common::mujoco_python() else {
@@ -140,4 +139,6 @@ fn mujoco_agrees_on_the_urdf_arms() {
     let tcp = "panda_hand_tcp";
     let panda: Model<7> = load("config/robots/panda-like.urdf", Some(tcp));
     crosscheck(&py, &panda, "config/robots/panda-like.urdf", &["--tip", tcp], "panda-like");
+    let scara: Model<3> = load("config/robots/scara-like.urdf", Some("tool"));
+    crosscheck(&py, &scara, "config/robots/scara-like.urdf", &["--tip", "tool"], "scara-like");
 }

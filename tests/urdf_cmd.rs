@@ -139,12 +139,29 @@ fn export_urdf_of_the_seed_arm_is_the_shipped_file_with_the_same_hash() {
 }
 
 #[test]
-fn export_mjcf_takes_urdf_arms_but_refuses_prismatic_joints() {
+fn export_mjcf_takes_urdf_arms_with_prismatic_joints_as_slides() {
     let out = rtbot(&["export", "mjcf", "config/robots/ur5-like.urdf"], "");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let m: Model<6> = load("config/robots/ur5-like.urdf", None);
     assert!(String::from_utf8(out.stdout).unwrap().contains(&format!("data=\"{:#018x}\"", m.hash)));
-    let out = rtbot(&["export", "mjcf", "config/robots/scara-like.urdf"], "");
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("`quill` is prismatic"));
+    let out = rtbot(&["export", "mjcf", "config/robots/scara-like.urdf", "--tip", "tool"], "");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let xml = String::from_utf8(out.stdout).unwrap();
+    let quill = xml.lines().find(|l| l.contains(r#"<joint name="quill""#)).expect("the quill joint");
+    assert!(quill.contains(r#"type="slide""#), "{quill}");
+    let shoulder = xml.lines().find(|l| l.contains(r#"<joint name="shoulder""#)).expect("the shoulder joint");
+    assert!(!shoulder.contains("type="), "a revolute joint is the default hinge: {shoulder}");
+}
+
+#[test]
+fn export_mjcf_with_a_scenario_ends_the_robot_at_the_scenarios_tip() {
+    // panda-like's default leaf is a finger (8 joints); the scenario's tip is the TCP (7).
+    let args =
+        ["export", "mjcf", "config/robots/panda-like.urdf", "--scenario", "config/scenarios/panda-square-press.toml"];
+    let out = rtbot(&args, "");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let xml = String::from_utf8(out.stdout).unwrap();
+    let m: Model<7> = load("config/robots/panda-like.urdf", Some("panda_hand_tcp"));
+    assert!(xml.contains(&format!("data=\"{:#018x}\"", m.hash)), "the 7-joint model's hash");
+    assert_eq!(xml.matches("<joint name=").count(), 7);
 }

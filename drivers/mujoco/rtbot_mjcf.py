@@ -23,6 +23,8 @@ CONTRACT_VERSION = 2
 FNV_OFFSET = 0xCBF29CE484222325
 FNV_PRIME = 0x00000100000001B3
 WORDS_PER_JOINT = 12 + 5 + 3 + 9
+# robot::model::PRISMATIC_TAG: after a prismatic joint's words (the bits of a NaN).
+PRISMATIC_TAG = 0x7FF8_7072_6973_6D00
 
 
 def fnv1a64(words: list[int]) -> int:
@@ -129,16 +131,27 @@ def read_info(m: mujoco.MjModel) -> RobotInfo:
     if fnv1a64(words) != model_hash:
         raise ModelError(f"rtbot_hash_words hash to {fnv1a64(words):#018x}, not the stored model hash {model_hash:#018x}")
     n = words[0]
-    if len(words) != 1 + WORDS_PER_JOINT * n + 15:
-        raise ModelError(f"rtbot_hash_words has {len(words)} words, expected {1 + WORDS_PER_JOINT * n + 15} for {n} joints")
+    # Per joint WORDS_PER_JOINT words, then PRISMATIC_TAG for a prismatic one.
+    starts, prismatic, o = [], [], 1
+    for _ in range(n):
+        starts.append(o)
+        o += WORDS_PER_JOINT
+        prismatic.append(o < len(words) and words[o] == PRISMATIC_TAG)
+        o += prismatic[-1]
+    if len(words) != o + 15:
+        raise ModelError(f"rtbot_hash_words has {len(words)} words, expected {o + 15} for {n} joints")
     vals = [word_f64(w) for w in words]
     lower, upper, vel, eff, mass = (np.zeros(n) for _ in range(5))
     for i in range(n):
-        o = 1 + WORDS_PER_JOINT * i + 12
-        lower[i], upper[i], vel[i], eff[i], mass[i] = vals[o : o + 5]
+        a = starts[i] + 12
+        lower[i], upper[i], vel[i], eff[i], mass[i] = vals[a : a + 5]
     gravity = np.array(vals[-3:])
     if m.njnt != n or m.nv != n or m.nu != n:
         raise ModelError(f"the MJCF has {m.njnt} joints / {m.nv} dofs / {m.nu} motors, its robot has {n}")
+    for i in range(n):
+        want = mujoco.mjtJoint.mjJNT_SLIDE if prismatic[i] else mujoco.mjtJoint.mjJNT_HINGE
+        if m.jnt_type[i] != want:
+            raise ModelError(f"joint {i} is of MuJoCo type {int(m.jnt_type[i])}, the robot's is {'slide' if prismatic[i] else 'hinge'}")
     # The compiled model must carry the hashed numbers (catches edits of the XML).
     if not np.allclose(m.body_mass[1:], mass, rtol=1e-12, atol=0):
         raise ModelError(f"body masses {m.body_mass[1:]} differ from the robot's {mass}")

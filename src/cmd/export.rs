@@ -7,7 +7,7 @@
 //! into place only when whole.
 //!
 //! `rtbot export mjcf ROBOT_FILE [--tip LINK] [--scenario FILE] [--out FILE]`: the MuJoCo model
-//! (MJCF) of a robot file (TOML or URDF; revolute joints only, as the MuJoCo driver's
+//! (MJCF) of a robot file (TOML or URDF; revolute joints as hinges, prismatic as slides, as the MuJoCo driver's
 //! hash check expects), generated from the same [`robot::Model`] the controller and
 //! the simulator compute with, so that the MuJoCo driver (`drivers/mujoco/`) and this
 //! project cannot drift apart.
@@ -151,10 +151,15 @@ fn write_out(out: Option<&std::path::Path>, text: &str) -> Result<()> {
 }
 
 fn run_mjcf(a: MjcfArgs) -> Result<()> {
-    let spec = super::robot::load(&a.robot, a.tip.as_deref())?;
     let scenario = match &a.scenario {
         Some(p) => Some(Scenario::load(p).context("cannot load the scenario")?),
         None => None,
+    };
+    // Without --tip, the scenario's robot file ends at the scenario's `tip`.
+    let same_file = |s: &Scenario| std::fs::canonicalize(&s.robot_path).ok() == std::fs::canonicalize(&a.robot).ok();
+    let spec = match &scenario {
+        Some(s) if a.tip.is_none() && same_file(s) => s.robot.clone(),
+        _ => super::robot::load(&a.robot, a.tip.as_deref())?,
     };
     let xml = robot::dispatch(spec.chain, Visit { scenario: scenario.as_ref() })??;
     write_out(a.out.as_deref(), &xml)
@@ -257,13 +262,6 @@ pub fn mjcf<const N: usize>(m: &Model<N>, scenario: Option<&Scenario>) -> Result
 
 /// The hash words of `m`, if the export covers its joints and reproduces its hash.
 fn exportable_words<const N: usize>(m: &Model<N>) -> Result<Vec<u64>> {
-    if let Some(j) = m.joints.iter().find(|j| j.kind != robot::JointKind::Revolute) {
-        bail!(
-            "joint `{}` is {}: the MJCF export (and the MuJoCo driver's hash words) covers revolute joints only",
-            j.name,
-            j.kind.name()
-        );
-    }
     let words = hash_words(m);
     if fnv1a(&words) != m.hash {
         bail!("internal: the exported hash words do not reproduce robot::Model::hash (model.rs changed?)");
@@ -371,7 +369,9 @@ fn bodies_section<const N: usize>(x: &mut String, m: &Model<N>) {
         } else {
             String::new()
         };
-        let _ = writeln!(x, r#"{ind}  <joint name="{}"{range}/>"#, xml_escape(&j.name));
+        // Along (slide) or about (hinge, the default) the joint frame's z axis.
+        let kind = if j.kind == robot::JointKind::Prismatic { r#" type="slide""# } else { "" };
+        let _ = writeln!(x, r#"{ind}  <joint name="{}"{kind}{range}/>"#, xml_escape(&j.name));
         let _ = writeln!(
             x,
             r#"{ind}  <inertial pos="{}" mass="{}" fullinertia="{}"/>"#,
