@@ -105,6 +105,17 @@ fn crosscheck<const N: usize>(
     (worst_m, worst_b)
 }
 
+/// The driver's Python, or `None` (saying that the test is skipped).
+fn python() -> Option<String> {
+    let py = common::mujoco_python();
+    if py.is_none() {
+        println!(
+            "skipped: the MuJoCo driver's Python packages are not installed (`cargo run --release -- setup mujoco`)"
+        );
+    }
+    py
+}
+
 fn load<const N: usize>(file: &str, tip: Option<&str>) -> Model<N> {
     let text = std::fs::read_to_string(root().join(file)).unwrap();
     RobotSpec::parse_with_tip(&text, file, tip).unwrap().chain.into_model::<N>().unwrap()
@@ -112,12 +123,7 @@ fn load<const N: usize>(file: &str, tip: Option<&str>) -> Model<N> {
 
 #[test]
 fn mujoco_mass_matrix_and_bias_equal_crba_and_rnea() {
-    let Some(py) = common::mujoco_python() else {
-        println!(
-            "skipped: the MuJoCo driver's Python packages are not installed (`cargo run --release -- setup mujoco`)"
-        );
-        return;
-    };
+    let Some(py) = python() else { return };
     let arm: Model<3> = load("config/robots/arm.toml", None);
     crosscheck(&py, &arm, "config/robots/arm.toml", &["--scenario", "config/scenarios/default.toml"], "arm");
     let snake: Model<10> = load("config/robots/snake.toml", None);
@@ -127,12 +133,7 @@ fn mujoco_mass_matrix_and_bias_equal_crba_and_rnea() {
 /// The URDF arms: rotated joint frames, axes other than z, a prismatic joint (SCARA).
 #[test]
 fn mujoco_agrees_on_the_urdf_arms() {
-    let Some(py) = common::mujoco_python() else {
-        println!(
-            "skipped: the MuJoCo driver's Python packages are not installed (`cargo run --release -- setup mujoco`)"
-        );
-        return;
-    };
+    let Some(py) = python() else { return };
     let ur5: Model<6> = load("config/robots/ur5-like.urdf", None);
     crosscheck(&py, &ur5, "config/robots/ur5-like.urdf", &[], "ur5-like");
     // The arm to its flange-side tool point (the default leaf is a finger: 8 joints).
