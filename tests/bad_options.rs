@@ -105,7 +105,7 @@ fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
         (vec!["run", "--foxglove", &taken_addr], in_use),
         (
             vec!["run", "--remote-hardware", "bogus"],
-            "--remote-hardware bogus: endpoint `bogus` is not `quic/<host>:<port>` or `tls/<host>:<port>`".into(),
+            "--remote-hardware bogus: endpoint `bogus` is not `quic/<host>:<port>`".into(),
         ),
         (
             vec!["run", "--remote-hardware", remote, "--tls-dir", "nocerts", "--name", "me"],

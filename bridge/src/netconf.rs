@@ -13,9 +13,9 @@ use std::path::{Path, PathBuf};
 /// A bad endpoint, TLS file or name list.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    /// An endpoint that is not `quic/<host>:<port>` or `tls/<host>:<port>`.
+    /// An endpoint that is not `quic/<host>:<port>`.
     #[error(
-        "endpoint `{0}` is not `quic/<host>:<port>` or `tls/<host>:<port>` (the bridge speaks TLS 1.3 with mutual certificates only: over QUIC, or over TCP)"
+        "endpoint `{0}` is not `quic/<host>:<port>` (the bridge speaks QUIC, TLS 1.3 with mutual certificates, only; Zenoh 1.10's `tls/` link is unsound: docs/distributed.md)"
     )]
     Endpoint(String),
     /// Neither a listen nor a connect endpoint.
@@ -79,7 +79,7 @@ pub struct Access {
 /// Endpoints and credentials.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct NetConfig {
-    /// Endpoints to listen on (`quic/<addr>:<port>` or `tls/<addr>:<port>`): this bridge is then a router.
+    /// Endpoints to listen on (`quic/<addr>:<port>`): this bridge is then a router.
     pub listen: Vec<String>,
     /// Endpoints to connect to.
     pub connect: Vec<String>,
@@ -93,8 +93,7 @@ pub struct NetConfig {
 pub const LEASE_MS: u64 = 2000;
 
 fn check_endpoint(e: &str) -> Result<(), ConfigError> {
-    let rest =
-        e.strip_prefix("quic/").or_else(|| e.strip_prefix("tls/")).ok_or_else(|| ConfigError::Endpoint(e.into()))?;
+    let rest = e.strip_prefix("quic/").ok_or_else(|| ConfigError::Endpoint(e.into()))?;
     let (host, port) = rest.rsplit_once(':').ok_or_else(|| ConfigError::Endpoint(e.into()))?;
     if host.is_empty() || port.parse::<u16>().is_err() {
         return Err(ConfigError::Endpoint(e.into()));
@@ -129,7 +128,7 @@ pub fn access_json(a: &Access) -> Value {
         rule("put-state", &["ingress"], &["put", "delete"], &["rtbot/*/state"]),
         rule("put-operator", &["ingress"], &["put", "delete"], &["rtbot/*/operator"]),
     ];
-    let mut subjects = vec![json!({"id": "tls-peers", "link_protocols": ["quic", "tls"]})];
+    let mut subjects = vec![json!({"id": "tls-peers", "link_protocols": ["quic"]})];
     let mut policies = vec![json!({"rules": ["observe", "deliver", "bridge-queries"], "subjects": ["tls-peers"]})];
     for (id, names, rule_id) in [
         ("commanders", &a.commanders, "put-command"),
@@ -171,12 +170,11 @@ impl NetConfig {
             // A peer that stops answering (killed, or its machine gone) is given up after
             // 2 s, not Zenoh's default 10 s, so the link is made again at once after a
             // restart: QUIC, over UDP, sees no connection reset.
-            // Zenoh's low-latency transport: each message written at once, no batching and
-            // no priority queues (it needs QoS off). Measured here: p50 269 against 314 us
-            // for state -> command across the link, and no sample lost to a remote monitor
-            // against 96-146 in 20 s (docs/distributed.md).
-            "transport": {"unicast": {"lowlatency": true, "qos": {"enabled": false}},
-                "link": {"tx": {"lease": LEASE_MS, "keep_alive": 4}, "tls": {
+            // Zenoh's normal transport, not its low-latency one: that one writes every
+            // message in full under the link's lock, so congestion control (drop) and
+            // priorities do nothing, and a stalled observer would hold back the states
+            // the controller waits for (docs/distributed.md).
+            "transport": {"link": {"tx": {"lease": LEASE_MS, "keep_alive": 4}, "tls": {
                 "root_ca_certificate": p(&self.tls.ca),
                 "listen_certificate": p(&self.tls.cert),
                 "listen_private_key": p(&self.tls.key),
@@ -193,7 +191,7 @@ impl NetConfig {
     }
 
     /// What [`NetConfig::to_zenoh`] refuses, without making a configuration: the
-    /// endpoints' form (`quic/` or `tls/<host>:<port>`) and the TLS files (readable PEM files).
+    /// endpoints' form (`quic/<host>:<port>`) and the TLS files (readable PEM files).
     pub fn check(&self) -> Result<(), ConfigError> {
         self.to_json()?;
         self.tls.check()
@@ -221,21 +219,21 @@ mod tests {
     }
 
     #[test]
-    fn endpoints_must_be_quic_or_tls_and_a_listener_is_a_router_with_access_control() {
-        assert!(matches!(net(&["tcp/1.2.3.4:7447"], &[]).to_json(), Err(ConfigError::Endpoint(_))));
-        assert!(matches!(net(&["tls/1.2.3.4"], &[]).to_json(), Err(ConfigError::Endpoint(_))));
-        assert!(matches!(net(&["quic/:7447"], &[]).to_json(), Err(ConfigError::Endpoint(_))));
+    fn endpoints_must_be_quic_and_a_listener_is_a_router_with_access_control() {
+        // TLS over TCP is refused: Zenoh 1.10's link is unsound (eclipse-zenoh/zenoh#2557).
+        assert!(matches!(net(&["tls/10.0.0.1:7447"], &[]).to_json(), Err(ConfigError::Endpoint(_))));
         assert!(matches!(net(&["tcp/10.0.0.1:7447"], &[]).to_json(), Err(ConfigError::Endpoint(_))));
-        assert!(net(&["quic/10.0.0.1:7447"], &[]).to_json().is_ok());
+        assert!(matches!(net(&["quic/1.2.3.4"], &[]).to_json(), Err(ConfigError::Endpoint(_))));
+        assert!(matches!(net(&["quic/:7447"], &[]).to_json(), Err(ConfigError::Endpoint(_))));
         assert!(matches!(net(&[], &[]).to_json(), Err(ConfigError::NoEndpoint)));
-        let r = net(&["tls/10.0.0.1:7447"], &[]).to_json().unwrap();
+        let r = net(&["quic/10.0.0.1:7447"], &[]).to_json().unwrap();
         assert_eq!(r["mode"], "router");
         assert_eq!(r["access_control"]["default_permission"], "deny");
         let subjects: Vec<&str> =
             r["access_control"]["subjects"].as_array().unwrap().iter().map(|s| s["id"].as_str().unwrap()).collect();
         // No subject for the empty hardware list: nobody may put states here.
         assert_eq!(subjects, ["tls-peers", "commanders", "operators"]);
-        let c = net(&[], &["tls/10.0.0.1:7447"]).to_json().unwrap();
+        let c = net(&[], &["quic/10.0.0.1:7447"]).to_json().unwrap();
         assert_eq!(c["mode"], "client");
         assert!(c.get("access_control").is_none());
         assert_eq!(c["transport"]["link"]["tls"]["enable_mtls"], true);
@@ -243,13 +241,13 @@ mod tests {
 
     #[test]
     fn zenoh_accepts_the_generated_configuration() {
-        let v = net(&["tls/127.0.0.1:7447"], &[]).to_json().unwrap();
-        zenoh::Config::from_json5(&v.to_string()).expect("zenoh 1.10 parses the bridge's configuration");
-        let v = net(&[], &["tls/127.0.0.1:7447"]).to_json().unwrap();
+        let v = net(&[], &["quic/127.0.0.1:7447"]).to_json().unwrap();
         zenoh::Config::from_json5(&v.to_string()).expect("zenoh 1.10 parses the client configuration");
         let v = net(&["quic/127.0.0.1:7447"], &["quic/127.0.0.2:7447"]).to_json().unwrap();
         assert_eq!(v["transport"]["link"]["tx"]["lease"], LEASE_MS);
-        assert_eq!(v["transport"]["unicast"]["lowlatency"], true);
+        assert!(v["transport"].get("unicast").is_none(), "the normal transport: drop and priorities apply");
+        let subjects = &v["access_control"]["subjects"][0];
+        assert_eq!(subjects["link_protocols"], serde_json::json!(["quic"]));
         zenoh::Config::from_json5(&v.to_string()).expect("zenoh 1.10 parses a QUIC configuration");
     }
 }

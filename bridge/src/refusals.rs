@@ -118,7 +118,7 @@ pub fn install(role: &str) {
         .with_target(ACL_TARGET, LevelFilter::TRACE);
     // `RTBOT_ZENOH_LOG` (a `tracing` target list, e.g. `zenoh_transport=debug`) shows
     // more of Zenoh than its warnings, to diagnose a link.
-    let shown = std::env::var("RTBOT_ZENOH_LOG").ok().and_then(|v| v.parse::<Targets>().ok()).unwrap_or_else(|| {
+    let shown = std::env::var("RTBOT_ZENOH_LOG").ok().and_then(|v| extra_targets(&v)).unwrap_or_else(|| {
         TLS_TARGETS
             .iter()
             .fold(Targets::new().with_default(LevelFilter::WARN), |t, target| t.with_target(*target, LevelFilter::OFF))
@@ -127,6 +127,19 @@ pub fn install(role: &str) {
         .with(Counter { role: role.to_string() }.with_filter(counted))
         .with(tracing_subscriber::fmt::layer().with_writer(std::io::stderr).with_filter(shown))
         .try_init();
+}
+
+/// `RTBOT_ZENOH_LOG`'s target list; Zenoh's other warnings stay shown unless the list
+/// sets a default level itself. A list that does not parse is reported and ignored.
+fn extra_targets(v: &str) -> Option<Targets> {
+    match v.parse::<Targets>() {
+        Ok(t) if t.default_level().is_none() => Some(t.with_default(LevelFilter::WARN)),
+        Ok(t) => Some(t),
+        Err(e) => {
+            eprintln!("bridge: RTBOT_ZENOH_LOG `{v}` is not a target list ({e}); ignored");
+            None
+        }
+    }
 }
 
 /// `(tls_refused, access_denied)` so far in this process.

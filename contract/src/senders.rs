@@ -303,6 +303,8 @@ mod tests {
         let mut l = SenderLedger::new(2);
         let late = Reject::OutOfRange { field: "release_time_ns", index: 0, value: 100.0, limit: 200.0 };
         let early = Reject::OutOfRange { field: "release_time_ns", index: 0, value: 300.0, limit: 200.0 };
+        let ancient = Reject::OutOfRange { field: "release_time_ns", index: 0, value: 0.0, limit: 6e9 };
+        assert!(!ancient.is_late(), "older than LATE_BOUND_NS: another clock, a bad sample");
         let torque = Reject::OutOfRange { field: "tau_ff_nm", index: 1, value: 300.0, limit: 200.0 };
         assert!(late.is_late() && !early.is_late() && !torque.is_late());
         for _ in 0..10 {

@@ -219,7 +219,8 @@ def release_check(release_ns: int, now: int, period_ns: int, max_age_ns: int) ->
     (counted as out_of_range, not held against the sender), out_of_range when more than
     two periods ahead of now and of a fresh reading of the clock."""
     if release_ns + max_age_ns < now:
-        return "late"
+        # Reject::is_late: by at most LATE_BOUND_NS (5 s), else another clock: bad.
+        return "late" if now - release_ns <= 5_000_000_000 else "out_of_range"
     ahead = 2 * period_ns
     if release_ns > now + ahead and release_ns > now_ns() + ahead:
         return "out_of_range"

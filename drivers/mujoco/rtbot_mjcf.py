@@ -131,6 +131,8 @@ def read_info(m: mujoco.MjModel) -> RobotInfo:
     if fnv1a64(words) != model_hash:
         raise ModelError(f"rtbot_hash_words hash to {fnv1a64(words):#018x}, not the stored model hash {model_hash:#018x}")
     n = words[0]
+    if not 1 <= n <= 12:
+        raise ModelError(f"rtbot_hash_words is for {n} joints; the contract carries 1 to 12")
     # Per joint WORDS_PER_JOINT words, then PRISMATIC_TAG for a prismatic one.
     starts, prismatic, o = [], [], 1
     for _ in range(n):

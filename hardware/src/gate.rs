@@ -108,3 +108,56 @@ impl<const N: usize> CommandGate<N> {
         newest
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use contract::wire::{Header, kind};
+    use robot::Model;
+
+    const PERIOD: u64 = 1_000_000;
+    const MAX_AGE: u64 = 20 * PERIOD;
+
+    fn checks() -> (Checks<3>, Model<3>) {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/robots/arm.toml");
+        let text = std::fs::read_to_string(path).unwrap();
+        let m = robot::spec::RobotSpec::parse(&text, path).unwrap().chain.into_model::<3>().unwrap();
+        let c = Checks {
+            expect: Expect::for_model(&m),
+            ranges: Ranges::from_model(&m, 0.2, 3.0),
+            period_ns: PERIOD,
+            max_age_ns: MAX_AGE,
+        };
+        (c, m)
+    }
+
+    /// A valid hold command released at `release`.
+    fn command(c: &Checks<3>, m: &Model<3>, release: u64) -> CommandSample {
+        let mut s = CommandSample { header: Header::new(kind::COMMAND, &c.expect, 7), ..Default::default() };
+        for (i, j) in m.joints.iter().enumerate() {
+            let mid = 0.5 * (j.limit.lower_rad + j.limit.upper_rad);
+            s.q_d[i] = if mid.is_finite() { mid } else { 0.0 };
+        }
+        s.release_time_ns = release;
+        s
+    }
+
+    #[test]
+    fn a_late_command_is_refused_as_late_and_one_from_the_future_as_bad() {
+        let (c, m) = checks();
+        let now = now_ns();
+        let ok = c.check(&command(&c, &m, now), now);
+        assert!(ok.is_ok(), "released now: valid, got {:?}", ok.err());
+        let late = c.check(&command(&c, &m, now - MAX_AGE - 1), now).unwrap_err();
+        assert!(late.is_late(), "{late}");
+        let early = c.check(&command(&c, &m, now + 10 * PERIOD + 1_000_000_000), now).unwrap_err();
+        assert!(!early.is_late(), "{early}");
+        // Twenty late commands in a row leave the sender heard: the next valid one is used.
+        let mut ledger = SenderLedger::default();
+        for _ in 0..20 {
+            let r = ledger.judge(7, now, || c.check(&command(&c, &m, now - MAX_AGE - 1), now).map(drop));
+            assert!(r.is_err_and(|e| e.is_late()));
+        }
+        assert!(ledger.judge(7, now, || c.check(&command(&c, &m, now), now).map(drop)).is_ok());
+    }
+}

@@ -70,10 +70,10 @@ pub struct RunArgs {
     /// Services to import (Zenoh to iceoryx2), comma-separated; default from the role.
     #[arg(long)]
     pub import: Option<String>,
-    /// Listen here (`quic/<addr>:<port>` or `tls/<addr>:<port>`, repeatable): this bridge is then a Zenoh router with access control.
+    /// Listen here (`quic/<addr>:<port>`, repeatable): this bridge is then a Zenoh router with access control.
     #[arg(long)]
     pub listen: Vec<String>,
-    /// Connect here (`quic/<host>:<port>` or `tls/<host>:<port>`, repeatable).
+    /// Connect here (`quic/<host>:<port>`, repeatable).
     #[arg(long)]
     pub connect: Vec<String>,
     /// Folder with `ca.pem`, `<name>.pem`, `<name>.key`.

@@ -16,9 +16,10 @@
 //!
 //! - One `<body>` per joint, nested base to tip. Body `i` sits at
 //!   `Model::joints[i].placement` in its parent (`pos` and `xyaxes`, the first two
-//!   columns of the rotation matrix) and carries a `hinge` about its local z, so its pose
-//!   is `body[i-1] * placement[i] * Rz(q[i])`, as in [`robot::model`]. A joint gets a
-//!   `range` only where both limits are finite.
+//!   columns of the rotation matrix) and carries a `hinge` about its local z (a revolute
+//!   joint: pose `body[i-1] * placement[i] * Rz(q[i])`) or a `slide` along it (a prismatic
+//!   one: `... * Tz(q[i])`), as in [`robot::model`]. A joint gets a `range` only where
+//!   both limits are finite.
 //! - `<inertial>` with the link's mass, centre of mass and full inertia tensor about the
 //!   centre of mass in body axes (`fullinertia = Ixx Iyy Izz Ixy Ixz Iyz`);
 //!   `inertiafromgeom="false"` so that no geom adds mass.
@@ -370,7 +371,10 @@ fn bodies_section<const N: usize>(x: &mut String, m: &Model<N>) {
             String::new()
         };
         // Along (slide) or about (hinge, the default) the joint frame's z axis.
-        let kind = if j.kind == robot::JointKind::Prismatic { r#" type="slide""# } else { "" };
+        let kind = match j.kind {
+            robot::JointKind::Revolute => "",
+            robot::JointKind::Prismatic => r#" type="slide""#,
+        };
         let _ = writeln!(x, r#"{ind}  <joint name="{}"{kind}{range}/>"#, xml_escape(&j.name));
         let _ = writeln!(
             x,

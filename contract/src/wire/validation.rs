@@ -112,6 +112,11 @@ pub enum Reject {
     },
 }
 
+/// How far past its allowed age a command may be released and still be only late
+/// ([`Reject::is_late`]), ns: 5 s, longer than any delay a link can add before Zenoh's
+/// lease (2 s) gives the session up.
+pub const LATE_BOUND_NS: u64 = 5_000_000_000;
+
 impl Reject {
     /// A small code per reason, for counters: 0..[`Reject::CODES`].
     pub fn code(&self) -> usize {
@@ -133,12 +138,14 @@ impl Reject {
     /// Number of codes.
     pub const CODES: usize = 12;
 
-    /// A command refused only for its age: released before `limit`, the receiver's clock
-    /// minus the allowed age (`OutOfRange` of `release_time_ns`, value below limit). The
-    /// link delayed it; its sender is not broken ([`crate::senders`] does not hold it
-    /// against the sender).
+    /// A command refused only for its age: `OutOfRange` of `release_time_ns` whose value
+    /// (the release) lies before its limit (the receiver's clock when it checked) by at
+    /// most [`LATE_BOUND_NS`]. The link delayed it; its sender is not broken
+    /// ([`crate::senders`] does not count it toward ignoring the sender). Older than the
+    /// bound, the sender's clock or its data is wrong: a bad sample like any other.
     pub fn is_late(&self) -> bool {
-        matches!(self, Reject::OutOfRange { field: "release_time_ns", value, limit, .. } if value < limit)
+        matches!(self, Reject::OutOfRange { field: "release_time_ns", value, limit, .. }
+            if value < limit && limit - value <= LATE_BOUND_NS as f64)
     }
 
     /// `(reason name, count)` for per-code counters, for reports.
