@@ -6,8 +6,7 @@
 //!   (telemetry, operator); each sample's bytes are put, unchanged, on the Zenoh key of the
 //!   same name (express; commands and states dropped rather than queued behind a
 //!   congested link, since a late command is worth nothing; telemetry and operator
-//!   requests never dropped). The priorities set below take effect only where QoS is on:
-//!   [`NetConfig`] selects Zenoh's low-latency transport, which has no priority queues.
+//!   requests never dropped; commands and states at Zenoh's real-time priority).
 //! - **Import** (Zenoh to iceoryx2): each arriving payload must have the sample's exact
 //!   size and pass the header check (magic, contract version, kind, model hash, joint
 //!   count); commands and states must come from the stream's one live sender

@@ -119,17 +119,15 @@ impl SenderLedger {
                 r.not_owner += 1;
                 Err(e)
             }
-            // Valid, but late (a link that held it back): refused and counted, and the
-            // run of bad samples neither grows nor ends.
-            Err(e) if e.is_late() => {
-                r.rejected += 1;
-                r.first_reject.get_or_insert(e);
-                Err(e)
-            }
             Err(e) => {
                 r.rejected += 1;
-                r.bad_in_a_row = r.bad_in_a_row.saturating_add(1);
                 r.first_reject.get_or_insert(e);
+                // Valid, but late (a link that held it back): the run of bad samples
+                // neither grows nor ends.
+                if e.is_late() {
+                    return Err(e);
+                }
+                r.bad_in_a_row = r.bad_in_a_row.saturating_add(1);
                 if r.bad_in_a_row == ignore_after {
                     r.times_ignored += 1;
                 }

@@ -106,17 +106,16 @@ class SenderLedger:
             r[3] = 0
         elif why == "not_owner":
             r[8] += 1
-        elif why == "late":
-            # Reject::is_late: refused and counted, the run of bad ones unchanged.
-            r[1] += 1
-            if r[4] is None:
-                r[4] = "out_of_range"
-            return "out_of_range"
         else:
+            # Reject::is_late: refused and counted as out_of_range, the run of bad ones unchanged.
+            late = why == "late"
+            why = "out_of_range" if late else why
             r[1] += 1
-            r[3] += 1
             if r[4] is None:
                 r[4] = why
+            if late:
+                return why
+            r[3] += 1
             if r[3] == IGNORE_AFTER:
                 r[7] += 1
             if r[3] >= IGNORE_AFTER:
@@ -214,13 +213,16 @@ class Ranges:
         self.qdd_max, self.kp_max, self.kd_max, self.force_max = 1e4, 1e6, 1e5, 1e4
 
 
+LATE_BOUND_NS = 5_000_000_000  # contract::wire::LATE_BOUND_NS
+
+
 def release_check(release_ns: int, now: int, period_ns: int, max_age_ns: int) -> str | None:
     """CommandGate's release check: "late" when released more than max_age_ns before now
     (counted as out_of_range, not held against the sender), out_of_range when more than
     two periods ahead of now and of a fresh reading of the clock."""
     if release_ns + max_age_ns < now:
         # Reject::is_late: by at most LATE_BOUND_NS (5 s), else another clock: bad.
-        return "late" if now - release_ns <= 5_000_000_000 else "out_of_range"
+        return "late" if now - release_ns <= LATE_BOUND_NS else "out_of_range"
     ahead = 2 * period_ns
     if release_ns > now + ahead and release_ns > now_ns() + ahead:
         return "out_of_range"
