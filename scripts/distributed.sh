@@ -2,8 +2,8 @@
 # Issue 16's numbers, in one sitting, on two simulated hosts (network, mount and, for the
 # hardware's host, time namespaces, joined by a veth pair; made here, removed at exit;
 # needs root): the UDP ping-pong floor of the link, a hardware-clock run on one host and
-# the same run with the hardware side on the other host over `rtbot bridge`, and a remote
-# monitor on two robots at once.
+# the same run with the hardware side on the other host over `rtbot bridge` (with Zenoh's
+# runtimes, then with --zenoh-one-worker), and a remote monitor on two robots at once.
 #
 #   scripts/distributed.sh                      # 60 s runs, release build
 #   DIST_SECONDS=20 scripts/distributed.sh
@@ -83,6 +83,14 @@ fg "$PA" "$BIN" run --duration "$D" --view none --no-figures --out "$OUT/remote"
   --remote-hardware "quic/$B:7447" "${TLS[@]}" --name host-a > "$OUT/remote.log" 2>&1 || true
 kill -INT "${PIDS[-1]}"; wait "${PIDS[-1]}" 2>/dev/null || true
 
+echo "distributed: 3b/4 the same with both bridges on one Zenoh worker (--zenoh-one-worker), ${D} s"
+bg "$OUT/bridge-b1.log" on "$PB" "$BIN" bridge --role hardware --hardware sim --prefix remote1 --listen "quic/$B:7448" \
+  "${TLS[@]}" --name host-b --commanders host-a --run-dir "$OUT/remote1-hw" --zenoh-one-worker
+wait_line "$OUT/bridge-b1.log" "bridge: prefix"
+fg "$PA" "$BIN" run --duration "$D" --view none --no-figures --out "$OUT/remote1" --prefix remote1 \
+  --remote-hardware "quic/$B:7448" "${TLS[@]}" --name host-a --zenoh-one-worker > "$OUT/remote1.log" 2>&1 || true
+kill -INT "${PIDS[-1]}"; wait "${PIDS[-1]}" 2>/dev/null || true
+
 echo "distributed: 4/4 a remote monitor on two robots at once, ${D} s"
 for r in 1 2; do
   bg "$OUT/loop$r-bridge.log" on "$PA" "$BIN" bridge --prefix "robot$r" --listen "quic/$A:745$r" "${TLS[@]}" --name host-a
@@ -109,6 +117,9 @@ us() { jq -r "$1 / 1000 | . * 10 | round / 10" "$2"; }
   r=$OUT/remote/report.json
   echo "| two hosts: state publish -> command at the hardware's bridge | $(us .network.hardware_round_trip.p50_ns $r) | $(us .network.hardware_round_trip.p99_ns $r) | $(us .network.hardware_round_trip.p999_ns $r) | $(us .network.hardware_round_trip.max_ns $r) | $(jq .ticks $r) ticks, $(jq .deadline_misses $r) misses, $(jq .safety.safe_stop_events $r) safe stops, $(jq .safety.rejected_commands $r) rejected commands, verdict $(jq -r .verdict $r) |"
   echo "| two hosts: the controller's machine, state arrival -> command departure | $(us .network.controller_turnaround.p50_ns $r) | $(us .network.controller_turnaround.p99_ns $r) | $(us .network.controller_turnaround.p999_ns $r) | $(us .network.controller_turnaround.max_ns $r) | network share at p50 $(us .network.network_share_p50_ns $r) us |"
+  r=$OUT/remote1/report.json
+  echo "| the same, one Zenoh worker: state publish -> command at the hardware's bridge | $(us .network.hardware_round_trip.p50_ns $r) | $(us .network.hardware_round_trip.p99_ns $r) | $(us .network.hardware_round_trip.p999_ns $r) | $(us .network.hardware_round_trip.max_ns $r) | $(jq .ticks $r) ticks, $(jq .deadline_misses $r) misses, $(jq .safety.safe_stop_events $r) safe stops, $(jq .safety.rejected_commands $r) rejected commands, verdict $(jq -r .verdict $r) |"
+  echo "| the same, one Zenoh worker: state arrival -> command departure | $(us .network.controller_turnaround.p50_ns $r) | $(us .network.controller_turnaround.p99_ns $r) | $(us .network.controller_turnaround.p999_ns $r) | $(us .network.controller_turnaround.max_ns $r) | network share at p50 $(us .network.network_share_p50_ns $r) us |"
   for m in 1 2; do
     j=$OUT/mon$m/report.json
     echo "| remote monitor, robot $m: network round trip (pings) | $(us .remote.network_round_trip.p50_ns $j) | $(us .remote.network_round_trip.p99_ns $j) | $(us .remote.network_round_trip.p999_ns $j) | $(us .remote.network_round_trip.max_ns $j) | $(jq .ticks $j) ticks, monitor missed $(jq .safety.monitor_missed $j), local run's ticks $(jq .ticks $OUT/robot$m/report.json) |"

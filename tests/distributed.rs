@@ -360,6 +360,8 @@ struct RemoteHw {
     lab: Lab,
     p: String,
     sc: String,
+    /// Both bridges with `--zenoh-one-worker`.
+    one_worker: bool,
 }
 
 impl RemoteHw {
@@ -368,7 +370,7 @@ impl RemoteHw {
     fn start(tag: &str, child: bool) -> Option<RemoteHw> {
         let lab = Lab::new(tag, 100_000)?;
         let (p, sc) = (prefix(&format!("rhw{tag}")), tolerant_scenario());
-        let mut r = RemoteHw { lab, p, sc, bridge: None, hw: None };
+        let mut r = RemoteHw { lab, p, sc, bridge: None, hw: None, one_worker: tag.ends_with('1') };
         if !child {
             let a = ["hardware-sim", "--clock", "hardware", "--scenario", &r.sc, "--prefix", &r.p, "--no-rt"];
             r.hw = Some(r.lab.spawn(&r.lab.b, &a, &r.lab.dir.join("hw.log")));
@@ -405,6 +407,9 @@ impl RemoteHw {
         if child {
             a.extend(["--hardware", "sim", "--no-rt"]);
         }
+        if self.one_worker {
+            a.push("--zenoh-one-worker");
+        }
         let b = lab.spawn(&lab.b, &a, &log);
         assert!(wait_for(&log, "bridge: prefix", Duration::from_secs(20)), "bridge B: {}", log_of(&log));
         // The hardware side is up (its start line, in the bridge's output or its own).
@@ -417,7 +422,8 @@ impl RemoteHw {
     fn run(&self, secs: &str) -> (Proc, PathBuf) {
         let out = self.lab.dir.join("run");
         let _ = std::fs::remove_dir_all(&out);
-        let a = [
+        let (endpoint, tls) = (format!("quic/{ADDR_B}:7447"), self.lab.tls());
+        let mut a = vec![
             "run",
             "--scenario",
             &self.sc,
@@ -432,12 +438,15 @@ impl RemoteHw {
             "--out",
             out.to_str().unwrap(),
             "--remote-hardware",
-            &format!("quic/{ADDR_B}:7447"),
+            &endpoint,
             "--tls-dir",
-            &self.lab.tls(),
+            &tls,
             "--name",
             "host-a",
         ];
+        if self.one_worker {
+            a.push("--zenoh-one-worker");
+        }
         (self.lab.spawn(&self.lab.a, &a, &self.lab.dir.join("run.log")), out)
     }
 }
@@ -451,6 +460,27 @@ fn finish(run: &mut Proc, out: &Path, log: &Path) -> Report {
 fn a_remote_hardware_side_with_another_clock_tracks_the_line_and_reports_the_network() {
     let _alone = alone();
     let Some(r) = RemoteHw::start("h", true) else { return };
+    remote_hardware_run_tracks_and_reports(&r);
+}
+
+/// The same run with both bridges on one Zenoh worker (`--zenoh-one-worker`): they say
+/// so, and the loop behaves as with Zenoh's runtimes; a `loop` bridge refuses the option.
+#[test]
+fn with_one_zenoh_worker_the_remote_hardware_side_runs_the_same() {
+    let _alone = alone();
+    let Some(r) = RemoteHw::start("w1", true) else { return };
+    assert!(log_of(&r.lab.dir.join("bridge-b.log")).contains("Zenoh on one worker"));
+    remote_hardware_run_tracks_and_reports(&r);
+    assert!(log_of(&r.lab.dir.join("run.log")).contains("Zenoh on one worker"));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_rtbot"))
+        .args(["bridge", "--role", "loop", "--zenoh-one-worker", "--prefix", "x"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not with the `loop` role"), "{out:?}");
+}
+
+fn remote_hardware_run_tracks_and_reports(r: &RemoteHw) {
     let (mut run, out) = r.run("4");
     let rep = finish(&mut run, &out, &r.lab.dir.join("run.log"));
     // The run ends normally. Its verdict may fail on coverage alone (open finding: states

@@ -1,5 +1,5 @@
-//! A running bridge: one thread per forwarded service, each with its own iceoryx2 node,
-//! around one Zenoh session.
+//! A running bridge around one Zenoh session: one thread per exported service and one
+//! Zenoh callback per imported one, each with its own iceoryx2 node.
 //!
 //! - **Export** (iceoryx2 to Zenoh): a subscriber of `rtbot/<prefix>/<service>` woken by
 //!   the service's event (`command-ready`, `state-ready`) or polled every millisecond
@@ -7,7 +7,8 @@
 //!   same name (express; commands and states dropped rather than queued behind a
 //!   congested link, since a late command is worth nothing; telemetry and operator
 //!   requests never dropped; commands and states at Zenoh's real-time priority).
-//! - **Import** (Zenoh to iceoryx2): each arriving payload must have the sample's exact
+//! - **Import** (Zenoh to iceoryx2), in Zenoh's receiving task (no hand-over to another
+//!   thread, which would cost a wake-up per sample): each arriving payload must have the sample's exact
 //!   size and pass the header check (magic, contract version, kind, model hash, joint
 //!   count); commands and states must come from the stream's one live sender
 //!   ([`crate::owner`]). A refused sample is counted by reason and logged, never
@@ -20,11 +21,13 @@ use crate::report::BridgeReport;
 use crate::services::{Directions, Service, Wire, bytes_of, from_bytes};
 use crate::stats::Stats;
 use contract::names::Prefix;
-use contract::ports::{Ipc, PortError, drain, publish_in_place, wait_event};
+use contract::ports::{Ipc, PortError, SvcThreadsafe, drain, publish_in_place, wait_event};
 use contract::wire::{CommandSample, Expect, OperatorSample, StateSample, TelemetrySample};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
 use rtsys::clock::now_ns;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 use zenoh::Wait;
@@ -72,6 +75,10 @@ pub struct Options {
     pub net: NetConfig,
     /// Ping the prefix's other bridges this often (ms; 0: never), for the network round trip.
     pub ping_every_ms: u64,
+    /// Every export drops a sample rather than wait for room in a queue (telemetry and
+    /// operator requests too): for a bridge on one Zenoh worker ([`crate::runtime`]),
+    /// where a router forwarding a waiting sample would hold up every other stream.
+    pub never_block: bool,
 }
 
 /// A running bridge. Dropping it without [`Bridge::stop`] stops it too.
@@ -81,6 +88,7 @@ pub struct Bridge {
     stop: Arc<AtomicBool>,
     threads: Vec<JoinHandle<()>>,
     stats: Arc<Stats>,
+    subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
     _queryables: Vec<zenoh::query::Queryable<()>>,
 }
 
@@ -94,7 +102,15 @@ impl Bridge {
         let session = zenoh::open(config).wait().map_err(zerr("opening the session"))?;
         let stop = Arc::new(AtomicBool::new(false));
         let stats = Arc::new(Stats::default());
-        let mut b = Bridge { session, opts, stop, threads: Vec::new(), stats, _queryables: Vec::new() };
+        let mut b = Bridge {
+            session,
+            opts,
+            stop,
+            threads: Vec::new(),
+            stats,
+            subscribers: Vec::new(),
+            _queryables: Vec::new(),
+        };
         b.serve_queries()?;
         for s in b.opts.directions.import.clone() {
             b.import(s)?;
@@ -112,8 +128,11 @@ impl Bridge {
         format!("rtbot/{}/bridge/{}/{tail}", self.opts.prefix.as_str(), self.opts.name)
     }
 
-    /// `.../bridge/<name>/ping` answers at once; `.../bridge/<name>/stats` answers this
-    /// bridge's counters as JSON.
+    /// `.../bridge/<name>/ping` answers at once (in Zenoh's task: a ping is asked with
+    /// congestion control *drop*, so its answer never waits for a full queue);
+    /// `.../bridge/<name>/stats` answers this bridge's counters as JSON, from a thread of
+    /// its own (the answer may wait for room in a queue, which must never hold up one of
+    /// Zenoh's workers: [`crate::runtime`]).
     fn serve_queries(&mut self) -> Result<(), BridgeError> {
         let ping = self
             .session
@@ -123,17 +142,19 @@ impl Bridge {
             })
             .wait()
             .map_err(zerr("declaring the ping queryable"))?;
-        let (stats, dirs, name) = (self.stats.clone(), self.opts.directions.clone(), self.opts.name.clone());
-        let st = self
-            .session
-            .declare_queryable(self.key("stats"))
-            .callback(move |q| {
+        let st =
+            self.session.declare_queryable(self.key("stats")).wait().map_err(zerr("declaring the stats queryable"))?;
+        let (stats, dirs, name, stop) =
+            (self.stats.clone(), self.opts.directions.clone(), self.opts.name.clone(), self.stop.clone());
+        self.spawn("bridge-stats".into(), move || {
+            while !stop.load(Ordering::Relaxed) {
+                let Ok(Some(q)) = st.recv_timeout(Duration::from_millis(100)) else { continue };
                 let r = BridgeReport { name: name.clone(), ..stats.report(&dirs) };
                 let _ = q.reply(q.key_expr().clone(), serde_json::to_string(&r).unwrap_or_default()).wait();
-            })
-            .wait()
-            .map_err(zerr("declaring the stats queryable"))?;
-        self._queryables = vec![ping, st];
+            }
+            Ok(())
+        })?;
+        self._queryables = vec![ping];
         Ok(())
     }
 
@@ -156,8 +177,6 @@ impl Bridge {
     }
 
     fn import(&mut self, s: Service) -> Result<(), BridgeError> {
-        let key = s.key(&self.opts.prefix);
-        let sub = self.session.declare_subscriber(&key).wait().map_err(zerr(format!("subscribing to {key}")))?;
         let ctx = Ctx {
             prefix: self.opts.prefix.clone(),
             expect: self.opts.expect,
@@ -165,25 +184,42 @@ impl Bridge {
             stop: self.stop.clone(),
             exports_state: self.opts.directions.export.contains(&Service::State),
         };
-        let f = move || match s {
-            Service::Command => import_loop::<CommandSample>(s, ctx, sub),
-            Service::State => import_loop::<StateSample>(s, ctx, sub),
-            Service::Telemetry => import_loop::<TelemetrySample>(s, ctx, sub),
-            Service::Operator => import_loop::<OperatorSample>(s, ctx, sub),
-        };
-        self.spawn(format!("bridge-in-{}", s.name()), f)
+        let sub = match s {
+            Service::Command => self.subscribe(Importer::<CommandSample>::new(s, ctx)?),
+            Service::State => self.subscribe(Importer::<StateSample>::new(s, ctx)?),
+            Service::Telemetry => self.subscribe(Importer::<TelemetrySample>::new(s, ctx)?),
+            Service::Operator => self.subscribe(Importer::<OperatorSample>::new(s, ctx)?),
+        }?;
+        self.subscribers.push(sub);
+        Ok(())
+    }
+
+    fn subscribe<T: Wire>(&self, imp: Importer<T>) -> Result<zenoh::pubsub::Subscriber<()>, BridgeError> {
+        let key = imp.s.key(&self.opts.prefix);
+        let imp = Mutex::new(imp);
+        self.session
+            .declare_subscriber(&key)
+            .callback(move |sample| {
+                if let Ok(mut i) = imp.lock() {
+                    i.accept(&sample.payload().to_bytes());
+                }
+            })
+            .wait()
+            .map_err(zerr(format!("subscribing to {key}")))
     }
 
     fn export(&mut self, s: Service) -> Result<(), BridgeError> {
         let key = s.key(&self.opts.prefix);
         let realtime = matches!(s, Service::Command | Service::State);
+        let drop = realtime || self.opts.never_block;
         let publisher = self
             .session
             .declare_publisher(key.clone())
             // Commands and states are dropped rather than queued behind a congested link
             // (late, they are worth nothing); telemetry and operator requests block the
-            // bridge's thread instead, so that a remote monitor misses nothing.
-            .congestion_control(if realtime { CongestionControl::Drop } else { CongestionControl::Block })
+            // bridge's thread instead, so that a remote monitor misses nothing (unless
+            // `never_block`).
+            .congestion_control(if drop { CongestionControl::Drop } else { CongestionControl::Block })
             .priority(if realtime { Priority::RealTime } else { Priority::Data })
             .express(true)
             .wait()
@@ -273,6 +309,9 @@ impl Bridge {
 
     fn halt(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
+        for sub in self.subscribers.drain(..) {
+            let _ = sub.undeclare().wait();
+        }
         for h in self.threads.drain(..) {
             let _ = h.join();
         }
@@ -282,7 +321,7 @@ impl Bridge {
 
 impl Drop for Bridge {
     fn drop(&mut self) {
-        if !self.threads.is_empty() {
+        if !self.threads.is_empty() || !self.subscribers.is_empty() {
             self.halt();
         }
     }
@@ -292,7 +331,12 @@ impl Drop for Bridge {
 /// within `timeout`.
 pub fn ping(session: &zenoh::Session, prefix: &str, me: &str, timeout: Duration) -> Option<u64> {
     let t0 = now_ns();
-    let replies = session.get(format!("rtbot/{prefix}/bridge/*/ping")).timeout(timeout).wait().ok()?;
+    let replies = session
+        .get(format!("rtbot/{prefix}/bridge/*/ping"))
+        .congestion_control(CongestionControl::Drop)
+        .timeout(timeout)
+        .wait()
+        .ok()?;
     let mine = format!("rtbot/{prefix}/bridge/{me}/ping");
     while let Ok(r) = replies.recv() {
         if let Ok(s) = r.into_result()
@@ -323,61 +367,67 @@ fn log_refusal(s: Service, count: u64, last_print: &AtomicU64, what: std::fmt::A
     }
 }
 
-fn import_loop<T: Wire>(
+/// The import of one service: runs in Zenoh's receiving task (a callback), so an
+/// arriving sample is checked and published into iceoryx2 without another thread's
+/// wake-up. Its ports are the thread-safe variant ([`SvcThreadsafe`]), behind the
+/// callback's mutex.
+struct Importer<T: Wire> {
     s: Service,
     ctx: Ctx,
-    sub: zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
-) -> Result<(), BridgeError> {
-    let ipc = Ipc::new(&ctx.prefix, &format!("bridge-in-{}", s.name()))?;
-    let publisher = ipc.publisher::<T>(&s.key(&ctx.prefix))?;
-    let notifier = s.event(&ctx.prefix).map(|e| ipc.notifier(&e)).transpose()?;
-    let flow = ctx.stats.inn(s);
-    let mut owner = Owner::default();
-    let last_print = AtomicU64::new(0);
-    let refused = |n: &AtomicU64, what: std::fmt::Arguments<'_>| {
+    _ipc: Ipc<SvcThreadsafe>,
+    publisher: Publisher<SvcThreadsafe, T, ()>,
+    notifier: Option<Notifier<SvcThreadsafe>>,
+    owner: Owner,
+    last_print: AtomicU64,
+}
+
+impl<T: Wire> Importer<T> {
+    fn new(s: Service, ctx: Ctx) -> Result<Self, BridgeError> {
+        let ipc = Ipc::new_threadsafe(&ctx.prefix, &format!("bridge-in-{}", s.name()))?;
+        let publisher = ipc.publisher::<T>(&s.key(&ctx.prefix))?;
+        let notifier = s.event(&ctx.prefix).map(|e| ipc.notifier(&e)).transpose()?;
+        Ok(Importer { s, ctx, _ipc: ipc, publisher, notifier, owner: Owner::default(), last_print: AtomicU64::new(0) })
+    }
+
+    fn refused(&self, n: &AtomicU64, what: std::fmt::Arguments<'_>) {
         let c = n.fetch_add(1, Ordering::Relaxed) + 1;
-        log_refusal(s, flow.refused().max(c), &last_print, what);
-    };
-    while !ctx.stop.load(Ordering::Relaxed) {
-        let sample = match sub.recv_timeout(Duration::from_millis(100)) {
-            Ok(Some(x)) => x,
-            Ok(None) => continue,
-            Err(_) => break,
-        };
+        log_refusal(self.s, self.ctx.stats.inn(self.s).refused().max(c), &self.last_print, what);
+    }
+
+    /// Check one arriving payload and publish it, or count and log its refusal.
+    fn accept(&mut self, bytes: &[u8]) {
         let now = now_ns();
+        let (s, stats) = (self.s, self.ctx.stats.clone());
+        let flow = stats.inn(s);
         flow.received.fetch_add(1, Ordering::Relaxed);
-        let bytes = sample.payload().to_bytes();
-        let Some(t) = from_bytes::<T>(&bytes) else {
-            refused(
-                &flow.refused_size,
-                format_args!("{} bytes, a {} sample has {}", bytes.len(), s.name(), s.sample_size()),
-            );
-            continue;
+        let Some(t) = from_bytes::<T>(bytes) else {
+            let what = format_args!("{} bytes, a {} sample has {}", bytes.len(), s.name(), s.sample_size());
+            return self.refused(&flow.refused_size, what);
         };
-        if let Err(r) = t.header().check(T::KIND, &ctx.expect) {
-            refused(&flow.refused_header[r.code()], format_args!("{r}"));
-            continue;
+        if let Err(r) = t.header().check(T::KIND, &self.ctx.expect) {
+            return self.refused(&flow.refused_header[r.code()], format_args!("{r}"));
         }
         if matches!(s, Service::Command | Service::State)
-            && let Err(o) = owner.admit(t.header().sender_id, now)
+            && let Err(o) = self.owner.admit(t.header().sender_id, now)
         {
-            refused(
+            let sender = t.header().sender_id;
+            return self.refused(
                 &flow.refused_not_owner,
-                format_args!("sender {:016x} while sender {o:016x} owns the stream", t.header().sender_id),
+                format_args!("sender {sender:016x} while sender {o:016x} owns the stream"),
             );
-            continue;
         }
-        if publish_in_place(&publisher, |p: &mut T| *p = t).is_err() {
+        // Noted before it is published: the command answering a state can leave this
+        // machine before this task runs again.
+        note_import(s, &t, now, &self.ctx);
+        if publish_in_place(&self.publisher, |p: &mut T| *p = t).is_err() {
             flow.send_errors.fetch_add(1, Ordering::Relaxed);
-            continue;
+            return;
         }
-        if let Some(n) = &notifier {
+        if let Some(n) = &self.notifier {
             let _ = n.notify();
         }
         flow.forwarded.fetch_add(1, Ordering::Relaxed);
-        note_import(s, &t, now, &ctx);
     }
-    Ok(())
 }
 
 /// Timings of an imported sample, in this machine's clock only.

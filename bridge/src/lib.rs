@@ -13,6 +13,7 @@
 //! - [`netconf`]: the Zenoh configuration: endpoints, mutual TLS, access control.
 //! - [`certs`]: a CA and per-machine certificates (for tests and labs).
 //! - [`refusals`]: refused peers (TLS, access control) counted and logged.
+//! - [`runtime`]: Zenoh's runtimes in a bridge process (one worker).
 //! - [`stats`]: counters and latency histograms.
 //! - [`report`]: `bridge.json`, typed.
 #![warn(missing_docs)]
@@ -24,6 +25,7 @@ pub mod operator;
 pub mod owner;
 pub mod refusals;
 pub mod report;
+pub mod runtime;
 pub mod services;
 pub mod stats;
 

@@ -174,6 +174,15 @@ pub enum Role {
 }
 
 impl Role {
+    /// Whether a bridge of this role may run Zenoh on one worker ([`crate::runtime`]):
+    /// the two ends of a remote arm's command and state streams. A `loop` bridge serves
+    /// remote monitors, whose telemetry waits for room in their queues (congestion
+    /// control *block*) inside Zenoh's tasks: with one worker that wait would hold up
+    /// every other stream.
+    pub fn may_use_one_worker(self) -> bool {
+        matches!(self, Role::Hardware | Role::Controller)
+    }
+
     /// The role's default directions.
     pub fn directions(self) -> Directions {
         use Service::*;

@@ -21,6 +21,13 @@ use std::time::Duration;
 /// The service variant: inter-process, ports used on one thread each.
 pub type Svc = ipc::Service;
 
+/// The same services with ports that may move between threads (each port behind a
+/// mutex): for a bridge that publishes from Zenoh's receiving task. Interoperates with
+/// [`Svc`] (the same shared memory, only the in-process policy differs).
+pub type SvcThreadsafe = ipc_threadsafe::Service;
+
+use iceoryx2::service::Service as IoxService;
+
 /// A failure to set up communication, naming the service.
 #[derive(Debug, thiserror::Error)]
 pub enum PortError {
@@ -114,9 +121,9 @@ pub fn quiet_iceoryx2_log() {
 }
 
 /// A node of the stack, with the services of one run prefix.
-pub struct Ipc {
+pub struct Ipc<S: IoxService = Svc> {
     /// The iceoryx2 node.
-    pub node: Node<Svc>,
+    pub node: Node<S>,
     /// The run prefix.
     pub prefix: Prefix,
 }
@@ -124,6 +131,19 @@ pub struct Ipc {
 impl Ipc {
     /// Create the node (this also removes the resources of dead nodes of earlier runs).
     pub fn new(prefix: &Prefix, node_name: &str) -> Result<Ipc, PortError> {
+        Self::create(prefix, node_name)
+    }
+}
+
+impl Ipc<SvcThreadsafe> {
+    /// [`Ipc::new`] with ports that may move between threads ([`SvcThreadsafe`]).
+    pub fn new_threadsafe(prefix: &Prefix, node_name: &str) -> Result<Self, PortError> {
+        Self::create(prefix, node_name)
+    }
+}
+
+impl<S: IoxService> Ipc<S> {
+    fn create(prefix: &Prefix, node_name: &str) -> Result<Self, PortError> {
         quiet_iceoryx2_log();
         let name = format!("rtbot-{}-{node_name}", prefix.as_str());
         let node_name_v =
@@ -131,7 +151,7 @@ impl Ipc {
         let node = NodeBuilder::new()
             .name(&node_name_v)
             .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<Svc>()
+            .create::<S>()
             .map_err(|e| PortError::Node { node: name.clone(), message: format!("{e:?}") })?;
         Ok(Ipc { node, prefix: prefix.clone() })
     }
@@ -140,7 +160,7 @@ impl Ipc {
         &self,
         service: &str,
         history: usize,
-    ) -> Result<PortFactory<Svc, T, ()>, PortError> {
+    ) -> Result<PortFactory<S, T, ()>, PortError> {
         let sn = ServiceName::new(service)
             .map_err(|e| PortError::Service { service: service.into(), message: format!("{e:?}") })?;
         self.node
@@ -162,7 +182,7 @@ impl Ipc {
             })
     }
 
-    fn event(&self, service: &str) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, PortError> {
+    fn event(&self, service: &str) -> Result<iceoryx2::service::port_factory::event::PortFactory<S>, PortError> {
         let sn = ServiceName::new(service)
             .map_err(|e| PortError::Service { service: service.into(), message: format!("{e:?}") })?;
         self.node
@@ -180,7 +200,7 @@ impl Ipc {
     pub fn publisher<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         service: &str,
-    ) -> Result<Publisher<Svc, T, ()>, PortError> {
+    ) -> Result<Publisher<S, T, ()>, PortError> {
         let factory = self.pubsub::<T>(service, 1)?;
         if max_publishers(service) == 1
             && let Some(owner) = self.live_publisher::<T>(service)
@@ -210,7 +230,7 @@ impl Ipc {
 
     fn check_service<T: Debug + ZeroCopySend + Copy + 'static>(&self, service: &str) -> Result<(), PortError> {
         let Ok(sn) = ServiceName::new(service) else { return Ok(()) };
-        if !Svc::does_exist(&sn, self.node.config(), MessagingPattern::PublishSubscribe).unwrap_or(false) {
+        if !S::does_exist(&sn, self.node.config(), MessagingPattern::PublishSubscribe).unwrap_or(false) {
             return Ok(());
         }
         match self.publisher_nodes::<T>(service) {
@@ -231,7 +251,7 @@ impl Ipc {
         &self,
         service: &str,
         buffer: usize,
-    ) -> Result<Subscriber<Svc, T, ()>, PortError> {
+    ) -> Result<Subscriber<S, T, ()>, PortError> {
         self.pubsub::<T>(service, 1)?
             .subscriber_builder()
             .buffer_size(buffer.clamp(1, MONITOR_BUFFER))
@@ -245,7 +265,7 @@ impl Ipc {
     }
 
     /// Notifier of an event service.
-    pub fn notifier(&self, service: &str) -> Result<Notifier<Svc>, PortError> {
+    pub fn notifier(&self, service: &str) -> Result<Notifier<S>, PortError> {
         self.event(service)?.notifier_builder().create().map_err(|e| PortError::Port {
             what: "notifier",
             service: service.into(),
@@ -254,7 +274,7 @@ impl Ipc {
     }
 
     /// Listener of an event service.
-    pub fn listener(&self, service: &str) -> Result<Listener<Svc>, PortError> {
+    pub fn listener(&self, service: &str) -> Result<Listener<S>, PortError> {
         self.event(service)?.listener_builder().create().map_err(|e| PortError::Port {
             what: "listener",
             service: service.into(),
@@ -263,35 +283,35 @@ impl Ipc {
     }
 
     /// Command publisher.
-    pub fn command_publisher(&self) -> Result<Publisher<Svc, CommandSample, ()>, PortError> {
+    pub fn command_publisher(&self) -> Result<Publisher<S, CommandSample, ()>, PortError> {
         self.publisher(&self.prefix.command())
     }
     /// Command subscriber.
-    pub fn command_subscriber(&self, buffer: usize) -> Result<Subscriber<Svc, CommandSample, ()>, PortError> {
+    pub fn command_subscriber(&self, buffer: usize) -> Result<Subscriber<S, CommandSample, ()>, PortError> {
         self.subscriber(&self.prefix.command(), buffer)
     }
     /// State publisher.
-    pub fn state_publisher(&self) -> Result<Publisher<Svc, StateSample, ()>, PortError> {
+    pub fn state_publisher(&self) -> Result<Publisher<S, StateSample, ()>, PortError> {
         self.publisher(&self.prefix.state())
     }
     /// State subscriber.
-    pub fn state_subscriber(&self, buffer: usize) -> Result<Subscriber<Svc, StateSample, ()>, PortError> {
+    pub fn state_subscriber(&self, buffer: usize) -> Result<Subscriber<S, StateSample, ()>, PortError> {
         self.subscriber(&self.prefix.state(), buffer)
     }
     /// Telemetry publisher.
-    pub fn telemetry_publisher(&self) -> Result<Publisher<Svc, TelemetrySample, ()>, PortError> {
+    pub fn telemetry_publisher(&self) -> Result<Publisher<S, TelemetrySample, ()>, PortError> {
         self.publisher(&self.prefix.telemetry())
     }
     /// Telemetry subscriber.
-    pub fn telemetry_subscriber(&self, buffer: usize) -> Result<Subscriber<Svc, TelemetrySample, ()>, PortError> {
+    pub fn telemetry_subscriber(&self, buffer: usize) -> Result<Subscriber<S, TelemetrySample, ()>, PortError> {
         self.subscriber(&self.prefix.telemetry(), buffer)
     }
     /// Operator publisher.
-    pub fn operator_publisher(&self) -> Result<Publisher<Svc, OperatorSample, ()>, PortError> {
+    pub fn operator_publisher(&self) -> Result<Publisher<S, OperatorSample, ()>, PortError> {
         self.publisher(&self.prefix.operator())
     }
     /// Operator subscriber.
-    pub fn operator_subscriber(&self) -> Result<Subscriber<Svc, OperatorSample, ()>, PortError> {
+    pub fn operator_subscriber(&self) -> Result<Subscriber<S, OperatorSample, ()>, PortError> {
         self.subscriber(&self.prefix.operator(), 8)
     }
 }
@@ -333,7 +353,7 @@ impl std::fmt::Display for PublisherNode {
     }
 }
 
-impl Ipc {
+impl<S: IoxService> Ipc<S> {
     /// The publishers connected to `service` now, with their nodes' names and pids.
     /// Allocates and reads iceoryx2's node files: call it off the control loop.
     pub fn publisher_nodes<T: Debug + ZeroCopySend + Copy + 'static>(
@@ -349,7 +369,7 @@ impl Ipc {
             CallbackProgression::Continue
         });
         let mut nodes = Vec::new();
-        let _ = Node::<Svc>::list(self.node.config(), |state| {
+        let _ = Node::<S>::list(self.node.config(), |state| {
             let (id, details, alive) = match &state {
                 NodeState::Alive(v) => (v.id().value(), v.details().clone(), true),
                 NodeState::Dead(v) => (v.id().value(), v.details().clone(), false),
@@ -397,7 +417,7 @@ impl Ipc {
         });
         let Some(node) = node else { return Some(false) };
         let mut alive = None;
-        Node::<Svc>::list(self.node.config(), |state| {
+        Node::<S>::list(self.node.config(), |state| {
             match &state {
                 NodeState::Alive(v) if v.id().value() == node => alive = Some(true),
                 NodeState::Dead(v) if v.id().value() == node => alive = Some(false),
@@ -450,8 +470,8 @@ impl Ipc {
 /// Loan a sample, zero it in place, let `fill` write it, and send it: the payload is
 /// written directly in shared memory. Returns the number of subscribers reached.
 #[inline]
-pub fn publish_in_place<T: Debug + ZeroCopySend + Copy>(
-    publisher: &Publisher<Svc, T, ()>,
+pub fn publish_in_place<S: IoxService, T: Debug + ZeroCopySend + Copy>(
+    publisher: &Publisher<S, T, ()>,
     fill: impl FnOnce(&mut T),
 ) -> Result<usize, iceoryx2::port::SendError> {
     let mut s = publisher.loan_uninit().map_err(iceoryx2::port::SendError::from)?;

@@ -91,6 +91,11 @@ pub struct RunArgs {
     /// Common names that may publish operator requests, comma-separated.
     #[arg(long, value_delimiter = ',')]
     pub operators: Vec<String>,
+    /// Run Zenoh's tasks on one worker thread (`bridge::runtime`), and every export with
+    /// congestion control drop: lower latency, slower recovery after a link failure
+    /// (docs/distributed.md). Not with the `loop` role, which serves remote monitors.
+    #[arg(long)]
+    pub zenoh_one_worker: bool,
     /// Scenario file (the model hash arriving samples must carry).
     #[arg(long, default_value = "config/scenarios/default.toml")]
     pub scenario: PathBuf,
@@ -182,6 +187,15 @@ fn directions(a: &RunArgs) -> Result<Directions> {
 }
 
 fn serve(a: RunArgs) -> Result<ExitCode> {
+    if a.zenoh_one_worker {
+        anyhow::ensure!(
+            a.role.may_use_one_worker(),
+            "--zenoh-one-worker: not with the `{}` role, whose remote monitors' telemetry waits for room inside Zenoh's tasks",
+            a.role.name()
+        );
+        // SAFETY: `rtbot bridge` has started no thread and made no Zenoh call yet.
+        unsafe { bridge::runtime::use_one_worker() };
+    }
     let name = a.name.clone().unwrap_or_else(hostname);
     let net = NetConfig {
         listen: a.listen.clone(),
@@ -208,17 +222,19 @@ fn serve(a: RunArgs) -> Result<ExitCode> {
         expect: expect_of(&a.scenario)?,
         net,
         ping_every_ms: 0,
+        never_block: a.zenoh_one_worker,
     };
     let b = bridge::Bridge::start(opts).context("starting the bridge")?;
     let names = |l: &[Service]| l.iter().map(|s| s.name()).collect::<Vec<_>>().join(",");
     println!(
-        "bridge: prefix {}, {} as {name}, {}{}; export [{}], import [{}]",
+        "bridge: prefix {}, {} as {name}, {}{}; export [{}], import [{}]{}",
         prefix.as_str(),
         a.role.name(),
         if a.listen.is_empty() { String::new() } else { format!("listening on {} ", a.listen.join(" ")) },
         if a.connect.is_empty() { String::new() } else { format!("connected to {}", a.connect.join(" ")) },
         names(&directions.export),
-        names(&directions.import)
+        names(&directions.import),
+        if a.zenoh_one_worker { "; Zenoh on one worker, every export drop" } else { "" }
     );
     let mut hw = a.hardware.as_deref().map(|k| start_hardware(k, &a)).transpose()?;
     let end = a.duration.map(|d| std::time::Instant::now() + Duration::from_secs_f64(d));

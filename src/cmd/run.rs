@@ -284,6 +284,9 @@ fn spawn_bridge(plan: &Plan, endpoint: &str, args: &Args, run_dir: &Path, out: &
     if let Some(n) = &args.name {
         cmd.args(["--name", n]);
     }
+    if args.zenoh_one_worker {
+        cmd.arg("--zenoh-one-worker");
+    }
     ChildProc::spawn("bridge", cmd, out).context("starting the bridge to the remote hardware side")
 }
 

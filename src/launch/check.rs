@@ -82,6 +82,10 @@ pub struct RunArgs {
     /// With --remote-hardware: this machine's name, its certificate's common name (default: the host name).
     #[arg(long)]
     pub name: Option<String>,
+    /// With --remote-hardware: the bridge runs Zenoh on one worker (`rtbot bridge
+    /// --zenoh-one-worker`; lower latency, slower recovery: docs/distributed.md).
+    #[arg(long)]
+    pub zenoh_one_worker: bool,
 }
 
 impl Default for RunArgs {
@@ -106,6 +110,7 @@ impl Default for RunArgs {
             foxglove: None,
             foxglove_hz: monitor::mcap::live::DEFAULT_LIVE_HZ,
             remote_hardware: None,
+            zenoh_one_worker: false,
             tls_dir: PathBuf::from("certs"),
             name: None,
         }
