@@ -186,7 +186,8 @@ fn directions(a: &RunArgs) -> Result<Directions> {
     Ok(Directions::new(export, import)?)
 }
 
-fn serve(a: RunArgs) -> Result<ExitCode> {
+/// `--zenoh-one-worker`: refused for the `loop` role, else Zenoh's runtimes on one worker.
+fn one_worker(a: &RunArgs) -> Result<()> {
     if a.zenoh_one_worker {
         anyhow::ensure!(
             a.role.may_use_one_worker(),
@@ -196,17 +197,26 @@ fn serve(a: RunArgs) -> Result<ExitCode> {
         // SAFETY: `rtbot bridge` has started no thread and made no Zenoh call yet.
         unsafe { bridge::runtime::use_one_worker() };
     }
-    let name = a.name.clone().unwrap_or_else(hostname);
-    let net = NetConfig {
+    Ok(())
+}
+
+fn net_config(a: &RunArgs, name: &str) -> NetConfig {
+    NetConfig {
         listen: a.listen.clone(),
         connect: a.connect.clone(),
-        tls: TlsFiles::in_dir(&a.tls_dir, &name),
+        tls: TlsFiles::in_dir(&a.tls_dir, name),
         access: Access {
             commanders: a.commanders.clone(),
             hardware: a.hardware_peers.clone(),
             operators: a.operators.clone(),
         },
-    };
+    }
+}
+
+fn serve(a: RunArgs) -> Result<ExitCode> {
+    one_worker(&a)?;
+    let name = a.name.clone().unwrap_or_else(hostname);
+    let net = net_config(&a, &name);
     if a.print_config {
         println!("{}", serde_json::to_string_pretty(&net.to_json()?)?);
         return Ok(ExitCode::SUCCESS);
