@@ -130,11 +130,7 @@ fn check<const N: usize>(name: &str, pressing: bool, laws: &[&str]) {
         );
         assert!(r.running_ticks > 10_000 && r.rejected == 0, "{name} {law}: it ran ({r:?})");
         assert!(r.tip_max_m < 1e-3, "{name} {law}: tip error {:.3} mm", r.tip_max_m * 1e3);
-        // Open finding: the impedance law on the ur5-like wrist (1.3e-4 kg m^2, its
-        // rotational gains capped by stability at 1 kHz) reaches 0.15 deg while pressing,
-        // above the 0.1 deg; bounded here at 0.2 deg (README, docs/control.md).
-        let rot_bound = if pressing && *law == "cartesian_impedance" { 0.2 } else { 0.1 };
-        assert!(r.rot_max_rad < f64::to_radians(rot_bound), "{name} {law}: {:.4} deg", r.rot_max_rad.to_degrees());
+        assert!(r.rot_max_rad < 0.1f64.to_radians(), "{name} {law}: {:.4} deg", r.rot_max_rad.to_degrees());
         if pressing {
             assert!((r.force_mean_n - 10.0).abs() < 0.5, "{name} {law}: force {:.3} N", r.force_mean_n);
         } else {
