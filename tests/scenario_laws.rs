@@ -145,13 +145,8 @@ fn every_law_tracks_the_pose_line_on_the_6_and_7_joint_arms() {
     check::<7>("panda-pose-line.toml", false, LAWS);
 }
 
-/// The laws that press on the table with the 7-joint arm. Open finding: `clik_rnea_pd`
-/// with the scenario's joint gains (400 M_ii, 40 M_ii) diverges there after about 4 s;
-/// with 1600 M_ii, 80 M_ii the coupled wrist is unstable at 1 kHz even in free motion.
-const PANDA_PRESS_LAWS: &[&str] = &["computed_torque", "cartesian_impedance"];
-
 #[test]
 fn every_law_presses_10_n_while_drawing_a_square_on_the_6_and_7_joint_arms() {
     check::<6>("ur5-square-press.toml", true, LAWS);
-    check::<7>("panda-square-press.toml", true, PANDA_PRESS_LAWS);
+    check::<7>("panda-square-press.toml", true, LAWS);
 }
