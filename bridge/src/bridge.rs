@@ -6,11 +6,12 @@
 //!   (telemetry, operator); each sample's bytes are put, unchanged, on the Zenoh key of the
 //!   same name (express; commands and states dropped rather than queued behind a
 //!   congested link, since a late command is worth nothing; telemetry and operator
-//!   requests never dropped; commands and states at Zenoh's real-time priority).
+//!   requests never dropped, unless [`Options::never_block`]; commands and states at
+//!   Zenoh's real-time priority).
 //! - **Import** (Zenoh to iceoryx2), in Zenoh's receiving task (no hand-over to another
-//!   thread, which would cost a wake-up per sample): each arriving payload must have the sample's exact
-//!   size and pass the header check (magic, contract version, kind, model hash, joint
-//!   count); commands and states must come from the stream's one live sender
+//!   thread): each arriving payload must have the sample's exact size and pass the
+//!   header check (magic, contract version, kind, model hash, joint count); commands
+//!   and states must come from the stream's one live sender
 //!   ([`crate::owner`]). A refused sample is counted by reason and logged, never
 //!   published. An accepted one is published into this machine's iceoryx2, and the
 //!   matching event is notified, so local processes cannot tell it from a local sample.
