@@ -282,8 +282,9 @@ impl<const N: usize> ControllerNode<N> {
         let req = RtRequest::for_process(self.args.cpu, self.args.no_rt, self.timing.fifo_priority, true);
         let granted = rtsys::setup::apply(&req);
         println!(
-            "controller: {} joints, {} Hz, {} clock, prefix {}, {}",
+            "controller: {} joints, law {}, {} Hz, {} clock, prefix {}, {}",
             N,
+            self.ctl.law_name(),
             self.timing.rate_hz,
             self.timing.clock.name(),
             self.prefix.as_str(),
@@ -471,6 +472,7 @@ impl<const N: usize> ControllerNode<N> {
         if let Some(dir) = &self.args.run_dir {
             let cx = report::ReportContext {
                 rate_hz: self.timing.rate_hz,
+                law: self.ctl.law_name(),
                 clock: self.timing.clock.name(),
                 overruns: self.sched.overruns(),
                 bad_senders: &bad,

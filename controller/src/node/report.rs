@@ -10,6 +10,8 @@ use std::path::Path;
 /// What `controller.json` holds besides the counters and histograms.
 pub(crate) struct ReportContext<'a, const N: usize> {
     pub rate_hz: f64,
+    /// The control law that ran (`[controller] law`).
+    pub law: &'static str,
     pub clock: &'static str,
     pub overruns: u64,
     pub bad_senders: &'a [SenderReport],
@@ -25,6 +27,7 @@ pub(crate) fn document<const N: usize>(cx: &ReportContext<N>, c: &Counters, h: &
     let info = &cx.info;
     serde_json::json!({
         "rate_hz": cx.rate_hz,
+        "law": cx.law,
         "clock": cx.clock,
         "ticks": c.ticks,
         "deadline_misses": c.deadline_misses,
