@@ -10,21 +10,11 @@ mod common;
 use common::*;
 use monitor::report::Report;
 use std::path::PathBuf;
-use std::process::Command;
 
 /// A run of `scenario` for 6 s into a fresh folder; its report.
 fn run(scenario: &str, tag: &str) -> (Report, PathBuf) {
-    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("any-arm-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let o = Command::new(exe())
-        .args(["run", "--scenario", scenario, "--duration", "6", "--view", "none", "--max-miss-fraction", "1"])
-        .arg("--out")
-        .arg(&out)
-        .current_dir(root())
-        .output()
-        .expect("run rtbot run");
-    let log = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
-    let r = monitor::report::read(&out).unwrap_or_else(|e| panic!("no report ({e}): {log}"));
+    let args = ["--scenario", scenario, "--duration", "6", "--view", "none", "--max-miss-fraction", "1"];
+    let (r, out, _) = run_to_report(&format!("any-arm-{tag}"), &args);
     (r, out)
 }
 

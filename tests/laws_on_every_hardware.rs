@@ -12,7 +12,6 @@ mod common;
 use common::*;
 use monitor::report::Report;
 use std::path::PathBuf;
-use std::process::Command;
 
 const LAWS: [&str; 3] = ["clik_rnea_pd", "computed_torque", "cartesian_impedance"];
 
@@ -28,21 +27,12 @@ fn with_law(law: &str) -> String {
     path
 }
 
-/// A 6 s run of `law` on `hardware` into a fresh folder: its report and folder.
+/// A 6 s run of `law` on `hardware` into a fresh folder: its report, folder and output.
 fn run(law: &str, hardware: &str, k: usize) -> (Report, PathBuf, String) {
-    let out =
-        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("law-{hardware}-{law}-{k}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let o = Command::new(exe())
-        .args(["run", "--scenario", &with_law(law), "--hardware", hardware, "--duration", "6", "--view", "none"])
-        .args(["--max-miss-fraction", "1", "--no-figures", "--out"])
-        .arg(&out)
-        .current_dir(root())
-        .output()
-        .expect("run rtbot run");
-    let log = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
-    let r = monitor::report::read(&out).unwrap_or_else(|e| panic!("{hardware} {law}: no report ({e}): {log}"));
-    (r, out, log)
+    let sc = with_law(law);
+    let args = ["--scenario", &sc, "--hardware", hardware, "--duration", "6", "--view", "none"];
+    let args = [&args[..], &["--max-miss-fraction", "1", "--no-figures"]].concat();
+    run_to_report(&format!("law-{hardware}-{law}-{k}"), &args)
 }
 
 /// Runs of every law on `hardware`. A VM stall that stops the arm safely or starves the

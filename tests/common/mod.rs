@@ -22,6 +22,19 @@ pub fn scenario() -> String {
     root().join("config/scenarios/default.toml").display().to_string()
 }
 
+/// `rtbot run <args> --out <folder>` from the repository root, the folder fresh under
+/// the tests' temporary directory (`name` and this process's id): its report (a panic
+/// with the run's output when there is none), the folder and the output.
+pub fn run_to_report(name: &str, args: &[&str]) -> (monitor::report::Report, PathBuf, String) {
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = Command::new(exe()).arg("run").args(args).arg("--out").arg(&out).current_dir(root()).output();
+    let o = o.expect("run rtbot run");
+    let log = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    let r = monitor::report::read(&out).unwrap_or_else(|e| panic!("{name}: no report ({e}): {log}"));
+    (r, out, log)
+}
+
 /// The default scenario with 200-period timeouts ([`tolerant`]).
 pub fn tolerant_scenario() -> String {
     static PATH: std::sync::OnceLock<String> = std::sync::OnceLock::new();
