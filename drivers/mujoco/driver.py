@@ -545,6 +545,14 @@ def _on_signal(_sig, _frm):
     STOP = True
 
 
+def percentiles_us(v: np.ndarray) -> dict:
+    """p50, p99 and max of `v` (ns) in us, rounded to 0.1 us (empty: all 0)."""
+    if len(v) == 0:
+        return {"p50": 0.0, "p99": 0.0, "max": 0.0}
+    p50, p99 = np.percentile(v, [50, 99])
+    return {"p50": round(float(p50) / 1e3, 1), "p99": round(float(p99) / 1e3, 1), "max": round(float(v.max()) / 1e3, 1)}
+
+
 def wait_until_ns(t_ns: int, spin_ns: int = 50_000) -> int:
     now = now_ns()
     if now + spin_ns < t_ns:
@@ -640,6 +648,10 @@ def main(argv=None) -> int:
     lost_ns = int(info.exit_after_controller_lost_s * 1e9)
     wait_timeout = iox2.Duration.from_nanos(period_ns * 3 // 2)
     st = StateSample()
+    # Per period (ring of the newest 65536, ns): the driver's own work from its wake-up to
+    # the state's publish, and a fresh command's publish to that wake-up.
+    work_ns, delivery_ns = np.zeros(1 << 16, np.int64), np.zeros(1 << 16, np.int64)
+    n_work = n_delivery = 0
     # No collector pauses in the loop (reference counting frees the loop's temporaries).
     gc.collect()
     gc.freeze()
@@ -773,10 +785,19 @@ def main(argv=None) -> int:
             state_ready.notify()
         except Exception as e:  # noqa: BLE001 - a failed send is not fatal
             print(f"mujoco-driver: publish failed: {e!r}", file=sys.stderr)
+        work_ns[n_work & 0xFFFF] = h.publish_time_ns - now
+        n_work += 1
+        if fresh and 0 <= now - last_cmd_pub < 1_000_000_000:  # else another machine's clock
+            delivery_ns[n_delivery & 0xFFFF] = now - last_cmd_pub
+            n_delivery += 1
 
     print(f"mujoco-driver: {periods} periods, {commands_applied} commands applied, {rejected} rejected"
           f"{f' (first: {first_reject})' if first_reject else ''}, {missed} periods without a fresh command, "
           f"{plant.safe_stop_events} safe stops", flush=True)
+    timing = {"work_us": percentiles_us(work_ns[:min(n_work, 1 << 16)]),
+              "command_delivery_us": percentiles_us(delivery_ns[:min(n_delivery, 1 << 16)])}
+    print("mujoco-driver: per period (us), wake-up to state published "
+          f"{timing['work_us']}; command published to the driver's wake-up {timing['command_delivery_us']}", flush=True)
     if args.run_dir is not None:
         args.run_dir.mkdir(parents=True, exist_ok=True)
         doc = {
@@ -788,6 +809,7 @@ def main(argv=None) -> int:
             "rejected_by_reason": rejected_by,
             "missed_periods": missed,
             "safe_stop_events": plant.safe_stop_events,
+            "timing": timing,
             "bad_senders": senders.report(f"rtbot/{pre}/command"),
             "process": {"pid": pinfo.pid, "core": pinfo.core,
                         "policy": "SCHED_FIFO" if pinfo.sched_policy == 1 else "SCHED_OTHER",
