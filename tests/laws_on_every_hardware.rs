@@ -37,7 +37,7 @@ fn run(law: &str, hardware: &str, k: usize) -> (Report, PathBuf, String) {
 
 /// Runs of every law on `hardware`. A VM stall that stops the arm safely or starves the
 /// run of fresh states on the Rust hardware sides is not this test's subject: one more
-/// try then. The MuJoCo driver (Python) falls behind its period on 3-7 % of the ticks
+/// try then. With the MuJoCo driver (Python) 3-7 % of the ticks have no fresh state
 /// (`docs/control.md`), and with the impedance law the tip then turns up to 0.52 deg
 /// (5 runs: 0.015-0.52): there the verdict is not asserted and the orientation bound is
 /// 1 deg (open finding).
