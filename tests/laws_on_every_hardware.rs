@@ -37,10 +37,10 @@ fn run(law: &str, hardware: &str, k: usize) -> (Report, PathBuf, String) {
 
 /// Runs of every law on `hardware`. A VM stall that stops the arm safely or starves the
 /// run of fresh states on the Rust hardware sides is not this test's subject: one more
-/// try then. With the MuJoCo driver (Python) 3-7 % of the ticks have no fresh state
-/// (`docs/control.md`), and with the impedance law the tip then turns up to 0.52 deg
-/// (5 runs: 0.015-0.52): there the verdict is not asserted and the orientation bound is
-/// 1 deg (open finding).
+/// try then. On MuJoCo the tip turned up to 0.52 deg (impedance law, five runs:
+/// 0.015-0.52) in runs whose starts had no fresh state (before the launcher waited for
+/// the driver, `docs/control.md`): there the verdict is not asserted and the orientation
+/// bound is 1 deg until more runs show the margin (open finding).
 fn every_law_runs_on(hardware: &str) {
     let _alone = alone();
     for law in LAWS {

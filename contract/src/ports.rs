@@ -111,6 +111,10 @@ fn owned(service: &str, owner: &PublisherNode) -> PortError {
 /// Capacity of the buffers of subscribers that must not miss samples (the monitor).
 pub const MONITOR_BUFFER: usize = 8192;
 
+/// Operator requests a subscriber keeps (8 lost 4 of 40 requests sent every 15 ms while
+/// a loaded machine stalled the monitor).
+pub const OPERATOR_BUFFER: usize = 256;
+
 /// Subscribers a publish-subscribe service takes: the controller or the hardware side,
 /// and up to seven monitors or other observers (a bridge, a test's watcher).
 pub const MAX_SUBSCRIBERS: usize = 8;
@@ -310,9 +314,10 @@ impl<S: IoxService> Ipc<S> {
     pub fn operator_publisher(&self) -> Result<Publisher<S, OperatorSample, ()>, PortError> {
         self.publisher(&self.prefix.operator())
     }
-    /// Operator subscriber.
+    /// Operator subscriber, with room for [`OPERATOR_BUFFER`] requests: a burst of
+    /// requests during a stall of the receiver is kept, not overwritten.
     pub fn operator_subscriber(&self) -> Result<Subscriber<S, OperatorSample, ()>, PortError> {
-        self.subscriber(&self.prefix.operator(), 8)
+        self.subscriber(&self.prefix.operator(), OPERATOR_BUFFER)
     }
 }
 
