@@ -398,8 +398,8 @@ impl<T: Wire> Importer<T> {
     /// Check one arriving payload and publish it, or count and log its refusal.
     fn accept(&mut self, bytes: &[u8]) {
         let now = now_ns();
-        let (s, stats) = (self.s, self.ctx.stats.clone());
-        let flow = stats.inn(s);
+        let s = self.s;
+        let flow = self.ctx.stats.inn(s);
         flow.received.fetch_add(1, Ordering::Relaxed);
         let Some(t) = from_bytes::<T>(bytes) else {
             let what = format_args!("{} bytes, a {} sample has {}", bytes.len(), s.name(), s.sample_size());

@@ -14,7 +14,7 @@ use anyhow::{Context, Result};
 use rtbot::launch::check::{self, Checked};
 use rtbot::launch::{Plan, Role};
 use rtsys::child::{ChildProc, Output, describe};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -302,20 +302,24 @@ const HARDWARE_READY_TIMEOUT: Duration = Duration::from_secs(30);
 fn wait_until_ready(hardware: &mut ChildProc, log: &Path, timeout: Duration) {
     let t0 = Instant::now();
     while t0.elapsed() < timeout && hardware.try_status().is_none() {
-        if std::fs::read(log).is_ok_and(|b| b.contains(&b'\n')) {
+        if complete_first_line(log).is_some() {
             return;
         }
         std::thread::sleep(Duration::from_millis(5));
     }
 }
 
-fn first_line(path: &PathBuf, timeout: Duration) -> Option<String> {
-    use std::io::BufRead;
+/// The first line of the log at `path`, once it is written in full (with its newline).
+fn complete_first_line(path: &Path) -> Option<String> {
+    let text = std::fs::read(path).ok()?;
+    let end = text.iter().position(|&b| b == b'\n')?;
+    Some(String::from_utf8_lossy(&text[..end]).into_owned())
+}
+
+fn first_line(path: &Path, timeout: Duration) -> Option<String> {
     let t0 = Instant::now();
     while t0.elapsed() < timeout {
-        if let Ok(f) = std::fs::File::open(path)
-            && let Some(Ok(l)) = std::io::BufReader::new(f).lines().next()
-        {
+        if let Some(l) = complete_first_line(path) {
             return Some(l);
         }
         std::thread::sleep(Duration::from_millis(20));
