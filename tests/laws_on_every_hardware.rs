@@ -38,10 +38,9 @@ fn run(law: &str, hardware: &str, k: usize) -> (Report, PathBuf, String) {
 /// Runs of every law on `hardware`. A VM stall that stops the arm safely or starves the
 /// run of fresh states on the Rust hardware sides is not this test's subject: one more
 /// try then. On MuJoCo the tip turned up to 0.52 deg (impedance law, five runs:
-/// 0.015-0.52) in runs whose starts had no fresh state (before the launcher waited for
-/// the driver, `docs/control.md`): there the verdict is not asserted and the orientation
-/// bound is 1 deg until more runs show the margin, and the tip's 2 mm (1.35 mm once,
-/// impedance law, after the fix; open findings).
+/// 0.015-0.52), and its starts have ticks without a fresh state (the driver still
+/// loading, `docs/control.md`): there the verdict is not asserted and the bounds are
+/// 1 deg and 2 mm (open findings).
 fn every_law_runs_on(hardware: &str) {
     let _alone = alone();
     for law in LAWS {

@@ -130,13 +130,12 @@ fn start(args: &Args, c: &Checked, run_dir: &Path, view: monitor::ViewMode) -> R
         }
         v
     };
-    let mut hardware = match &args.remote_hardware {
+    let hardware = match &args.remote_hardware {
         Some(endpoint) => spawn_bridge(&plan, endpoint, args, run_dir, &log(Role::Hardware))?,
         None => plan
             .spawn(Role::Hardware, &rt(c.cpus.get(1)), &log(Role::Hardware))
             .context("starting the hardware side")?,
     };
-    wait_until_ready(&mut hardware, &run_dir.join(Role::Hardware.log_name()), HARDWARE_READY_TIMEOUT);
     let mut ctl = rt(c.cpus.first());
     if args.remote_hardware.is_some() {
         ctl.push("--remote-hardware".into());
@@ -289,24 +288,6 @@ fn spawn_bridge(plan: &Plan, endpoint: &str, args: &Args, run_dir: &Path, out: &
         cmd.arg("--zenoh-one-worker");
     }
     ChildProc::spawn("bridge", cmd, out).context("starting the bridge to the remote hardware side")
-}
-
-/// How long the controller's start waits for the hardware side's start-up line.
-const HARDWARE_READY_TIMEOUT: Duration = Duration::from_secs(30);
-
-/// Wait until the hardware side has written its start-up line (it has its ports and
-/// enters its loop), has ended, or `timeout` passed: the controller's clock starts after
-/// it, so a slow start (the MuJoCo driver imports MuJoCo and builds its model, about
-/// 150 ms here) is not counted as ticks without a fresh state. What the hardware side
-/// does next (ending early, never sending a state) the run's checks report as before.
-fn wait_until_ready(hardware: &mut ChildProc, log: &Path, timeout: Duration) {
-    let t0 = Instant::now();
-    while t0.elapsed() < timeout && hardware.try_status().is_none() {
-        if complete_first_line(log).is_some() {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
 }
 
 /// The first line of the log at `path`, once it is written in full (with its newline).
