@@ -53,3 +53,38 @@ fn the_six_and_seven_joint_arms_press_their_square_in_the_three_process_loop() {
         }
     }
 }
+
+#[test]
+fn the_six_joint_arm_runs_its_joint_space_moves_in_the_three_process_loop_and_the_report_counts_them() {
+    let _alone = alone();
+    let sc = tolerant("ur5-joint-moves.toml");
+    // 6 s: the first joint-space move (2 s), the Cartesian move, and most of the move back.
+    let (r, out) = (1..=3)
+        .map(|k| run(&sc, &format!("joint-moves-{k}")))
+        .find(|(r, _)| r.safety.stale_states == 0 && r.safety.safe_stop_events == 0 && r.tracking.unknown_ticks < 30)
+        .unwrap_or_else(|| panic!("three runs, each with a hardware loss, a safe stop or unknown errors"));
+    assert_eq!(r.verdict, monitor::Verdict::Pass, "{:?}", r.verdict_reasons);
+    let t = &r.tracking;
+    assert!(t.joint_move_samples > 3000 && t.joint_move_samples < t.samples, "{t:?}");
+    assert!(t.joint_move_error_max_rad > 0.0 && t.joint_move_error_max_rad < 0.1f64.to_radians(), "{t:?}");
+    // The report's joint-space figures are those of the run's own rows: RUNNING ticks
+    // flagged JOINT_MOVE (256) whose error is known.
+    let csv = std::fs::read_to_string(out.join("samples.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (flags, ph, err) = (col("flags"), col("phase"), col("joint_error_rad"));
+    let (mut n, mut max) = (0u64, 0.0f64);
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        let joint_move = f[flags].parse::<u32>().unwrap() & 256 != 0;
+        if joint_move && f[ph] == "2" && !f[err].is_empty() {
+            n += 1;
+            max = max.max(f[err].parse::<f64>().unwrap().abs());
+        }
+    }
+    assert_eq!(n, t.joint_move_samples, "rows flagged as joint-space moves");
+    assert!((max - t.joint_move_error_max_rad).abs() < 1e-12, "{max} vs {}", t.joint_move_error_max_rad);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("joint-space moves (RUNNING ticks:"), "{md}");
+}

@@ -3,7 +3,7 @@
 //! loop with the simulator (`hardware_sim::plant`, in this process, 1 kHz of simulated
 //! time), tracks the pose line and the pressed square within the targets of issue 13:
 //! tip error < 1 mm and < 0.1 deg while running, contact force 10 +/- 0.5 N (mean) while
-//! pressing.
+//! pressing; and the joint-space moves of the 6- and 7-joint scenarios.
 
 use contract::scenario::{LAWS, Scenario};
 use contract::wire::phase;
@@ -45,13 +45,13 @@ fn every_shipped_scenario_passes_the_preflight_or_is_refused_as_documented() {
         prepare(sc.robot.chain.clone().into_model::<3>().unwrap(), &sc, false).unwrap();
     }
     for law in LAWS {
-        for name in ["ur5-pose-line.toml", "ur5-square-press.toml"] {
+        for name in ["ur5-pose-line.toml", "ur5-square-press.toml", "ur5-joint-moves.toml"] {
             let mut sc = scenario(name);
             sc.controller.law = law.to_string();
             let p = prepare(sc.robot.chain.clone().into_model::<6>().unwrap(), &sc, false);
             assert!(p.is_ok(), "{name} with {law}: {}", p.err().unwrap());
         }
-        for name in ["panda-pose-line.toml", "panda-square-press.toml"] {
+        for name in ["panda-pose-line.toml", "panda-square-press.toml", "panda-joint-moves.toml"] {
             let mut sc = scenario(name);
             sc.controller.law = law.to_string();
             let p = prepare(sc.robot.chain.clone().into_model::<7>().unwrap(), &sc, false);
@@ -72,11 +72,21 @@ struct Run {
     force_std_n: f64,
     running_ticks: usize,
     rejected: usize,
+    /// Running ticks of joint-space moves, and the largest `|q_d - q|` on them (rad).
+    joint_move_ticks: usize,
+    joint_move_err_max_rad: f64,
+    /// The joint reference on the first running tick at trajectory time `probe_s`.
+    q_d_at_probe: Option<Vec<f64>>,
 }
 
 /// `duration_s` of the scenario with `law`, the controller and the simulator stepped in
 /// turn at the scenario's rate.
 fn closed_loop<const N: usize>(sc: &Scenario, law: &str, duration_s: f64, settle_s: f64) -> Run {
+    closed_loop_probed::<N>(sc, law, duration_s, settle_s, f64::INFINITY)
+}
+
+/// [`closed_loop`], keeping the joint reference at trajectory time `probe_s` (s).
+fn closed_loop_probed<const N: usize>(sc: &Scenario, law: &str, duration_s: f64, settle_s: f64, probe_s: f64) -> Run {
     let mut sc = sc.clone();
     sc.controller.law = law.to_string();
     let model = sc.robot.chain.clone().into_model::<N>().unwrap();
@@ -96,6 +106,13 @@ fn closed_loop<const N: usize>(sc: &Scenario, law: &str, duration_s: f64, settle
             run.rot_max_rad = run.rot_max_rad.max(rot.angle_between(out.ee_ref_rot));
             run.running_ticks += 1;
             forces.push(force.length());
+            if out.joint_move {
+                run.joint_move_ticks += 1;
+                run.joint_move_err_max_rad = run.joint_move_err_max_rad.max((out.q_d - q).amax());
+            }
+        }
+        if out.phase == phase::RUNNING && run.q_d_at_probe.is_none() && out.t_traj_s >= probe_s {
+            run.q_d_at_probe = Some(out.q_d.iter().copied().collect());
         }
         let mut cmd = if out.hold {
             JointCommand::hold()
@@ -149,4 +166,74 @@ fn every_law_tracks_the_pose_line_on_the_6_and_7_joint_arms() {
 fn every_law_presses_10_n_while_drawing_a_square_on_the_6_and_7_joint_arms() {
     check::<6>("ur5-square-press.toml", true, LAWS);
     check::<7>("panda-square-press.toml", true, LAWS);
+}
+
+/// Every law on a scenario of joint-space moves: the tip and orientation bounds of the
+/// other scenarios (against FK of the joint reference during the moves), the joints on
+/// their reference during the moves, and the reference on the move's target when it
+/// ends (a redundant arm's CLIK then pulls the elbow toward the rest posture in the
+/// hold that follows: probed on the hold's first tick).
+fn check_joint_moves<const N: usize>(name: &str) {
+    let sc = scenario(name);
+    let end_of_first_move = 2.0;
+    let target =
+        sc.trajectory.joint_move(end_of_first_move - 1e-9).expect("the task starts with a joint-space move").to;
+    assert!(sc.trajectory.joint_move(end_of_first_move + 0.1).is_none(), "{name}: a hold follows");
+    for law in LAWS {
+        let r = closed_loop_probed::<N>(&sc, law, 12.0, 1.0, end_of_first_move);
+        println!(
+            "{name} {law}: tip max {:.1} um, orientation max {:.4} deg, joints max {:.4} deg over {} joint-move ticks",
+            r.tip_max_m * 1e6,
+            r.rot_max_rad.to_degrees(),
+            r.joint_move_err_max_rad.to_degrees(),
+            r.joint_move_ticks
+        );
+        assert!(r.running_ticks > 10_000 && r.rejected == 0, "{name} {law}: it ran ({r:?})");
+        assert!(r.joint_move_ticks > 5_000, "{name} {law}: the joint-space moves ran ({r:?})");
+        assert!(r.tip_max_m < 1e-3, "{name} {law}: tip error {:.3} mm", r.tip_max_m * 1e3);
+        assert!(r.rot_max_rad < 0.1f64.to_radians(), "{name} {law}: {:.4} deg", r.rot_max_rad.to_degrees());
+        assert!(
+            r.joint_move_err_max_rad < 0.1f64.to_radians(),
+            "{name} {law}: joints {:.4} deg",
+            r.joint_move_err_max_rad.to_degrees()
+        );
+        let q_d = r.q_d_at_probe.expect("the probe tick ran");
+        for i in 0..N {
+            assert!(
+                (q_d[i] - target[i]).abs() < 1e-6,
+                "{name} {law}: joint {} at {} rad, target {}",
+                i + 1,
+                q_d[i],
+                target[i]
+            );
+        }
+    }
+}
+
+#[test]
+fn every_law_follows_joint_space_moves_on_the_6_and_7_joint_arms() {
+    check_joint_moves::<6>("ur5-joint-moves.toml");
+    check_joint_moves::<7>("panda-joint-moves.toml");
+}
+
+#[test]
+fn a_joint_space_move_too_fast_for_a_joint_is_refused_by_the_preflight_with_its_time_and_joint() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let robot = root.join("config/robots/ur5-like.urdf");
+    // The first move in 0.1 s instead of 2 s: the shoulder's 20 deg need 375 deg/s at
+    // the profile's peak (1.875 x 200 deg/s).
+    let text = std::fs::read_to_string(root.join("config/scenarios/ur5-joint-moves.toml"))
+        .unwrap()
+        .replace("\"../robots/ur5-like.urdf\"", &format!("{:?}", robot.display().to_string()))
+        .replacen("duration_s = 2.0", "duration_s = 0.1", 1);
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("joint-fast-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("s.toml"), text).unwrap();
+    let sc = Scenario::load(&dir.join("s.toml")).unwrap();
+    let model = sc.robot.chain.clone().into_model::<6>().unwrap();
+    let limit = model.joints.iter().map(|j| j.limit.velocity_rad_s).fold(f64::INFINITY, f64::min);
+    let e = prepare(model, &sc, false).err().expect("too fast").to_string();
+    println!("{e} (the slowest joint's limit {limit:.3} rad/s)");
+    assert!(e.contains("needs") && e.contains("above its limit") && e.contains("at t = 0.0"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

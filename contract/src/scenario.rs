@@ -353,6 +353,10 @@ struct SegSpec {
     #[serde(default)]
     turn_deg: Option<Spanned<[f64; 3]>>,
     #[serde(default)]
+    q_deg: Option<Spanned<Vec<f64>>>,
+    #[serde(default)]
+    q: Option<Spanned<Vec<f64>>>,
+    #[serde(default)]
     duration_s: Option<Spanned<f64>>,
     #[serde(default)]
     hold_s: Option<Spanned<f64>>,
@@ -643,7 +647,10 @@ impl Scenario {
         };
         let trajectory = match (&f.trajectory, &f.task) {
             (Some(t), None) => line_trajectory(&cx, t, start_point)?,
-            (None, Some(t)) => task_path(&cx, t, start_point)?,
+            (None, Some(t)) => {
+                let start = TaskStart { robot: &robot, point: start_point, q: start_q.as_deref(), q_hint: &q_hint };
+                task_path(&cx, t, &start, start_orientation(&cx, &f.start)?)?
+            }
             _ => return Err(cx.err(0, "task", "give exactly one of [trajectory] (a line) and [task] (segments)")),
         };
         let wrench = match &f.wrench {
@@ -840,16 +847,22 @@ fn start_orientation(cx: &Cx, s: &StartSpec) -> Result<Option<DMat3>, SpecError>
 
 /// The tip position (m) of `robot` at `q` (rad).
 fn tip_at(robot: &RobotSpec, q: &[f64]) -> DVec3 {
+    tip_pose_at(robot, q).0
+}
+
+/// The tip pose of `robot` at `q` (rad or m per joint): position (m) and orientation.
+fn tip_pose_at(robot: &RobotSpec, q: &[f64]) -> (DVec3, DMat3) {
     struct Fk<'a>(&'a [f64]);
     impl robot::DofVisitor for Fk<'_> {
-        type Output = DVec3;
-        fn visit<const N: usize>(self, model: robot::Model<N>) -> DVec3 {
+        type Output = (DVec3, DMat3);
+        fn visit<const N: usize>(self, model: robot::Model<N>) -> Self::Output {
             let mut d = robot::Data::new(&model);
             let q = robot::JVec::<N>::from_fn(|i, _| self.0[i]);
-            robot::kinematics::forward_kinematics(&model, &mut d, &q).pos
+            let p = robot::kinematics::forward_kinematics(&model, &mut d, &q);
+            (p.pos, p.rot)
         }
     }
-    robot::dispatch(robot.chain.clone(), Fk(q)).unwrap_or(DVec3::NAN)
+    robot::dispatch(robot.chain.clone(), Fk(q)).unwrap_or((DVec3::NAN, DMat3::NAN))
 }
 
 /// A timing profile by name: `constant` (or `constant_velocity`), `quintic` (or
@@ -889,9 +902,19 @@ fn line_trajectory(cx: &Cx, t: &TrajSpec, start_point: DVec3) -> Result<Trajecto
     }
 }
 
+/// Where a task starts: what its joint-space moves need to place the tip at their
+/// targets (the robot, and the start's orientation by FK of the start configuration).
+struct TaskStart<'a> {
+    robot: &'a RobotSpec,
+    point: DVec3,
+    q: Option<&'a [f64]>,
+    q_hint: &'a [f64],
+}
+
 /// `[task]`: segments from the start (`[[task.segments]]`), repeated `repeat` times
-/// (an integer, or `"forever"`; 1 by default).
-fn task_path(cx: &Cx, t: &TaskSpec, start_point: DVec3) -> Result<Trajectory, SpecError> {
+/// (an integer, or `"forever"`; 1 by default). `start_rot` is `[start] rpy_deg`.
+fn task_path(cx: &Cx, t: &TaskSpec, start: &TaskStart, start_rot: Option<DMat3>) -> Result<Trajectory, SpecError> {
+    let start_point = start.point;
     let repeat = match t.repeat.as_ref() {
         None => Repeat::Times(1),
         Some(v) => match v.get_ref() {
@@ -902,10 +925,22 @@ fn task_path(cx: &Cx, t: &TaskSpec, start_point: DVec3) -> Result<Trajectory, Sp
     };
     let mut moves = Vec::with_capacity(t.segments.len());
     let mut p = start_point;
+    // The start's orientation, solved only when a joint-space move needs it.
+    let mut r_start: Option<DMat3> = None;
     for (k, seg) in t.segments.iter().enumerate() {
-        let m = segment(cx, seg, k, p)?;
-        if let Move::Pose { by_m, .. } = m {
-            p += by_m;
+        let m = if seg.get_ref().q_deg.is_some() || seg.get_ref().q.is_some() {
+            let r0 = match r_start {
+                Some(r) => r,
+                None => *r_start.insert(start_rotation(cx, seg.span().start, start, start_rot)?),
+            };
+            joint_segment(cx, seg, k, start.robot, &r0)?
+        } else {
+            segment(cx, seg, k, p)?
+        };
+        match m {
+            Move::Pose { by_m, .. } => p += by_m,
+            Move::Joint { tip_m, .. } => p = tip_m,
+            Move::Hold { .. } => {}
         }
         moves.push(m);
     }
@@ -943,6 +978,97 @@ fn segment(cx: &Cx, seg: &Spanned<SegSpec>, k: usize, from: DVec3) -> Result<Mov
         None => Profile::Quintic,
     };
     Ok(Move::Pose { by_m, turn_rad, duration_s, profile })
+}
+
+/// The start's tip orientation: FK of the start configuration (the given joint values,
+/// or IK of the start pose from its hint, as the controller will solve it).
+fn start_rotation(cx: &Cx, at: usize, start: &TaskStart, rpy: Option<DMat3>) -> Result<DMat3, SpecError> {
+    let q = match start.q {
+        Some(q) => q.to_vec(),
+        None => {
+            let s = robot::ik::start::Start::Tip { point: start.point, rot: rpy, hint: start.q_hint };
+            solve_start(start.robot, &s).map_err(|e| {
+                cx.err(at, "task.segments", format!("a joint-space move needs the start configuration: {e}"))
+            })?
+        }
+    };
+    Ok(tip_pose_at(start.robot, &q).1)
+}
+
+/// IK of `start` on `robot` (rad or m per joint).
+fn solve_start(robot: &RobotSpec, start: &robot::ik::start::Start) -> Result<Vec<f64>, String> {
+    struct Solve<'a, 'b>(&'a robot::ik::start::Start<'b>);
+    impl robot::DofVisitor for Solve<'_, '_> {
+        type Output = Result<Vec<f64>, String>;
+        fn visit<const N: usize>(self, model: robot::Model<N>) -> Self::Output {
+            robot::ik::start::start_configuration(&model, self.0)
+                .map(|q| q.as_slice().to_vec())
+                .map_err(|e| e.to_string())
+        }
+    }
+    robot::dispatch(robot.chain.clone(), Solve(start)).map_err(|e| e.to_string())?
+}
+
+/// A joint-space `[[task.segments]]` entry (number `k`): `q_deg` (deg per joint; only
+/// for revolute joints) or `q` (rad or m per joint), `duration_s`, `profile`; the
+/// target within every joint's position limits. `r_start` is the start's tip
+/// orientation.
+fn joint_segment(
+    cx: &Cx,
+    seg: &Spanned<SegSpec>,
+    k: usize,
+    robot: &RobotSpec,
+    r_start: &DMat3,
+) -> Result<Move, SpecError> {
+    let (at, s) = (seg.span().start, seg.get_ref());
+    let field = |name: &str| format!("task.segments[{k}].{name}");
+    if s.by_m.is_some() || s.to_m.is_some() || s.turn_deg.is_some() || s.hold_s.is_some() {
+        return Err(cx.err(at, &field("q_deg"), "a joint-space move has q_deg or q, duration_s and profile only"));
+    }
+    let joints = joint_info(robot);
+    let (name, v, deg) = match (&s.q_deg, &s.q) {
+        (Some(v), None) => ("q_deg", v, true),
+        (None, Some(v)) => ("q", v, false),
+        _ => return Err(cx.err(at, &field("q_deg"), "give one of q_deg (deg) and q (rad or m)")),
+    };
+    let dof = joints.len();
+    if v.get_ref().len() != dof || v.get_ref().iter().any(|x| !x.is_finite()) {
+        let unit = if deg { "angles (deg)" } else { "values (rad or m)" };
+        return Err(cx.err(v.span().start, &field(name), format!("needs {dof} finite {unit}, one per joint")));
+    }
+    let mut to = [0.0; robot::path::MAX_MOVE_JOINTS];
+    for (i, (x, (jname, kind, limit))) in v.get_ref().iter().zip(&joints).enumerate() {
+        if deg && *kind == robot::JointKind::Prismatic {
+            let msg = format!("joint {} ({jname}) is prismatic: give the target as q (rad or m)", i + 1);
+            return Err(cx.err(v.span().start, &field(name), msg));
+        }
+        to[i] = if deg { x.to_radians() } else { *x };
+        if let Some(bound) = limit.violated_bound(to[i]) {
+            let msg =
+                format!("joint {} ({jname}): {} is beyond its limit {}", i + 1, kind.show(to[i]), kind.show(bound));
+            return Err(cx.err(v.span().start, &field(name), msg));
+        }
+    }
+    let Some(d) = &s.duration_s else { return Err(cx.err(at, &field("duration_s"), "a move needs duration_s")) };
+    let duration_s = cx.num(d, &field("duration_s"), 1e-3, 1e6)?;
+    let profile = match &s.profile {
+        Some(p) => profile(cx, p, &field("profile"), &s.blend_fraction)?,
+        None => Profile::Quintic,
+    };
+    let (tip_m, rot) = tip_pose_at(robot, &to[..dof]);
+    Ok(Move::Joint { to, duration_s, profile, tip_m, tip_rel: rot * r_start.transpose() })
+}
+
+/// Every joint's name, kind and limits.
+fn joint_info(robot: &RobotSpec) -> Vec<(String, robot::JointKind, robot::model::JointLimit)> {
+    struct Info;
+    impl robot::DofVisitor for Info {
+        type Output = Vec<(String, robot::JointKind, robot::model::JointLimit)>;
+        fn visit<const N: usize>(self, model: robot::Model<N>) -> Self::Output {
+            model.joints.iter().map(|j| (j.name.clone(), j.kind, j.limit)).collect()
+        }
+    }
+    robot::dispatch(robot.chain.clone(), Info).unwrap_or_default()
 }
 
 /// `[controller] law`, one of [`LAWS`].

@@ -127,3 +127,64 @@ fn a_start_given_as_a_tip_pose_is_solved_to_that_pose_and_rpy_needs_a_point() {
     let msg = load("rpy-q", &text).0.expect_err("rpy without a point").to_string();
     assert!(msg.contains("start.rpy_deg") && msg.contains("needs point_m"), "{msg}");
 }
+
+/// The ur5 joint-space scenario's text, its robot path made absolute.
+fn ur5_joint_moves_text() -> String {
+    let robot = root().join("config/robots/ur5-like.urdf");
+    std::fs::read_to_string(root().join("config/scenarios/ur5-joint-moves.toml"))
+        .unwrap()
+        .replace("\"../robots/ur5-like.urdf\"", &format!("{:?}", robot.display().to_string()))
+}
+
+#[test]
+fn a_joint_space_move_puts_the_tip_where_fk_of_its_target_does_and_later_moves_start_there() {
+    let s = Scenario::load(&root().join("config/scenarios/ur5-joint-moves.toml")).unwrap();
+    let model = s.robot.chain.clone().into_model::<6>().unwrap();
+    let mut d = robot::Data::new(&model);
+    let q0 = robot::JVec::<6>::from_column_slice(s.start_q.as_ref().unwrap());
+    let r0 = robot::kinematics::forward_kinematics(&model, &mut d, &q0).rot;
+    let to = s.trajectory.joint_move(1.0).expect("the first segment is a joint-space move").to;
+    let q1 = robot::JVec::<6>::from_fn(|i, _| to[i]);
+    let expect: Vec<f64> = [20.0f64, -62.0, 96.0, -124.0, -90.0, 15.0].iter().map(|d| d.to_radians()).collect();
+    assert_eq!(&to[..6], expect.as_slice(), "q_deg read in degrees, in order");
+    let tip = robot::kinematics::forward_kinematics(&model, &mut d, &q1);
+    // End of the move (2 s), and after the hold and the 6 cm rise with a 10 deg pitch.
+    let at_end = s.trajectory.sample_pose(2.0, &r0);
+    assert!((at_end.p - tip.pos).length() < 1e-12, "the path continues at FK of the target");
+    assert!(robot::spatial::rot_log(at_end.rot * tip.rot.transpose()).length() < 1e-12);
+    let after = s.trajectory.sample_pose(4.3, &r0);
+    assert!((after.p - (tip.pos + glam::DVec3::new(0.0, 0.0, 0.06))).length() < 1e-12);
+    let turned = robot::spatial::rot_from_axis_angle(glam::DVec3::Y, 10f64.to_radians()) * tip.rot;
+    assert!(robot::spatial::rot_log(after.rot * turned.transpose()).length() < 1e-12);
+    // The profile's rates are those of the move's 2 s minimum-jerk profile.
+    let (h, j) = (1e-6, s.trajectory.joint_move(0.7).unwrap());
+    let (a, b) = (s.trajectory.joint_move(0.7 + h).unwrap(), s.trajectory.joint_move(0.7 - h).unwrap());
+    assert!(((a.s - b.s) / (2.0 * h) - j.ds).abs() < 1e-7 && ((a.ds - b.ds) / (2.0 * h) - j.dds).abs() < 1e-5);
+    // The next pass's move has another key: the controller captures its start again.
+    assert_ne!(s.trajectory.joint_move(0.5).unwrap().key, s.trajectory.joint_move(7.4 + 0.5).unwrap().key);
+}
+
+#[test]
+fn a_bad_joint_space_move_is_refused_naming_the_segment_and_the_joint() {
+    let good = "q_deg = [20.0, -62.0, 96.0, -124.0, -90.0, 15.0]";
+    for (tag, bad, expect) in [
+        ("short", "q_deg = [20.0, -62.0, 96.0]", "needs 6 finite angles (deg), one per joint"),
+        ("limit", "q_deg = [20.0, -62.0, 96.0, -124.0, -90.0, 400.0]", "joint 6"),
+        ("both", "q_deg = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\nq = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]", "give one of q_deg"),
+        ("mixed", &format!("{good}\nby_m = [0.0, 0.0, 0.1]"), "has q_deg or q, duration_s and profile only"),
+    ] {
+        let text = ur5_joint_moves_text().replacen(good, bad, 1);
+        let msg = load(&format!("joint-{tag}"), &text).0.expect_err(tag).to_string();
+        assert!(msg.contains("task.segments[0]") && msg.contains(expect), "{tag}: {msg}");
+        if tag == "limit" {
+            assert!(msg.contains("beyond its limit"), "{msg}");
+        }
+    }
+    // In rad, the same target loads the same.
+    let rad: Vec<String> =
+        [20.0f64, -62.0, 96.0, -124.0, -90.0, 15.0].iter().map(|d| d.to_radians().to_string()).collect();
+    let text = ur5_joint_moves_text().replacen(good, &format!("q = [{}]", rad.join(", ")), 1);
+    let (s, _) = load("joint-rad", &text);
+    let to = s.unwrap().trajectory.joint_move(1.0).unwrap().to;
+    assert!((to[5] - 15f64.to_radians()).abs() < 1e-15);
+}

@@ -6,6 +6,7 @@
 //! CLOCK_MONOTONIC, iceoryx2 ports, latency histograms, telemetry.
 #![warn(missing_docs)]
 
+pub mod joint_move;
 pub mod law;
 pub mod node;
 pub mod replay;

@@ -1,7 +1,8 @@
 //! A control law replayed offline along a trajectory with the arm on its reference
 //! (the measured state is the law's own joint reference): what `rtbot plan` computes,
-//! with the same law objects as the real-time loop.
+//! with the same law objects and joint-space moves as the real-time loop.
 
+use crate::joint_move::{JointMoveInterp, reference_at};
 use crate::law::{ControlLaw, Law, LawOutput, Reference};
 use crate::step::Measured;
 use glam::{DMat3, DVec3};
@@ -46,10 +47,20 @@ impl<const N: usize> Replay<'_, N> {
         law.reset(q_start);
         let mut m = Measured { q: *q_start, qd: JVec::zeros(), force: self.wrench.force, safe_stop: false };
         let mut out = LawOutput::default();
+        let mut joint_move = JointMoveInterp::default();
         let steps = (self.horizon_s / self.dt_s).round() as usize;
         for k in 0..=steps {
             let t_s = (k as f64 * self.dt_s).min(self.horizon_s);
-            let reference = Reference { pose: self.traj.sample_pose(t_s, &self.orientation), wrench: self.wrench };
+            let reference = match self.traj.joint_move(t_s) {
+                Some(j) => {
+                    let js = joint_move.sample(&j, law.joint_reference());
+                    reference_at(self.model, &mut data, &js, self.wrench)
+                }
+                None => {
+                    joint_move.forget();
+                    Reference { pose: self.traj.sample_pose(t_s, &self.orientation), wrench: self.wrench, joint: None }
+                }
+            };
             m.q = *law.joint_reference();
             law.update(self.model, &mut data, &reference, &m, self.dt_s, &mut out);
             m.qd = out.qd_d;

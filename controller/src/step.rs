@@ -5,6 +5,7 @@
 //! the force loop) and the [`Law`] the scenario names (`[controller] law`), which turns
 //! the reference and the measured state into the joint command ([`crate::law`]).
 
+use crate::joint_move::{JointMoveInterp, reference_at};
 use crate::law::{ControlLaw, Law, LawOutput};
 pub use crate::supervisor::HOLD_RAMP_S;
 use crate::supervisor::{Supervisor, SupervisorConfig};
@@ -69,6 +70,8 @@ pub struct Output<const N: usize> {
     pub phase: u32,
     /// A joint reference was clamped to its limit.
     pub limit_clamped: bool,
+    /// The reference is a joint-space move.
+    pub joint_move: bool,
 }
 
 /// Fixed settings of the step: the supervisor's and the configured law.
@@ -88,6 +91,7 @@ pub struct Controller<const N: usize> {
     sup: Supervisor,
     law: Law<N>,
     out: LawOutput<N>,
+    joint_move: JointMoveInterp<N>,
 }
 
 impl<const N: usize> Controller<N> {
@@ -97,16 +101,17 @@ impl<const N: usize> Controller<N> {
         let data = Data::new(&model);
         let mut law = cfg.law;
         law.reset(&q_start);
-        Controller { model, data, sup: Supervisor::new(cfg.supervisor, traj), law, out: LawOutput::default() }
+        let sup = Supervisor::new(cfg.supervisor, traj);
+        Controller { model, data, sup, law, out: LawOutput::default(), joint_move: JointMoveInterp::default() }
     }
 
     /// Run a step and undo it: touches the same code and memory as the next real step,
     /// so that it finds them in the caches (a VM flushes L1 on every exit). The loop calls
     /// it in the spin before a release.
     pub fn warm_up(&mut self, t_s: f64, measured: Option<&Measured<N>>) {
-        let (state, law) = (self.sup.state, self.law.clone());
+        let (state, law, joint_move) = (self.sup.state, self.law.clone(), self.joint_move);
         let _ = std::hint::black_box(self.step(t_s, measured));
-        (self.sup.state, self.law) = (state, law);
+        (self.sup.state, self.law, self.joint_move) = (state, law, joint_move);
     }
 
     /// End-effector pose at `q`: position (m) and orientation, with the step's buffers.
@@ -154,23 +159,31 @@ impl<const N: usize> Controller<N> {
         };
         if m.safe_stop {
             let resume = self.sup.safe_stop();
-            self.law.reset(&m.q);
+            self.reset_law(&m.q);
             return self.hold_output(resume);
         }
         // The attach sets the task's time for now: it does not advance again this tick.
         let mut dt_task = dt;
         if self.sup.needs_attach() {
             dt_task = 0.0;
-            self.law.reset(&m.q);
+            self.reset_law(&m.q);
             let tip = forward_kinematics(&self.model, &mut self.data, &m.q);
             jacobian_from_fk(&mut self.data);
             let v = self.data.jacobian.fixed_rows::<3>(0) * m.qd;
             self.sup.attach(t_s, tip.pos, DVec3::new(v[0], v[1], v[2]), tip.rot);
         }
-        let tr = self.sup.track(t_s, dt_task, m.force);
+        let mut tr = self.sup.track(t_s, dt_task, m.force);
         let (law_dt, after_gap) = self.sup.law_dt(dt);
         if after_gap {
-            self.law.reset(&m.q);
+            self.reset_law(&m.q);
+        }
+        match tr.joint_move {
+            Some(j) => {
+                let js = self.joint_move.sample(&j, self.law.joint_reference());
+                tr.reference = reference_at(&self.model, &mut self.data, &js, tr.reference.wrench);
+                self.sup.note_reference_tip(tr.reference.pose.p);
+            }
+            None => self.joint_move.forget(),
         }
         self.law.update(&self.model, &mut self.data, &tr.reference, m, law_dt, &mut self.out);
         let o = &self.out;
@@ -188,7 +201,15 @@ impl<const N: usize> Controller<N> {
             t_traj_s: tr.t_traj_s,
             phase: self.sup.phase(),
             limit_clamped: o.limit_clamped,
+            joint_move: tr.joint_move.is_some(),
         }
+    }
+
+    /// Start the law's joint reference at `q` (rad); a joint-space move under way
+    /// captures it again from there.
+    fn reset_law(&mut self, q: &JVec<N>) {
+        self.law.reset(q);
+        self.joint_move.forget();
     }
 
     fn hold_output(&mut self, resume: bool) -> Output<N> {
@@ -208,6 +229,7 @@ impl<const N: usize> Controller<N> {
             t_traj_s: self.sup.t_traj_s(),
             phase: self.sup.phase(),
             limit_clamped: false,
+            joint_move: false,
         }
     }
 }

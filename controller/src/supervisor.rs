@@ -10,6 +10,7 @@ use crate::timescale::TimeScale;
 use contract::wire::phase;
 use glam::{DMat3, DQuat, DVec3};
 use robot::dynamics::Wrench;
+use robot::path::JointMoveSample;
 use robot::trajectory::{Line, PoseSample, Profile, Trajectory};
 
 /// How long a hold takes to bring the reference to rest, and a resume to bring it back
@@ -74,10 +75,14 @@ pub struct SupervisorState {
 /// A reference for the law, with the phase and trajectory time it belongs to.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Tracking {
-    /// For the law.
+    /// For the law (during a joint-space move its pose is only the straight line
+    /// between the move's ends: the controller replaces it by FK of the joint
+    /// reference it interpolates from `joint_move`).
     pub reference: Reference,
     /// Trajectory time (s); 0 during an approach.
     pub t_traj_s: f64,
+    /// The joint-space move under way, its rates scaled to real time.
+    pub joint_move: Option<JointMoveSample>,
 }
 
 /// See the module docs.
@@ -237,7 +242,7 @@ impl Supervisor {
         if let Some(a) = self.state.approach {
             let ta = t_s - a.t0_s;
             if ta < a.line.duration_s {
-                return Tracking { reference: approach_reference(&a, ta), t_traj_s: 0.0 };
+                return Tracking { reference: approach_reference(&a, ta), t_traj_s: 0.0, joint_move: None };
             }
             self.state.approach = None;
             self.state.scale.restart(0.0);
@@ -267,7 +272,15 @@ impl Supervisor {
         }
         s.last_ref = target.p;
         s.phase = if s.operator_hold && s.scale.at_rest() { phase::HOLDING } else { phase::RUNNING };
-        Tracking { reference: Reference { pose: target, wrench }, t_traj_s: tau }
+        let joint_move = self.traj.joint_move(tau).map(|j| s.scale.scale_joint_move(j));
+        Tracking { reference: Reference { pose: target, wrench, joint: None }, t_traj_s: tau, joint_move }
+    }
+
+    /// The tip reference the controller resolved this tick (m): FK of the joint
+    /// reference during a joint-space move, for finding the task again after a loss.
+    #[inline]
+    pub fn note_reference_tip(&mut self, p: DVec3) {
+        self.state.last_ref = p;
     }
 }
 
@@ -287,5 +300,5 @@ fn approach_reference(a: &Approach, ta: f64) -> Reference {
     let axis = if angle.abs() > 1e-12 { axis } else { DVec3::X };
     let rot = DMat3::from_quat(DQuat::from_axis_angle(axis, angle * s.clamp(0.0, 1.0)) * a.from);
     let (w, dw) = (axis * (angle * ds), axis * (angle * dds));
-    Reference { pose: PoseSample { p: c.p, v: c.v, a: c.a, rot, w, dw }, wrench: Wrench::ZERO }
+    Reference { pose: PoseSample { p: c.p, v: c.v, a: c.a, rot, w, dw }, wrench: Wrench::ZERO, joint: None }
 }

@@ -8,6 +8,7 @@
 //! `p'(tau) speed` and acceleration `p''(tau) speed^2 + p'(tau) d speed/dt`
 //! ([`TimeScale::scale`]).
 
+use robot::path::JointMoveSample;
 use robot::trajectory::{CartesianSample, PoseSample};
 
 /// See the module docs.
@@ -90,6 +91,14 @@ impl TimeScale {
         c.a = c.a * (self.speed * self.speed) + c.v * self.dspeed;
         c.v *= self.speed;
         c
+    }
+
+    /// [`TimeScale::scale`] for a joint-space move's profile rates.
+    #[inline]
+    pub fn scale_joint_move(&self, mut j: JointMoveSample) -> JointMoveSample {
+        j.dds = j.dds * (self.speed * self.speed) + j.ds * self.dspeed;
+        j.ds *= self.speed;
+        j
     }
 
     /// [`TimeScale::scale`] for a pose sample: the angular velocity and acceleration by

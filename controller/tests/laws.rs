@@ -102,7 +102,7 @@ fn situation<const N: usize>(arm: &Arm<N>) -> (Reference, Measured<N>) {
         force: DVec3::ZERO,
         safe_stop: false,
     };
-    (Reference { pose, wrench }, m)
+    (Reference { pose, wrench, joint: None }, m)
 }
 
 fn run_law<const N: usize>(name: &str, arm: &Arm<N>) -> (LawOutput<N>, Reference, Measured<N>) {
@@ -252,7 +252,7 @@ fn closed_loop<const N: usize>(name: &str, arm: &Arm<N>) -> (f64, f64) {
             w: axis * turn * ds,
             dw: axis * turn * dds,
         };
-        let r = Reference { pose, wrench: Wrench::ZERO };
+        let r = Reference { pose, wrench: Wrench::ZERO, joint: None };
         let m = Measured { q, qd, force: DVec3::ZERO, safe_stop: false };
         law.update(&arm.model, &mut d, &r, &m, dt, &mut out);
         let now = forward_kinematics(&arm.model, &mut d, &q);

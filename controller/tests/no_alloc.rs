@@ -262,5 +262,14 @@ fn every_law_ticks_without_allocating() {
         let (c, ph) = law_ticks(sc, model, law);
         assert_eq!(c, ThreadCounts::default(), "panda, {law}: the tick allocated: {c:?}");
         assert_eq!(ph, contract::wire::phase::RUNNING, "panda, {law}");
+        // Joint-space moves: the 10 000 counted ticks cross moves, holds and a Cartesian move.
+        let sc =
+            Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios/ur5-joint-moves.toml"))
+                .unwrap();
+        assert!(sc.trajectory.joint_move(0.5).is_some() && sc.trajectory.joint_move(3.0).is_none());
+        let model = sc.robot.chain.clone().into_model::<6>().unwrap();
+        let (c, ph) = law_ticks(sc, model, law);
+        assert_eq!(c, ThreadCounts::default(), "ur5 joint-space moves, {law}: the tick allocated: {c:?}");
+        assert_eq!(ph, contract::wire::phase::RUNNING, "ur5 joint-space moves, {law}");
     }
 }

@@ -383,6 +383,8 @@ pub struct Aggregator {
     pub(crate) tracking: Running,
     pub(crate) orientation: Running,
     pub(crate) joint_error: Running,
+    /// The joint error over the running ticks of joint-space moves (`JOINT_MOVE`).
+    pub(crate) joint_move_error: Running,
     pub(crate) tracking_unknown_ticks: u64,
     pub(crate) contact_force: Running,
     /// The contact force counts from this trajectory time on: the wrench's ramp is
@@ -431,6 +433,7 @@ impl Aggregator {
             tracking: Running::default(),
             orientation: Running::default(),
             joint_error: Running::default(),
+            joint_move_error: Running::default(),
             tracking_unknown_ticks: 0,
             contact_force: Running::default(),
             force_after_traj_s: 0.0,
@@ -611,6 +614,9 @@ impl Aggregator {
                 self.tracking.push(s.tracking_error_m.abs());
                 self.orientation.push(s.orientation_error_rad.abs());
                 self.joint_error.push(s.joint_error_rad.abs());
+                if s.flags.contains(TelemetryFlags::JOINT_MOVE) {
+                    self.joint_move_error.push(s.joint_error_rad.abs());
+                }
             }
         }
         let f = &mut self.flags;
@@ -873,6 +879,12 @@ impl Aggregator {
     /// Largest joint error over running ticks whose tracking is known (rad).
     pub fn joint_error(&self) -> &Running {
         &self.joint_error
+    }
+
+    /// Largest joint error over the running ticks of joint-space moves whose tracking
+    /// is known (rad).
+    pub fn joint_move_error(&self) -> &Running {
+        &self.joint_move_error
     }
 
     /// Running ticks whose tracking error is unknown (`TRACKING_UNKNOWN`).

@@ -141,6 +141,16 @@ pub struct TrackingReport {
     pub orientation_error_rms_rad: f64,
     /// Largest joint error (rad).
     pub joint_error_max_rad: f64,
+    /// Largest joint error `max_i |q_d,i - q_i|` over the ticks of joint-space moves
+    /// (rad); 0 without such ticks.
+    #[serde(default)]
+    pub joint_move_error_max_rad: f64,
+    /// RMS of that error over those ticks (rad).
+    #[serde(default)]
+    pub joint_move_error_rms_rad: f64,
+    /// Running ticks of joint-space moves counted (those whose error is known).
+    #[serde(default)]
+    pub joint_move_samples: u64,
     /// Running ticks counted (those whose error is known).
     pub samples: u64,
     /// Running ticks whose error is unknown (no measurement at a known instant).
@@ -423,6 +433,9 @@ impl TrackingReport {
             orientation_error_max_rad: agg.orientation().max(),
             orientation_error_rms_rad: agg.orientation().rms(),
             joint_error_max_rad: agg.joint_error().max(),
+            joint_move_error_max_rad: agg.joint_move_error().max(),
+            joint_move_error_rms_rad: agg.joint_move_error().rms(),
+            joint_move_samples: agg.joint_move_error().n,
             samples: agg.tracking().n,
             unknown_ticks: agg.tracking_unknown_ticks(),
         }
@@ -711,6 +724,15 @@ impl Report {
             self.tracking.orientation_error_max_rad.to_degrees(),
             self.tracking.joint_error_max_rad.to_degrees()
         );
+        if self.tracking.joint_move_samples > 0 {
+            let _ = writeln!(
+                m,
+                "- joint-space moves (RUNNING ticks: {}): joint error max {:.4} deg, RMS {:.4} deg",
+                self.tracking.joint_move_samples,
+                self.tracking.joint_move_error_max_rad.to_degrees(),
+                self.tracking.joint_move_error_rms_rad.to_degrees()
+            );
+        }
         let _ = writeln!(
             m,
             "- contact force (states in contact: {}): mean {:.3} N, std {:.3} N",

@@ -1,9 +1,18 @@
 //! Tip paths made of segments: Cartesian moves of the tip pose (the point along a
 //! straight line, the orientation turned about one fixed axis, i.e. a slerp, both with
-//! the segment's timing profile) and holds, run once, `n` times or forever. Closed
-//! form: position, velocity and acceleration, orientation, angular velocity and
-//! acceleration at any time, without allocation (at most [`MAX_SEGMENTS`] segments,
-//! stored inline so that a path is `Copy`).
+//! the segment's timing profile), joint-space moves and holds, run once, `n` times or
+//! forever. Closed form: position, velocity and acceleration, orientation, angular
+//! velocity and acceleration at any time, without allocation (at most
+//! [`MAX_SEGMENTS`] segments, stored inline so that a path is `Copy`).
+//!
+//! A joint-space move takes the joints from wherever the joint reference is when the
+//! move begins to a target, all joints with the move's timing profile
+//! ([`Path::joint_move`] gives the target and the profile's value and rates; the
+//! controller interpolates). Its tip path is not a straight line: [`Path::sample`]
+//! gives, during such a move, only the straight line between the tip at its two ends
+//! (for distances and bookkeeping); the tip's true reference is FK of the joint
+//! reference. Cartesian moves after it start at the tip pose of its target, which the
+//! scenario computes by FK.
 
 use crate::spatial::rot_from_axis_angle;
 use crate::trajectory::{CartesianSample, Line, PoseSample, Profile};
@@ -11,6 +20,12 @@ use glam::{DMat3, DVec3};
 
 /// The most segments a path holds.
 pub const MAX_SEGMENTS: usize = 16;
+
+/// The most joints a joint-space move's target holds.
+pub const MAX_MOVE_JOINTS: usize = 12;
+
+/// A joint-space target (rad or m per joint; the first `dof` entries used).
+pub type JointTarget = [f64; MAX_MOVE_JOINTS];
 
 /// One move of a path, as a scenario gives it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -26,6 +41,21 @@ pub enum Move {
         duration_s: f64,
         /// Timing.
         profile: Profile,
+    },
+    /// Move the joints to `to` over `duration_s` with `profile`; the tip reaches the
+    /// pose `tip_m`, `tip_rel` (FK of `to`: position in m, orientation relative to the
+    /// path's start orientation, `R(to) R_start^T`).
+    Joint {
+        /// Joint target (rad or m).
+        to: JointTarget,
+        /// Duration (s).
+        duration_s: f64,
+        /// Timing.
+        profile: Profile,
+        /// The tip's position at `to` (m).
+        tip_m: DVec3,
+        /// The tip's orientation at `to` relative to the path's start orientation.
+        tip_rel: DMat3,
     },
     /// Stay for `duration_s`.
     Hold {
@@ -67,6 +97,23 @@ struct Segment {
     turn_rad: DVec3,
     /// Orientation at the segment's start relative to the path's start orientation.
     rel_start: DMat3,
+    /// The target of a joint-space move.
+    joint: Option<JointTarget>,
+}
+
+/// Where a joint-space move is at a path time ([`Path::joint_move`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointMoveSample {
+    /// Which move of which pass: changes when a new joint-space move begins.
+    pub key: u64,
+    /// The target (rad or m).
+    pub to: JointTarget,
+    /// The timing profile's value, 0 at the move's start, 1 at its end.
+    pub s: f64,
+    /// Its rate (1/s).
+    pub ds: f64,
+    /// Its second rate (1/s^2).
+    pub dds: f64,
 }
 
 /// See the module docs.
@@ -91,21 +138,34 @@ impl Path {
             duration_s: t,
             profile: Profile::Constant,
         };
-        let empty = Segment { t0_s: 0.0, line: hold(start, 1.0), turn_rad: DVec3::ZERO, rel_start: DMat3::IDENTITY };
+        let empty = Segment {
+            t0_s: 0.0,
+            line: hold(start, 1.0),
+            turn_rad: DVec3::ZERO,
+            rel_start: DMat3::IDENTITY,
+            joint: None,
+        };
         let mut segs = [empty; MAX_SEGMENTS];
         let (mut p, mut rel, mut t) = (start, DMat3::IDENTITY, 0.0);
         for (k, m) in moves.iter().enumerate() {
-            let (line, turn) = match *m {
-                Move::Pose { by_m, turn_rad, duration_s, profile } => {
-                    let len = by_m.length();
-                    let direction = if len > 0.0 { by_m / len } else { DVec3::X };
-                    (Line { start: p, direction, length_m: len, duration_s, profile }, turn_rad)
-                }
-                Move::Hold { duration_s } => (hold(p, duration_s), DVec3::ZERO),
+            let line_by = |by_m: DVec3, duration_s: f64, profile: Profile| {
+                let len = by_m.length();
+                let direction = if len > 0.0 { by_m / len } else { DVec3::X };
+                Line { start: p, direction, length_m: len, duration_s, profile }
             };
-            segs[k] = Segment { t0_s: t, line, turn_rad: turn, rel_start: rel };
+            let (line, turn, joint, rel_end) = match *m {
+                Move::Pose { by_m, turn_rad, duration_s, profile } => {
+                    (line_by(by_m, duration_s, profile), turn_rad, None, turn_matrix(turn_rad, 1.0) * rel)
+                }
+                Move::Joint { to, duration_s, profile, tip_m, tip_rel } => {
+                    let turn = crate::spatial::rot_log(tip_rel * rel.transpose());
+                    (line_by(tip_m - p, duration_s, profile), turn, Some(to), tip_rel)
+                }
+                Move::Hold { duration_s } => (hold(p, duration_s), DVec3::ZERO, None, rel),
+            };
+            segs[k] = Segment { t0_s: t, line, turn_rad: turn, rel_start: rel, joint };
             p = line.end();
-            rel = turn_matrix(turn, 1.0) * rel;
+            rel = rel_end;
             t += line.duration_s;
         }
         if repeat != Repeat::Times(1) {
@@ -145,15 +205,41 @@ impl Path {
     /// The segment and the time into it at path time `t_s`.
     #[inline]
     fn locate(&self, t_s: f64) -> (&Segment, f64) {
-        let t = match self.repeat {
-            _ if t_s <= 0.0 => 0.0,
-            Repeat::Times(n) if t_s >= self.pass_s * n as f64 => self.pass_s,
-            _ if t_s >= self.pass_s => t_s % self.pass_s,
-            _ => t_s,
+        let (k, _, ts) = self.locate_index(t_s);
+        (&self.segs[k], ts)
+    }
+
+    /// The segment's index, the pass (0-based) and the time into the segment at `t_s`.
+    #[inline]
+    fn locate_index(&self, t_s: f64) -> (usize, u64, f64) {
+        let (t, pass) = match self.repeat {
+            _ if t_s <= 0.0 => (0.0, 0),
+            Repeat::Times(n) if t_s >= self.pass_s * n as f64 => (self.pass_s, u64::from(n) - 1),
+            _ if t_s >= self.pass_s => (t_s % self.pass_s, (t_s / self.pass_s) as u64),
+            _ => (t_s, 0),
         };
         let k = self.segs[..self.len].iter().rposition(|s| s.t0_s <= t).unwrap_or(0);
         let s = &self.segs[k];
-        (s, (t - s.t0_s).min(s.line.duration_s))
+        (k, pass, (t - s.t0_s).min(s.line.duration_s))
+    }
+
+    /// The joint-space move at `t_s`, if a segment of that kind is under way (or was
+    /// the last one, once every pass is over).
+    #[inline]
+    pub fn joint_move(&self, t_s: f64) -> Option<JointMoveSample> {
+        let (k, pass, ts) = self.locate_index(t_s);
+        let seg = &self.segs[k];
+        let to = seg.joint?;
+        let l = &seg.line;
+        let (s, ds, dds) = l.profile.eval((ts / l.duration_s).clamp(0.0, 1.0));
+        let (ds, dds) =
+            if self.ended(t_s) { (0.0, 0.0) } else { (ds / l.duration_s, dds / (l.duration_s * l.duration_s)) };
+        Some(JointMoveSample { key: pass * MAX_SEGMENTS as u64 + k as u64, to, s, ds, dds })
+    }
+
+    /// Whether any segment is a joint-space move.
+    pub fn has_joint_moves(&self) -> bool {
+        self.segs[..self.len].iter().any(|s| s.joint.is_some())
     }
 
     /// Whether every pass is over at `t_s`.

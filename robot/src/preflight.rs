@@ -1,5 +1,6 @@
 //! Feasibility of a trajectory before anything moves: walk it through position IK
-//! and return the first violation, located in time by bisection.
+//! (a joint-space move: its joint interpolation, as the controller runs it) and return
+//! the first violation, located in time by bisection.
 
 use crate::JVec;
 use crate::data::Data;
@@ -164,18 +165,20 @@ pub fn preflight<const N: usize>(
     };
     let mut first_limit: Option<LimitCrossing> = None;
     let mut q_prev = q;
+    // The joint-space move under way: its key and where it started.
+    let mut joint_move: Option<(u64, JVec<N>)> = None;
     for k in 0..=steps {
         let t = (k as f64 * opts.dt_s).min(horizon);
-        let target = traj.sample(t).p;
-        let err = solve_position(model, &mut data, &mut q, target, opts.tol_m, 60);
-        if err > 1e-6 {
-            let d = distance(target).unwrap_or(err);
-            return Err(PreflightError::Unreachable { t_s: t, point: target, distance_m: d });
-        }
-        let w = position_manipulability(&mut data);
-        report.min_manipulability = report.min_manipulability.min(w);
-        if w < opts.min_manipulability {
-            return Err(PreflightError::Singular { t_s: t, manipulability: w, threshold: opts.min_manipulability });
+        if let Some(j) = traj.joint_move(t) {
+            // As the controller: from the joint values where the move began to its target.
+            let from = match joint_move {
+                Some((key, from)) if key == j.key => from,
+                _ => joint_move.insert((j.key, q)).1,
+            };
+            q = JVec::<N>::from_fn(|i, _| from[i] + (j.to[i] - from[i]) * j.s);
+        } else {
+            joint_move = None;
+            solve_instant(model, &mut data, traj, &mut q, t, opts, distance, &mut report)?;
         }
         if k > 0 {
             check_speeds(model, &mut report, &q, &q_prev, t, opts.dt_s)?;
@@ -199,6 +202,33 @@ pub fn preflight<const N: usize>(
         return Err(limit_error(model, &report, crossing));
     }
     Ok(report)
+}
+
+/// The joint values at the Cartesian instant `t` (s) by position IK from `q`, with the
+/// reachability and singularity checks.
+#[allow(clippy::too_many_arguments)]
+fn solve_instant<const N: usize>(
+    model: &Model<N>,
+    data: &mut Data<N>,
+    traj: &Trajectory,
+    q: &mut JVec<N>,
+    t: f64,
+    opts: &PreflightOptions,
+    distance: &dyn Fn(DVec3) -> Option<f64>,
+    report: &mut PreflightReport<N>,
+) -> Result<(), PreflightError> {
+    let target = traj.sample(t).p;
+    let err = solve_position(model, data, q, target, opts.tol_m, 60);
+    if err > 1e-6 {
+        let d = distance(target).unwrap_or(err);
+        return Err(PreflightError::Unreachable { t_s: t, point: target, distance_m: d });
+    }
+    let w = position_manipulability(data);
+    report.min_manipulability = report.min_manipulability.min(w);
+    if w < opts.min_manipulability {
+        return Err(PreflightError::Singular { t_s: t, manipulability: w, threshold: opts.min_manipulability });
+    }
+    Ok(())
 }
 
 /// The first position-limit crossing found: when (s), which joint, which bound (rad or m).

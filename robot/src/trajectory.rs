@@ -182,6 +182,15 @@ impl Trajectory {
         }
     }
 
+    /// The joint-space move under way at `t_s` (only a path has them).
+    #[inline]
+    pub fn joint_move(&self, t_s: f64) -> Option<crate::path::JointMoveSample> {
+        match self {
+            Trajectory::Path(path) => path.joint_move(t_s),
+            _ => None,
+        }
+    }
+
     /// The underlying line (a path's first segment).
     pub fn line(&self) -> &Line {
         match self {

@@ -200,6 +200,8 @@ struct Row<const N: usize> {
     qdd: JVec<N>,
     p: DVec3,
     tau: JVec<N>,
+    /// Distance of the tip from the path's straight segments (m); NaN during a
+    /// joint-space move, whose tip path is not a straight line.
     deviation_m: f64,
     error_m: f64,
 }
@@ -233,7 +235,7 @@ fn replay<const N: usize>(
             qdd: k.out.qdd_d,
             p: k.tip,
             tau: k.out.tau_ff,
-            deviation_m: traj.distance_from_line(k.tip),
+            deviation_m: if k.reference.joint.is_some() { f64::NAN } else { traj.distance_from_line(k.tip) },
             error_m: (k.reference.pose.p - k.tip).length(),
         })
     });
@@ -370,6 +372,7 @@ struct Outcome<'a, const N: usize> {
 /// `summary.json` and the lines printed.
 fn summarize<const N: usize>(o: &Outcome<'_, N>, dir: &Path, files: &[PathBuf]) -> Result<(), PlanError> {
     let (sc, a, horizon, rows, crossing) = (o.sc, o.a, o.horizon, o.rows, o.crossing);
+    // f64::max skips the NaN of joint-space moves.
     let max_dev = rows.iter().map(|r| r.deviation_m).fold(0.0, f64::max);
     let max_err = rows.iter().map(|r| r.error_m).fold(0.0, f64::max);
     let max_tau: Vec<f64> = (0..N).map(|j| rows.iter().map(|r| r.tau[j].abs()).fold(0.0, f64::max)).collect();
@@ -395,11 +398,17 @@ fn summarize<const N: usize>(o: &Outcome<'_, N>, dir: &Path, files: &[PathBuf]) 
     std::fs::write(&sj, serde_json::to_string_pretty(&summary).context("encoding summary")? + "\n")
         .with_context(|| format!("writing {}", sj.display()))?;
 
-    println!("plan {} ({} rows at dt = {} s over {horizon} s)", sc.name, rows.len(), a.dt);
+    println!("plan {} ({} rows at dt = {} s over {horizon:.3} s)", sc.name, rows.len(), a.dt);
     if let Some(c) = crossing {
         println!("  WARNING: {}", c.note());
     }
-    println!("  max deviation from the straight line: {:.3} µm (CLIK)", max_dev * 1e6);
+    let joint_rows = rows.iter().filter(|r| r.deviation_m.is_nan()).count();
+    let of_moves = if joint_rows > 0 {
+        format!(", over the Cartesian moves ({joint_rows} rows of joint-space moves have no line)")
+    } else {
+        String::new()
+    };
+    println!("  max deviation from the straight line: {:.3} µm (CLIK){of_moves}", max_dev * 1e6);
     println!("  max tracking error: {:.3} µm", max_err * 1e6);
     if let Some(d) = seed_dev {
         println!("  seed method (open-loop Euler, 6x3 pseudo-inverse, dt = 0.05 s): max deviation {:.4} m", d);
@@ -603,7 +612,9 @@ fn draw_deviation<const N: usize>(
     let floor = 1e-4; // µm: the log axis needs a positive value (exactly 0 at t = 0)
     let mut p = LinePlot::new(format!("Deviation from the straight line ({tag})"), "t (s)", "deviation (µm)");
     p.notes = f.notes.clone();
-    let ours: Vec<(f64, f64)> = rows.iter().map(|r| (r.t, r.deviation_m * 1e6)).collect();
+    // Only the Cartesian moves have a line to deviate from.
+    let ours: Vec<(f64, f64)> =
+        rows.iter().filter(|r| !r.deviation_m.is_nan()).map(|r| (r.t, r.deviation_m * 1e6)).collect();
     match seed {
         Some(s) => {
             p.log_y = true;

@@ -53,6 +53,9 @@ bitflags! {
         /// controller has a reference for (no fresh state, or one older than the kept
         /// references). `tracking_error_m` and the others are then 0 and mean nothing.
         const TRACKING_UNKNOWN = 128;
+        /// This tick's reference is a joint-space move of the task (added in contract
+        /// version 2 without a change of layout: an older monitor ignores it).
+        const JOINT_MOVE = 256;
     }
 }
 

@@ -6,7 +6,8 @@
 //! rotational rows only for a full-pose task (6+ joints). `qdd_d` is the IK
 //! reference's acceleration (the inertial feed-forward of the moving reference).
 //! `tau_0 = Kp_null (q_rest - q) - Kd_null qd` acts in the null space of the task
-//! (`J^+ = J^T (J J^T)^-1`), for a redundant chain. Split for the command: `tau_ff`
+//! (`J^+ = J^T (J J^T)^-1`), for a redundant chain; during a joint-space move it is
+//! `Kp_null (q_d - q) + Kd_null (qd_d - qd)`, so that the elbow follows the move too. Split for the command: `tau_ff`
 //! the dynamics and wrench terms, `tau_fb` the spring, damper and posture.
 
 use super::{ControlLaw, IkReference, ImpedanceGains, LawConfig, LawOutput, Reference, jt_times};
@@ -54,14 +55,22 @@ impl<const N: usize> CartesianImpedance<N> {
         })
     }
 
-    /// `(I - J^T J^+T) tau_0` with the task rows of the Jacobian in `data`.
+    /// `(I - J^T J^+T) tau_0` with the task rows of the Jacobian in `data`, toward
+    /// `target` (rad, rad/s): the rest posture, or the joint-space move's reference.
     #[inline]
-    fn posture_torque(&self, data: &Data<N>, m: &Measured<N>, rows: usize) -> JVec<N> {
+    fn posture_torque(
+        &self,
+        data: &Data<N>,
+        m: &Measured<N>,
+        rows: usize,
+        target: Option<(JVec<N>, JVec<N>)>,
+    ) -> JVec<N> {
         let Some(p) = self.ik.posture else { return JVec::zeros() };
         if N <= rows || (self.posture_kp == 0.0 && self.posture_kd == 0.0) {
             return JVec::zeros();
         }
-        let tau0 = (p.rest - m.q) * self.posture_kp - m.qd * self.posture_kd;
+        let (q_t, qd_t) = target.unwrap_or((p.rest, JVec::zeros()));
+        let tau0 = (q_t - m.q) * self.posture_kp + (qd_t - m.qd) * self.posture_kd;
         let damping = self.ik.clik.damping;
         // J^T (J J^T)^-1 J tau_0 = dls_solve(J, J tau_0).
         if rows == 3 {
@@ -93,7 +102,8 @@ impl<const N: usize> ControlLaw<N> for CartesianImpedance<N> {
         jacobian_from_fk(data);
         let rows = if self.ik.clik.task == Task::Pose { 6 } else { 3 };
         let f = self.spring(data, reference, &m.qd);
-        out.tau_fb = jt_times(&data.jacobian, &f, rows) + self.posture_torque(data, m, rows);
+        let target = reference.joint.map(|_| (s.q, s.qd));
+        out.tau_fb = jt_times(&data.jacobian, &f, rows) + self.posture_torque(data, m, rows, target);
         out.tau_ff = rnea_from_fk(model, data, &m.qd, &s.qdd, &reference.wrench, true);
     }
 }

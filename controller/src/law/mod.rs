@@ -37,7 +37,9 @@ pub mod computed_torque;
 use crate::step::Measured;
 use glam::DQuat;
 use robot::dynamics::Wrench;
-use robot::ik::dls::{Clik, ClikStep, Posture};
+use robot::ik::dls::{Clik, ClikStep, Posture, position_manipulability};
+use robot::kinematics::forward_kinematics;
+use robot::path::JointTarget;
 use robot::trajectory::PoseSample;
 use robot::{Data, JVec, Model};
 
@@ -48,10 +50,25 @@ pub use computed_torque::ComputedTorque;
 /// What the supervisor asks of the law this tick.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Reference {
-    /// The tip pose to follow (the force loop's shift included).
+    /// The tip pose to follow (the force loop's shift included); during a joint-space
+    /// move, FK of `joint`.
     pub pose: PoseSample,
     /// The wrench the tip exerts on the environment (N, N m; ramped).
     pub wrench: Wrench,
+    /// During a joint-space move, the joint reference itself: every law then takes it
+    /// as its `q_d`, `qd_d`, `qdd_d` instead of integrating CLIK.
+    pub joint: Option<JointRef>,
+}
+
+/// A joint reference given directly (the first `N` entries).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointRef {
+    /// Positions (rad or m).
+    pub q: JointTarget,
+    /// Velocities (rad/s or m/s).
+    pub qd: JointTarget,
+    /// Accelerations (rad/s^2 or m/s^2).
+    pub qdd: JointTarget,
 }
 
 /// What a law writes every tick (preallocated by the caller).
@@ -164,8 +181,9 @@ impl<const N: usize> IkReference<N> {
         IkReference { clik: cfg.clik, posture: cfg.posture, q_d: JVec::zeros() }
     }
 
-    /// One CLIK step toward `reference`; leaves FK and the Jacobian at the step's `q`
-    /// in `data` and writes `q_d`, `qd_d`, `qdd_d`, `ref_rot` and `limit_clamped`.
+    /// One CLIK step toward `reference` (or, in a joint-space move, its joint
+    /// reference as it is); leaves FK and the Jacobian at the step's `q` in `data` and
+    /// writes `q_d`, `qd_d`, `qdd_d`, `ref_rot` and `limit_clamped`.
     #[inline]
     pub fn step(
         &mut self,
@@ -175,6 +193,9 @@ impl<const N: usize> IkReference<N> {
         dt_s: f64,
         out: &mut LawOutput<N>,
     ) -> ClikStep<N> {
+        if let Some(j) = &reference.joint {
+            return self.joint_step(model, data, j, out);
+        }
         let s = self.clik.step_pose(model, data, &mut self.q_d, &reference.pose, self.posture.as_ref(), dt_s);
         out.q_d = s.q;
         out.qd_d = s.qd;
@@ -182,6 +203,29 @@ impl<const N: usize> IkReference<N> {
         out.ref_rot = DQuat::from_mat3(&data.tool.rot);
         out.limit_clamped = s.limit_violation.is_some();
         s
+    }
+}
+
+impl<const N: usize> IkReference<N> {
+    /// [`IkReference::step`] in a joint-space move: the reference is `j`, FK and the
+    /// Jacobian at `j.q` are left in `data`.
+    #[inline]
+    fn joint_step(
+        &mut self,
+        model: &Model<N>,
+        data: &mut Data<N>,
+        j: &JointRef,
+        out: &mut LawOutput<N>,
+    ) -> ClikStep<N> {
+        let v = |a: &JointTarget| JVec::<N>::from_fn(|i, _| a[i]);
+        let (q, qd, qdd) = (v(&j.q), v(&j.qd), v(&j.qdd));
+        self.q_d = q;
+        let tip = forward_kinematics(model, data, &q);
+        let manipulability = position_manipulability(data); // leaves the Jacobian in `data`
+        (out.q_d, out.qd_d, out.qdd_d) = (q, qd, qdd);
+        out.ref_rot = DQuat::from_mat3(&tip.rot);
+        out.limit_clamped = false;
+        ClikStep { q, qd, qdd, position: tip.pos, error_m: 0.0, manipulability, lambda_sq: 0.0, limit_violation: None }
     }
 }
 

@@ -439,6 +439,7 @@ impl<const N: usize> ControllerNode<N> {
         flags.set(TelemetryFlags::HARDWARE_LOST, fresh.is_none());
         flags.set(TelemetryFlags::HARDWARE_SAFE_STOP, fresh.is_some_and(|f| f.measured.safe_stop));
         flags.set(TelemetryFlags::LIMIT_CLAMPED, out.limit_clamped);
+        flags.set(TelemetryFlags::JOINT_MOVE, out.joint_move);
         flags.set(TelemetryFlags::TRACKING_UNKNOWN, m.errors.is_none());
         TickRecord {
             tick,

@@ -76,6 +76,7 @@ pub fn telemetry_flag_words(f: TelemetryFlags) -> String {
         (TelemetryFlags::LIMIT_CLAMPED, "a joint reference clamped to its limit"),
         (TelemetryFlags::HARDWARE_SAFE_STOP, "hardware in safe stop"),
         (TelemetryFlags::TRACKING_UNKNOWN, "tracking error unknown"),
+        (TelemetryFlags::JOINT_MOVE, "joint-space move"),
     ];
     join_words(words.iter().filter(|(b, _)| f.contains(*b)).map(|(_, w)| *w))
 }
