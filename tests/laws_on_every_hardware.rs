@@ -37,10 +37,11 @@ fn run(law: &str, hardware: &str, k: usize) -> (Report, PathBuf, String) {
 
 /// Runs of every law on `hardware`. A VM stall that stops the arm safely or starves the
 /// run of fresh states on the Rust hardware sides is not this test's subject: one more
-/// try then. On MuJoCo the tip turned up to 0.52 deg (impedance law, five runs:
-/// 0.015-0.52), and its starts have ticks without a fresh state (the driver still
-/// loading, `docs/control.md`): there the verdict is not asserted and the bounds are
-/// 1 deg and 2 mm (open findings).
+/// try then. On MuJoCo the controller waits for the driver's first state while Python
+/// loads MuJoCo (waiting ticks, not stale ones: the duration counts from that state),
+/// and the driver's own stalls (states 9-16 ms old) turned the tip up to 0.52 deg
+/// (impedance law, five runs: 0.015-0.52): there the verdict is not asserted and the
+/// bounds are 1 deg and 2 mm (open finding, `docs/control.md`).
 fn every_law_runs_on(hardware: &str) {
     let _alone = alone();
     for law in LAWS {
@@ -61,7 +62,11 @@ fn every_law_runs_on(hardware: &str) {
         assert!(log.contains(&format!("law {law},")), "{hardware} {law}: the start line names it: {log}");
         let t = &r.tracking;
         let name = format!("{hardware} {law}");
-        assert!(r.ticks as f64 >= 0.9 * r.rate_hz * r.planned_duration_s, "{name}: {} ticks", r.ticks);
+        let controlled = r.ticks - r.waiting_ticks;
+        assert!(controlled as f64 >= 0.9 * r.rate_hz * r.planned_duration_s, "{name}: {} ticks", r.ticks);
+        if hardware == "mujoco" {
+            assert!(r.waiting_ticks > 0, "{name}: the controller starts before the Python driver's first state");
+        }
         assert!(t.samples as f64 > 0.9 * r.ticks as f64, "{name}: {t:?}");
         let tip_bound_m = if hardware == "mujoco" { 2e-3 } else { 1e-3 };
         assert!(t.ee_error_max_m < tip_bound_m, "{name}: tip {:.3} mm", t.ee_error_max_m * 1e3);

@@ -386,6 +386,8 @@ pub struct Aggregator {
     /// The joint error over the running ticks of joint-space moves (`JOINT_MOVE`).
     pub(crate) joint_move_error: Running,
     pub(crate) tracking_unknown_ticks: u64,
+    /// Ticks in phase WAITING: before the hardware's first state.
+    waiting_ticks: u64,
     pub(crate) contact_force: Running,
     /// The contact force counts from this trajectory time on: the wrench's ramp is
     /// over (s).
@@ -435,6 +437,7 @@ impl Aggregator {
             joint_error: Running::default(),
             joint_move_error: Running::default(),
             tracking_unknown_ticks: 0,
+            waiting_ticks: 0,
             contact_force: Running::default(),
             force_after_traj_s: 0.0,
             flags: FlagCounts::default(),
@@ -582,6 +585,7 @@ impl Aggregator {
     fn fold_tick(&mut self, s: &TelemetrySample) {
         let (sender, t) = (s.header.sender_id, s.header.publish_time_ns);
         self.ticks.update(sender, s.header.sequence);
+        self.waiting_ticks += u64::from(s.phase == phase::WAITING);
         self.record(LatencyKind::Wake, s.wake_latency_ns);
         self.record(LatencyKind::Compute, s.compute_ns);
         // A tick without a fresh state used none: its 0 is no age.
@@ -779,6 +783,12 @@ impl Aggregator {
     /// sequence number (one telemetry sample per tick), so ticks the monitor missed count.
     pub fn ticks(&self) -> u64 {
         self.ticks.total()
+    }
+
+    /// Ticks received in phase WAITING: the controller waited for the hardware's first
+    /// state (not counted as ticks without a fresh state).
+    pub fn waiting_ticks(&self) -> u64 {
+        self.waiting_ticks
     }
 
     /// Deadline misses: the larger of the flagged telemetry samples seen and the

@@ -306,6 +306,10 @@ pub struct Report {
     pub stop_cause: Option<String>,
     /// Controller ticks.
     pub ticks: u64,
+    /// Of those, ticks before the hardware's first state (phase waiting): the run's
+    /// duration counts from that state on.
+    #[serde(default)]
+    pub waiting_ticks: u64,
     /// Deadline misses.
     pub deadline_misses: u64,
     /// Skipped releases.
@@ -508,6 +512,7 @@ impl Report {
             planned_duration_s: agg.planned_duration_s(),
             stop_cause: agg.final_telemetry().map(|f| stop_cause::name(f.stop_cause).to_string()),
             ticks,
+            waiting_ticks: agg.waiting_ticks(),
             deadline_misses: misses,
             overruns: agg.overruns(),
             verdict: judgement.verdict,
@@ -595,10 +600,11 @@ impl Report {
         }
         let _ = writeln!(
             m,
-            "Deadlines: {} - {} misses in {} ticks ({:.4} %), allowed fraction {}.{}\n",
+            "Deadlines: {} - {} misses in {} ticks ({} of them waiting for the hardware's first state) ({:.4} %), allowed fraction {}.{}\n",
             self.deadline_verdict.as_str(),
             self.deadline_misses,
             self.ticks,
+            self.waiting_ticks,
             if self.ticks > 0 { 100.0 * self.deadline_misses as f64 / self.ticks as f64 } else { 0.0 },
             self.max_miss_fraction,
             match &self.incomplete_reason {

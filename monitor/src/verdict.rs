@@ -5,9 +5,11 @@
 //! The rules, with their defaults (`[verdict]` of the scenario sets them):
 //! 1. the controller ended the run (its `FINAL` sample came) because its duration
 //!    elapsed, not on a signal or an operator's stop;
-//! 2. the ticks cover at least `min_coverage` (99 %) of rate x planned duration;
+//! 2. the ticks after the hardware's first state (those before it waited for it, in
+//!    phase WAITING) cover at least `min_coverage` (99 %) of rate x planned duration;
 //! 3. deadline misses are at most `max_miss_fraction` (0.5 %) of the ticks;
-//! 4. ticks without a fresh state (hardware lost) are at most `max_stale_fraction`
+//! 4. ticks without a fresh state after the hardware's first one (hardware lost) are
+//!    at most `max_stale_fraction`
 //!    (0.5 %), and so are running ticks whose tracking error is unknown;
 //! 5. the hardware rejected at most `max_rejected_fraction` (0.1 %) of the commands,
 //!    and never ignored the controller;
@@ -214,9 +216,14 @@ fn completeness(agg: &Aggregator, rules: &VerdictRules, rate_hz: f64, stop: Opti
     }
     let planned = (rate_hz * agg.planned_duration_s()).floor() as u64;
     let need = (rules.settings.min_coverage * planned as f64).floor() as u64;
-    if ticks < need {
+    // The duration counts from the hardware's first state: the ticks before it waited.
+    let waiting = agg.waiting_ticks().min(ticks);
+    let controlled = ticks - waiting;
+    if waiting == ticks {
+        out.push(format!("the hardware's first state never came: the controller waited all {ticks} ticks"));
+    } else if controlled < need {
         out.push(format!(
-            "the run covered {ticks} ticks, less than {} % of the planned {rate_hz} Hz x {} s = {planned} ticks",
+            "the run covered {controlled} ticks after the hardware's first state ({waiting} more waited for it), less than {} % of the planned {rate_hz} Hz x {} s = {planned} ticks",
             100.0 * rules.settings.min_coverage,
             agg.planned_duration_s()
         ));

@@ -74,6 +74,34 @@ fn an_unfinished_or_stopped_or_short_run_fails() {
 }
 
 #[test]
+fn ticks_waiting_for_the_hardware_s_first_state_do_not_cover_the_duration() {
+    // The first 100 ticks waited (phase WAITING): with the duration counted from the
+    // first state, the run needs 99 % of its 2 s after it: 1900 of 2000 ticks is short.
+    let waited = |k: u64, t: &mut TelemetrySample| {
+        if k <= 100 {
+            t.phase = phase::WAITING;
+        }
+    };
+    let short = run(Some(stop_cause::DURATION), waited, |_, _| {});
+    assert_eq!(short.waiting_ticks(), 100);
+    fails_with(&short, "the run covered 1900 ticks after the hardware's first state (100 more waited for it)");
+    // The same wait in a run planned for 1.9 s, which went on for 1.9 s after it, passes:
+    // waiting ticks are no stale states.
+    let on = run(
+        Some(stop_cause::DURATION),
+        |k, t| {
+            waited(k, t);
+            t.planned_duration_s = 1.9;
+        },
+        |_, _| {},
+    );
+    assert_eq!(reasons(&on, &rules()), Vec::<String>::new());
+    // A hardware side that never started: every tick waited.
+    let never = run(Some(stop_cause::DURATION), |_, t| t.phase = phase::WAITING, |_, _| {});
+    fails_with(&never, "the hardware's first state never came: the controller waited all 2000 ticks");
+}
+
+#[test]
 fn misses_stale_states_rejected_or_ignored_commands_and_safe_stops_fail() {
     let misses = run(
         Some(stop_cause::DURATION),

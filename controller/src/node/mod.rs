@@ -137,6 +137,8 @@ pub struct ControllerNode<const N: usize> {
     sched: Schedule,
     start_ns: u64,
     end_ns: u64,
+    /// When the hardware's first fresh state was taken (ns).
+    first_state_ns: Option<u64>,
     refs: RefRing<N>,
     last_measured: Option<Measured<N>>,
     pending_flags: TelemetryFlags,
@@ -267,6 +269,7 @@ impl<const N: usize> ControllerNode<N> {
             counters: Counters::default(),
             start_ns: 0,
             end_ns: 0,
+            first_state_ns: None,
             refs: RefRing::new(period_ns / 2),
             last_measured: None,
             pending_flags: TelemetryFlags::empty(),
@@ -319,9 +322,7 @@ impl<const N: usize> ControllerNode<N> {
         let taken = now_ns();
         let state_flags = self.states.drain(&inbox.state, counters, taken) | std::mem::take(&mut self.pending_flags);
         let fresh = self.states.fresh(taken);
-        if fresh.is_none() {
-            self.counters.stale_ticks += 1;
-        }
+        self.count_freshness(fresh.is_some(), wake);
         // Hardware clock: the hardware's publish time is this tick's release.
         let release = match (self.timing.clock, &fresh) {
             (ClockMode::Hardware, Some(f)) => f.local_ns.min(wake),
@@ -341,6 +342,24 @@ impl<const N: usize> ControllerNode<N> {
         let record = self.account(&out, &m, tick, state_flags, (release, wake, compute_done, published), fresh);
         self.outbox.send_telemetry(&out, &record, &self.counters);
         Tick::Continue
+    }
+
+    /// Count a tick without a fresh state as waiting (before the hardware's first state)
+    /// or stale (after it). The run's duration counts from the hardware's first state,
+    /// so that a hardware side that takes long to start (a Python driver importing
+    /// MuJoCo) does not eat into it; one that never starts ends the run at the duration.
+    #[inline]
+    fn count_freshness(&mut self, fresh: bool, wake: u64) {
+        match (fresh, self.first_state_ns) {
+            (false, None) => self.counters.waiting_ticks += 1,
+            (false, Some(_)) => self.counters.stale_ticks += 1,
+            (true, None) => {
+                self.first_state_ns = Some(wake);
+                let duration_ns = (self.timing.duration_s * 1e9) as u64;
+                self.end_ns = self.end_ns.max(wake.saturating_add(duration_ns));
+            }
+            (true, Some(_)) => {}
+        }
     }
 
     /// Why the run ends at `wake`, if it does: a signal, the duration, an operator.
@@ -499,8 +518,9 @@ impl<const N: usize> ControllerNode<N> {
         );
         let us = |ns: u64| ns as f64 / 1e3;
         println!(
-            "controller: {} ticks, {} deadline misses, {} overruns, {} stale-state ticks, {} rejected states{}; wake p50 {:.1} us p99 {:.1} us max {:.1} us; compute p50 {:.2} us",
+            "controller: {} ticks ({} waiting for the hardware's first state), {} deadline misses, {} overruns, {} stale-state ticks, {} rejected states{}; wake p50 {:.1} us p99 {:.1} us max {:.1} us; compute p50 {:.2} us",
             c.ticks,
+            c.waiting_ticks,
             c.deadline_misses,
             self.sched.overruns(),
             c.stale_ticks,

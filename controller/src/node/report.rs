@@ -33,6 +33,7 @@ pub(crate) fn document<const N: usize>(cx: &ReportContext<N>, c: &Counters, h: &
         "deadline_misses": c.deadline_misses,
         "overruns": cx.overruns,
         "stale_state_ticks": c.stale_ticks,
+        "waiting_ticks": c.waiting_ticks,
         "rejected_states": c.rejected_states,
         "rejected_states_by_reason": rejected,
         "rejected_operator_requests": c.rejected_operator,

@@ -36,7 +36,10 @@ pub(crate) struct Counters {
     pub rejected_states: u64,
     pub rejected_operator: u64,
     pub rejected_by_code: [u64; Reject::CODES],
+    /// Ticks without a fresh state after the hardware's first one (hardware lost).
     pub stale_ticks: u64,
+    /// Ticks before the hardware's first fresh state (waiting for it to start).
+    pub waiting_ticks: u64,
     pub limit_clamped_ticks: u64,
     pub first_reject: Option<Reject>,
     pub running_ticks: u64,
