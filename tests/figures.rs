@@ -25,6 +25,7 @@ fn synthetic_csv(n_joints: usize) -> String {
         ["ee_ref_x", "ee_ref_y", "ee_ref_z", "ee_x", "ee_y", "ee_z", "force_x", "force_y", "force_z"].map(String::from),
     );
     head.push("tracking_error_m".into());
+    head.push("joint_error_rad".into());
     head.push("extra_column".into());
     let mut s = head.join(",") + "\n";
     let mut seed = 12345u64;
@@ -37,7 +38,8 @@ fn synthetic_csv(n_joints: usize) -> String {
         let tail = if rnd() < 0.001 { 400_000.0 } else { 0.0 };
         write!(
             s,
-            "{t},{k},2,0,{},{},{},{},{}",
+            "{t},{k},2,{},{},{},{},{},{}",
+            if (1.0..2.0).contains(&t) { 256 } else { 0 },
             20_000.0 + 30_000.0 * rnd() + tail,
             80_000.0 + 20_000.0 * rnd(),
             50_000.0,
@@ -65,7 +67,7 @@ fn synthetic_csv(n_joints: usize) -> String {
             rnd()
         )
         .unwrap();
-        writeln!(s, ",{},x", 1e-5 * rnd()).unwrap();
+        writeln!(s, ",{},{},x", 1e-5 * rnd(), 1e-4 * rnd()).unwrap();
     }
     s
 }
@@ -74,12 +76,13 @@ fn figures(dir: &Path, extra: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_rtbot")).arg("figures").arg(dir).args(extra).output().unwrap()
 }
 
-const EXPECTED: [&str; 10] = [
+const EXPECTED: [&str; 11] = [
     "rt_ee_path",
     "rt_joint_angles",
     "rt_torques",
     "rt_contact_force",
     "rt_tracking_error",
+    "rt_joint_error",
     "rt_latency_wake",
     "rt_latency_compute",
     "rt_latency_round_trip",
@@ -102,6 +105,7 @@ fn run_figures_from_synthetic_samples_with_the_deadline_from_report_json() {
     let dir = run_dir("report");
     std::fs::write(dir.join("samples.csv"), synthetic_csv(3)).unwrap();
     std::fs::write(dir.join("report.json"), r#"{"rate_hz": 1000.0, "other": 1}"#).unwrap();
+    std::fs::write(dir.join("controller.json"), r#"{"law": "computed_torque"}"#).unwrap();
     let o = figures(&dir, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for name in EXPECTED {
@@ -113,6 +117,14 @@ fn run_figures_from_synthetic_samples_with_the_deadline_from_report_json() {
     }
     let joints = std::fs::read_to_string(dir.join("rt_joint_angles.svg")).unwrap();
     assert!(joints.contains("q3 desired") && joints.contains("q3 measured"));
+    // The law that ran is named on the task's figures; the joint-space moves (flag 256,
+    // t in [1, 2) s here) are drawn apart on the joint error's.
+    for name in ["rt_joint_angles", "rt_torques", "rt_tracking_error", "rt_contact_force", "rt_joint_error"] {
+        let svg = std::fs::read_to_string(dir.join(format!("{name}.svg"))).unwrap();
+        assert!(svg.contains("control law: computed_torque"), "{name} names the law");
+    }
+    let je = std::fs::read_to_string(dir.join("rt_joint_error.svg")).unwrap();
+    assert!(je.contains("during joint-space moves") && je.contains("every tick"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

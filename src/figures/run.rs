@@ -113,8 +113,10 @@ pub fn run_figures_with_rate(run_dir: &Path, fallback_rate_hz: Option<f64>) -> R
     let rate = read_rate(run_dir).or(fallback_rate_hz).filter(|r| r.is_finite() && *r > 0.0);
     let deadline_us = rate.map(|r| 1e6 / r);
     let t = tab.need("t_s")?;
+    let caption = caption(run_dir);
     let mut out = ee_path(run_dir, &tab, t)?;
-    out.extend(joint_and_task(run_dir, &tab, t)?);
+    out.extend(joint_and_task(run_dir, &tab, t, &caption)?);
+    out.extend(joint_error(run_dir, &tab, t, &caption)?);
     out.extend(latencies(run_dir, &tab, rate, deadline_us)?);
     if out.is_empty() {
         bail!("{}: none of the known columns are present", csv_path.display());
@@ -156,12 +158,39 @@ fn ee_path(run_dir: &Path, tab: &Table, t: &[f64]) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-/// Joint angles, torques, contact force and tracking error.
-fn joint_and_task(run_dir: &Path, tab: &Table, t: &[f64]) -> Result<Vec<PathBuf>> {
+/// What ran, for the figures' notes: the control law (`controller.json`).
+fn caption(run_dir: &Path) -> Vec<String> {
+    let read = |f: &str| -> Option<serde_json::Value> {
+        serde_json::from_str(&std::fs::read_to_string(run_dir.join(f)).ok()?).ok()
+    };
+    let law = read("controller.json").and_then(|c| c.get("law")?.as_str().map(String::from));
+    law.map(|l| vec![format!("control law: {l}")]).unwrap_or_default()
+}
+
+/// The largest joint error `max_i |q_d,i - q_i|` against time, with the ticks of
+/// joint-space moves (telemetry flag 256) drawn apart (`rt_joint_error`).
+fn joint_error(run_dir: &Path, tab: &Table, t: &[f64], caption: &[String]) -> Result<Vec<PathBuf>> {
+    let Some(e) = tab.get("joint_error_rad") else { return Ok(Vec::new()) };
+    let mut p = LinePlot::new("Joint error max_i |q_d,i - q_i|", "t (s)", "joint error (deg)");
+    p.notes = caption.to_vec();
+    p.series.push(Series::line("every tick", xy(t, e, 1f64.to_degrees())));
+    if let Some(flags) = tab.get("flags") {
+        let moving = |i: usize| flags[i].is_finite() && (flags[i] as u32) & 256 != 0;
+        if (0..tab.rows).any(moving) {
+            let pts = (0..tab.rows).map(|i| (t[i], if moving(i) { e[i].to_degrees() } else { f64::NAN })).collect();
+            p.series.push(Series::line("during joint-space moves", pts));
+        }
+    }
+    save(run_dir, "rt_joint_error", SIZE, &Figure::Plot(p))
+}
+
+/// Joint angles, torques, contact force and tracking error, `caption` in their notes.
+fn joint_and_task(run_dir: &Path, tab: &Table, t: &[f64], caption: &[String]) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     let n = tab.count("q_d").max(tab.count("q"));
     if n > 0 {
         let mut p = LinePlot::new("Joint angles: desired (dashed) and measured", "t (s)", "joint angle (deg)");
+        p.notes = caption.to_vec();
         for j in 1..=n {
             let c = super::color(j - 1);
             if let Some(qd) = tab.get(&format!("q_d{j}")) {
@@ -176,21 +205,24 @@ fn joint_and_task(run_dir: &Path, tab: &Table, t: &[f64]) -> Result<Vec<PathBuf>
     let nt = tab.count("tau");
     if nt > 0 {
         let mut p = LinePlot::new("Commanded joint torques", "t (s)", "torque (N m)");
+        p.notes = caption.to_vec();
         for j in 1..=nt {
             p.series.push(Series::line(format!("tau{j}"), xy(t, tab.need(&format!("tau{j}"))?, 1.0)));
         }
         out.extend(save(run_dir, "rt_torques", SIZE, &Figure::Plot(p))?);
     }
     if let (Some(fx), Some(fy), Some(fz)) = (tab.get("force_x"), tab.get("force_y"), tab.get("force_z")) {
-        let p = LinePlot::new("Contact force on the environment", "t (s)", "force (N)")
+        let mut p = LinePlot::new("Contact force on the environment", "t (s)", "force (N)")
             .with(Series::line("F_x", xy(t, fx, 1.0)))
             .with(Series::line("F_y", xy(t, fy, 1.0)))
             .with(Series::line("F_z", xy(t, fz, 1.0)));
+        p.notes = caption.to_vec();
         out.extend(save(run_dir, "rt_contact_force", SIZE, &Figure::Plot(p))?);
     }
     if let Some(e) = tab.get("tracking_error_m") {
-        let p = LinePlot::new("Tracking error |p_ref - p|", "t (s)", "tracking error (mm)")
+        let mut p = LinePlot::new("Tracking error |p_ref - p|", "t (s)", "tracking error (mm)")
             .with(Series::line("tracking error", xy(t, e, 1e3)));
+        p.notes = caption.to_vec();
         out.extend(save(run_dir, "rt_tracking_error", SIZE, &Figure::Plot(p))?);
     }
     Ok(out)
