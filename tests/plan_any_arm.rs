@@ -85,3 +85,47 @@ fn plan_refuses_an_unreachable_or_too_fast_task_with_exit_2() {
     assert!(msg.contains("joint") && msg.contains("rad/s") && msg.contains("t = "), "{msg}");
     let _ = (std::fs::remove_file(far), std::fs::remove_file(fast));
 }
+
+#[test]
+fn plan_gives_a_prismatic_joint_in_metres_and_runs_a_joint_space_move_to_it() {
+    // The SCARA-like arm (shoulder, elbow: revolute; quill: prismatic, 0 to 0.2 m): a
+    // joint-space move to q = (0.5 rad, 0.6 rad, 0.15 m), then a hold.
+    let robot = Path::new(ROOT).join("config/robots/scara-like.urdf");
+    let spec = robot::spec::RobotSpec::parse_with_tip(
+        &std::fs::read_to_string(&robot).unwrap(),
+        "scara-like.urdf",
+        Some("tool"),
+    )
+    .unwrap();
+    let model: robot::Model<3> = spec.chain.clone().into_model().unwrap();
+    let q0 = robot::JVec::<3>::new(0.3, 0.8, 0.1);
+    let p = robot::kinematics::forward_kinematics(&model, &mut robot::Data::new(&model), &q0).pos;
+    let text = format!(
+        "name = \"scara-joint-move\"\nrobot = {:?}\ntip = \"tool\"\nrate_hz = 1000.0\nduration_s = 2.0\n\
+         [start]\npoint_m = [{:?}, {:?}, {:?}]\nq_hint_deg = [17.0, 46.0, 5.7]\n\
+         [task]\n[[task.segments]]\nq = [0.5, 0.6, 0.15]\nduration_s = 1.0\nprofile = \"min_jerk\"\n\
+         [[task.segments]]\nhold_s = 0.2\n\
+         [controller]\nmode = \"torque\"\nclik_gain_per_s = 50.0\nkp_nm_per_rad = [400.0, 400.0, 400.0]\n\
+         kd_nm_s_per_rad = [40.0, 40.0, 40.0]\nspin_us = 100\ndeadline_periods = 1.0\nstate_timeout_periods = 20\n\
+         approach_speed_m_s = 0.05\nforce_gain_m_per_n_s = 0.0\nauto_resume = true\nfifo_priority = 80\n",
+        robot.display().to_string(),
+        p.x,
+        p.y,
+        p.z
+    );
+    let path = tmp("scara").with_extension("toml");
+    std::fs::write(&path, text).unwrap();
+    let out = tmp("scara");
+    let o = plan(&path, &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("q at the end: 28.65 deg, 34.38 deg, 0.1500 m"), "{stdout}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["joint_kinds"], serde_json::json!(["revolute", "revolute", "prismatic"]));
+    assert!(s["q_end_deg"][2].is_null(), "a length has no degrees: {}", s["q_end_deg"]);
+    assert!((s["q_end_deg"][0].as_f64().unwrap() - 0.5f64.to_degrees()).abs() < 1e-6);
+    assert!((s["q_end"][2].as_f64().unwrap() - 0.15).abs() < 1e-9, "{}", s["q_end"]);
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_file(&path);
+}

@@ -68,6 +68,12 @@ pub enum JointKind {
 }
 
 impl JointKind {
+    /// `v` (rad) in degrees for a revolute joint; `None` for a prismatic one, whose
+    /// value is a length (m), not an angle.
+    pub fn degrees(self, v: f64) -> Option<f64> {
+        (self == JointKind::Revolute).then(|| v.to_degrees())
+    }
+
     /// `revolute` or `prismatic`.
     pub fn name(self) -> &'static str {
         match self {

@@ -260,7 +260,16 @@ fn plan<const N: usize>(pl: Planner<'_>, model: Model<N>) -> Result<(), PlanErro
     write_csv(&dir.join("trajectory.csv"), &rows)?;
     let files = draw(&dir, sc, &ik_model, &rows, seed.as_deref(), crossing.as_ref())?;
     summarize(
-        &Outcome { sc, a, horizon, q0, rows: &rows, seed: seed.as_deref(), crossing: crossing.as_ref() },
+        &Outcome {
+            sc,
+            a,
+            horizon,
+            q0,
+            rows: &rows,
+            seed: seed.as_deref(),
+            crossing: crossing.as_ref(),
+            kinds: model.joints.iter().map(|j| j.kind).collect(),
+        },
         &dir,
         &files,
     )
@@ -367,6 +376,8 @@ struct Outcome<'a, const N: usize> {
     rows: &'a [Row<N>],
     seed: Option<&'a [(f64, f64, DVec3)]>,
     crossing: Option<&'a Crossing>,
+    /// Each joint's kind (degrees only for revolute joints).
+    kinds: Vec<robot::JointKind>,
 }
 
 /// `summary.json` and the lines printed.
@@ -389,7 +400,10 @@ fn summarize<const N: usize>(o: &Outcome<'_, N>, dir: &Path, files: &[PathBuf]) 
         "max_deviation_from_line_m": max_dev,
         "max_tracking_error_m": max_err,
         "max_abs_torque_nm": max_tau,
-        "q_end_deg": last.iter().map(|v| v.to_degrees()).collect::<Vec<_>>(),
+        // Degrees for revolute joints (null for a prismatic one); rad or m for all.
+        "q_end_deg": o.kinds.iter().zip(last.iter()).map(|(k, v)| k.degrees(*v)).collect::<Vec<_>>(),
+        "q_end": last.as_slice(),
+        "joint_kinds": o.kinds.iter().map(|k| k.name()).collect::<Vec<_>>(),
         "seed_method_max_deviation_m": seed_dev,
         "wrench_exerted_on_environment": sc.wrench,
         "figures": files.iter().filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned())).collect::<Vec<_>>(),
@@ -415,10 +429,8 @@ fn summarize<const N: usize>(o: &Outcome<'_, N>, dir: &Path, files: &[PathBuf]) 
     }
     let taus: Vec<String> = max_tau.iter().enumerate().map(|(j, v)| format!("tau{} {:.2}", j + 1, v)).collect();
     println!("  max |tau| (N m): {}", taus.join(", "));
-    println!(
-        "  q at the end (deg): {:?}",
-        last.iter().map(|v| (v.to_degrees() * 100.0).round() / 100.0).collect::<Vec<_>>()
-    );
+    let q_end: Vec<String> = o.kinds.iter().zip(last.iter()).map(|(k, v)| k.show(*v).to_string()).collect();
+    println!("  q at the end: {}", q_end.join(", "));
     println!("{}", dir.display());
     Ok(())
 }

@@ -499,6 +499,7 @@ impl<const N: usize> ControllerNode<N> {
                 info: self.outbox.info,
                 granted: self.granted.as_ref().map(|g| g.to_string()).unwrap_or_default(),
                 preflight: &self.preflight,
+                kinds: std::array::from_fn(|i| self.ctl.model().joints[i].kind),
             };
             report::write(dir, &report::document(&cx, &self.counters, &self.hist));
         }

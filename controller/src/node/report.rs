@@ -18,6 +18,8 @@ pub(crate) struct ReportContext<'a, const N: usize> {
     pub info: ProcessInfo,
     pub granted: String,
     pub preflight: &'a PreflightReport<N>,
+    /// Each joint's kind: the preflight's range in degrees only for revolute joints.
+    pub kinds: [robot::JointKind; N],
 }
 
 /// The document.
@@ -54,10 +56,19 @@ pub(crate) fn document<const N: usize>(cx: &ReportContext<N>, c: &Counters, h: &
         },
         "preflight": {
             "min_manipulability": cx.preflight.min_manipulability,
-            "q_min_deg": cx.preflight.q_min.iter().map(|x| x.to_degrees()).collect::<Vec<_>>(),
-            "q_max_deg": cx.preflight.q_max.iter().map(|x| x.to_degrees()).collect::<Vec<_>>(),
+            // In degrees for revolute joints (null for a prismatic one); in rad or m all.
+            "q_min_deg": degrees(&cx.kinds, cx.preflight.q_min.as_slice()),
+            "q_max_deg": degrees(&cx.kinds, cx.preflight.q_max.as_slice()),
+            "q_min": cx.preflight.q_min.as_slice(),
+            "q_max": cx.preflight.q_max.as_slice(),
+            "joint_kinds": cx.kinds.iter().map(|k| k.name()).collect::<Vec<_>>(),
         },
     })
+}
+
+/// Joint values (rad or m) in degrees, `None` (JSON null) for prismatic joints.
+pub(crate) fn degrees(kinds: &[robot::JointKind], q: &[f64]) -> Vec<Option<f64>> {
+    kinds.iter().zip(q).map(|(k, v)| k.degrees(*v)).collect()
 }
 
 /// Write `controller.json` into `dir`, atomically (whole or absent). A failure (a full disk)
