@@ -102,7 +102,7 @@ fn plan_gives_a_prismatic_joint_in_metres_and_runs_a_joint_space_move_to_it() {
     let p = robot::kinematics::forward_kinematics(&model, &mut robot::Data::new(&model), &q0).pos;
     let text = format!(
         "name = \"scara-joint-move\"\nrobot = {:?}\ntip = \"tool\"\nrate_hz = 1000.0\nduration_s = 2.0\n\
-         [start]\npoint_m = [{:?}, {:?}, {:?}]\nq_hint_deg = [17.0, 46.0, 5.7]\n\
+         [start]\npoint_m = [{:?}, {:?}, {:?}]\nq_hint = [0.3, 0.8, 0.1]\n\
          [task]\n[[task.segments]]\nq = [0.5, 0.6, 0.15]\nduration_s = 1.0\nprofile = \"min_jerk\"\n\
          [[task.segments]]\nhold_s = 0.2\n\
          [controller]\nmode = \"torque\"\nclik_gain_per_s = 50.0\nkp_nm_per_rad = [400.0, 400.0, 400.0]\n\

@@ -330,7 +330,11 @@ struct StartSpec {
     #[serde(default)]
     q_deg: Option<Spanned<Vec<f64>>>,
     #[serde(default)]
+    q: Option<Spanned<Vec<f64>>>,
+    #[serde(default)]
     q_hint_deg: Option<Spanned<Vec<f64>>>,
+    #[serde(default)]
+    q_hint: Option<Spanned<Vec<f64>>>,
     #[serde(default)]
     rpy_deg: Option<Spanned<[f64; 3]>>,
 }
@@ -624,27 +628,21 @@ impl Scenario {
         let dof = robot.chain.dof();
         let rate_hz = cx.num(&f.rate_hz, "rate_hz", MIN_RATE_HZ, MAX_RATE_HZ)?;
         let duration_s = cx.num(&f.duration_s, "duration_s", 1e-3, 1e6)?;
-        let start_q = start_angles(&cx, &f.start, dof)?;
+        let joints = joint_info(&robot);
+        let start_q = joint_values(&cx, (f.start.q_deg.as_ref(), f.start.q.as_ref()), "start.q", &joints)?;
         let start_point = match (&f.start.point_m, &start_q) {
             (Some(p), None) => cx.vec3(p, "start.point_m")?,
             (None, Some(q)) => tip_at(&robot, q),
             _ => {
-                return Err(cx.err(0, "start", "give exactly one of point_m (solved by IK from q_hint_deg) and q_deg"));
+                return Err(cx.err(
+                    0,
+                    "start",
+                    "give exactly one of point_m (solved by IK from q_hint_deg) and q_deg (or q)",
+                ));
             }
         };
-        let q_hint = match &f.start.q_hint_deg {
-            Some(v) => {
-                if v.get_ref().len() != dof || v.get_ref().iter().any(|x| !x.is_finite()) {
-                    return Err(cx.err(
-                        v.span().start,
-                        "start.q_hint_deg",
-                        format!("needs {dof} finite angles (deg), one per joint"),
-                    ));
-                }
-                v.get_ref().iter().map(|d| d.to_radians()).collect()
-            }
-            None => start_q.clone().unwrap_or_else(|| vec![0.0; dof]),
-        };
+        let hint = joint_values(&cx, (f.start.q_hint_deg.as_ref(), f.start.q_hint.as_ref()), "start.q_hint", &joints)?;
+        let q_hint = hint.or_else(|| start_q.clone()).unwrap_or_else(|| vec![0.0; dof]);
         let trajectory = match (&f.trajectory, &f.task) {
             (Some(t), None) => line_trajectory(&cx, t, start_point)?,
             (None, Some(t)) => {
@@ -824,14 +822,35 @@ fn contact_plane(cx: &Cx, wall: Option<&WallSpec>, contact: Option<&Spanned<Cont
     }
 }
 
-/// `[start] q_deg`, one finite angle per joint (rad).
-fn start_angles(cx: &Cx, s: &StartSpec, dof: usize) -> Result<Option<Vec<f64>>, SpecError> {
-    let Some(v) = &s.q_deg else { return Ok(None) };
+/// A list of joint values in the file, with its place.
+type Values<'a> = Option<&'a Spanned<Vec<f64>>>;
+
+/// Joint values given as `<stem>_deg` (degrees, revolute joints only) or `<stem>` (rad
+/// or m), at most one of them: one finite value per joint of `joints`, in rad or m.
+fn joint_values(
+    cx: &Cx,
+    (deg, si): (Values, Values),
+    stem: &str,
+    joints: &[(String, robot::JointKind, robot::model::JointLimit)],
+) -> Result<Option<Vec<f64>>, SpecError> {
+    let (v, is_deg, field) = match (deg, si) {
+        (None, None) => return Ok(None),
+        (Some(v), None) => (v, true, format!("{stem}_deg")),
+        (None, Some(v)) => (v, false, stem.to_string()),
+        (Some(v), Some(_)) => {
+            return Err(cx.err(v.span().start, stem, format!("give one of {stem}_deg (deg) and {stem} (rad or m)")));
+        }
+    };
+    let dof = joints.len();
     if v.get_ref().len() != dof || v.get_ref().iter().any(|x| !x.is_finite()) {
-        let msg = format!("needs {dof} finite angles (deg), one per joint");
-        return Err(cx.err(v.span().start, "start.q_deg", msg));
+        let unit = if is_deg { "angles (deg)" } else { "values (rad or m)" };
+        return Err(cx.err(v.span().start, &field, format!("needs {dof} finite {unit}, one per joint")));
     }
-    Ok(Some(v.get_ref().iter().map(|d| d.to_radians()).collect()))
+    if is_deg && let Some(i) = joints.iter().position(|j| j.1 == robot::JointKind::Prismatic) {
+        let msg = format!("joint {} ({}) is prismatic: give the values as {stem} (rad or m)", i + 1, joints[i].0);
+        return Err(cx.err(v.span().start, &field, msg));
+    }
+    Ok(Some(v.get_ref().iter().map(|x| if is_deg { x.to_radians() } else { *x }).collect()))
 }
 
 /// `[start] rpy_deg`: roll, pitch, yaw (deg) about the base's fixed x, y, z axes, as in
@@ -1026,27 +1045,16 @@ fn joint_segment(
         return Err(cx.err(at, &field("q_deg"), "a joint-space move has q_deg or q, duration_s and profile only"));
     }
     let joints = joint_info(robot);
-    let (name, v, deg) = match (&s.q_deg, &s.q) {
-        (Some(v), None) => ("q_deg", v, true),
-        (None, Some(v)) => ("q", v, false),
-        _ => return Err(cx.err(at, &field("q_deg"), "give one of q_deg (deg) and q (rad or m)")),
-    };
+    let values = joint_values(cx, (s.q_deg.as_ref(), s.q.as_ref()), &field("q"), &joints)?;
+    let values = values.expect("a joint-space segment has q_deg or q");
+    let at_v = s.q_deg.as_ref().or(s.q.as_ref()).map_or(at, |v| v.span().start);
     let dof = joints.len();
-    if v.get_ref().len() != dof || v.get_ref().iter().any(|x| !x.is_finite()) {
-        let unit = if deg { "angles (deg)" } else { "values (rad or m)" };
-        return Err(cx.err(v.span().start, &field(name), format!("needs {dof} finite {unit}, one per joint")));
-    }
     let mut to = [0.0; robot::path::MAX_MOVE_JOINTS];
-    for (i, (x, (jname, kind, limit))) in v.get_ref().iter().zip(&joints).enumerate() {
-        if deg && *kind == robot::JointKind::Prismatic {
-            let msg = format!("joint {} ({jname}) is prismatic: give the target as q (rad or m)", i + 1);
-            return Err(cx.err(v.span().start, &field(name), msg));
-        }
-        to[i] = if deg { x.to_radians() } else { *x };
-        if let Some(bound) = limit.violated_bound(to[i]) {
-            let msg =
-                format!("joint {} ({jname}): {} is beyond its limit {}", i + 1, kind.show(to[i]), kind.show(bound));
-            return Err(cx.err(v.span().start, &field(name), msg));
+    for (i, (x, (jname, kind, limit))) in values.iter().zip(&joints).enumerate() {
+        to[i] = *x;
+        if let Some(bound) = limit.violated_bound(*x) {
+            let msg = format!("joint {} ({jname}): {} is beyond its limit {}", i + 1, kind.show(*x), kind.show(bound));
+            return Err(cx.err(at_v, &field("q"), msg));
         }
     }
     let Some(d) = &s.duration_s else { return Err(cx.err(at, &field("duration_s"), "a move needs duration_s")) };

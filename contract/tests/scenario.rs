@@ -170,7 +170,11 @@ fn a_bad_joint_space_move_is_refused_naming_the_segment_and_the_joint() {
     for (tag, bad, expect) in [
         ("short", "q_deg = [20.0, -62.0, 96.0]", "needs 6 finite angles (deg), one per joint"),
         ("limit", "q_deg = [20.0, -62.0, 96.0, -124.0, -90.0, 400.0]", "joint 6"),
-        ("both", "q_deg = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\nq = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]", "give one of q_deg"),
+        (
+            "both",
+            "q_deg = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\nq = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+            "give one of task.segments[0].q_deg (deg) and task.segments[0].q (rad or m)",
+        ),
         ("mixed", &format!("{good}\nby_m = [0.0, 0.0, 0.1]"), "has q_deg or q, duration_s and profile only"),
     ] {
         let text = ur5_joint_moves_text().replacen(good, bad, 1);
@@ -187,4 +191,26 @@ fn a_bad_joint_space_move_is_refused_naming_the_segment_and_the_joint() {
     let (s, _) = load("joint-rad", &text);
     let to = s.unwrap().trajectory.joint_move(1.0).unwrap().to;
     assert!((to[5] - 15f64.to_radians()).abs() < 1e-15);
+}
+
+#[test]
+fn a_start_with_a_prismatic_joint_is_given_in_rad_and_m_and_refused_in_degrees() {
+    let scara = root().join("config/robots/scara-like.urdf");
+    let text = default_text()
+        .replace(
+            &format!("{:?}", root().join("config/robots/arm.toml").display().to_string()),
+            &format!("{:?}\ntip = \"tool\"", scara.display().to_string()),
+        )
+        .replace("point_m = [1.70711, 0.0, 1.90711]", "q = [0.3, 0.8, 0.1]")
+        .replace("q_hint_deg = [0.0, 45.0, -45.0]", "");
+    let (s, _) = load("scara-q", &text);
+    let s = s.unwrap();
+    assert_eq!(s.start_q.as_deref(), Some(&[0.3, 0.8, 0.1][..]), "rad, rad, m as written");
+    // In degrees the quill's 0.1 would be read as 0.1 deg: refused, naming the joint.
+    let deg = text.replace("q = [0.3, 0.8, 0.1]", "q_deg = [17.0, 46.0, 0.1]");
+    let msg = load("scara-deg", &deg).0.expect_err("q_deg with a prismatic joint").to_string();
+    assert!(msg.contains("start.q_deg") && msg.contains("joint 3 (quill) is prismatic"), "{msg}");
+    let hint = text.replace("q = [0.3, 0.8, 0.1]", "point_m = [0.5, 0.2, 0.1]\nq_hint_deg = [17.0, 46.0, 0.1]");
+    let msg = load("scara-hint", &hint).0.expect_err("q_hint_deg with a prismatic joint").to_string();
+    assert!(msg.contains("start.q_hint_deg") && msg.contains("prismatic"), "{msg}");
 }

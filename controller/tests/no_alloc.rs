@@ -153,10 +153,10 @@ fn urdf_scenario<const N: usize>(file: &str, tip: Option<&str>, q_hint: [f64; N]
     let mut data = Data::new(&model);
     let p = forward_kinematics(&model, &mut data, &JVec::<N>::from_column_slice(&q_hint)).pos;
     let list = |v: f64| vec![format!("{v:?}"); N].join(", ");
-    let hint: Vec<String> = q_hint.iter().map(|q| format!("{:?}", q.to_degrees())).collect();
+    let hint: Vec<String> = q_hint.iter().map(|q| format!("{q:?}")).collect();
     let sc = format!(
         "name = \"urdf-noalloc\"\nrobot = \"{file}\"\nrate_hz = 1000.0\nduration_s = 30.0\n\
-         [start]\npoint_m = [{:?}, {:?}, {:?}]\nq_hint_deg = [{}]\n\
+         [start]\npoint_m = [{:?}, {:?}, {:?}]\nq_hint = [{}]\n\
          [trajectory]\nkind = \"back_and_forth\"\ndirection = [0.0, 0.0, -1.0]\nlength_m = 0.05\nleg_duration_s = 2.0\nprofile = \"quintic\"\n\
          [wrench]\nforce_n = [0.0, 0.0, 0.0]\nmoment_nm = [0.0, 0.0, 0.0]\n\
          [controller]\nmode = \"torque\"\nclik_gain_per_s = 50.0\nkp_nm_per_rad = [{}]\nkd_nm_s_per_rad = [{}]\n\
@@ -181,6 +181,7 @@ fn urdf_scenario<const N: usize>(file: &str, tip: Option<&str>, q_hint: [f64; N]
 fn urdf_tick_allocates_nothing<const N: usize>(file: &str, tip: Option<&str>, q_hint: [f64; N]) {
     let (sc, model) = urdf_scenario::<N>(file, tip, q_hint);
     let mut p = prepare(model.clone(), &sc, false).unwrap();
+    eprintln!("DEBUG {file} q_start {:?} hint {:?} start_q {:?}", p.q_start, sc.q_hint, sc.start_q);
     let mut m = Measured { q: p.q_start, qd: JVec::zeros(), force: DVec3::ZERO, safe_stop: false };
     for k in 0..100 {
         let o = p.controller.step(k as f64 * 1e-3, Some(&m));
@@ -200,13 +201,14 @@ fn urdf_tick_allocates_nothing<const N: usize>(file: &str, tip: Option<&str>, q_
         let o = p.controller.step(k as f64 * 1e-3, Some(&m));
         m.q = o.q_d;
         m.qd = o.qd_d;
-        sum += o.tau_ff[1];
+        // Every joint's torque: the SCARA's revolute joints carry none on its vertical line.
+        sum += o.tau_ff.sum();
         let step = clik.step(&model, &mut data, &mut q_d, &traj.sample(k as f64 * 1e-3), &orientation, 1e-3);
         let tau = rnea_from_fk(&model, &mut data, &step.qd, &step.qdd, &Wrench::ZERO, true) + (step.q - m.q) * 400.0;
-        sum += tau[0];
+        sum += tau.sum();
     }
     let c = ThreadCounts::since(&before);
-    assert!(sum.is_finite() && sum.abs() > 0.0);
+    assert!(sum.is_finite() && sum.abs() > 0.0, "{file}: {sum}");
     assert_eq!(c, ThreadCounts::default(), "{file}: the tick allocated: {c:?}");
     assert_eq!(p.controller.phase(), contract::wire::phase::RUNNING, "{file}: it ran the trajectory");
 }
