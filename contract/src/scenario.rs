@@ -1045,8 +1045,9 @@ fn joint_segment(
         return Err(cx.err(at, &field("q_deg"), "a joint-space move has q_deg or q, duration_s and profile only"));
     }
     let joints = joint_info(robot);
-    let values = joint_values(cx, (s.q_deg.as_ref(), s.q.as_ref()), &field("q"), &joints)?;
-    let values = values.expect("a joint-space segment has q_deg or q");
+    let Some(values) = joint_values(cx, (s.q_deg.as_ref(), s.q.as_ref()), &field("q"), &joints)? else {
+        return Err(cx.err(at, &field("q_deg"), "a joint-space move needs q_deg or q"));
+    };
     let at_v = s.q_deg.as_ref().or(s.q.as_ref()).map_or(at, |v| v.span().start);
     let dof = joints.len();
     let mut to = [0.0; robot::path::MAX_MOVE_JOINTS];
