@@ -1070,14 +1070,7 @@ fn joint_segment(
 
 /// Every joint's name, kind and limits.
 fn joint_info(robot: &RobotSpec) -> Vec<(String, robot::JointKind, robot::model::JointLimit)> {
-    struct Info;
-    impl robot::DofVisitor for Info {
-        type Output = Vec<(String, robot::JointKind, robot::model::JointLimit)>;
-        fn visit<const N: usize>(self, model: robot::Model<N>) -> Self::Output {
-            model.joints.iter().map(|j| (j.name.clone(), j.kind, j.limit)).collect()
-        }
-    }
-    robot::dispatch(robot.chain.clone(), Info).unwrap_or_default()
+    robot.chain.joints.iter().map(|j| (j.name.clone(), j.kind, j.limit)).collect()
 }
 
 /// `[controller] law`, one of [`LAWS`].

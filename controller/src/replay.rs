@@ -53,7 +53,7 @@ impl<const N: usize> Replay<'_, N> {
             let t_s = (k as f64 * self.dt_s).min(self.horizon_s);
             let reference = match self.traj.joint_move(t_s) {
                 Some(j) => {
-                    let js = joint_move.sample(&j, law.joint_reference());
+                    let js = joint_move.sample(&j, law.joint_reference(), t_s);
                     reference_at(self.model, &mut data, &js, self.wrench)
                 }
                 None => {

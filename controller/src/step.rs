@@ -179,7 +179,7 @@ impl<const N: usize> Controller<N> {
         }
         match tr.joint_move {
             Some(j) => {
-                let js = self.joint_move.sample(&j, self.law.joint_reference());
+                let js = self.joint_move.sample(&j, self.law.joint_reference(), t_s);
                 tr.reference = reference_at(&self.model, &mut self.data, &js, tr.reference.wrench);
                 self.sup.note_reference_tip(tr.reference.pose.p);
             }
@@ -206,10 +206,10 @@ impl<const N: usize> Controller<N> {
     }
 
     /// Start the law's joint reference at `q` (rad); a joint-space move under way
-    /// captures it again from there.
+    /// fades from there back to its nominal path.
     fn reset_law(&mut self, q: &JVec<N>) {
         self.law.reset(q);
-        self.joint_move.forget();
+        self.joint_move.restart();
     }
 
     fn hold_output(&mut self, resume: bool) -> Output<N> {

@@ -263,7 +263,9 @@ impl Supervisor {
         // Force loop: shift the reference along the wrench direction until the measured
         // force equals the one to exert (an admittance on top of the law).
         let f_des = wrench.force.length();
-        if cfg.force_gain_m_per_n_s > 0.0 && f_des > 1e-9 {
+        // A joint-space move carries no shift: the loop's integrator waits meanwhile.
+        let joint_move = self.traj.joint_move(tau).map(|j| s.scale.scale_joint_move(j));
+        if cfg.force_gain_m_per_n_s > 0.0 && f_des > 1e-9 && joint_move.is_none() {
             let dir = wrench.force / f_des;
             let err = f_des - force.dot(dir);
             s.force_shift_m = (s.force_shift_m + cfg.force_gain_m_per_n_s * err * dt)
@@ -272,7 +274,6 @@ impl Supervisor {
         }
         s.last_ref = target.p;
         s.phase = if s.operator_hold && s.scale.at_rest() { phase::HOLDING } else { phase::RUNNING };
-        let joint_move = self.traj.joint_move(tau).map(|j| s.scale.scale_joint_move(j));
         Tracking { reference: Reference { pose: target, wrench, joint: None }, t_traj_s: tau, joint_move }
     }
 

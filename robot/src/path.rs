@@ -215,7 +215,11 @@ impl Path {
         let (t, pass) = match self.repeat {
             _ if t_s <= 0.0 => (0.0, 0),
             Repeat::Times(n) if t_s >= self.pass_s * n as f64 => (self.pass_s, u64::from(n) - 1),
-            _ if t_s >= self.pass_s => (t_s % self.pass_s, (t_s / self.pass_s) as u64),
+            _ if t_s >= self.pass_s => {
+                // The pass first, then the time into it: the two always agree.
+                let pass = (t_s / self.pass_s).floor();
+                ((t_s - pass * self.pass_s).clamp(0.0, self.pass_s), pass as u64)
+            }
             _ => (t_s, 0),
         };
         let k = self.segs[..self.len].iter().rposition(|s| s.t0_s <= t).unwrap_or(0);
@@ -223,17 +227,19 @@ impl Path {
         (k, pass, (t - s.t0_s).min(s.line.duration_s))
     }
 
-    /// The joint-space move at `t_s`, if a segment of that kind is under way (or was
-    /// the last one, once every pass is over).
+    /// The joint-space move at `t_s`, if a segment of that kind is under way (`None`
+    /// once every pass is over: the end is then held as a pose, FK of the last target).
     #[inline]
     pub fn joint_move(&self, t_s: f64) -> Option<JointMoveSample> {
+        if self.ended(t_s) {
+            return None;
+        }
         let (k, pass, ts) = self.locate_index(t_s);
         let seg = &self.segs[k];
         let to = seg.joint?;
         let l = &seg.line;
         let (s, ds, dds) = l.profile.eval((ts / l.duration_s).clamp(0.0, 1.0));
-        let (ds, dds) =
-            if self.ended(t_s) { (0.0, 0.0) } else { (ds / l.duration_s, dds / (l.duration_s * l.duration_s)) };
+        let (ds, dds) = (ds / l.duration_s, dds / (l.duration_s * l.duration_s));
         Some(JointMoveSample { key: pass * MAX_SEGMENTS as u64 + k as u64, to, s, ds, dds })
     }
 

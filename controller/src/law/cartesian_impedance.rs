@@ -6,8 +6,9 @@
 //! rotational rows only for a full-pose task (6+ joints). `qdd_d` is the IK
 //! reference's acceleration (the inertial feed-forward of the moving reference).
 //! `tau_0 = Kp_null (q_rest - q) - Kd_null qd` acts in the null space of the task
-//! (`J^+ = J^T (J J^T)^-1`), for a redundant chain; during a joint-space move it is
-//! `Kp_null (q_d - q) + Kd_null (qd_d - qd)`, so that the elbow follows the move too. Split for the command: `tau_ff`
+//! (`J^+ = J^T (J J^T)^-1`), for a redundant chain with a posture; during a joint-space
+//! move it is `Kp_null (q_d - q) + Kd_null (qd_d - qd)`, so that the elbow follows the
+//! move too. Split for the command: `tau_ff`
 //! the dynamics and wrench terms, `tau_fb` the spring, damper and posture.
 
 use super::{ControlLaw, IkReference, ImpedanceGains, LawConfig, LawOutput, Reference, jt_times};

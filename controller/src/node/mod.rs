@@ -53,6 +53,10 @@ use std::process::ExitCode;
 use std::time::Duration;
 use tracking::{RefPoint, RefRing};
 
+/// The longest wait for the hardware's first state that does not shorten the run (s):
+/// a later first state leaves the run less than its duration, which the verdict says.
+pub const FIRST_STATE_WAIT_S: f64 = 20.0;
+
 /// Run the controller process: configure, activate, tick until the end, deactivate.
 pub fn run(args: ControllerArgs) -> Result<ExitCode> {
     let scenario = Scenario::load(&args.scenario).context("cannot load the scenario")?;
@@ -356,7 +360,9 @@ impl<const N: usize> ControllerNode<N> {
             (true, None) => {
                 self.first_state_ns = Some(wake);
                 let duration_ns = (self.timing.duration_s * 1e9) as u64;
-                self.end_ns = self.end_ns.max(wake.saturating_add(duration_ns));
+                // At most FIRST_STATE_WAIT_S late: the launcher's monitor waits 30 s more.
+                let latest = self.start_ns.saturating_add((FIRST_STATE_WAIT_S * 1e9) as u64);
+                self.end_ns = self.end_ns.max(wake.min(latest).saturating_add(duration_ns));
             }
             (true, Some(_)) => {}
         }
