@@ -66,21 +66,16 @@ impl<const N: usize> JointMoveInterp<N> {
     /// offset from it.
     #[inline]
     pub fn sample(&mut self, j: &JointMoveSample, current: &JVec<N>, t_s: f64) -> JointSample<N> {
-        let to = JVec::<N>::from_fn(|i, _| j.to[i]);
         if self.key != Some(j.key) {
             (self.key, self.from, self.offset, self.restarted) = (Some(j.key), *current, JVec::zeros(), false);
-        } else if std::mem::take(&mut self.restarted) {
-            self.offset = current - (self.from + (to - self.from) * j.s);
-            self.fade_t0_s = t_s;
         }
-        let d = to - self.from;
+        let (q, qd, qdd) = j.nominal(&self.from);
+        if std::mem::take(&mut self.restarted) {
+            (self.offset, self.fade_t0_s) = (current - q, t_s);
+        }
         let (f, df, ddf) = Profile::Quintic.eval(((t_s - self.fade_t0_s) / FADE_S).clamp(0.0, 1.0));
         let (w, dw, ddw) = (1.0 - f, -df / FADE_S, -ddf / (FADE_S * FADE_S));
-        JointSample {
-            q: self.from + d * j.s + self.offset * w,
-            qd: d * j.ds + self.offset * dw,
-            qdd: d * j.dds + self.offset * ddw,
-        }
+        JointSample { q: q + self.offset * w, qd: qd + self.offset * dw, qdd: qdd + self.offset * ddw }
     }
 }
 

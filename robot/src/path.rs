@@ -116,6 +116,16 @@ pub struct JointMoveSample {
     pub dds: f64,
 }
 
+impl JointMoveSample {
+    /// The move's nominal path from `from` (rad or m), the one place its formula lives:
+    /// `q = from + (to - from) s`, with `qd`, `qdd` its time derivatives.
+    #[inline]
+    pub fn nominal<const N: usize>(&self, from: &crate::JVec<N>) -> (crate::JVec<N>, crate::JVec<N>, crate::JVec<N>) {
+        let d = crate::JVec::<N>::from_fn(|i, _| self.to[i]) - from;
+        (from + d * self.s, d * self.ds, d * self.dds)
+    }
+}
+
 /// See the module docs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Path {

@@ -175,7 +175,7 @@ pub fn preflight<const N: usize>(
                 Some((key, from)) if key == j.key => from,
                 _ => joint_move.insert((j.key, q)).1,
             };
-            q = JVec::<N>::from_fn(|i, _| from[i] + (j.to[i] - from[i]) * j.s);
+            q = j.nominal(&from).0;
         } else {
             joint_move = None;
             solve_instant(model, &mut data, traj, &mut q, t, opts, distance, &mut report)?;
