@@ -5,9 +5,11 @@
 //! agree to 1e-9 relative (the largest difference over the largest entry of each
 //! quantity). The joint names and their order (root to tip) agree too.
 //!
-//! Runs the script with `$RTBOT_PIN_PYTHON` (set by `.ci/run`), else `$RTBOT_PYTHON`, else
-//! `python3`. Skipped, saying so, when `import pinocchio` fails there (install:
-//! `pip install -r tests/pinocchio/requirements.txt`).
+//! Runs the script with `$RTBOT_PIN_PYTHON` when set (`.ci/run` sets it). Otherwise with
+//! the first of `$RTBOT_PYTHON`, `target/ci-venv-pin/bin/python` (the venv `.ci/run`
+//! installs `pin` into) and `python3` that imports pinocchio, so a plain
+//! `cargo test --workspace` runs the check once `.ci/run` has made the venv. Skipped,
+//! saying so, when none does (install: `pip install -r tests/pinocchio/requirements.txt`).
 
 use robot::spec::RobotSpec;
 use std::io::Write;
@@ -21,12 +23,33 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-fn python() -> String {
-    std::env::var("RTBOT_PIN_PYTHON").or_else(|_| std::env::var("RTBOT_PYTHON")).unwrap_or_else(|_| "python3".into())
+/// The venv `.ci/run` installs Pinocchio into.
+const CI_VENV_PYTHON: &str = "target/ci-venv-pin/bin/python";
+
+/// The interpreters tried in order: `$RTBOT_PIN_PYTHON` alone when set.
+fn candidates() -> Vec<String> {
+    if let Ok(p) = std::env::var("RTBOT_PIN_PYTHON") {
+        return vec![p];
+    }
+    let mut v: Vec<String> = std::env::var("RTBOT_PYTHON").into_iter().collect();
+    v.push(root().join(CI_VENV_PYTHON).display().to_string());
+    v.push("python3".into());
+    v
 }
 
-fn pinocchio_available() -> bool {
-    Command::new(python()).args(["-c", "import pinocchio"]).output().map(|o| o.status.success()).unwrap_or(false)
+fn imports_pinocchio(python: &str) -> bool {
+    Command::new(python).args(["-c", "import pinocchio"]).output().map(|o| o.status.success()).unwrap_or(false)
+}
+
+/// The first candidate that imports pinocchio.
+fn pinocchio_python() -> Option<String> {
+    candidates().into_iter().find(|p| imports_pinocchio(p))
+}
+
+static PYTHON: std::sync::OnceLock<Option<String>> = std::sync::OnceLock::new();
+
+fn python() -> String {
+    PYTHON.get_or_init(pinocchio_python).clone().unwrap_or_else(|| "python3".into())
 }
 
 use robot::rng::XorShift as Rng;
@@ -142,13 +165,14 @@ fn crosscheck(file: &str, tip: Option<&str>, tip_link: &str, seed: u64) -> Vec<(
 
 #[test]
 fn urdf_robots_match_pinocchio() {
-    if !pinocchio_available() {
+    if PYTHON.get_or_init(pinocchio_python).is_none() {
         println!(
-            "skipped: pinocchio not installed (`{} -c \"import pinocchio\"` failed; pip install -r tests/pinocchio/requirements.txt)",
-            python()
+            "skipped: pinocchio not installed (`import pinocchio` failed with each of {}; pip install -r tests/pinocchio/requirements.txt)",
+            candidates().join(", ")
         );
         return;
     }
+    println!("Pinocchio from {}", python());
     crosscheck("config/robots/ur5-like.urdf", None, "ee_link", 61);
     crosscheck("config/robots/panda-like.urdf", Some("panda_hand_tcp"), "panda_hand_tcp", 62);
     // Without --tip the Panda-like file's chain ends at the left finger (8 joints, the
