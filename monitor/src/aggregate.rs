@@ -19,6 +19,8 @@ pub const LATENCY_SIGFIG: u8 = contract::latency::SIGFIG;
 pub use contract::latency::LatencySummary;
 /// Deadline misses kept with their tick and time; all are counted.
 pub const DEADLINE_MISS_KEEP: usize = 1000;
+/// The newest deadline misses kept for the live view (a ring: the oldest drops out).
+pub const NEWEST_MISSES_KEEP: usize = 32;
 /// Rejected samples kept with their reason text; all are counted.
 pub const REJECT_NOTES_KEEP: usize = 20;
 
@@ -371,6 +373,7 @@ pub struct Aggregator {
     pub(crate) reject_notes: Vec<RejectNote>,
     pub(crate) deadline_misses_seen: u64,
     pub(crate) deadline_miss_ticks: Vec<DeadlineMiss>,
+    newest_misses: std::collections::VecDeque<DeadlineMiss>,
     ticks: PeerTotal,
     ctrl_deadline_misses: PeerTotal,
     ctrl_overruns: PeerTotal,
@@ -423,6 +426,7 @@ impl Aggregator {
             reject_notes: Vec::new(),
             deadline_misses_seen: 0,
             deadline_miss_ticks: reserved_and_touched(DEADLINE_MISS_KEEP),
+            newest_misses: reserved_and_touched(NEWEST_MISSES_KEEP).into(),
             ticks: PeerTotal::default(),
             ctrl_deadline_misses: PeerTotal::default(),
             ctrl_overruns: PeerTotal::default(),
@@ -597,15 +601,20 @@ impl Aggregator {
         }
         if s.flags.contains(TelemetryFlags::DEADLINE_MISS) {
             self.deadline_misses_seen += 1;
+            let t0 = self.t0_ns.unwrap_or(t);
+            let miss = DeadlineMiss {
+                tick: s.header.tick,
+                t_s: s.t_s,
+                time_s: t.saturating_sub(t0) as f64 * 1e-9,
+                publish_after_release_ns: s.publish_ns.saturating_sub(s.release_ns),
+            };
             if self.deadline_miss_ticks.len() < DEADLINE_MISS_KEEP {
-                let t0 = self.t0_ns.unwrap_or(t);
-                self.deadline_miss_ticks.push(DeadlineMiss {
-                    tick: s.header.tick,
-                    t_s: s.t_s,
-                    time_s: t.saturating_sub(t0) as f64 * 1e-9,
-                    publish_after_release_ns: s.publish_ns.saturating_sub(s.release_ns),
-                });
+                self.deadline_miss_ticks.push(miss);
             }
+            if self.newest_misses.len() >= NEWEST_MISSES_KEEP {
+                self.newest_misses.pop_front();
+            }
+            self.newest_misses.push_back(miss);
         }
         self.ctrl_deadline_misses.update(sender, s.deadline_misses_total);
         self.ctrl_overruns.update(sender, s.overruns_total);
@@ -805,6 +814,11 @@ impl Aggregator {
     /// The first [`DEADLINE_MISS_KEEP`] deadline misses with their tick and time.
     pub fn deadline_miss_ticks(&self) -> &[DeadlineMiss] {
         &self.deadline_miss_ticks
+    }
+
+    /// The newest [`NEWEST_MISSES_KEEP`] deadline misses, oldest first (the live view's).
+    pub fn newest_deadline_misses(&self) -> impl DoubleEndedIterator<Item = &DeadlineMiss> {
+        self.newest_misses.iter()
     }
 
     /// Releases skipped by the controller (its `overruns_total`, over restarts).

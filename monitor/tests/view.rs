@@ -110,7 +110,12 @@ fn the_labels_are_where_the_layout_puts_them_and_the_figures_are_the_reports() {
         assert_eq!(row(&b, y).trim_end(), want, "row {y}");
     }
     // The latency block: its title, the column heads, one row per latency.
-    assert!(row(&b, 8).starts_with("┌latency (whole run) · chart: max of each second, its top the deadline 1.00ms─"));
+    assert!(
+        row(&b, 8)
+            .starts_with("┌latency (whole run) · bars: each second's max, log scale from 1 us to the deadline 1.00ms─"),
+        "{}",
+        row(&b, 8)
+    );
     assert_eq!(text_at(&b, 0, 9, 76), "│latency          p50     p90     p99     p99.9   p99.99  max     max/dl    ");
     let names = ["wake", "compute", "command_delivery", "round_trip", "state_age"];
     for (i, n) in names.iter().enumerate() {
@@ -120,7 +125,11 @@ fn the_labels_are_where_the_layout_puts_them_and_the_figures_are_the_reports() {
         text_at(&b, 1, 10, 75).trim_end(),
         "wake             10us    10us    10us    10us    10us    10us    1 %"
     );
-    // The sparkline: the second above the deadline is a full bar, in red.
+    // The bars: a second of 100 us (a tenth of the deadline) is drawn, 6 eighths on the
+    // log scale from 1 us to the deadline, in green; the second above the deadline is a
+    // full bar, in red.
+    assert_eq!(b[(76, 10)].symbol(), "▆");
+    assert_eq!(b[(76, 10)].fg, Color::Green);
     assert_eq!(b[(77, 10)].symbol(), "█");
     assert_eq!(b[(77, 10)].fg, Color::Red);
     // The plots, titled with the report's figures (0.76 mm, not 0.0000).
@@ -128,7 +137,8 @@ fn the_labels_are_where_the_layout_puts_them_and_the_figures_are_the_reports() {
     assert!((tr.ee_error_max_m - 7.6e-4).abs() < 1e-12);
     let tip = format!("┌tip error (mm): max 0.760, RMS {:.3}, limit 1", tr.ee_error_rms_m * 1e3);
     assert!(row(&b, 16).starts_with(&tip), "{}", row(&b, 16));
-    assert_eq!(text_at(&b, 60, 16, 58), "┌force |f| (N) in contact: mean 10.000, std 0.000, command");
+    // The force title is too wide for its 58 columns: its label is shortened, no figure cut.
+    assert_eq!(text_at(&b, 60, 16, 53), "┌force |f| (N): mean 10.000, std 0.000, commanded 10─");
     assert!(row(&b, 25).starts_with("┌joints (newest tick)"));
     assert!(row(&b, 26).starts_with("│joint          q_d (deg)    q (deg)      tau (N m)    applied (N m)"));
     assert!(row(&b, 28).starts_with("│q2                40.107       40.107         2.00         2.00"));
@@ -272,4 +282,83 @@ fn the_status_line_gives_the_error_now_and_the_reports_figures() {
         let line = monitor::view::status_line(&a, &live_info());
         assert!(line.contains("tip error now unknown, running max"), "{flag:?}: {line}");
     }
+}
+
+/// The figures of the plots' titles and the parts of the process lines, each with the
+/// name the hidden line gives it when it is left out.
+fn figures(s: &Screen) -> Vec<(String, &'static str)> {
+    let tr = &s.report.tracking;
+    vec![
+        (format!("max {:.3}", tr.ee_error_max_m * 1e3), "tip error max"),
+        (format!("RMS {:.3}", tr.ee_error_rms_m * 1e3), "tip error RMS"),
+        ("limit 1".into(), "tip error limit"),
+        ("mean 10.000".into(), "force mean"),
+        ("std 0.000".into(), "force std"),
+        ("commanded 10".into(), "commanded force"),
+    ]
+}
+
+#[test]
+fn a_narrow_terminal_never_cuts_a_number_and_names_what_it_leaves_out() {
+    let a = run(7.6e-4);
+    let s = screen(&a);
+    let mut left_out_at_72 = Vec::new();
+    for w in [72, 80, 90, 100, 120, 140] {
+        let b = draw(&s, w, 50);
+        let rows: Vec<String> = (0..50).map(|y| row(&b, y)).collect();
+        let plots = rows.iter().find(|r| r.starts_with("┌tip ")).unwrap_or_else(|| panic!("{w}: {rows:#?}"));
+        // The hidden line: the rows below the bottom boxes' lower edge.
+        let edge = rows.iter().rposition(|r| r.starts_with('└')).unwrap();
+        let last = rows[edge + 1..].iter().map(|r| r.trim_end()).collect::<Vec<_>>().join(" ");
+        let last = last.trim();
+        let hidden: Vec<&str> = last.split_once("): ").map_or(vec![], |(_, names)| names.split(", ").collect());
+        for (fig, name) in figures(&s) {
+            // Whole (followed by `,` or the box's line), or named as left out; never cut.
+            let whole = [",", "─", "┐"].iter().any(|end| plots.contains(&format!("{fig}{end}")));
+            assert!(whole != hidden.contains(&name), "{w} columns: {fig:?} whole or named {name:?}:\n{plots}\n{last}");
+            // One left out leaves no piece of itself (`RMS 0.0` of `RMS 0.020`).
+            let word = fig.split(' ').next().unwrap();
+            assert!(whole || !plots.contains(&format!(" {word} ")), "{w} columns: {fig:?} cut:\n{plots}");
+        }
+        // Each process line holds whole parts; the dma latency part is whole or named.
+        for y in rows.iter().filter(|r| r.contains(" pid 4")) {
+            let dma = y.contains("dma latency not held") || y.contains("dma latency held at 0");
+            assert!(dma || hidden.contains(&"dma latency"), "{w} columns: {y}\n{last}");
+            assert!(dma || !y.contains("dma"), "{w} columns: a part cut: {y}");
+        }
+        // The latency bars: drawn, or named as left out.
+        let wake = rows.iter().position(|r| r.starts_with("│wake ")).unwrap() as u16;
+        let bars = w > 76 && b[(76, wake)].symbol() == "▆";
+        assert!(bars != hidden.contains(&"latency bars"), "{w} columns: bars {bars}\n{last}");
+        if w == 72 {
+            left_out_at_72 = hidden.iter().map(|h| h.to_string()).collect();
+            assert!(last.starts_with("hidden (terminal 72x50, the view needs 128 columns): "), "{last}");
+        }
+        if w == 140 {
+            assert!(hidden.is_empty(), "140 columns leave nothing out: {last}");
+        }
+    }
+    assert_eq!(left_out_at_72, ["dma latency", "latency bars", "tip error limit", "commanded force"]);
+}
+
+#[test]
+fn the_misses_pane_lists_the_newest_misses_after_the_reports_first_1000() {
+    let mut a = aggregator();
+    for seq in 1..=1200 {
+        let mut t = telemetry(seq);
+        t.flags |= TelemetryFlags::DEADLINE_MISS;
+        t.publish_ns = t.release_ns + 1_500_000;
+        t.deadline_misses_total = seq;
+        a.on_telemetry(&t).unwrap();
+    }
+    let s = screen(&a);
+    // The report keeps the first 1000, as documented.
+    assert_eq!(s.report.deadline_miss_ticks.len(), 1000);
+    assert_eq!(s.report.deadline_miss_ticks.last().map(|m| m.tick), Some(999));
+    let b = draw(&s, 120, 40);
+    let left = |y| row(&b, y).split('│').nth(1).unwrap_or("").trim_end().to_string();
+    let at = (0..40).find(|&y| left(y).starts_with("deadline misses: ")).expect("the misses pane");
+    assert_eq!(left(at), "deadline misses: 1200 (newest first)");
+    assert_eq!(left(at + 1), "tick 1199 at 1.199 s: late 500us (release +1.50ms)");
+    assert_eq!(left(at + 2), "tick 1198 at 1.198 s: late 500us (release +1.50ms)");
 }

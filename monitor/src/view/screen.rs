@@ -4,17 +4,21 @@
 //!
 //! Top to bottom: the header (run, phase and flags in words), the verdict so far with
 //! its reasons, what each process got (core, policy, memory lock, dma latency), the
-//! latencies (p50 .. p99.99, max, the max as a share of the deadline, and a sparkline of
-//! each second's max with the deadline at its top), the tip error and the contact force
-//! as time plots, the joints, and side by side the newest deadline misses with the
-//! safety counters and the log pane. A terminal too narrow for a header line wraps it
-//! between its parts (none is cut); one too short for all of it drops the joints, then
-//! the plots, then the process lines, and says on its last line what is hidden; below
+//! latencies (p50 .. p99.99, max, the max as a share of the deadline, and a bar per
+//! second of that second's max on a log scale from 1 us to the deadline: [`bar_eighths`]),
+//! the tip error and the contact force as time plots, the joints, and side by side the
+//! newest deadline misses with the safety counters and the log pane.
+//!
+//! A terminal too narrow for a header line wraps it between its parts (none is cut). A
+//! title or process line too wide shortens its words, then drops whole figures or parts
+//! from its end ([`fit_title`]): a number is never cut. One too narrow for the latency
+//! bars leaves them out. One too short for all of it drops the joints, then the plots,
+//! then the process lines. The last line then names what is hidden or left out. Below
 //! [`MIN_WIDTH`] x [`MIN_HEIGHT`] only a short summary is shown.
 
 use super::logs::Logs;
 use super::{LiveInfo, phase_name, phase_words, status_words, telemetry_flag_words};
-use crate::aggregate::{Aggregator, LatencyKind, LatencySummary};
+use crate::aggregate::{Aggregator, DeadlineMiss, LatencyKind, LatencySummary};
 use crate::report::{ProcessReport, Report, Verdict};
 use crate::verdict::{Judgement, VerdictRules};
 use contract::wire::{StateSample, TelemetrySample, phase};
@@ -23,7 +27,9 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Axis, Block, Borders, Cell, Chart, Dataset, GraphType, Paragraph, Row, Sparkline, Table, Wrap};
+use ratatui::widgets::{
+    Axis, Block, Borders, Cell, Chart, Dataset, GraphType, Paragraph, Row, Sparkline, SparklineBar, Table, Wrap,
+};
 use std::collections::VecDeque;
 
 /// Below this width (columns) only a summary is shown.
@@ -41,6 +47,10 @@ const PROCESSES_H: u16 = 3;
 const LATENCY_H: u16 = LatencyKind::ALL.len() as u16 + 3;
 const PLOTS_H: u16 = 9;
 const BOTTOM_MIN_H: u16 = 5;
+/// The latency bars are left out below this many columns (seconds).
+pub const SPARK_MIN_W: u16 = 8;
+/// Deadline misses listed by the view (the newest; the report lists the first 1000).
+pub const MISSES_SHOWN: usize = crate::aggregate::NEWEST_MISSES_KEEP;
 
 /// Short histories for the sparklines and the time plots.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -104,6 +114,8 @@ pub struct Screen {
     pub state: Option<StateSample>,
     /// Joint names.
     pub joint_names: Vec<String>,
+    /// The newest deadline misses, oldest first (at most [`MISSES_SHOWN`]).
+    pub newest_misses: Vec<DeadlineMiss>,
     /// The histories.
     pub history: History,
     /// The logs.
@@ -121,6 +133,7 @@ impl Screen {
             telemetry: None,
             state: None,
             joint_names: Vec::new(),
+            newest_misses: Vec::new(),
             history: History::default(),
             logs,
         }
@@ -133,6 +146,8 @@ impl Screen {
         self.live = live.clone();
         self.telemetry = agg.last_telemetry().copied();
         self.state = agg.last_state().copied();
+        self.newest_misses.clear();
+        self.newest_misses.extend(agg.newest_deadline_misses().copied());
         if self.joint_names.is_empty() {
             self.joint_names = agg.check().joint_names().to_vec();
         }
@@ -183,6 +198,60 @@ impl Optional {
     }
 }
 
+/// What a terminal of some width leaves out of each section (names for the hidden line).
+struct Cuts {
+    processes: Vec<&'static str>,
+    plots: Vec<&'static str>,
+    sparklines: bool,
+    /// The columns the view needs to leave nothing out.
+    needs_w: u16,
+}
+
+impl Cuts {
+    fn of(s: &Screen, width: u16) -> Cuts {
+        let mut processes = Vec::new();
+        let mut needs_w = LAT_TEXT_W + 2 + SPARK_MIN_W;
+        for (_, p) in process_rows(s) {
+            let (_, dropped) = process_line(p, width);
+            needs_w = needs_w.max(PROC_LABEL_W + process_parts(p).join(" · ").chars().count() as u16);
+            add_names(&mut processes, &dropped);
+        }
+        let mut plots = Vec::new();
+        for ((_, dropped), full) in plot_titles(s, width).into_iter().zip(plot_titles(s, u16::MAX / 4)) {
+            add_names(&mut plots, &dropped);
+            needs_w = needs_w.max(2 * (text_w(&full.0) + 2));
+        }
+        Cuts { processes, plots, sparklines: spark_width(width) < SPARK_MIN_W, needs_w }
+    }
+
+    /// What is left out of the sections `shown`.
+    fn names(&self, shown: &[Optional]) -> Vec<&'static str> {
+        let mut v = Vec::new();
+        if shown.contains(&Optional::Processes) {
+            v.extend(&self.processes);
+        }
+        if self.sparklines {
+            v.push("latency bars");
+        }
+        if shown.contains(&Optional::Plots) {
+            v.extend(&self.plots);
+        }
+        v
+    }
+}
+
+fn add_names(to: &mut Vec<&'static str>, names: &[&'static str]) {
+    for n in names {
+        if !to.contains(n) {
+            to.push(n);
+        }
+    }
+}
+
+fn text_w(t: &str) -> u16 {
+    Span::raw(t).width() as u16
+}
+
 /// Draw `s` into `frame`.
 pub fn render(frame: &mut Frame, s: &Screen) {
     let area = frame.area();
@@ -192,8 +261,9 @@ pub fn render(frame: &mut Frame, s: &Screen) {
     let head = header_lines(s, area.width);
     let header_h = head.len() as u16;
     let joints_h = s.joint_names.len() as u16 + 3;
+    let cuts = Cuts::of(s, area.width);
     let mut shown = vec![Optional::Processes, Optional::Plots, Optional::Joints];
-    let height = |shown: &[Optional], hidden_line: bool| {
+    let height = |shown: &[Optional], hidden_rows: u16| {
         let opt: u16 = shown
             .iter()
             .map(|o| match o {
@@ -202,14 +272,13 @@ pub fn render(frame: &mut Frame, s: &Screen) {
                 Optional::Processes => PROCESSES_H,
             })
             .sum();
-        header_h + VERDICT_H + LATENCY_H + BOTTOM_MIN_H + opt + u16::from(hidden_line)
+        header_h + VERDICT_H + LATENCY_H + BOTTOM_MIN_H + opt + hidden_rows
     };
-    let full = height(&shown, false);
-    while height(&shown, shown.len() < 3) > area.height {
+    let full = height(&shown, 0);
+    while height(&shown, hidden_lines(area, &shown, &cuts, full).len() as u16) > area.height && !shown.is_empty() {
         shown.pop();
     }
-    let hidden: Vec<Optional> =
-        [Optional::Processes, Optional::Plots, Optional::Joints].into_iter().filter(|o| !shown.contains(o)).collect();
+    let hidden = hidden_lines(area, &shown, &cuts, full);
     let on = |o| shown.contains(&o);
     let mut c = vec![Constraint::Length(header_h), Constraint::Length(VERDICT_H)];
     c.push(Constraint::Length(if on(Optional::Processes) { PROCESSES_H } else { 0 }));
@@ -217,7 +286,7 @@ pub fn render(frame: &mut Frame, s: &Screen) {
     c.push(Constraint::Length(if on(Optional::Plots) { PLOTS_H } else { 0 }));
     c.push(Constraint::Length(if on(Optional::Joints) { joints_h } else { 0 }));
     c.push(Constraint::Min(BOTTOM_MIN_H));
-    c.push(Constraint::Length(u16::from(!hidden.is_empty())));
+    c.push(Constraint::Length(hidden.len() as u16));
     let r = Layout::vertical(c).split(area);
     frame.render_widget(Paragraph::new(head), r[0]);
     verdict(frame, s, r[1]);
@@ -233,16 +302,38 @@ pub fn render(frame: &mut Frame, s: &Screen) {
     }
     bottom(frame, s, r[6]);
     if !hidden.is_empty() {
-        let names: Vec<&str> = hidden.iter().map(|o| o.name()).collect();
-        let text = format!(
-            "hidden (terminal {}x{}, the view needs {} lines): {}",
-            area.width,
-            area.height,
-            full,
-            names.join(", ")
-        );
-        frame.render_widget(Paragraph::new(text).style(Style::default().fg(Color::Yellow)), r[7]);
+        frame.render_widget(Paragraph::new(hidden).style(Style::default().fg(Color::Yellow)), r[7]);
     }
+}
+
+/// The last rows when a terminal `area` leaves something out (none when it does not):
+/// `hidden (terminal WxH, the view needs ...): what`, wrapped between words. `full` is
+/// the height of the whole layout (lines).
+fn hidden_lines(area: Rect, shown: &[Optional], cuts: &Cuts, full: u16) -> Vec<Line<'static>> {
+    let mut hidden: Vec<&str> = [Optional::Processes, Optional::Plots, Optional::Joints]
+        .into_iter()
+        .filter(|o| !shown.contains(o))
+        .map(Optional::name)
+        .collect();
+    let cut = cuts.names(shown);
+    let needs = match (hidden.is_empty(), cut.is_empty()) {
+        (true, true) => return Vec::new(),
+        (false, false) => format!("{} columns and {full} lines", cuts.needs_w),
+        (false, true) => format!("{full} lines"),
+        (true, false) => format!("{} columns", cuts.needs_w),
+    };
+    hidden.extend(cut);
+    let text =
+        format!("hidden (terminal {}x{}, the view needs {needs}): {}", area.width, area.height, hidden.join(", "));
+    wrap_words(&text, area.width).into_iter().map(Line::from).collect()
+}
+
+/// `text` in rows at most `width` wide, broken between words (a word wider than a row
+/// is broken at the width).
+fn wrap_words(text: &str, width: u16) -> Vec<String> {
+    let parts = text.split(' ').map(|w| vec![Span::raw(w.to_string())]).collect();
+    let rows = pack_with(parts, width, " ");
+    rows.into_iter().map(|l| l.spans.iter().map(|s| s.content.as_ref()).collect()).collect()
 }
 
 /// A terminal below the minimum: the essentials, and what to do.
@@ -294,14 +385,20 @@ fn header_lines(s: &Screen, width: u16) -> Vec<Line<'static>> {
 /// `parts` joined by ` · ` into rows at most `width` wide, each part whole on one row
 /// (a part wider than `width` alone is broken at the width).
 fn pack(parts: Vec<Vec<Span<'static>>>, width: u16) -> Vec<Line<'static>> {
+    pack_with(parts, width, " · ")
+}
+
+/// [`pack`] with the separator `sep`.
+fn pack_with(parts: Vec<Vec<Span<'static>>>, width: u16, sep: &'static str) -> Vec<Line<'static>> {
     let width = usize::from(width.max(1));
+    let sep_w = sep.chars().count();
     let mut rows: Vec<Vec<Span<'static>>> = vec![Vec::new()];
     let mut used = 0;
     for part in parts {
         let w: usize = part.iter().map(Span::width).sum();
-        if used > 0 && used + 3 + w <= width {
-            rows.last_mut().expect("a row").push(Span::raw(" · "));
-            used += 3;
+        if used > 0 && used + sep_w + w <= width {
+            rows.last_mut().expect("a row").push(Span::raw(sep));
+            used += sep_w;
         } else if used > 0 {
             rows.push(Vec::new());
             used = 0;
@@ -363,44 +460,119 @@ fn verdict(frame: &mut Frame, s: &Screen, area: Rect) {
     frame.render_widget(Paragraph::new(verdict_line(s)).wrap(Wrap { trim: true }), area);
 }
 
-fn process_text(p: Option<&ProcessReport>) -> String {
-    let Some(p) = p else { return "not seen yet".into() };
+/// Width of a process line's name column.
+const PROC_LABEL_W: u16 = 11;
+
+/// A process's parts: pid, core, policy, memory lock, dma latency (in the order they
+/// are dropped from the end when the line is too wide).
+fn process_parts(p: Option<&ProcessReport>) -> Vec<String> {
+    let Some(p) = p else { return vec!["not seen yet".into()] };
     let core = p.core.map_or("not pinned".to_string(), |c| format!("core {c}"));
     let policy = if p.policy == "SCHED_FIFO" { format!("SCHED_FIFO {}", p.priority) } else { p.policy.clone() };
-    format!(
-        "pid {} · {core} · {policy} · memory {} · dma latency {}",
-        p.pid,
-        if p.memory_locked { "locked" } else { "not locked" },
-        if p.dma_latency_held { "held at 0" } else { "not held" }
-    )
+    vec![
+        format!("pid {}", p.pid),
+        core,
+        policy,
+        format!("memory {}", if p.memory_locked { "locked" } else { "not locked" }),
+        format!("dma latency {}", if p.dma_latency_held { "held at 0" } else { "not held" }),
+    ]
+}
+
+const PROCESS_PART_NAMES: [&str; 5] = ["pid", "core", "policy", "memory lock", "dma latency"];
+
+/// A process line that fits `width` (its name column included): whole parts, those
+/// that do not fit dropped from the end; returns the names of those dropped.
+fn process_line(p: Option<&ProcessReport>, width: u16) -> (String, Vec<&'static str>) {
+    let parts = process_parts(p);
+    let room = usize::from(width.saturating_sub(PROC_LABEL_W));
+    for n in (1..=parts.len()).rev() {
+        let t = parts[..n].join(" · ");
+        if Span::raw(t.as_str()).width() <= room || n == 1 {
+            let dropped = if p.is_some() { PROCESS_PART_NAMES[n..].to_vec() } else { Vec::new() };
+            return (t, dropped);
+        }
+    }
+    (String::new(), Vec::new())
+}
+
+fn process_rows(s: &Screen) -> [(&'static str, Option<&ProcessReport>); 3] {
+    let m = &s.report.machine;
+    [("controller", m.controller.as_ref()), ("hardware", m.hardware.as_ref()), ("monitor", m.monitor.as_ref())]
 }
 
 fn processes(frame: &mut Frame, s: &Screen, area: Rect) {
-    let m = &s.report.machine;
-    let lines: Vec<Line> =
-        [("controller", m.controller.as_ref()), ("hardware", m.hardware.as_ref()), ("monitor", m.monitor.as_ref())]
-            .into_iter()
-            .map(|(name, p)| Line::from(vec![Span::styled(format!("{name:<11}"), bold()), Span::raw(process_text(p))]))
-            .collect();
+    let lines: Vec<Line> = process_rows(s)
+        .into_iter()
+        .map(|(name, p)| {
+            let text = process_line(p, area.width).0;
+            Line::from(vec![Span::styled(format!("{name:<11}"), bold()), Span::raw(text)])
+        })
+        .collect();
     frame.render_widget(Paragraph::new(lines), area);
+}
+
+/// The longest form of a title that fits `width` columns: one of `labels` (longest
+/// first) followed by `figs` joined by `, `. The words of the label are shortened
+/// before a figure is dropped, and figures are dropped whole from the end: a number is
+/// never cut. Each figure is `(text, name)`; returns the title and the names of the
+/// figures left out.
+pub fn fit_title(labels: &[&str], figs: &[(String, &'static str)], width: u16) -> (String, Vec<&'static str>) {
+    for n in (0..=figs.len()).rev() {
+        let body: Vec<&str> = figs[..n].iter().map(|f| f.0.as_str()).collect();
+        for label in labels {
+            let t = format!("{label}{}", body.join(", "));
+            if text_w(&t) <= width {
+                return (t, figs[n..].iter().map(|f| f.1).collect());
+            }
+        }
+    }
+    (String::new(), figs.iter().map(|f| f.1).collect())
 }
 
 /// Column layout of the latency rows: name, six figures, share of the deadline.
 const LAT_COLS: [usize; 8] = [17, 8, 8, 8, 8, 8, 8, 10];
+/// Width of the latency rows' text.
+const LAT_TEXT_W: u16 = 75;
 
 fn latency_row(cells: [String; 8]) -> String {
     cells.iter().zip(LAT_COLS).map(|(c, w)| format!("{c:<w$}")).collect()
 }
 
+/// Columns left for the latency bars in a terminal `width` wide.
+fn spark_width(width: u16) -> u16 {
+    width.saturating_sub(2 + LAT_TEXT_W)
+}
+
+/// The height of a second's latency bar in eighths of a row (0 ..= 8): 0 for a second
+/// without a value, else a log scale from 1 us (one eighth) to `deadline_ns` (a full
+/// bar; more is full too). A 100 us max against a 1 ms deadline is 6 eighths, 10 us 3.
+pub fn bar_eighths(max_ns: u64, deadline_ns: u64) -> u64 {
+    if max_ns == 0 {
+        return 0;
+    }
+    let top_us = (deadline_ns as f64 / 1e3).max(10.0);
+    let v_us = (max_ns as f64 / 1e3).max(1.0);
+    ((8.0 * v_us.ln() / top_us.ln()).ceil() as u64).clamp(1, 8)
+}
+
 fn latency(frame: &mut Frame, s: &Screen, area: Rect) {
     let d = s.live.deadline_ns;
-    let block = Block::default()
-        .borders(Borders::ALL)
-        .title(format!("latency (whole run) · chart: max of each second, its top the deadline {}", us(d)));
+    let bars = spark_width(area.width) >= SPARK_MIN_W;
+    let labels: &[&str] = if bars {
+        &[
+            "latency (whole run) · bars: each second's max, log scale from 1 us to the deadline ",
+            "latency (whole run) · bars: max per second, log, 1 us to ",
+            "latency · bars: max/s, log, top ",
+            "latency (whole run)",
+        ]
+    } else {
+        &["latency (whole run)"]
+    };
+    let figs = if bars { vec![(us(d), "deadline")] } else { Vec::new() };
+    let block = Block::default().borders(Borders::ALL).title(fit_title(labels, &figs, area.width.saturating_sub(2)).0);
     let inner = block.inner(area);
     frame.render_widget(block, area);
-    let text_w = LAT_COLS.iter().sum::<usize>() as u16;
-    let [left, right] = Layout::horizontal([Constraint::Length(text_w), Constraint::Min(0)]).areas(inner);
+    let [left, right] = Layout::horizontal([Constraint::Length(LAT_TEXT_W), Constraint::Min(0)]).areas(inner);
     let head = ["latency", "p50", "p90", "p99", "p99.9", "p99.99", "max", "max/dl"].map(String::from);
     let mut lines = vec![Line::from(Span::styled(latency_row(head), bold()))];
     for k in LatencyKind::ALL {
@@ -417,24 +589,39 @@ fn latency(frame: &mut Frame, s: &Screen, area: Rect) {
             us(l.max_ns),
             share,
         ]);
-        // Wake-up and compute come before the publish the deadline bounds; the round
-        // trip and the state's age span a period by design.
-        let bound = matches!(k, LatencyKind::Wake | LatencyKind::Compute | LatencyKind::CommandDelivery);
-        let over = bound && d > 0 && l.max_ns > d;
+        let over = bound_by_deadline(k) && d > 0 && l.max_ns > d;
         lines.push(Line::from(Span::styled(row, if over { red() } else { Style::default() })));
     }
     frame.render_widget(Paragraph::new(lines), left);
-    for (i, h) in s.history.latency_max_ns.iter().enumerate() {
+    if bars {
+        latency_bars(frame, s, right);
+    }
+}
+
+/// Wake-up and compute come before the publish the deadline bounds, and so does the
+/// command's delivery; the round trip and the state's age span a period by design.
+fn bound_by_deadline(k: LatencyKind) -> bool {
+    matches!(k, LatencyKind::Wake | LatencyKind::Compute | LatencyKind::CommandDelivery)
+}
+
+/// One row of bars per latency, the newest second on the right; a second over the
+/// deadline is red (for the latencies the deadline bounds).
+fn latency_bars(frame: &mut Frame, s: &Screen, right: Rect) {
+    let d = s.live.deadline_ns;
+    for (i, (k, h)) in LatencyKind::ALL.iter().zip(&s.history.latency_max_ns).enumerate() {
         let row = Rect { y: right.y + 1 + i as u16, height: 1, ..right };
         if row.y >= right.bottom() || row.width == 0 {
             break;
         }
-        let w = row.width as usize;
-        let data: Vec<u64> = h.iter().skip(h.len().saturating_sub(w)).map(|&v| v.min(d.max(1))).collect();
-        let bound = i < 3;
-        let over = bound && h.iter().rev().take(w).any(|&v| d > 0 && v > d);
-        let spark = Sparkline::default().data(&data).max(d.max(1)).style(if over { red() } else { green() });
-        frame.render_widget(spark, row);
+        let data: Vec<SparklineBar> = h
+            .iter()
+            .skip(h.len().saturating_sub(row.width as usize))
+            .map(|&v| {
+                let over = bound_by_deadline(*k) && d > 0 && v > d;
+                SparklineBar::from(bar_eighths(v, d)).style(if over { red() } else { green() })
+            })
+            .collect();
+        frame.render_widget(Sparkline::default().data(data).max(8), row);
     }
 }
 
@@ -456,28 +643,42 @@ fn time_plot<'a>(title: String, points: &'a [(f64, f64)], t_now: f64, limit: Opt
         .y_axis(Axis::default().bounds([0.0, top]).labels(["0".to_string(), format!("{top:.2} {unit}")]))
 }
 
-fn plots(frame: &mut Frame, s: &Screen, area: Rect) {
-    let [l, r] = Layout::horizontal([Constraint::Percentage(50), Constraint::Percentage(50)]).areas(area);
+/// The plots' titles for a terminal `width` wide ([`fit_title`]): the report's figures.
+fn plot_titles(s: &Screen, width: u16) -> [(String, Vec<&'static str>); 2] {
+    let [l, r] = plot_areas(Rect::new(0, 0, width, 1));
     let tr = &s.report.tracking;
-    let limit = s.rules.map(|r| r.settings.max_tip_error_m * 1e3);
-    let tip: Vec<(f64, f64)> = s.history.tip_error_mm.iter().copied().collect();
-    let title = format!(
-        "tip error (mm): max {:.3}, RMS {:.3}{}",
-        tr.ee_error_max_m * 1e3,
-        tr.ee_error_rms_m * 1e3,
-        limit.map(|l| format!(", limit {l}")).unwrap_or_default()
-    );
-    frame.render_widget(time_plot(title, &tip, s.live.elapsed_s, None, "mm"), l);
+    let mut tip = vec![
+        (format!("max {:.3}", tr.ee_error_max_m * 1e3), "tip error max"),
+        (format!("RMS {:.3}", tr.ee_error_rms_m * 1e3), "tip error RMS"),
+    ];
+    if let Some(r) = s.rules {
+        tip.push((format!("limit {}", r.settings.max_tip_error_m * 1e3), "tip error limit"));
+    }
     let cf = &s.report.contact_force;
+    let mut force =
+        vec![(format!("mean {:.3}", cf.mean_n), "force mean"), (format!("std {:.3}", cf.std_n), "force std")];
+    let want = s.rules.map_or(0.0, |r| r.commanded_force_n);
+    if want > 0.0 {
+        force.push((format!("commanded {want}"), "commanded force"));
+    }
+    [
+        fit_title(&["tip error (mm): ", "tip error mm: ", "tip mm: "], &tip, l.width.saturating_sub(2)),
+        fit_title(&["force |f| (N) in contact: ", "force |f| (N): ", "|f| N: "], &force, r.width.saturating_sub(2)),
+    ]
+}
+
+fn plot_areas(area: Rect) -> [Rect; 2] {
+    Layout::horizontal([Constraint::Percentage(50), Constraint::Percentage(50)]).areas(area)
+}
+
+fn plots(frame: &mut Frame, s: &Screen, area: Rect) {
+    let [l, r] = plot_areas(area);
+    let [(tip_title, _), (force_title, _)] = plot_titles(s, area.width);
+    let tip: Vec<(f64, f64)> = s.history.tip_error_mm.iter().copied().collect();
+    frame.render_widget(time_plot(tip_title, &tip, s.live.elapsed_s, None, "mm"), l);
     let want = s.rules.map_or(0.0, |r| r.commanded_force_n);
     let force: Vec<(f64, f64)> = s.history.force_n.iter().copied().collect();
-    let title = format!(
-        "force |f| (N) in contact: mean {:.3}, std {:.3}{}",
-        cf.mean_n,
-        cf.std_n,
-        if want > 0.0 { format!(", commanded {want}") } else { String::new() }
-    );
-    frame.render_widget(time_plot(title, &force, s.live.elapsed_s, (want > 0.0).then_some(want), "N"), r);
+    frame.render_widget(time_plot(force_title, &force, s.live.elapsed_s, (want > 0.0).then_some(want), "N"), r);
 }
 
 fn joints(frame: &mut Frame, s: &Screen, area: Rect) {
@@ -522,7 +723,7 @@ fn misses_and_safety(s: &Screen, rows: usize) -> Vec<Line<'static>> {
         Line::from(Span::styled(format!("deadline misses: {} (newest first)", rep.deadline_misses), bold())),
     ];
     let room = rows.saturating_sub(lines.len());
-    for m in rep.deadline_miss_ticks.iter().rev().take(room) {
+    for m in s.newest_misses.iter().rev().take(room) {
         let late = m.publish_after_release_ns.saturating_sub(d);
         lines.push(Line::from(format!(
             "tick {} at {:.3} s: late {} (release +{})",
@@ -532,7 +733,7 @@ fn misses_and_safety(s: &Screen, rows: usize) -> Vec<Line<'static>> {
             us(m.publish_after_release_ns)
         )));
     }
-    if rep.deadline_miss_ticks.is_empty() {
+    if s.newest_misses.is_empty() {
         lines.push(Line::from("none"));
     }
     lines
