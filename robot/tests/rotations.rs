@@ -1,14 +1,17 @@
 //! The seed's Question 2 as property tests: every rotation the library builds (from
-//! Euler angles, axis-angle, quaternions, and every body frame of the DH chains) is
-//! proper orthogonal (`R^T R = I`, `det R = 1`), preserves lengths and distances, and
-//! the constructors and the logarithm agree with each other.
+//! Euler angles, axis-angle, quaternions, and every body frame of the DH chains and of
+//! the URDF arms) is proper orthogonal (`R^T R = I`, `det R = 1`), preserves lengths and
+//! distances, and the constructors and the logarithm agree with each other. The body
+//! frames of the URDF arms are also checked against the URDF's own chain composition
+//! (origins, then the rotation about or the shift along each joint's axis), read from
+//! the file here without the crate's reader.
 
 use glam::{DMat3, DQuat, DVec3};
 use proptest::prelude::*;
 use robot::kinematics::forward_kinematics;
 use robot::spatial::{Pose, rot_from_axis_angle, rot_from_euler_zyx, rot_from_quat, rot_log, rotation_defect, skew};
 use robot::spec::RobotSpec;
-use robot::{Data, JVec, Model};
+use robot::{Data, JVec, JointKind, Model};
 use std::f64::consts::PI;
 use std::sync::LazyLock;
 
@@ -23,6 +26,97 @@ fn load<const N: usize>(name: &str) -> Model<N> {
 
 static ARM: LazyLock<Model<3>> = LazyLock::new(|| load("arm.toml"));
 static SNAKE: LazyLock<Model<10>> = LazyLock::new(|| load("snake.toml"));
+static UR5: LazyLock<Urdf<6>> = LazyLock::new(|| Urdf::load("ur5-like.urdf", None));
+static PANDA: LazyLock<Urdf<7>> = LazyLock::new(|| Urdf::load("panda-like.urdf", Some("panda_hand_tcp")));
+static SCARA: LazyLock<Urdf<3>> = LazyLock::new(|| Urdf::load("scara-like.urdf", None));
+
+/// A shipped URDF arm: its text, its model and the reader's body-in-link rotations.
+struct Urdf<const N: usize> {
+    text: String,
+    tip: String,
+    model: Model<N>,
+    body_in_link: Vec<DMat3>,
+}
+
+impl<const N: usize> Urdf<N> {
+    fn load(name: &str, tip: Option<&str>) -> Self {
+        let path = format!("{}/../config/robots/{name}", env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(&path).unwrap();
+        let spec = RobotSpec::parse_with_tip(&text, &path, tip).unwrap();
+        let body_in_link = spec.info.joints.iter().map(|j| j.body_in_link).collect();
+        Urdf { tip: spec.info.tip.clone(), model: spec.chain.into_model::<N>().unwrap(), body_in_link, text }
+    }
+}
+
+/// `xyz` or `rpy` of an element (zeros when absent), read here.
+fn triple(node: Option<roxmltree::Node>, attr: &str, default: [f64; 3]) -> DVec3 {
+    let Some(v) = node.and_then(|n| n.attribute(attr)) else { return DVec3::from_array(default) };
+    let n: Vec<f64> = v.split_whitespace().map(|x| x.parse().unwrap()).collect();
+    DVec3::new(n[0], n[1], n[2])
+}
+
+/// The URDF's own frames at `q` (chain joints in order root to tip): the frame of the
+/// child link of each movable joint, and the tip link's. Composed from the text:
+/// `origin (Rz(yaw) Ry(pitch) Rx(roll), xyz)`, then `Rot(axis, q)` or `Trans(axis q)`.
+fn urdf_frames(text: &str, tip: &str, q: &[f64]) -> (Vec<Pose>, Pose) {
+    let doc = roxmltree::Document::parse(text).unwrap();
+    let joints: Vec<roxmltree::Node> = doc.root_element().children().filter(|n| n.has_tag_name("joint")).collect();
+    let link_of = |j: &roxmltree::Node, end: &str| {
+        j.children().find(|c| c.has_tag_name(end)).and_then(|c| c.attribute("link")).unwrap().to_string()
+    };
+    let mut path = Vec::new();
+    let mut link = tip.to_string();
+    while let Some(j) = joints.iter().find(|j| link_of(j, "child") == link) {
+        path.push(*j);
+        link = link_of(j, "parent");
+    }
+    path.reverse();
+    let (mut t, mut frames, mut i) = (Pose::IDENTITY, Vec::new(), 0);
+    for j in path {
+        let origin = j.children().find(|c| c.has_tag_name("origin"));
+        let (xyz, rpy) = (triple(origin, "xyz", [0.0; 3]), triple(origin, "rpy", [0.0; 3]));
+        let rot = DMat3::from_rotation_z(rpy.z) * DMat3::from_rotation_y(rpy.y) * DMat3::from_rotation_x(rpy.x);
+        t = t.mul(&Pose { rot, pos: xyz });
+        let axis = triple(j.children().find(|c| c.has_tag_name("axis")), "xyz", [1.0, 0.0, 0.0]).normalize();
+        let motion = match j.attribute("type").unwrap() {
+            "revolute" | "continuous" => Pose { rot: DMat3::from_axis_angle(axis, q[i]), pos: DVec3::ZERO },
+            "prismatic" => Pose { rot: DMat3::IDENTITY, pos: axis * q[i] },
+            _ => continue,
+        };
+        t = t.mul(&motion);
+        frames.push(t);
+        i += 1;
+    }
+    assert_eq!(i, q.len(), "the chain to `{tip}` has {} movable joints", q.len());
+    (frames, t)
+}
+
+/// [`check_chain`], then each body frame against the URDF's own link frame: the same
+/// origin, and the body's orientation is the link's times the reader's constant turn
+/// (a rotation whose z is the joint's axis, so the joint turns or slides about z).
+fn check_urdf<const N: usize>(arm: &Urdf<N>, q: &JVec<N>, p1: DVec3, p2: DVec3) -> Result<(), TestCaseError> {
+    check_chain(&arm.model, q, p1, p2)?;
+    let mut data = Data::new(&arm.model);
+    let tool = forward_kinematics(&arm.model, &mut data, q);
+    let (links, tip) = urdf_frames(&arm.text, &arm.tip, q.as_slice());
+    for (i, (body, link)) in data.body.iter().zip(&links).enumerate() {
+        let turn = arm.body_in_link[i];
+        check_rotation(turn, p1, p1, p2)?;
+        prop_assert!((body.pos - link.pos).length() < 1e-12, "body {i} origin {:?} vs URDF {:?}", body.pos, link.pos);
+        prop_assert!(max_abs(body.rot - link.rot * turn) < 1e-12, "body {i} orientation vs URDF link * turn");
+    }
+    prop_assert!((tool.pos - tip.pos).length() < 1e-12 && max_abs(tool.rot - tip.rot) < 1e-12, "tool vs URDF tip");
+    Ok(())
+}
+
+/// Joint values within each joint's limits (+/- 2 pi where it has none).
+fn within_limits<const N: usize>(model: &Model<N>, u: [f64; N]) -> JVec<N> {
+    JVec::from_fn(|i, _| {
+        let l = &model.joints[i].limit;
+        let (lo, hi) = (l.lower_rad.max(-2.0 * PI), l.upper_rad.min(2.0 * PI));
+        lo + (hi - lo) * u[i]
+    })
+}
 
 fn max_abs(m: DMat3) -> f64 {
     m.x_axis.abs().max_element().max(m.y_axis.abs().max_element()).max(m.z_axis.abs().max_element())
@@ -158,11 +252,31 @@ proptest! {
                                        p1 in vec3(10.0), p2 in vec3(10.0)) {
         check_chain(&SNAKE, &JVec::from(q), p1, p2)?;
     }
+
+    #[test]
+    fn ur5_body_frames_are_its_urdf_link_frames(u in prop::array::uniform6(0.0..1.0f64),
+                                                p1 in vec3(10.0), p2 in vec3(10.0)) {
+        check_urdf(&UR5, &within_limits(&UR5.model, u), p1, p2)?;
+    }
+
+    #[test]
+    fn panda_body_frames_are_its_urdf_link_frames(u in prop::array::uniform7(0.0..1.0f64),
+                                                  p1 in vec3(10.0), p2 in vec3(10.0)) {
+        check_urdf(&PANDA, &within_limits(&PANDA.model, u), p1, p2)?;
+    }
+
+    #[test]
+    fn scara_body_frames_are_its_urdf_link_frames(u in prop::array::uniform3(0.0..1.0f64),
+                                                  p1 in vec3(10.0), p2 in vec3(10.0)) {
+        prop_assert_eq!(SCARA.model.joints[2].kind, JointKind::Prismatic);
+        check_urdf(&SCARA, &within_limits(&SCARA.model, u), p1, p2)?;
+    }
 }
 
 /// Every body frame and the tool frame of `model` at `q`: rotation blocks are
 /// rotations, the poses are rigid (distances between points kept), and each body
-/// frame is its parent's times the joint placement times `Rz(q_i)`.
+/// frame is its parent's times the joint placement times `Rz(q_i)` (revolute) or the
+/// shift `q_i` along z (prismatic).
 fn check_chain<const N: usize>(model: &Model<N>, q: &JVec<N>, p1: DVec3, p2: DVec3) -> Result<(), TestCaseError> {
     let mut data = Data::new(model);
     forward_kinematics(model, &mut data, q);
@@ -174,9 +288,11 @@ fn check_chain<const N: usize>(model: &Model<N>, q: &JVec<N>, p1: DVec3, p2: DVe
         // The joint axis is a unit vector.
         prop_assert!((body.rot.z_axis.length() - 1.0).abs() < TOL);
         let expect = if i < N {
-            parent
-                .mul(&model.joints[i].placement)
-                .mul(&Pose { rot: rot_from_axis_angle(DVec3::Z, q[i]), pos: DVec3::ZERO })
+            let motion = match model.joints[i].kind {
+                JointKind::Revolute => Pose { rot: rot_from_axis_angle(DVec3::Z, q[i]), pos: DVec3::ZERO },
+                JointKind::Prismatic => Pose::translation(DVec3::Z * q[i]),
+            };
+            parent.mul(&model.joints[i].placement).mul(&motion)
         } else {
             parent.mul(&model.tool)
         };

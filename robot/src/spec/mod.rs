@@ -10,7 +10,7 @@ pub mod urdf_write;
 pub use dh::square_tube_inertia;
 
 use crate::model::{Chain, Joint, JointKind, LinkInertia};
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 
 /// A robot file that cannot be used, with where and why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -103,6 +103,10 @@ pub struct JointInfo {
     pub axis: DVec3,
     /// The child link (URDF) or the DH row's frame label (TOML).
     pub child: String,
+    /// Orientation of the model's body frame (`Data::body`) in the child link's frame:
+    /// the rotation whose z column is `axis` (identity when the axis is +z, and for a
+    /// TOML robot). The URDF link frame is `body * body_in_link^T`.
+    pub body_in_link: DMat3,
 }
 
 /// A joint off the chain, locked at a fixed position.
@@ -135,6 +139,7 @@ impl ChainInfo {
                     kind: kind_name(j).into(),
                     axis: DVec3::Z,
                     child: format!("body of {}", j.name),
+                    body_in_link: DMat3::IDENTITY,
                 })
                 .collect(),
             locked: Vec::new(),

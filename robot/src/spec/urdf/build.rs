@@ -223,7 +223,13 @@ fn info(
         .iter()
         .map(|&k| {
             let j = &robot.joints[k];
-            JointInfo { name: j.name.clone(), kind: j.ty.name().into(), axis: j.axis, child: j.child.clone() }
+            JointInfo {
+                name: j.name.clone(),
+                kind: j.ty.name().into(),
+                axis: j.axis,
+                child: j.child.clone(),
+                body_in_link: axis_frame(j.axis).unwrap_or(DMat3::IDENTITY),
+            }
         })
         .collect();
     let body_link = |b: usize| robot.joints[chain[b]].child.clone();
