@@ -111,6 +111,8 @@ fn malformed_xml_is_located() {
     let e = RobotSpec::parse(&text, LABEL).unwrap_err();
     assert_eq!(e.field, "(xml)");
     assert!(e.message.contains("malformed XML"), "{e}");
+    // The message names the element left open and the one that closed it.
+    assert!(e.message.contains("'child'") && e.message.contains("'joint'"), "{e}");
     // The unclosed <child> is closed by </joint>: the parser stops at that line.
     let unclosed = line_of(&text, "<child link=\"l2\">");
     let closing = text.lines().enumerate().skip(unclosed).find(|(_, l)| l.contains("</joint>")).map(|(i, _)| i + 1);
@@ -146,6 +148,19 @@ fn two_parents_and_loops_are_refused() {
     assert!(e.message.contains("loop (") && e.message.contains("joint `back` closes it, making `base` a child"), "{e}");
     assert_eq!(e.line, line_of(&text, "<joint name=\"back\""), "{e}");
     assert!(e.field.ends_with("joint[@name=\"back\"]"), "{e}");
+    // A loop beside a valid root: x -> y -> x hangs from nothing while base stays the
+    // only root, so the loop check (not the root check) finds it, at the joint whose
+    // child is the loop's first link in the file.
+    let pair = concat!(
+        "<link name=\"x\"/>\n  <link name=\"y\"/>\n",
+        "  <joint name=\"xy\" type=\"fixed\"><parent link=\"x\"/><child link=\"y\"/></joint>\n",
+        "  <joint name=\"yx\" type=\"fixed\"><parent link=\"y\"/><child link=\"x\"/></joint>\n",
+        "  <link name=\"finger_link\">"
+    );
+    let text = edit(BASE, "<link name=\"finger_link\">", pair);
+    let e = rejected(&text, "<joint name=\"yx\"", "joint[@name=\"yx\"]");
+    assert!(e.message.contains("loop (x -> y -> x)") || e.message.contains("loop (y -> x -> y)"), "{e}");
+    assert!(e.message.contains("do not reach the root") && e.message.contains("joint `yx` closes it"), "{e}");
     // Two trees.
     let text = edit(BASE, "<link name=\"tool\"/>", "<link name=\"tool\"/>\n  <link name=\"stray\"/>");
     let e = rejected(&text, "stray", "link[@name=\"stray\"]");
@@ -351,6 +366,32 @@ fn sampled_workspace_of_the_scara_lies_in_its_reach() {
     let mut m = s.clone();
     m.joints[2].limit.upper_rad = f64::INFINITY;
     assert!(robot::workspace::sample_tip_positions(&m, 10, 3).is_none());
+}
+
+#[test]
+fn sampled_workspace_of_the_panda_with_its_continuous_joints_lies_in_its_reach() {
+    // Joints 5 and 7 are continuous: sampled on (-pi, pi), not refused as unlimited.
+    let p = panda();
+    for i in [4, 6] {
+        assert_eq!(
+            robot::workspace::sample_range(&p, i),
+            (-std::f64::consts::PI, std::f64::consts::PI),
+            "joint {}",
+            i + 1
+        );
+    }
+    let pts = robot::workspace::sample_tip_positions(&p, 4000, 5).expect("every joint has a sampled range");
+    // From the shoulder (0.333 m up) the tool point is at most the sum of the link
+    // offsets of the file away: 0.316 + 0.0825 + |(0.0825, 0.384)| + 0.088 + 0.107 +
+    // 0.1034 m.
+    let reach = 0.316 + 0.0825 + 0.0825f64.hypot(0.384) + 0.088 + 0.107 + 0.1034;
+    let shoulder = DVec3::new(0.0, 0.0, 0.333);
+    let far = pts.iter().map(|x| (*x - shoulder).length()).fold(0.0f64, f64::max);
+    assert!(far <= reach + 1e-12 && far > 0.8 * reach, "{far} vs {reach}");
+    // Around the base: points on every side (joint 1 spans +-166 deg).
+    for (sx, sy) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+        assert!(pts.iter().any(|x| x.x * sx > 0.2 && x.y * sy > 0.2), "quadrant ({sx}, {sy})");
+    }
 }
 
 #[test]
