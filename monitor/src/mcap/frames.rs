@@ -5,12 +5,15 @@
 //! Frames form a chain: the root link (`base` for a TOML robot, the URDF's root link
 //! otherwise), then the child link of each movable joint (`link1..linkN` for a TOML
 //! robot, as `rtbot export urdf` names them), then the tool. Each transform is the pose
-//! of a body in the previous one, `body[i-1]^-1 * body[i]`, from
-//! [`robot::kinematics::forward_kinematics`] of the measured q; the fixed links of the
-//! URDF between them come from the URDF itself.
+//! of a link in the previous one, `link[i-1]^-1 * link[i]`, from
+//! [`robot::kinematics::forward_kinematics`] of the measured q. The model's body frames
+//! are turned so that each joint's axis is their z; the published link frame undoes
+//! that turn, `link[i] = body[i] * body_in_link[i]^T`
+//! ([`robot::spec::JointInfo::body_in_link`]), so that it is the URDF's own link frame
+//! and the meshes and fixed links the panel takes from the URDF sit where they belong.
 
 use foxglove::messages::{FrameTransform, FrameTransforms, Quaternion, Timestamp, Vector3};
-use glam::DQuat;
+use glam::{DMat3, DQuat};
 use robot::kinematics::forward_kinematics;
 use robot::spec::RobotSpec;
 use robot::{Data, JVec, Model, Pose};
@@ -67,6 +70,8 @@ pub struct Frames {
     /// Joint names, base to tip.
     pub joints: Vec<String>,
     fk: Box<dyn BodyFk>,
+    /// Per body: the rotation from the model's body frame back to the URDF link frame.
+    link_in_body: Vec<DMat3>,
     poses: Vec<Pose>,
 }
 
@@ -78,6 +83,7 @@ impl Clone for Frames {
             tool: self.tool.clone(),
             joints: self.joints.clone(),
             fk: self.fk.boxed_clone(),
+            link_in_body: self.link_in_body.clone(),
             poses: self.poses.clone(),
         }
     }
@@ -98,20 +104,33 @@ impl Frames {
         } else {
             ("base".to_string(), (1..=n).map(|i| format!("link{i}")).collect(), "tool".to_string())
         };
+        let link_in_body = spec.info.joints.iter().map(|j| j.body_in_link.transpose()).collect();
         let fk = robot::dispatch(chain, MakeFk)?;
-        Ok(Frames { root, bodies, tool, joints, fk, poses: Vec::with_capacity(n) })
+        Ok(Frames { root, bodies, tool, joints, fk, link_in_body, poses: Vec::with_capacity(n) })
     }
 
-    /// FK of `q`: the pose of every body and then of the tool, in the base frame.
+    /// FK of `q` into `bodies`: every body's link frame (the URDF's), base frame; returns
+    /// the tool's pose.
+    fn link_poses(&mut self, q: &[f64], bodies: &mut Vec<Pose>) -> Pose {
+        let tool = self.fk.poses(q, bodies);
+        for (p, r) in bodies.iter_mut().zip(&self.link_in_body) {
+            p.rot *= *r;
+        }
+        tool
+    }
+
+    /// FK of `q`: the link frame of every body and then the tool's pose, in the base frame.
     pub fn poses(&mut self, q: &[f64]) -> (Vec<Pose>, Pose) {
         let mut b = Vec::new();
-        let tool = self.fk.poses(q, &mut b);
+        let tool = self.link_poses(q, &mut b);
         (b, tool)
     }
 
     /// The transforms of the chain at `q`, each in its parent frame, stamped `unix_ns`.
     pub fn transforms(&mut self, q: &[f64], unix_ns: u64) -> FrameTransforms {
-        let tool = self.fk.poses(q, &mut self.poses);
+        let mut poses = std::mem::take(&mut self.poses);
+        let tool = self.link_poses(q, &mut poses);
+        self.poses = poses;
         let stamp = timestamp(unix_ns);
         let mut out = Vec::with_capacity(self.poses.len() + 1);
         let mut parent = (self.root.as_str(), Pose::IDENTITY);
@@ -204,6 +223,84 @@ mod tests {
         // Independent of the FK code: the elbow arm's planar formula.
         let planar = robot::arms::elbow::ElbowIk::from_model(&model).unwrap().forward(&JVec::<3>::from(q));
         assert!((acc.pos - planar).length() < 1e-12, "{:?} vs {planar:?}", acc.pos);
+    }
+
+    /// The value of `attr="..."` in the first `<tag ...>` of `block`.
+    fn attr<'a>(block: &'a str, tag: &str, attr: &str) -> Option<&'a str> {
+        let start = block.find(&format!("<{tag} "))?;
+        let element = &block[start..start + block[start..].find('>')?];
+        let at = element.find(&format!(" {attr}=\""))? + attr.len() + 3;
+        Some(&element[at..at + element[at..].find('"')?])
+    }
+
+    fn triple(v: Option<&str>, default: [f64; 3]) -> DVec3 {
+        v.map_or(DVec3::from_array(default), |t| {
+            let n: Vec<f64> = t.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            DVec3::new(n[0], n[1], n[2])
+        })
+    }
+
+    /// Every link's frame in the root's at joint values `q` (by joint name), composed
+    /// from the URDF text alone: each joint's `origin` (xyz, then `Rz(yaw) Ry(pitch)
+    /// Rx(roll)`), then the rotation by its q about its unit `axis`.
+    fn urdf_link_frames(text: &str, q: &std::collections::HashMap<&str, f64>) -> Vec<(String, Pose)> {
+        let mut placed: Vec<(String, Pose)> = Vec::new();
+        let joints: Vec<&str> = text.split("<joint ").skip(1).map(|b| &b[..b.find("</joint>").unwrap()]).collect();
+        let root = attr(text, "link", "name").unwrap().to_string();
+        placed.push((root, Pose::IDENTITY));
+        for _ in 0..joints.len() {
+            for j in &joints {
+                let block = format!("<joint {j}");
+                let (parent, child) = (attr(&block, "parent", "link").unwrap(), attr(&block, "child", "link").unwrap());
+                let Some(p) = placed.iter().find(|(n, _)| n == parent).map(|x| x.1) else { continue };
+                if placed.iter().any(|(n, _)| n == child) {
+                    continue;
+                }
+                let (xyz, rpy) =
+                    (triple(attr(&block, "origin", "xyz"), [0.0; 3]), triple(attr(&block, "origin", "rpy"), [0.0; 3]));
+                let rot = DMat3::from_rotation_z(rpy.z) * DMat3::from_rotation_y(rpy.y) * DMat3::from_rotation_x(rpy.x);
+                let axis = triple(attr(&block, "axis", "xyz"), [1.0, 0.0, 0.0]).normalize();
+                let turn = q
+                    .get(attr(&block, "joint", "name").unwrap())
+                    .map_or(DMat3::IDENTITY, |&a| DMat3::from_axis_angle(axis, a));
+                placed.push((
+                    child.to_string(),
+                    p.mul(&Pose { rot, pos: xyz }).mul(&Pose { rot: turn, pos: DVec3::ZERO }),
+                ));
+            }
+        }
+        placed
+    }
+
+    #[test]
+    fn the_published_frames_of_the_ur5_are_its_urdf_link_frames() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/robots/ur5-like.urdf");
+        let text = std::fs::read_to_string(path).unwrap();
+        let spec = RobotSpec::parse(&text, path).unwrap();
+        let mut f = Frames::new(&spec).unwrap();
+        assert_eq!(f.tool, "ee_link");
+        let mut rng = robot::rng::XorShift::from_state(12);
+        for _ in 0..20 {
+            let q: Vec<f64> = (0..6).map(|_| rng.uniform(-3.0, 3.0)).collect();
+            let by_name = f.joints.iter().map(String::as_str).zip(q.iter().copied()).collect();
+            let expect = urdf_link_frames(&text, &by_name);
+            let tf = f.transforms(&q, 1);
+            assert_eq!(tf.transforms.len(), 7, "six links and the tool");
+            let mut acc = Pose::IDENTITY;
+            for t in &tf.transforms {
+                acc = acc.mul(&pose_of(t));
+                let (_, link) = expect.iter().find(|(n, _)| *n == t.child_frame_id).expect("a URDF link");
+                let rot_err = (acc.rot - link.rot).to_cols_array().iter().fold(0.0f64, |a, e| a.max(e.abs()));
+                assert!(rot_err < 1e-12, "`{}` is turned against the URDF's frame by {rot_err:e}", t.child_frame_id);
+                assert!((acc.pos - link.pos).length() < 1e-12, "`{}` origin", t.child_frame_id);
+            }
+            // `poses` gives the same link frames.
+            let (bodies, _) = f.poses(&q);
+            for (name, b) in f.bodies.iter().zip(&bodies) {
+                let (_, link) = expect.iter().find(|(n, _)| n == name).unwrap();
+                assert!((b.rot - link.rot).to_cols_array().iter().all(|e| e.abs() < 1e-12), "poses: `{name}`");
+            }
+        }
     }
 
     #[test]
