@@ -61,8 +61,13 @@ pub struct ControllerSettings {
     pub auto_resume: bool,
     /// SCHED_FIFO priority.
     pub fifo_priority: i32,
-    /// The control law (`law`, one of [`LAWS`]); `clik_rnea_pd` by default.
+    /// The control law's name (`law`; `clik_rnea_pd` by default). The controller's
+    /// registry (`controller::law::LAWS`) says which names exist and refuses others,
+    /// naming `law_at`.
     pub law: String,
+    /// Where `law` is written (`file:line:column`; the `[controller]` table when it is
+    /// not).
+    pub law_at: String,
     /// `[controller.computed_torque]`.
     pub computed_torque: ComputedTorqueSettings,
     /// `[controller.cartesian_impedance]`.
@@ -71,9 +76,8 @@ pub struct ControllerSettings {
     pub posture: PostureSettings,
 }
 
-/// The control laws a scenario may name in `[controller] law` (the controller's
-/// registry, `controller::law::Law::configure`, answers to each).
-pub const LAWS: &[&str] = &["clik_rnea_pd", "computed_torque", "cartesian_impedance"];
+/// The law of a scenario without `[controller] law`.
+pub const DEFAULT_LAW: &str = "clik_rnea_pd";
 
 /// Gains of the `computed_torque` law (the same for every joint).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -271,12 +275,12 @@ pub struct Scenario {
 #[serde(deny_unknown_fields)]
 struct FileSpec {
     name: String,
-    #[allow(dead_code)]
-    robot: String,
+    /// The robot file (read by `peek_robot` before the robot is parsed).
+    #[serde(rename = "robot")]
+    _robot: String,
     /// URDF robots: the link that ends the chain (read by `peek_robot`).
-    #[allow(dead_code)]
-    #[serde(default)]
-    tip: Option<String>,
+    #[serde(default, rename = "tip")]
+    _tip: Option<String>,
     /// Free text for the reader; checked to be a string, not used.
     #[serde(default, rename = "description")]
     _description: Option<String>,
@@ -533,7 +537,6 @@ impl Cx<'_> {
 
 /// Who owns the clock of a run (the same choice for every process of it).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum ClockMode {
     /// The controller releases ticks on its own schedule; the hardware steps when a
     /// command arrives.
@@ -543,12 +546,33 @@ pub enum ClockMode {
 }
 
 impl ClockMode {
+    /// Every mode, in the order command lines list them.
+    pub const ALL: [ClockMode; 2] = [ClockMode::Controller, ClockMode::Hardware];
+
     /// The name used on command lines and in reports.
     pub fn name(self) -> &'static str {
         match self {
             ClockMode::Controller => "controller",
             ClockMode::Hardware => "hardware",
         }
+    }
+}
+
+/// A clock mode name that is neither `controller` nor `hardware`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown clock mode `{0}`; use controller or hardware")]
+pub struct UnknownClockMode(pub String);
+
+impl std::str::FromStr for ClockMode {
+    type Err = UnknownClockMode;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        ClockMode::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| UnknownClockMode(s.to_string()))
+    }
+}
+
+impl std::fmt::Display for ClockMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -646,7 +670,7 @@ impl Scenario {
         let trajectory = match (&f.trajectory, &f.task) {
             (Some(t), None) => line_trajectory(&cx, t, start_point)?,
             (None, Some(t)) => {
-                let start = TaskStart { robot: &robot, point: start_point, q: start_q.as_deref(), q_hint: &q_hint };
+                let start = TaskStart { robot: &robot, point: start_point, q: start_q.as_deref() };
                 task_path(&cx, t, &start, start_orientation(&cx, &f.start)?)?
             }
             _ => return Err(cx.err(0, "task", "give exactly one of [trajectory] (a line) and [task] (segments)")),
@@ -719,6 +743,7 @@ fn controller_settings(cx: &Cx, c: Option<&Spanned<CtrlSpec>>, dof: usize) -> Re
             return Err(cx.err(at, "controller.mode", format!("unknown mode `{other}`; use torque or impedance")));
         }
     };
+    let (law, law_at) = law_name(cx, c.law.as_ref(), c_at)?;
     Ok(ControllerSettings {
         mode,
         clik_gain_per_s: cx.opt(&c.clik_gain_per_s, "controller.clik_gain_per_s", 0.0, 1e4, 50.0)?,
@@ -731,7 +756,8 @@ fn controller_settings(cx: &Cx, c: Option<&Spanned<CtrlSpec>>, dof: usize) -> Re
         force_gain_m_per_n_s: cx.opt(&c.force_gain_m_per_n_s, "controller.force_gain_m_per_n_s", 0.0, 1.0, 0.0)?,
         auto_resume: c.auto_resume.unwrap_or(true),
         fifo_priority: priority(cx, &c.fifo_priority, "controller.fifo_priority", 80)?,
-        law: law_name(cx, c.law.as_ref(), c_at)?,
+        law,
+        law_at,
         computed_torque: computed_torque(cx, c.computed_torque.as_ref())?,
         cartesian_impedance: impedance(cx, c.cartesian_impedance.as_ref())?,
         posture: posture(cx, c.posture.as_ref(), dof)?,
@@ -927,7 +953,6 @@ struct TaskStart<'a> {
     robot: &'a RobotSpec,
     point: DVec3,
     q: Option<&'a [f64]>,
-    q_hint: &'a [f64],
 }
 
 /// `[task]`: segments from the start (`[[task.segments]]`), repeated `repeat` times
@@ -999,33 +1024,20 @@ fn segment(cx: &Cx, seg: &Spanned<SegSpec>, k: usize, from: DVec3) -> Result<Mov
     Ok(Move::Pose { by_m, turn_rad, duration_s, profile })
 }
 
-/// The start's tip orientation: FK of the start configuration (the given joint values,
-/// or IK of the start pose from its hint, as the controller will solve it).
+/// The start's tip orientation, as the controller's start configuration will have it:
+/// FK of the start's joint values, or the start pose's `rpy_deg` (the start IK solves
+/// it exactly). A start given as a point alone leaves its orientation to IK, which is
+/// the controller's, not the contract's: a joint-space move needs `rpy_deg` then.
 fn start_rotation(cx: &Cx, at: usize, start: &TaskStart, rpy: Option<DMat3>) -> Result<DMat3, SpecError> {
-    let q = match start.q {
-        Some(q) => q.to_vec(),
-        None => {
-            let s = robot::ik::start::Start::Tip { point: start.point, rot: rpy, hint: start.q_hint };
-            solve_start(start.robot, &s).map_err(|e| {
-                cx.err(at, "task.segments", format!("a joint-space move needs the start configuration: {e}"))
-            })?
-        }
-    };
-    Ok(tip_pose_at(start.robot, &q).1)
-}
-
-/// IK of `start` on `robot` (rad or m per joint).
-fn solve_start(robot: &RobotSpec, start: &robot::ik::start::Start) -> Result<Vec<f64>, String> {
-    struct Solve<'a, 'b>(&'a robot::ik::start::Start<'b>);
-    impl robot::DofVisitor for Solve<'_, '_> {
-        type Output = Result<Vec<f64>, String>;
-        fn visit<const N: usize>(self, model: robot::Model<N>) -> Self::Output {
-            robot::ik::start::start_configuration(&model, self.0)
-                .map(|q| q.as_slice().to_vec())
-                .map_err(|e| e.to_string())
-        }
+    match (start.q, rpy) {
+        (Some(q), _) => Ok(tip_pose_at(start.robot, q).1),
+        (None, Some(r)) => Ok(r),
+        (None, None) => Err(cx.err(
+            at,
+            "task.segments",
+            "a joint-space move needs the start's orientation: give [start] rpy_deg with point_m, or q_deg / q",
+        )),
     }
-    robot::dispatch(robot.chain.clone(), Solve(start)).map_err(|e| e.to_string())?
 }
 
 /// A joint-space `[[task.segments]]` entry (number `k`): `q_deg` (deg per joint; only
@@ -1073,14 +1085,19 @@ fn joint_info(robot: &RobotSpec) -> Vec<(String, robot::JointKind, robot::model:
     robot.chain.joints.iter().map(|j| (j.name.clone(), j.kind, j.limit)).collect()
 }
 
-/// `[controller] law`, one of [`LAWS`].
-fn law_name(cx: &Cx, v: Option<&Spanned<String>>, at: usize) -> Result<String, SpecError> {
-    let Some(v) = v else { return Ok(LAWS[0].to_string()) };
-    if LAWS.contains(&v.get_ref().as_str()) {
-        return Ok(v.get_ref().clone());
-    }
+/// `[controller] law`: a name (the controller's registry judges it) and where it is
+/// written.
+fn law_name(cx: &Cx, v: Option<&Spanned<String>>, at: usize) -> Result<(String, String), SpecError> {
+    let here = |offset: usize| {
+        let e = cx.err(offset, "controller.law", "");
+        format!("{}:{}:{}", e.file, e.line, e.column)
+    };
+    let Some(v) = v else { return Ok((DEFAULT_LAW.to_string(), here(at))) };
     let at = if v.span().start > 0 { v.span().start } else { at };
-    Err(cx.err(at, "controller.law", format!("unknown law `{}`; use {}", v.get_ref(), LAWS.join(", "))))
+    if v.get_ref().trim().is_empty() {
+        return Err(cx.err(at, "controller.law", "must name a control law"));
+    }
+    Ok((v.get_ref().clone(), here(at)))
 }
 
 /// `[controller.computed_torque]` with its defaults.

@@ -214,3 +214,31 @@ fn a_start_with_a_prismatic_joint_is_given_in_rad_and_m_and_refused_in_degrees()
     let msg = load("scara-hint", &hint).0.expect_err("q_hint_deg with a prismatic joint").to_string();
     assert!(msg.contains("start.q_hint_deg") && msg.contains("prismatic"), "{msg}");
 }
+
+/// A joint-space move after a start given as a tip pose: the contract solves no IK, so
+/// the start's orientation comes from `rpy_deg`; a point alone is refused by name.
+#[test]
+fn a_joint_space_move_after_a_tip_pose_start_takes_the_start_orientation_from_rpy() {
+    let s = Scenario::load(&root().join("config/scenarios/ur5-joint-moves.toml")).unwrap();
+    let model = s.robot.chain.clone().into_model::<6>().unwrap();
+    let mut d = robot::Data::new(&model);
+    let q0 = s.start_q.clone().unwrap();
+    let tip0 = robot::kinematics::forward_kinematics(&model, &mut d, &robot::JVec::<6>::from_column_slice(&q0));
+    let m = |r: usize, c: usize| tip0.rot.col(c)[r];
+    // URDF's rpy: R = Rz(yaw) Ry(pitch) Rx(roll).
+    let rpy = [m(2, 1).atan2(m(2, 2)), -m(2, 0).asin(), m(1, 0).atan2(m(0, 0))].map(f64::to_degrees);
+    let hint: Vec<String> = q0.iter().map(|q| format!("{}", q.to_degrees() + 2.0)).collect();
+    let q_line = ur5_joint_moves_text().lines().find(|l| l.starts_with("q_deg = ")).unwrap().to_string();
+    let point = format!("point_m = [{}, {}, {}]\nq_hint_deg = [{}]", tip0.pos.x, tip0.pos.y, tip0.pos.z, hint.join(", "));
+    let text = ur5_joint_moves_text().replacen(&q_line, &point, 1);
+    let msg = load("joint-point", &text).0.expect_err("a point alone").to_string();
+    assert!(msg.contains("task.segments") && msg.contains("rpy_deg"), "{msg}");
+    let with_rpy = text.replacen("point_m", &format!("rpy_deg = [{}, {}, {}]\npoint_m", rpy[0], rpy[1], rpy[2]), 1);
+    let p = load("joint-rpy", &with_rpy).0.unwrap();
+    let to = p.trajectory.joint_move(1.0).unwrap().to;
+    let tip = robot::kinematics::forward_kinematics(&model, &mut d, &robot::JVec::<6>::from_fn(|i, _| to[i]));
+    let r0 = p.start_rot.expect("the start pose's orientation");
+    let at_end = p.trajectory.sample_pose(2.0, &r0);
+    assert!((at_end.p - tip.pos).length() < 1e-12);
+    assert!(robot::spatial::rot_log(at_end.rot * tip.rot.transpose()).length() < 1e-9);
+}

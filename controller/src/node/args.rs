@@ -18,8 +18,9 @@ pub struct ControllerArgs {
     /// Run length (s); default from the scenario.
     #[arg(long)]
     pub duration: Option<f64>,
-    /// Who owns the clock.
-    #[arg(long, value_enum, default_value_t = ClockMode::Controller)]
+    /// Who owns the clock: `controller` (the controller releases ticks) or `hardware`
+    /// (the hardware runs its own period).
+    #[arg(long, default_value_t = ClockMode::Controller)]
     pub clock: ClockMode,
     /// Run the scenario even if it passes a joint limit (the seed's own line).
     #[arg(long)]

@@ -16,8 +16,9 @@ pub struct HardwareArgs {
     /// Period rate (Hz); default from the scenario.
     #[arg(long)]
     pub rate: Option<f64>,
-    /// Who owns the clock.
-    #[arg(long, value_enum, default_value_t = ClockMode::Controller)]
+    /// Who owns the clock: `controller` (the controller releases ticks) or `hardware`
+    /// (the hardware runs its own period).
+    #[arg(long, default_value_t = ClockMode::Controller)]
     pub clock: ClockMode,
     /// Stop after this long (s); default: until SIGINT/SIGTERM.
     #[arg(long)]
