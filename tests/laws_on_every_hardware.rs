@@ -13,7 +13,7 @@ use common::*;
 use monitor::report::Report;
 use std::path::PathBuf;
 
-const LAWS: [&str; 3] = ["clik_rnea_pd", "computed_torque", "cartesian_impedance"];
+use controller::law::LAWS;
 
 /// `ur5-pose-line` (tolerant) with `[controller] law = "<law>"`.
 fn with_law(law: &str) -> String {

@@ -5,7 +5,8 @@
 //! tip error < 1 mm and < 0.1 deg while running, contact force 10 +/- 0.5 N (mean) while
 //! pressing; and the joint-space moves of the 6- and 7-joint scenarios.
 
-use contract::scenario::{LAWS, Scenario};
+use contract::scenario::Scenario;
+use controller::law::LAWS;
 use contract::wire::phase;
 use controller::setup::prepare;
 use controller::step::{Controller, Measured};

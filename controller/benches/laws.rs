@@ -6,7 +6,8 @@
 //!
 //! Run: `cargo bench -p controller --bench laws`
 
-use contract::scenario::{LAWS, Scenario};
+use contract::scenario::Scenario;
+use controller::law::LAWS;
 use controller::setup::prepare;
 use controller::step::Measured;
 use glam::DVec3;

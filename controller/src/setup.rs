@@ -16,26 +16,32 @@ use robot::{JVec, Model};
 pub enum SetupError {
     /// The start is not one value per joint, or its tip pose has no IK solution near
     /// the hint.
-    #[error("{}, [start]: {source}", path.display())]
+    /// (The cause is in the message, so it is no `source`: an `{:#}` prints it once.)
+    #[error("{}, [start]: {error}", path.display())]
     Start {
         /// The scenario file.
         path: std::path::PathBuf,
         /// What is wrong with its start.
-        source: robot::ik::start::StartError,
+        error: robot::ik::start::StartError,
     },
     /// The trajectory is infeasible.
     #[error("preflight refused the scenario: {0}")]
     Preflight(PreflightError),
     /// The scenario names a law the controller does not have.
-    #[error(transparent)]
-    Law(#[from] UnknownLaw),
+    #[error("{at}: field `controller.law`: {law}")]
+    Law {
+        /// Where the scenario names it (`file:line:column`).
+        at: String,
+        /// The name and the laws there are.
+        law: UnknownLaw,
+    },
 }
 
 /// The start configuration: the scenario's joint values, or IK of its start pose from
 /// its hint.
 pub fn start_configuration<const N: usize>(model: &Model<N>, scenario: &Scenario) -> Result<JVec<N>, SetupError> {
     robot::ik::start::start_configuration(model, &scenario.start())
-        .map_err(|source| SetupError::Start { path: scenario.path.clone(), source })
+        .map_err(|error| SetupError::Start { path: scenario.path.clone(), error })
 }
 
 /// Walk the scenario's trajectory (one period of a periodic one) through IK.
@@ -105,7 +111,8 @@ pub fn step_config<const N: usize>(
         orientation,
         period_s: 1.0 / scenario.rate_hz,
     };
-    let law = Law::configure(&c.law, &law_config(scenario, q_start, enforce_limits))?;
+    let law = Law::configure(&c.law, &law_config(scenario, q_start, enforce_limits))
+        .map_err(|law| SetupError::Law { at: c.law_at.clone(), law })?;
     Ok(StepConfig { supervisor, law })
 }
 

@@ -271,7 +271,7 @@ fn closed_loop<const N: usize>(name: &str, arm: &Arm<N>) -> (f64, f64) {
 }
 
 fn every_law_follows_a_line_on<const N: usize>(arm: &Arm<N>, what: &str) {
-    for name in contract::scenario::LAWS {
+    for name in controller::law::LAWS {
         let (e_p, e_o) = closed_loop(name, arm);
         assert!(e_p < 1e-3, "{what} {name}: tip error {:.3} mm", e_p * 1e3);
         if N >= 6 {
@@ -293,4 +293,28 @@ fn an_unknown_law_is_named() {
     let e = Law::<3>::configure("pid", &config(&arm3().model, &arm3().q0)).unwrap_err();
     let msg = e.to_string();
     assert!(msg.contains("`pid`") && msg.contains("computed_torque"), "{msg}");
+}
+
+/// A scenario naming a law the registry does not have is refused by the controller's
+/// setup, naming the file, the line and the field, and listing the laws.
+#[test]
+fn a_scenario_with_an_unknown_law_is_refused_where_it_names_it() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let text = std::fs::read_to_string(root.join("config/scenarios/ur5-pose-line.toml")).unwrap();
+    assert!(text.contains("law = \"clik_rnea_pd\""));
+    let line = text.lines().position(|l| l.starts_with("law = ")).unwrap() + 1;
+    let path = root.join("config/scenarios/.laws-unknown-law-test.toml");
+    std::fs::write(&path, text.replace("law = \"clik_rnea_pd\"", "law = \"pid\"")).unwrap();
+    let sc = contract::scenario::Scenario::load(&path);
+    std::fs::remove_file(&path).unwrap();
+    let sc = sc.expect("the contract leaves the law's name to the controller");
+    assert_eq!(sc.controller.law, "pid");
+    let model: Model<6> = sc.robot.chain.clone().into_model().unwrap();
+    let e = controller::setup::prepare(model, &sc, false).err().expect("an unknown law is refused");
+    let msg = e.to_string();
+    let at = format!(".laws-unknown-law-test.toml:{line}:");
+    assert!(msg.contains(&at) && msg.contains("controller.law") && msg.contains("`pid`"), "{msg}");
+    for law in controller::law::LAWS {
+        assert!(msg.contains(law), "{msg} lists {law}");
+    }
 }

@@ -181,7 +181,6 @@ fn urdf_scenario<const N: usize>(file: &str, tip: Option<&str>, q_hint: [f64; N]
 fn urdf_tick_allocates_nothing<const N: usize>(file: &str, tip: Option<&str>, q_hint: [f64; N]) {
     let (sc, model) = urdf_scenario::<N>(file, tip, q_hint);
     let mut p = prepare(model.clone(), &sc, false).unwrap();
-    eprintln!("DEBUG {file} q_start {:?} hint {:?} start_q {:?}", p.q_start, sc.q_hint, sc.start_q);
     let mut m = Measured { q: p.q_start, qd: JVec::zeros(), force: DVec3::ZERO, safe_stop: false };
     for k in 0..100 {
         let o = p.controller.step(k as f64 * 1e-3, Some(&m));
@@ -249,7 +248,7 @@ fn law_ticks<const N: usize>(mut sc: Scenario, model: Model<N>, law: &str) -> (T
 
 #[test]
 fn every_law_ticks_without_allocating() {
-    for law in contract::scenario::LAWS {
+    for law in controller::law::LAWS {
         let sc = scenario();
         let model = sc.robot.chain.clone().into_model::<3>().unwrap();
         let (c, ph) = law_ticks(sc, model, law);

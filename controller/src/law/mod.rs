@@ -10,8 +10,8 @@
 //! have one, whatever the torque law.
 //!
 //! To add a law: a file under `controller/src/law/` with a type implementing
-//! [`ControlLaw`], a variant of [`Law`] with one line in [`Law::configure`]'s match, and
-//! its name in [`contract::scenario::LAWS`] (`docs/control.md`).
+//! [`ControlLaw`] (with `new(&LawConfig<N>)` and a `NAME`), and its line in the
+//! `laws!` registry below (`docs/control.md`).
 
 /// The [`ControlLaw`] methods of a law whose joint reference is its CLIK
 /// [`IkReference`] (the field `ik`) and whose name is its module's `NAME`: `name`,
@@ -30,10 +30,6 @@ macro_rules! ik_reference_law {
     };
 }
 
-pub mod cartesian_impedance;
-pub mod clik_rnea_pd;
-pub mod computed_torque;
-
 use crate::step::Measured;
 use glam::DQuat;
 use robot::dynamics::Wrench;
@@ -42,10 +38,6 @@ use robot::kinematics::forward_kinematics;
 use robot::path::JointTarget;
 use robot::trajectory::PoseSample;
 use robot::{Data, JVec, Model};
-
-pub use cartesian_impedance::CartesianImpedance;
-pub use clik_rnea_pd::ClikRneaPd;
-pub use computed_torque::ComputedTorque;
 
 /// What the supervisor asks of the law this tick.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -229,52 +221,68 @@ impl<const N: usize> IkReference<N> {
     }
 }
 
-/// The shipped laws (static dispatch: no allocation, `Clone` so that a step can be
-/// undone).
-#[derive(Clone, Debug, PartialEq)]
-pub enum Law<const N: usize> {
-    /// [`ClikRneaPd`].
-    ClikRneaPd(ClikRneaPd<N>),
-    /// [`ComputedTorque`].
-    ComputedTorque(ComputedTorque<N>),
-    /// [`CartesianImpedance`].
-    CartesianImpedance(CartesianImpedance<N>),
+/// The registry of the shipped laws: one line per law, `Variant => module::Type`. It
+/// makes the [`Law`] enum (static dispatch: no allocation, `Clone` so that a step can
+/// be undone), [`Law::configure`] by each module's `NAME`, and [`LAWS`].
+macro_rules! laws {
+    ($($variant:ident => $module:ident :: $ty:ident),+ $(,)?) => {
+        $(pub mod $module;)+
+        $(pub use $module::$ty;)+
+
+        /// The shipped laws (static dispatch: no allocation).
+        #[derive(Clone, Debug, PartialEq)]
+        pub enum Law<const N: usize> {
+            $(#[doc = concat!("[`", stringify!($ty), "`].")] $variant($ty<N>),)+
+        }
+
+        /// The names `[controller] law` may take, in registry order (the first is the
+        /// default).
+        pub const LAWS: &[&str] = &[$($module::NAME),+];
+
+        impl<const N: usize> Law<N> {
+            /// The law called `name`, configured.
+            pub fn configure(name: &str, cfg: &LawConfig<N>) -> Result<Self, UnknownLaw> {
+                $(if name == $module::NAME { return Ok(Law::$variant($ty::new(cfg))); })+
+                Err(UnknownLaw(name.to_string()))
+            }
+
+            #[inline]
+            fn as_dyn(&mut self) -> &mut dyn ControlLaw<N> {
+                match self { $(Law::$variant(l) => l,)+ }
+            }
+
+            #[inline]
+            fn as_ref_dyn(&self) -> &dyn ControlLaw<N> {
+                match self { $(Law::$variant(l) => l,)+ }
+            }
+
+            /// [`ControlLaw::update`] by static dispatch (inlined in the tick).
+            #[inline]
+            fn update_static(
+                &mut self,
+                model: &Model<N>,
+                data: &mut Data<N>,
+                reference: &Reference,
+                measured: &Measured<N>,
+                dt_s: f64,
+                out: &mut LawOutput<N>,
+            ) {
+                match self { $(Law::$variant(l) => l.update(model, data, reference, measured, dt_s, out),)+ }
+            }
+        }
+    };
+}
+
+laws! {
+    ClikRneaPd => clik_rnea_pd::ClikRneaPd,
+    ComputedTorque => computed_torque::ComputedTorque,
+    CartesianImpedance => cartesian_impedance::CartesianImpedance,
 }
 
 /// A law name no law answers to.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown control law `{0}`; the laws are {names}", names = contract::scenario::LAWS.join(", "))]
+#[error("unknown control law `{0}`; the laws are {names}", names = LAWS.join(", "))]
 pub struct UnknownLaw(pub String);
-
-impl<const N: usize> Law<N> {
-    /// The law called `name`, configured (the registry: one line per law).
-    pub fn configure(name: &str, cfg: &LawConfig<N>) -> Result<Self, UnknownLaw> {
-        Ok(match name {
-            clik_rnea_pd::NAME => Law::ClikRneaPd(ClikRneaPd::new(cfg)),
-            computed_torque::NAME => Law::ComputedTorque(ComputedTorque::new(cfg)),
-            cartesian_impedance::NAME => Law::CartesianImpedance(CartesianImpedance::new(cfg)),
-            other => return Err(UnknownLaw(other.to_string())),
-        })
-    }
-
-    #[inline]
-    fn as_dyn(&mut self) -> &mut dyn ControlLaw<N> {
-        match self {
-            Law::ClikRneaPd(l) => l,
-            Law::ComputedTorque(l) => l,
-            Law::CartesianImpedance(l) => l,
-        }
-    }
-
-    #[inline]
-    fn as_ref_dyn(&self) -> &dyn ControlLaw<N> {
-        match self {
-            Law::ClikRneaPd(l) => l,
-            Law::ComputedTorque(l) => l,
-            Law::CartesianImpedance(l) => l,
-        }
-    }
-}
 
 impl<const N: usize> ControlLaw<N> for Law<N> {
     fn name(&self) -> &'static str {
@@ -296,11 +304,7 @@ impl<const N: usize> ControlLaw<N> for Law<N> {
         dt_s: f64,
         out: &mut LawOutput<N>,
     ) {
-        match self {
-            Law::ClikRneaPd(l) => l.update(model, data, reference, measured, dt_s, out),
-            Law::ComputedTorque(l) => l.update(model, data, reference, measured, dt_s, out),
-            Law::CartesianImpedance(l) => l.update(model, data, reference, measured, dt_s, out),
-        }
+        self.update_static(model, data, reference, measured, dt_s, out)
     }
 }
 
