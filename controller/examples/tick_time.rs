@@ -43,5 +43,3 @@ fn main() {
         println!("spin {spin}: first step p50 {} ns, second step p50 {} ns", v[v.len() / 2].0, w[w.len() / 2]);
     }
 }
-#[allow(dead_code)]
-fn unused() {}

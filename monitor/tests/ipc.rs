@@ -9,7 +9,6 @@ use contract::names::Prefix;
 use contract::ports::{Ipc, publish_in_place};
 use contract::wire::TelemetryFlags;
 use monitor::{MonitorArgs, ViewMode};
-use serde_json::Value;
 use std::time::Duration;
 
 #[test]
@@ -42,9 +41,11 @@ fn monitor_reports_a_run_published_over_iceoryx2() {
         std::thread::sleep(Duration::from_millis(10));
     }
     // While it runs, the report so far is on disk, valid, and says it is incomplete.
-    let partial: Value = serde_json::from_str(&std::fs::read_to_string(&partial_path).unwrap()).unwrap();
-    assert_eq!(partial["incomplete"], true);
-    assert!(partial["incomplete_reason"].as_str().unwrap().contains("partial report"), "{partial}");
+    let partial: monitor::report::Report =
+        serde_json::from_str(&std::fs::read_to_string(&partial_path).unwrap()).unwrap();
+    assert!(partial.incomplete);
+    let why = partial.incomplete_reason.unwrap_or_default();
+    assert!(why.contains("partial report"), "{why}");
     assert!(!run_dir.join("report.json").exists());
     // n ticks, then the controller's closing FINAL sample (which has no tick of its own).
     let n = 300u64;
@@ -74,34 +75,32 @@ fn monitor_reports_a_run_published_over_iceoryx2() {
     let code = monitor.join().unwrap().unwrap();
     assert_eq!(code, std::process::ExitCode::SUCCESS);
 
-    let v: Value = serde_json::from_str(&std::fs::read_to_string(run_dir.join("report.json")).unwrap()).unwrap();
-    assert_eq!(v["ticks"], n);
-    assert_eq!(v["incomplete"], false, "{v}");
-    let t = &v["streams"]["telemetry"];
-    let accounted =
-        t["accepted"].as_u64().unwrap() + t["missed"].as_u64().unwrap() + t["missed_before_attach"].as_u64().unwrap();
-    assert_eq!(accounted, n + 1, "every telemetry sample is received or counted as missed: {t}");
-    assert_eq!(v["safety"]["rejected_samples"], 1);
-    let st = &v["streams"]["state"];
-    assert_eq!(st["senders"], 2, "the stray publisher is a sender of its own: {st}");
-    let accounted = st["accepted"].as_u64().unwrap()
-        + st["missed"].as_u64().unwrap()
-        + st["missed_before_attach"].as_u64().unwrap();
-    assert_eq!(accounted, n, "the stray sample does not disturb the hardware's continuity: {st}");
-    assert_eq!(v["safety"]["rejected_by_reason"]["non_finite"], 1);
+    let v = monitor::report::read(&run_dir).unwrap();
+    assert_eq!(v.ticks, n);
+    assert!(!v.incomplete, "{:?}", v.incomplete_reason);
+    let t = &v.streams.telemetry;
+    let accounted = t.accepted + t.missed + t.missed_before_attach;
+    assert_eq!(accounted, n + 1, "every telemetry sample is received or counted as missed: {t:?}");
+    assert_eq!(v.safety.rejected_samples, 1);
+    let st = &v.streams.state;
+    assert_eq!(st.senders, 2, "the stray publisher is a sender of its own: {st:?}");
+    let accounted = st.accepted + st.missed + st.missed_before_attach;
+    assert_eq!(accounted, n, "the stray sample does not disturb the hardware's continuity: {st:?}");
+    assert_eq!(v.safety.rejected_by_reason.get("non_finite"), Some(&1));
     // The bad sample's publisher is named; one bad sample does not get it ignored.
-    let bad = v["safety"]["bad_senders"].as_array().unwrap();
+    let bad = &v.safety.bad_senders;
     assert_eq!(bad.len(), 1, "{bad:?}");
-    assert_eq!(bad[0]["node"], format!("rtbot-{prefix_name}-fake-peers"));
-    assert_eq!((bad[0]["rejected"].as_u64(), bad[0]["is_ignored"].as_bool()), (Some(1), Some(false)));
-    assert!(bad[0]["service"].as_str().unwrap().ends_with("/state"));
+    assert_eq!(bad[0].node.as_deref(), Some(format!("rtbot-{prefix_name}-fake-peers").as_str()));
+    assert_eq!((bad[0].rejected, bad[0].is_ignored), (1, false));
+    assert!(bad[0].service.ends_with("/state"));
     // Asked not to lock its memory, it did not (tests/bad_peer.rs checks the lock).
-    assert_eq!(v["machine"]["monitor"]["memory_locked"], false, "{}", v["machine"]);
+    let me = v.machine.monitor.as_ref().expect("the monitor reports itself");
+    assert!(!me.memory_locked, "{me:?}");
     // The partial report of the running monitor is gone once the final one is written.
     assert!(!run_dir.join("report.partial.json").exists());
     let rows = std::fs::read_to_string(run_dir.join("samples.csv")).unwrap().lines().count() as u64 - 1;
     // One row per tick: the closing FINAL sample is accepted but is not a tick.
-    assert_eq!(rows, t["accepted"].as_u64().unwrap() - 1);
+    assert_eq!(rows, t.accepted - 1);
     assert_eq!(rows, n);
     for k in ["wake", "compute", "command_delivery", "round_trip", "state_age"] {
         assert!(run_dir.join(format!("{k}.hlog")).exists());

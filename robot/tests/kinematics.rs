@@ -66,7 +66,6 @@ fn check_jacobian<const N: usize>(m: &Model<N>, seed: u64) {
     for _ in 0..50 {
         let q = rng.vec::<N>(2.0);
         let j = *jacobian(m, &mut d, &q);
-        let t0 = d.tool;
         for i in 0..N {
             let mut qp = q;
             qp[i] += h;
@@ -88,7 +87,6 @@ fn check_jacobian<const N: usize>(m: &Model<N>, seed: u64) {
                 );
             }
         }
-        let _ = t0;
     }
 }
 

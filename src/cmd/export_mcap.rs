@@ -99,10 +99,10 @@ fn scenario_of(dir: &Path) -> Result<PathBuf> {
     for name in ["report.json", "report.partial.json"] {
         let p = dir.join(name);
         if let Ok(text) = std::fs::read_to_string(&p) {
-            let v: serde_json::Value =
+            let r: monitor::report::Report =
                 serde_json::from_str(&text).with_context(|| format!("reading {}", p.display()))?;
-            if let Some(s) = v["scenario"]["path"].as_str().filter(|s| !s.is_empty()) {
-                return Ok(PathBuf::from(s));
+            if !r.scenario.path.is_empty() {
+                return Ok(PathBuf::from(r.scenario.path));
             }
         }
     }
