@@ -1,8 +1,10 @@
 //! `rtbot run` in a real terminal (tmux): the live view owns the screen, its labels are
 //! where the layout puts them, the tick count grows, no line holds text of two frames,
 //! a resize and a too-small terminal give a clean frame that says what is hidden, and
-//! at the end (or on Ctrl-C) the terminal is back with the usual end-of-run lines.
-//! Skips, saying so, without tmux (`.ci/run` installs it).
+//! at the end (or on Ctrl-C) the terminal is back with the usual end-of-run lines. A
+//! monitor killed by SIGKILL while it owns the terminal leaves it to the launcher, which
+//! puts it back. `rtbot monitor` started by hand shows the same view. Skips, saying so,
+//! without tmux (`.ci/run` installs it).
 
 mod common;
 use std::path::{Path, PathBuf};
@@ -34,6 +36,11 @@ impl Tmux {
     fn capture_all(&self) -> Vec<String> {
         let o = self.cmd(&["capture-pane", "-p", "-J", "-S", "-1000", "-t", "v"]);
         String::from_utf8_lossy(&o.stdout).lines().map(str::to_string).collect()
+    }
+    /// A tmux format of the pane (`#{alternate_on}`, `#{cursor_flag}`).
+    fn pane(&self, format: &str) -> String {
+        let o = self.cmd(&["display-message", "-p", "-t", "v", format]);
+        String::from_utf8_lossy(&o.stdout).trim().to_string()
     }
     fn keys(&self, keys: &str) {
         self.cmd(&["send-keys", "-t", "v", keys]);
@@ -78,8 +85,13 @@ fn out_dir(tag: &str) -> PathBuf {
 
 /// The shell line: the run, then its exit code, then a pause to read the screen.
 fn shell(dir: &Path, duration: &str) -> String {
+    format!("{}; echo RTBOT-EXIT=$?; sleep 120", run_line(dir, duration))
+}
+
+/// The run of [`shell`] alone.
+fn run_line(dir: &Path, duration: &str) -> String {
     format!(
-        "cd {} && {} run --scenario {} --duration {duration} --no-rt --no-figures --out {}; echo RTBOT-EXIT=$?; sleep 120",
+        "cd {} && {} run --scenario {} --duration {duration} --no-rt --no-figures --out {}",
         common::root().display(),
         common::exe(),
         common::tolerant_scenario(),
@@ -182,8 +194,35 @@ fn exit_code(c: &[String]) -> Option<i32> {
     c.iter().find_map(|l| l.strip_prefix("RTBOT-EXIT=").and_then(|v| v.trim().parse().ok()))
 }
 
+/// The last frame's contact force (its plot's title, row 16), wake-up latency (row 10)
+/// and safety counters (the misses pane) are the report's, at the view's precision.
+fn same_as_the_report(last: &[String], rep: &monitor::Report) {
+    let frame = last.join("\n");
+    let f3 = |v: f64| format!("{v:.3}");
+    assert!(rep.contact_force.mean_n > 1.0, "the arm presses on the wall: {:?}", rep.contact_force);
+    assert_eq!(word_after(&last[16], " in contact: mean "), f3(rep.contact_force.mean_n), "force mean:\n{frame}");
+    assert_eq!(word_after(&last[16], ", std "), f3(rep.contact_force.std_n), "force std:\n{frame}");
+    let us = monitor::view::screen::us;
+    let w = &rep.latency.wake;
+    let want = [w.p50_ns, w.p90_ns, w.p99_ns, w.p999_ns, w.p9999_ns, w.max_ns].map(us);
+    let shown: Vec<&str> = last[10].trim_start_matches("│wake").split_whitespace().take(6).collect();
+    assert_eq!(shown, want, "wake p50 .. max:\n{frame}");
+    let line = |key: &str| last.iter().find(|l| l.contains(key)).unwrap_or_else(|| panic!("{key:?}:\n{frame}"));
+    let sf = &rep.safety;
+    let counters = [
+        ("hardware: safe stops ", sf.safe_stop_events),
+        (" · commands rejected ", sf.rejected_commands),
+        ("controller: states rejected ", sf.rejected_states),
+        (" · stale ", sf.stale_states),
+    ];
+    for (key, want) in counters {
+        assert_eq!(word_after(line(key), key), want.to_string(), "{key:?}:\n{frame}");
+    }
+}
+
 #[test]
 fn the_live_view_in_a_real_terminal() {
+    let _alone = common::alone();
     if !tmux_available() {
         eprintln!("skipping the real-terminal test: tmux is not installed (apt-get install tmux; .ci/run does)");
         return;
@@ -237,6 +276,7 @@ fn the_live_view_in_a_real_terminal() {
     assert_eq!(shown(16, "tip error (mm): max "), mm(rep.tracking.ee_error_max_m), "tip error max:\n{frame}");
     assert_eq!(shown(16, ", RMS "), mm(rep.tracking.ee_error_rms_m), "tip error RMS:\n{frame}");
     assert!(rep.tracking.ee_error_max_m > 0.0, "a moving robot tracks with some error");
+    same_as_the_report(&last, &rep);
     assert!(dir.join("monitor.log").is_file() && dir.join("controller.log").is_file());
     drop(t);
     let _ = std::fs::remove_dir_all(&dir);
@@ -276,6 +316,82 @@ fn resize_and_interrupt() {
     assert_eq!(exit_code(&end), Some(3), "{screen}");
     assert!(screen.contains("rtbot run: verdict FAIL") && screen.contains("interrupted"), "{screen}");
     assert!(!screen.contains("┌latency") && !screen.contains("so far "), "a clean screen:\n{screen}");
+    drop(t);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A monitor killed by SIGKILL while its view owns the terminal cannot restore it: the
+/// launcher does (the normal screen, the cursor shown, the terminal's settings as they
+/// were before the run).
+#[test]
+fn a_killed_monitor_leaves_the_terminal_to_the_launcher() {
+    let _alone = common::alone();
+    if !tmux_available() {
+        eprintln!("skipping the real-terminal test: tmux is not installed (apt-get install tmux; .ci/run does)");
+        return;
+    }
+    let dir = out_dir("killed");
+    let line = format!(
+        "S=$(stty -g); {}; echo RTBOT-EXIT=$?; [ \"$(stty -g)\" = \"$S\" ] && echo TERMIOS-SAME || echo TERMIOS-CHANGED; sleep 120",
+        run_line(&dir, "30")
+    );
+    let t = Tmux::start("killed", 140, 45, &line);
+    let c = t.until(Duration::from_secs(60), |c| on_view(c) && c[7].starts_with("monitor    pid ")).expect("the view");
+    assert_eq!(t.pane("#{alternate_on}"), "1", "the view is on the alternate screen");
+    let pid = word_after(&c[7], "monitor    pid ").to_string();
+    let killed = Command::new("kill").args(["-KILL", &pid]).status().expect("kill");
+    assert!(killed.success(), "kill -KILL {pid}");
+    let end = t
+        .until(Duration::from_secs(90), |c| c.iter().any(|l| l.starts_with("TERMIOS-")))
+        .unwrap_or_else(|| panic!("the run ends:\n{}", t.capture_all().join("\n")));
+    let screen = t.capture_all().join("\n");
+    assert_eq!(t.pane("#{alternate_on}"), "0", "back on the normal screen:\n{screen}");
+    assert_eq!(t.pane("#{cursor_flag}"), "1", "the cursor shown:\n{screen}");
+    assert!(end.iter().any(|l| l == "TERMIOS-SAME"), "the terminal's settings restored:\n{screen}");
+    assert!(screen.contains("rtbot run: the monitor was killed; the launcher restored the terminal"), "{screen}");
+    assert!(screen.contains("the monitor exited") && screen.contains("signal 9"), "{screen}");
+    drop(t);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `rtbot monitor` started by hand in a terminal, on a hardware side and a controller
+/// started apart, shows the same view: its labels where the layout puts them, the tick
+/// count growing.
+#[test]
+fn the_same_view_for_a_monitor_started_by_hand() {
+    let _alone = common::alone();
+    if !tmux_available() {
+        eprintln!("skipping the real-terminal test: tmux is not installed (apt-get install tmux; .ci/run does)");
+        return;
+    }
+    let dir = out_dir("by-hand");
+    let prefix = common::prefix("byhand");
+    let sc = common::tolerant_scenario();
+    let line = format!(
+        "cd {} && {} monitor --scenario {sc} --prefix {prefix} --run-dir {} --view tui --no-lock-memory --duration 60; echo RTBOT-EXIT=$?; sleep 120",
+        common::root().display(),
+        common::exe(),
+        dir.display()
+    );
+    let t = Tmux::start("by-hand", 140, 45, &line);
+    t.until(Duration::from_secs(60), |c| c.first().is_some_and(|l| l.starts_with("rtbot monitor  prefix")))
+        .unwrap_or_else(|| panic!("the view appears:\n{}", t.capture_all().join("\n")));
+    let _hw = common::hardware_in(&sc, common::Kind::Sim, &prefix, &[]);
+    let _ctl = common::controller_in(&sc, &prefix, "5", &[]);
+    let first = t
+        .until(Duration::from_secs(60), |c| on_view(c) && ticks(c) > 0 && frame_problem(c).is_none())
+        .unwrap_or_else(|| panic!("a whole frame with ticks:\n{}", t.capture().join("\n")));
+    std::thread::sleep(Duration::from_millis(1500));
+    let later = whole_frame(&t);
+    check_full_frame(&later);
+    assert!(ticks(&later) > ticks(&first), "ticks grow: {} then {}", ticks(&first), ticks(&later));
+    assert!(later[0].contains(&format!("prefix {prefix}")), "{}", later[0]);
+    assert!(later[5].starts_with("controller pid "), "the controller's process line:\n{}", later.join("\n"));
+    t.until(Duration::from_secs(60), |c| exit_code(c).is_some())
+        .unwrap_or_else(|| panic!("the monitor ends:\n{}", t.capture_all().join("\n")));
+    let screen = t.capture_all().join("\n");
+    assert!(screen.contains("monitor: verdict"), "{screen}");
+    assert!(!screen.contains("┌latency") && !screen.contains("so far "), "the view is gone:\n{screen}");
     drop(t);
     let _ = std::fs::remove_dir_all(&dir);
 }

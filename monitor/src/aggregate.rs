@@ -663,9 +663,11 @@ impl Aggregator {
         }
         // The force the task asks for is exerted while the controller runs the trajectory,
         // once the wrench's ramp is over; approach and hold phases are not part of the
-        // statistic.
+        // statistic, nor the states after the controller's closing sample (it ran no more:
+        // the live view's last frame, drawn then, gives the report's figure).
         let after = self.force_after_traj_s;
-        let running = self.last_telemetry.is_some_and(|t| t.phase == phase::RUNNING && t.t_traj_s >= after);
+        let running =
+            !self.final_seen && self.last_telemetry.is_some_and(|t| t.phase == phase::RUNNING && t.t_traj_s >= after);
         if s.status.contains(Status::CONTACT) && running {
             let w = &s.wrench;
             self.contact_force.push((w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt());

@@ -46,6 +46,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
         c.prefix,
         run_dir.display()
     );
+    // The terminal as it was, to put back if the monitor owning it is killed.
+    let terminal = rtbot::launch::terminal::Saved::now();
     let mut procs = start(&args, c, &run_dir, view)?;
     if !tui {
         for (name, log) in [("hardware", Role::Hardware), ("controller", Role::Controller)] {
@@ -58,6 +60,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     let mut outcome = procs.wait_for_the_run();
     procs.finish(&mut outcome);
+    if tui && terminal.restore_after(procs.monitor.try_status()) {
+        println!("rtbot run: the monitor was killed; the launcher restored the terminal");
+    }
     // The view is gone (the monitor restored the terminal): the hardware's and the
     // controller's lines, from their start-up line when the view showed it.
     print_logs(&run_dir, if tui { 0 } else { 1 });

@@ -5,10 +5,12 @@
 //! - [`check`]: every option and scenario value the processes would refuse, checked
 //!   before anything starts or any folder is made, with the processes' own messages;
 //! - [`python`]: the Python of a hardware kind written in Python (its venv made by
-//!   `rtbot setup KIND`), and whether it has the packages.
+//!   `rtbot setup KIND`), and whether it has the packages;
+//! - [`terminal`]: the terminal put back when a monitor owning it was killed.
 
 pub mod check;
 pub mod python;
+pub mod terminal;
 
 use hardware_sim::registry::{HardwareKind, Launch};
 use rtsys::child::{ChildProc, Output};
