@@ -2,7 +2,10 @@
 //! `plan`, `bench` and `chaos` before anything starts or any folder is made: exit code
 //! 2, the process's own message (each cause once), nothing written. Among them: a prefix
 //! a live hardware side owns, a Foxglove address in use, a remote endpoint without its
-//! certificates, an `--out` under a file.
+//! certificates or with a file that is not PEM, an `--out` under a file, scenario values
+//! the scenario's loader refuses, `--view tui` without a terminal, and the scenarios
+//! `bench`'s compute stage cannot time. A controller started alone refuses an
+//! unreachable start with the launcher's message.
 
 mod common;
 use std::path::{Path, PathBuf};
@@ -47,8 +50,28 @@ fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
         .unwrap()
         .replace("\"../robots/arm.toml\"", &format!("{arm:?}"))
         .replace("point_m = [1.70711, 0.0, 1.90711]", "point_m = [9.0, 0.0, 1.9]");
+    // Scenario values the loader refuses: a negative duration, no substeps, a joint-space
+    // move's target beyond its joint's limit (the ur5's elbow, +/-180 deg).
+    let arm_scenario =
+        std::fs::read_to_string(&default).unwrap().replace("\"../robots/arm.toml\"", &format!("{arm:?}"));
+    let negative_duration = arm_scenario.replace("duration_s = 30.0", "duration_s = -1.0");
+    let no_substeps = arm_scenario.replace("substeps = 10", "substeps = 0");
+    let ur5 = root.join("config/robots/ur5-like.urdf").display().to_string();
+    let beyond = std::fs::read_to_string(scenario("ur5-joint-moves.toml"))
+        .unwrap()
+        .replace("\"../robots/ur5-like.urdf\"", &format!("{ur5:?}"))
+        .replace("q_deg = [20.0, -62.0, 96.0,", "q_deg = [20.0, -62.0, 200.0,");
+    assert!(negative_duration.contains("duration_s = -1.0") && no_substeps.contains("substeps = 0"));
+    assert!(beyond.contains("200.0") && beyond.contains(&ur5), "the joint target's scenario is changed");
     let setup = |d: &Path| {
         std::fs::write(d.join("far.toml"), &far).unwrap();
+        std::fs::write(d.join("negdur.toml"), &negative_duration).unwrap();
+        std::fs::write(d.join("nosub.toml"), &no_substeps).unwrap();
+        std::fs::write(d.join("beyond.toml"), &beyond).unwrap();
+        std::fs::create_dir_all(d.join("pemless")).unwrap();
+        for f in ["ca.pem", "me.pem", "me.key"] {
+            std::fs::write(d.join("pemless").join(f), "not a certificate").unwrap();
+        }
         std::fs::write(d.join("bad.toml"), "name = \"x\"\nrate_hz = [1\n").unwrap();
         std::fs::create_dir_all(d.join("used")).unwrap();
         std::fs::write(d.join("used/report.json"), "{}").unwrap();
@@ -80,8 +103,34 @@ fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
     let fraction = "invalid value '2' for '--max-miss-fraction <MAX_MISS_FRACTION>': must be in [0, 1], got 2";
     let prefix = "run prefix `bad/x` is invalid";
     let used = "the folder exists and is not empty; refusing to overwrite an earlier run";
-    let cases: Vec<(Vec<&str>, String)> = vec![
+    let tui = "--view tui: stdout is not a terminal, so the live view has nowhere to draw; use --view line";
+    let compute = |opt: &str, sc: &str, n: usize, robot: &str, found: usize| {
+        format!(
+            "{opt} {sc}: the compute stage times a {n}-joint robot, and `{robot}` has {found} joints (give a {n}-joint scenario, or leave compute out of --stages)"
+        )
+    };
+    let ur5_line = scenario("ur5-pose-line.toml");
+    let mut cases: Vec<(Vec<&str>, String)> = vec![
         (vec!["run", "--rate", "50000"], rate.into()),
+        (vec!["run", "--rate", "50"], "--rate 50 Hz is outside 100..=10000 Hz".into()),
+        (
+            vec!["run", "--scenario", "negdur.toml"],
+            "field `duration_s`: must be a number in [0.001, 1000000], got -1".into(),
+        ),
+        (vec!["run", "--scenario", "nosub.toml"], "field `hardware.substeps`: must be in 1..=1000".into()),
+        (
+            vec!["run", "--scenario", "beyond.toml"],
+            "joint 3 (elbow_joint): 200.00 deg is beyond its limit 180.00 deg".into(),
+        ),
+        (vec!["run", "--view", "tui"], tui.into()),
+        (vec!["run", "--foxglove-hz", "20000"], "--foxglove-hz must be in (0, 10000] Hz, got 20000".into()),
+        (
+            vec!["run", "--remote-hardware", remote, "--tls-dir", "pemless", "--name", "me"],
+            "--tls-dir pemless: TLS file pemless/ca.pem: not a PEM file".into(),
+        ),
+        (vec!["bench", "--round-trips", "0"], "--round-trips must be at least 1, got 0".into()),
+        (vec!["bench", "--scenario", &ur5_line], compute("--scenario", &ur5_line, 3, "ur5-like", 6)),
+        (vec!["bench", "--snake-scenario", &default], compute("--snake-scenario", &default, 10, "seed-elbow-arm", 3)),
         (vec!["run", "--duration", "0"], dur("0")),
         (vec!["run", "--duration", "-1"], dur("-1")),
         (vec!["run", "--cpus", "99"], cpus.into()),
@@ -157,6 +206,15 @@ fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
             negative("seed", "-1", "must be a whole number from 0 to 18446744073709551615, got -1"),
         ),
     ];
+    // Only where cyclictest is not installed (.ci/run installs it).
+    let no_cyclictest = "--floor-tool cyclictest: cyclictest is not installed (apt-get install rt-tests)";
+    let cyclictest_dirs = ["/usr/bin", "/usr/sbin", "/usr/local/bin"];
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    if std::env::split_paths(&path).chain(cyclictest_dirs.map(PathBuf::from)).all(|d| !d.join("cyclictest").is_file()) {
+        cases.push((vec!["bench", "--floor-tool", "cyclictest"], no_cyclictest.into()));
+    } else {
+        eprintln!("cyclictest is installed: the case of `bench --floor-tool cyclictest` without it is not run");
+    }
     for (i, (args, want)) in cases.iter().enumerate() {
         let d = work_dir(i);
         setup(&d);
@@ -196,4 +254,36 @@ fn without_out_a_default_runs_that_cannot_hold_run_folders_is_refused() {
         assert_eq!(files_in(&d), ["runs"], "{what}: nothing written");
         std::fs::remove_dir_all(&d).unwrap();
     }
+}
+
+/// `rtbot controller` alone on a start out of reach refuses it as `rtbot run` does: exit
+/// 2, the launcher's message, its cause once.
+#[test]
+fn a_controller_alone_refuses_an_unreachable_start_with_the_launchers_message() {
+    let root = common::root();
+    let arm = root.join("config/robots/arm.toml").display().to_string();
+    let far = std::fs::read_to_string(root.join("config/scenarios/default.toml"))
+        .unwrap()
+        .replace("\"../robots/arm.toml\"", &format!("{arm:?}"))
+        .replace("point_m = [1.70711, 0.0, 1.90711]", "point_m = [9.0, 0.0, 1.9]");
+    let d = work_dir(200);
+    std::fs::write(d.join("far.toml"), &far).unwrap();
+    let rtbot = |args: &[&str]| Command::new(common::exe()).args(args).current_dir(&d).output().unwrap();
+    let prefix = common::prefix("farstart");
+    let ctl = rtbot(&["controller", "--scenario", "far.toml", "--prefix", &prefix, "--no-rt", "--duration", "1"]);
+    let run = rtbot(&["run", "--scenario", "far.toml", "--out", "out"]);
+    let (ctl_err, run_err) = (String::from_utf8_lossy(&ctl.stderr), String::from_utf8_lossy(&run.stderr));
+    assert_eq!(ctl.status.code(), Some(2), "controller: exit code 2\n{ctl_err}");
+    assert_eq!(run.status.code(), Some(2), "rtbot run: exit code 2\n{run_err}");
+    let message = |err: &str, tag: &str| -> String {
+        err.lines().find_map(|l| l.strip_prefix(tag)).unwrap_or_else(|| panic!("{tag:?} in {err}")).to_string()
+    };
+    let said = message(&ctl_err, "controller: ");
+    assert_eq!(said, message(&run_err, "rtbot run: "), "the same message");
+    assert!(said.starts_with("far.toml, [start]: the start pose (9.00000, 0.00000, 1.90000) m"), "{said}");
+    assert!(said.ends_with("; refusing to move"), "{said}");
+    // The cause once: `the start pose` appears once in all the controller says.
+    assert_eq!(ctl_err.matches("the start pose").count(), 1, "{ctl_err}");
+    assert!(!d.join("out").exists(), "no run folder");
+    std::fs::remove_dir_all(&d).unwrap();
 }

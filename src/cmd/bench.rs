@@ -159,6 +159,12 @@ impl Plan {
         if args.stages.contains(&Stage::System) {
             check::preflight(&arm, controller::setup::Lifted::default())?;
         }
+        if args.stages.contains(&Stage::Compute) {
+            compute::check(&arm, &snake).map_err(Refused)?;
+        }
+        if args.stages.contains(&Stage::Floor) {
+            floor::check_tool(args.floor_tool).map_err(Refused)?;
+        }
         check::out_folder(args.out.as_deref())?;
         Ok(Plan { duration_s, compute_ticks, round_trips, cpus, arm, snake })
     }

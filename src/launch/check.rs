@@ -181,6 +181,7 @@ pub fn check(args: &RunArgs) -> Result<Checked, Refused> {
         return Err(Refused(format!("--max-csv-mb must be a positive number of MB, got {}", args.max_csv_mb)));
     }
     monitor::mcap::live::check_rate(args.foxglove_hz).map_err(Refused)?;
+    view(args.view)?;
     let kind =
         registry::find(&args.hardware).ok_or_else(|| Refused(format!("unknown --hardware {}", args.hardware)))?;
     python::check(kind).map_err(refuse)?;
@@ -197,6 +198,17 @@ pub fn check(args: &RunArgs) -> Result<Checked, Refused> {
     preflight(&scenario, lifted)?;
     prefix_free(&prefix)?;
     Ok(Checked { scenario, scenario_path, rate_hz, duration_s, prefix, kind, cpus })
+}
+
+/// `--view tui` needs a terminal on stdout (the monitor draws on it).
+pub fn view(view: ViewMode) -> Result<(), Refused> {
+    use std::io::IsTerminal;
+    if view == ViewMode::Tui && !std::io::stdout().is_terminal() {
+        return Err(Refused(
+            "--view tui: stdout is not a terminal, so the live view has nowhere to draw; use --view line (one status line per second) or --view auto".into(),
+        ));
+    }
+    Ok(())
 }
 
 /// `--cpus`: cores of this machine, at most two; default the last two.

@@ -236,7 +236,8 @@ impl<const N: usize> ControllerNode<N> {
         let lifted = Lifted { joint_limits: args.ignore_joint_limits, effort_limits: args.ignore_effort_limits };
         let prepared = match prepare_with(model, scenario, lifted) {
             Ok(p) => p,
-            Err(e @ SetupError::Preflight(_)) => {
+            // A refused start or trajectory: the launcher's message (its `check`), exit 2.
+            Err(e @ (SetupError::Preflight(_) | SetupError::Start { .. })) => {
                 eprintln!("controller: {e}; refusing to move");
                 return Ok(Configured::Refused(ExitCode::from(2)));
             }

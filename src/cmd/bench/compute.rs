@@ -47,6 +47,31 @@ fn controller_for<const N: usize>(scenario: &Scenario) -> Result<(Controller<N>,
     Ok((prepared.controller, prepared.q_start))
 }
 
+/// Joints of the arm the compute stage times (`--scenario`).
+pub const ARM_JOINTS: usize = 3;
+/// Joints of the snake the compute stage times (`--snake-scenario`).
+pub const SNAKE_JOINTS: usize = 10;
+
+/// What the compute stage would refuse, checked before anything runs: `--scenario` of
+/// a [`ARM_JOINTS`]-joint robot and `--snake-scenario` of a [`SNAKE_JOINTS`]-joint one,
+/// each one a controller can be built for as the stage builds it (its preflight, with
+/// the effort limits lifted as in [`COMPUTE_ONLY`]).
+pub fn check(arm: &Scenario, snake: &Scenario) -> Result<(), String> {
+    for (option, sc, joints) in [("--scenario", arm, ARM_JOINTS), ("--snake-scenario", snake, SNAKE_JOINTS)] {
+        let found = sc.robot.chain.dof();
+        if found != joints {
+            return Err(format!(
+                "{option} {}: the compute stage times a {joints}-joint robot, and `{}` has {found} joints (give a {joints}-joint scenario, or leave compute out of --stages)",
+                sc.path.display(),
+                sc.robot.chain.name
+            ));
+        }
+    }
+    controller_for::<ARM_JOINTS>(arm).map_err(|e| format!("--scenario: {e:#}"))?;
+    controller_for::<SNAKE_JOINTS>(snake).map_err(|e| format!("--snake-scenario: {e:#}"))?;
+    Ok(())
+}
+
 /// Run the compute stage on the calling thread (pin it first).
 pub fn measure(arm: &Scenario, snake: &Scenario, ticks: u64) -> Result<Compute> {
     let mut clock_read = hist();
@@ -61,7 +86,7 @@ pub fn measure(arm: &Scenario, snake: &Scenario, ticks: u64) -> Result<Compute> 
 }
 
 fn arm_closed_loop(scenario: &Scenario, ticks: u64) -> Result<(Histogram<u64>, Histogram<u64>)> {
-    let (mut ctl, q0) = controller_for::<3>(scenario)?;
+    let (mut ctl, q0) = controller_for::<ARM_JOINTS>(scenario)?;
     let model = ctl.model().clone();
     let cfg = PlantConfig { hw: scenario.hardware.clone(), wall: scenario.wall, brake_time_constant_s: 0.005 };
     let mut plant = Plant::new(model, cfg, q0);
@@ -101,7 +126,7 @@ fn arm_closed_loop(scenario: &Scenario, ticks: u64) -> Result<(Histogram<u64>, H
 }
 
 fn snake_ticks(scenario: &Scenario, ticks: u64) -> Result<Histogram<u64>> {
-    let (mut ctl, q0) = controller_for::<10>(scenario)?;
+    let (mut ctl, q0) = controller_for::<SNAKE_JOINTS>(scenario)?;
     let dt = 1e-3;
     let mut h = hist();
     let mut m = Measured { q: q0, qd: robot::JVec::<10>::zeros(), force: DVec3::ZERO, safe_stop: false };

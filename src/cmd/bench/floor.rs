@@ -52,13 +52,23 @@ pub fn find_cyclictest() -> Option<PathBuf> {
         .find(|p| p.is_file())
 }
 
+/// `--floor-tool cyclictest` needs cyclictest (checked before anything runs).
+pub fn check_tool(tool: FloorTool) -> Result<(), String> {
+    if tool == FloorTool::Cyclictest && find_cyclictest().is_none() {
+        return Err(NO_CYCLICTEST.into());
+    }
+    Ok(())
+}
+
+const NO_CYCLICTEST: &str = "--floor-tool cyclictest: cyclictest is not installed (apt-get install rt-tests)";
+
 /// Measure the floor at `rate_hz` for `duration_s`, pinned to `cpu`.
 pub fn measure(tool: FloorTool, rate_hz: u32, duration_s: f64, cpu: Option<usize>, dir: &Path) -> Result<Floor> {
     let ct = find_cyclictest();
     match (tool, ct) {
         (FloorTool::Timer, _) => timer_loop(rate_hz, duration_s, cpu, None),
         (FloorTool::Cyclictest, None) => {
-            bail!("--floor-tool cyclictest: cyclictest is not installed (apt-get install rt-tests)")
+            bail!(NO_CYCLICTEST)
         }
         (FloorTool::Cyclictest, Some(p)) => cyclictest(&p, rate_hz, duration_s, cpu, dir),
         (FloorTool::Auto, None) => timer_loop(rate_hz, duration_s, cpu, Some("cyclictest is not installed".into())),
