@@ -56,17 +56,20 @@ fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
         std::fs::read_to_string(&default).unwrap().replace("\"../robots/arm.toml\"", &format!("{arm:?}"));
     let negative_duration = arm_scenario.replace("duration_s = 30.0", "duration_s = -1.0");
     let no_substeps = arm_scenario.replace("substeps = 10", "substeps = 0");
+    let fast = arm_scenario.replace("rate_hz = 1000.0", "rate_hz = 50000.0");
     let ur5 = root.join("config/robots/ur5-like.urdf").display().to_string();
     let beyond = std::fs::read_to_string(scenario("ur5-joint-moves.toml"))
         .unwrap()
         .replace("\"../robots/ur5-like.urdf\"", &format!("{ur5:?}"))
         .replace("q_deg = [20.0, -62.0, 96.0,", "q_deg = [20.0, -62.0, 200.0,");
     assert!(negative_duration.contains("duration_s = -1.0") && no_substeps.contains("substeps = 0"));
+    assert!(fast.contains("rate_hz = 50000.0"));
     assert!(beyond.contains("200.0") && beyond.contains(&ur5), "the joint target's scenario is changed");
     let setup = |d: &Path| {
         std::fs::write(d.join("far.toml"), &far).unwrap();
         std::fs::write(d.join("negdur.toml"), &negative_duration).unwrap();
         std::fs::write(d.join("nosub.toml"), &no_substeps).unwrap();
+        std::fs::write(d.join("fast.toml"), &fast).unwrap();
         std::fs::write(d.join("beyond.toml"), &beyond).unwrap();
         std::fs::create_dir_all(d.join("pemless")).unwrap();
         for f in ["ca.pem", "me.pem", "me.key"] {
@@ -118,6 +121,7 @@ fn every_refused_option_exits_2_with_the_message_and_writes_nothing() {
             "field `duration_s`: must be a number in [0.001, 1000000], got -1".into(),
         ),
         (vec!["run", "--scenario", "nosub.toml"], "field `hardware.substeps`: must be in 1..=1000".into()),
+        (vec!["run", "--scenario", "fast.toml"], "field `rate_hz`: must be a number in [100, 10000], got 50000".into()),
         (
             vec!["run", "--scenario", "beyond.toml"],
             "joint 3 (elbow_joint): 200.00 deg is beyond its limit 180.00 deg".into(),
