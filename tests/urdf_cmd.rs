@@ -1,6 +1,6 @@
 //! The URDF commands end to end: `rtbot eval --robot FILE.urdf [--tip LINK]`,
-//! `rtbot robot info`, `rtbot export urdf`, and a bad URDF file refused with its
-//! location and nothing written.
+//! `rtbot robot info [--tip LINK]`, `rtbot export urdf`, `--tip` on `workspace` and
+//! `snake`, and a bad URDF file refused with its location and nothing written.
 
 use robot::kinematics::{forward_kinematics, jacobian};
 use robot::spec::RobotSpec;
@@ -164,4 +164,104 @@ fn export_mjcf_with_a_scenario_ends_the_robot_at_the_scenarios_tip() {
     let m: Model<7> = load("config/robots/panda-like.urdf", Some("panda_hand_tcp"));
     assert!(xml.contains(&format!("data=\"{:#018x}\"", m.hash)), "the 7-joint model's hash");
     assert_eq!(xml.matches("<joint name=").count(), 7);
+}
+
+/// The masses of every `<inertial>` of a URDF text, summed here from the text.
+fn urdf_total_mass(text: &str) -> f64 {
+    text.split("<mass value=\"").skip(1).map(|s| s[..s.find('"').unwrap()].parse::<f64>().unwrap()).sum()
+}
+
+#[test]
+fn robot_info_with_a_tip_shows_the_seven_joint_arm_with_its_gripper_locked() {
+    let file = "config/robots/panda-like.urdf";
+    let out = rtbot(&["robot", "info", file, "--tip", "panda_hand_tcp"], "");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s = String::from_utf8(out.stdout).unwrap();
+    let m: Model<7> = load(file, Some("panda_hand_tcp"));
+    assert!(s.contains("tip (tool) frame: link `panda_hand_tcp`") && s.contains("chain: 7 movable joints"), "{s}");
+    assert!(s.contains(&format!("model hash: {:#018x}", m.hash)), "{s}");
+    let finger = |name: &str, kind: &str| {
+        s.lines().any(|l| l.trim_start().starts_with(name) && l.contains(kind) && l.contains("-> link `panda_link7`"))
+    };
+    assert!(finger("panda_finger_joint1", "prismatic"), "{s}");
+    assert!(finger("panda_finger_joint2", "prismatic (mimic)"), "{s}");
+    // The whole robot's mass: every <inertial> of the file (nothing is lost by locking).
+    let text = std::fs::read_to_string(format!("{ROOT}/{file}")).unwrap();
+    assert!(s.contains(&format!("total {:.4} kg", urdf_total_mass(&text))), "{s}");
+    // Without --tip the chain runs to the left finger.
+    let out = rtbot(&["robot", "info", file], "");
+    let s = String::from_utf8(out.stdout).unwrap();
+    assert!(s.contains("tip (tool) frame: link `panda_leftfinger`") && s.contains("chain: 8 movable joints"), "{s}");
+    assert!(s.contains(&format!("total {:.4} kg", urdf_total_mass(&text))), "{s}");
+    let out = rtbot(&["robot", "info", file, "--tip", "nowhere"], "");
+    assert!(!out.status.success() && out.stdout.is_empty());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("`nowhere` is not defined"));
+}
+
+#[test]
+fn workspace_takes_a_tip_for_the_urdf_of_the_seed_arm() {
+    let point = ["--point", "1.70711,0,1.5", "--json"];
+    let answer = |args: &[&str]| {
+        let out = rtbot(&[&["workspace"][..], args, &point[..]].concat(), "");
+        assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice::<Value>(&out.stdout).unwrap()
+    };
+    let toml = answer(&[]);
+    assert_eq!(toml["reachable"], true, "{toml}");
+    // The exported URDF to its tool link is the same arm, so the same solutions.
+    let urdf = answer(&["--robot", "config/robots/arm.urdf", "--tip", "tool"]);
+    assert_eq!(numbers(&urdf["solutions"][0]["q_rad"]), numbers(&toml["solutions"][0]["q_rad"]));
+    assert_eq!(urdf["solutions"].as_array().unwrap().len(), toml["solutions"].as_array().unwrap().len());
+    // A tip before the third joint leaves a 2-joint chain, which is not the elbow arm.
+    let out =
+        rtbot(&[&["workspace", "--robot", "config/robots/arm.urdf", "--tip", "link2"][..], &point[..]].concat(), "");
+    assert!(!out.status.success() && out.stdout.is_empty());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("3-joint elbow arm") && err.contains("has 2 joints"), "{err}");
+}
+
+/// A 10-joint snake as URDF (the seed's DH rows: about z, then 0.1 m along x and
+/// +-90 deg about x), with a 6-joint branch off the fifth module, so that the leaf with
+/// the most movable joints is the branch's end (11 joints), not the head.
+fn snake_urdf_with_a_branch() -> String {
+    let inertial = r#"<inertial><origin xyz="0.05 0 0"/><mass value="0.25"/><inertia ixx="1.125e-4" ixy="0" ixz="0" iyy="2.6458e-4" iyz="0" izz="2.6458e-4"/></inertial>"#;
+    let mut s = String::from("<?xml version=\"1.0\"?>\n<robot name=\"snake-urdf\">\n<link name=\"f0\"/>\n");
+    for i in 1..=10 {
+        let alpha = if i % 2 == 1 { -std::f64::consts::FRAC_PI_2 } else { std::f64::consts::FRAC_PI_2 };
+        s += &format!(
+            "<joint name=\"theta{i}\" type=\"revolute\"><parent link=\"f{p}\"/><child link=\"m{i}\"/><axis xyz=\"0 0 1\"/><limit lower=\"-0.7853981633974483\" upper=\"0.7853981633974483\" velocity=\"4\" effort=\"5\"/></joint>\n<link name=\"m{i}\">{inertial}</link>\n<joint name=\"row{i}\" type=\"fixed\"><parent link=\"m{i}\"/><child link=\"f{i}\"/><origin xyz=\"0.1 0 0\" rpy=\"{alpha} 0 0\"/></joint>\n<link name=\"f{i}\"/>\n",
+            p = i - 1
+        );
+    }
+    s += "<joint name=\"head_joint\" type=\"fixed\"><parent link=\"f10\"/><child link=\"head\"/></joint>\n<link name=\"head\"/>\n";
+    for k in 1..=6 {
+        let parent = if k == 1 { "m5".to_string() } else { format!("b{}", k - 1) };
+        s += &format!(
+            "<joint name=\"branch{k}\" type=\"revolute\"><parent link=\"{parent}\"/><child link=\"b{k}\"/><origin xyz=\"0 0.05 0\"/><axis xyz=\"0 0 1\"/><limit lower=\"-0.5\" upper=\"0.5\" velocity=\"1\" effort=\"1\"/></joint>\n<link name=\"b{k}\"/>\n"
+        );
+    }
+    s + "</robot>\n"
+}
+
+#[test]
+fn snake_takes_a_tip_that_ends_a_urdf_chain_at_the_head() {
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("snake-tip-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let robot = dir.join("snake.urdf");
+    std::fs::write(&robot, snake_urdf_with_a_branch()).unwrap();
+    let r = robot.display().to_string();
+    let short = ["--duration", "0.5", "--ivk-duration", "0.2"];
+    // The automatic tip is the branch's end: 11 joints, not the snake.
+    let out = rtbot(&[&["snake", "--robot", &r][..], &short[..]].concat(), "");
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("10-joint snake") && err.contains("has 11 joints"), "{err}");
+    // To the head: the 10 modules, the branch locked.
+    let out_dir = dir.join("out");
+    let o = out_dir.display().to_string();
+    let out = rtbot(&[&["snake", "--robot", &r, "--tip", "head", "--out", &o][..], &short[..]].concat(), "");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(out_dir.join("snake.json").exists(), "snake.json written");
+    let _ = std::fs::remove_dir_all(&dir);
 }

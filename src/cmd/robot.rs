@@ -118,8 +118,9 @@ pub fn info(spec: &RobotSpec, file: &str) -> Result<String> {
     }
     let _ = writeln!(
         s,
-        "mass: {mass:.4} kg moving with the chain; {:.4} kg fixed to the base (not in the dynamics)",
-        i.base_mass_kg
+        "mass: {mass:.4} kg moving with the chain; {:.4} kg fixed to the base (not in the dynamics); total {:.4} kg",
+        i.base_mass_kg,
+        mass + i.base_mass_kg
     );
     let g = c.gravity;
     let _ = writeln!(s, "gravity: ({}, {}, {}) m/s^2 in the base frame", g.x, g.y, g.z);
