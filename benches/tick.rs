@@ -154,7 +154,8 @@ fn bench_sample(c: &mut Criterion) {
 }
 
 /// The tick's compute for a URDF arm, composed from the calls the controller's tick
-/// makes (the controller itself holds a position task): sample the trajectory, one
+/// makes (the controller tracks this full pose on 6 or more joints, on 7 with a
+/// null-space posture task that is left out here): sample the trajectory, one
 /// full-pose CLIK step (qd and qdd = J^+ (a - Jdot qd)), RNEA feed-forward with that
 /// qdd, and PD on the measured state.
 struct PoseTick<const N: usize> {
