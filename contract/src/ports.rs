@@ -71,6 +71,24 @@ pub enum PortError {
         /// How long it has published (s).
         for_s: u64,
     },
+    /// The service exists with more publishers than the contract's one: another program
+    /// made it (iceoryx2 opens a service that takes more publishers than asked), so
+    /// iceoryx2 would not keep a second controller or hardware side out of it.
+    #[error(
+        "`{service}` was created by another program with max_publishers {found} (the contract's is {expected}): {publishers}; a second {role} could publish on it. Stop that program (and every process of this prefix, so that the service goes), or use another --prefix"
+    )]
+    ForeignSettings {
+        /// Service name.
+        service: String,
+        /// `controller` or `hardware side`.
+        role: &'static str,
+        /// The service's `max_publishers`.
+        found: usize,
+        /// [`max_publishers`] of the service.
+        expected: usize,
+        /// Its publishers now, named (or that it has none).
+        publishers: String,
+    },
     /// The service has all the subscribers it takes ([`MAX_SUBSCRIBERS`]).
     #[error(
         "`{service}` already has the {max} subscribers a service takes (the controller or the hardware side, and up to {} monitors or other observers): stop one, or raise `max_subscribers` in contract::ports for every process",
@@ -101,12 +119,31 @@ pub fn max_publishers(service: &str) -> usize {
     if service.ends_with("/operator") { 8 } else { 1 }
 }
 
+impl PortError {
+    /// Whether this is the refusal of a second controller or hardware side (a live
+    /// owner, [`PortError::Owned`], or a service made with room for more than one,
+    /// [`PortError::ForeignSettings`]): the process exits 2, not 1.
+    pub fn is_ownership_refusal(&self) -> bool {
+        matches!(self, PortError::Owned { .. } | PortError::ForeignSettings { .. })
+    }
+}
+
+fn role_of(service: &str) -> &'static str {
+    if service.ends_with("/state") { "hardware side" } else { "controller" }
+}
+
 fn owned(service: &str, owner: &PublisherNode) -> PortError {
     let made = seconds_of_iceoryx2_id(owner.origin) as u64;
     let now = rtsys::clock::now_ns() / 1_000_000_000;
-    let role = if service.ends_with("/state") { "hardware side" } else { "controller" };
+    let role = role_of(service);
     PortError::Owned { service: service.into(), role, owner: owner.to_string(), for_s: now.saturating_sub(made) }
 }
+
+/// How often [`Ipc::publisher`] removes dead nodes and tries again when a dead owner
+/// still holds the one publisher slot, and how long each removal may wait for another
+/// process that removes the same node (5 x 100 ms).
+const DEAD_OWNER_RETRIES: u32 = 5;
+const DEAD_NODE_CLEANUP_WAIT: Duration = Duration::from_millis(100);
 
 /// Capacity of the buffers of subscribers that must not miss samples (the monitor).
 pub const MONITOR_BUFFER: usize = 8192;
@@ -200,30 +237,79 @@ impl<S: IoxService> Ipc<S> {
     }
 
     /// Publisher of one of the contract's services. On a service with one publisher
-    /// (command, state, telemetry) a live one is refused, named ([`PortError::Owned`]).
+    /// (command, state, telemetry) a live one is refused, named ([`PortError::Owned`]),
+    /// and so is a service another program made with room for more publishers
+    /// ([`PortError::ForeignSettings`]). A dead owner whose node iceoryx2 has not removed
+    /// yet (another process was removing it when this node was created, or the iceoryx2
+    /// config does not remove dead nodes at creation) is removed here and the slot taken
+    /// over: a restart after a SIGKILL takes over rather than fail.
     pub fn publisher<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         service: &str,
     ) -> Result<Publisher<S, T, ()>, PortError> {
+        use iceoryx2::port::publisher::PublisherCreateError;
+        use iceoryx2::service::port_factory::PortFactory as _;
         let factory = self.pubsub::<T>(service, 1)?;
-        if max_publishers(service) == 1
-            && let Some(owner) = self.live_publisher::<T>(service)
-        {
-            return Err(owned(service, &owner));
-        }
-        factory.publisher_builder().max_loaned_samples(2).create().map_err(|e| {
-            // Two starting at once: the other one got the one slot.
-            match self.live_publisher::<T>(service) {
-                Some(owner) if max_publishers(service) == 1 => owned(service, &owner),
-                _ => PortError::Port { what: "publisher", service: service.into(), message: format!("{e:?}") },
+        let one = max_publishers(service) == 1;
+        if one {
+            self.check_max_publishers::<T>(service, factory.static_config().max_publishers())?;
+            let pubs = self.publisher_nodes::<T>(service).unwrap_or_default();
+            if let Some(owner) = pubs.iter().find(|p| p.alive) {
+                return Err(owned(service, owner));
             }
-        })
+            if !pubs.is_empty() {
+                // Only dead publishers: remove their nodes before taking the slot.
+                self.node.blocking_cleanup_dead_nodes(DEAD_NODE_CLEANUP_WAIT);
+            }
+        }
+        let mut tries = 0;
+        loop {
+            let e = match factory.publisher_builder().max_loaned_samples(2).create() {
+                Ok(p) => return Ok(p),
+                Err(e) => e,
+            };
+            // Two starting at once: the other one got the one slot.
+            if let Some(owner) = self.live_publisher::<T>(service).filter(|_| one) {
+                return Err(owned(service, &owner));
+            }
+            if e != PublisherCreateError::ExceedsMaxSupportedPublishers || tries == DEAD_OWNER_RETRIES {
+                return Err(PortError::Port { what: "publisher", service: service.into(), message: format!("{e:?}") });
+            }
+            // Only dead publishers hold the slots: remove their nodes, then try again.
+            tries += 1;
+            self.node.blocking_cleanup_dead_nodes(DEAD_NODE_CLEANUP_WAIT);
+            if tries > 1 {
+                std::thread::sleep(DEAD_NODE_CLEANUP_WAIT);
+            }
+        }
+    }
+
+    /// Refuse a one-publisher service whose `max_publishers` (`found`) is not the
+    /// contract's, naming its publishers.
+    fn check_max_publishers<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        service: &str,
+        found: usize,
+    ) -> Result<(), PortError> {
+        let expected = max_publishers(service);
+        if found == expected {
+            return Ok(());
+        }
+        let pubs = self.publisher_nodes::<T>(service).unwrap_or_default();
+        let publishers = if pubs.is_empty() {
+            "no publisher now".to_string()
+        } else {
+            let names: Vec<String> = pubs.iter().map(|p| p.to_string()).collect();
+            format!("its publishers now: {}", names.join(", "))
+        };
+        Err(PortError::ForeignSettings { service: service.into(), role: role_of(service), found, expected, publishers })
     }
 
     /// Whether a new controller and hardware side may start on this prefix: the refusal
     /// one of them would get when its command, state or telemetry service already has a
-    /// live publisher ([`PortError::Owned`]), or exists with another sample layout
-    /// ([`PortError::IncompatiblePeer`]). Looks only at services that exist (creates
+    /// live publisher ([`PortError::Owned`]), was made by another program with room for
+    /// more publishers ([`PortError::ForeignSettings`]), or exists with another sample
+    /// layout ([`PortError::IncompatiblePeer`]). Looks only at services that exist (creates
     /// none); other failures are left to the processes to report. Off the control loop.
     pub fn check_unowned(&self) -> Result<(), PortError> {
         let p = &self.prefix;
@@ -236,6 +322,12 @@ impl<S: IoxService> Ipc<S> {
         let Ok(sn) = ServiceName::new(service) else { return Ok(()) };
         if !S::does_exist(&sn, self.node.config(), MessagingPattern::PublishSubscribe).unwrap_or(false) {
             return Ok(());
+        }
+        use iceoryx2::service::port_factory::PortFactory as _;
+        match self.pubsub::<T>(service, 1) {
+            Ok(f) => self.check_max_publishers::<T>(service, f.static_config().max_publishers())?,
+            Err(e @ PortError::IncompatiblePeer { .. }) => return Err(e),
+            Err(_) => return Ok(()),
         }
         match self.publisher_nodes::<T>(service) {
             Ok(pubs) => pubs.iter().find(|p| p.alive).map_or(Ok(()), |owner| Err(owned(service, owner))),

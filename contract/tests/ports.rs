@@ -1,5 +1,6 @@
 //! The service limits as a user meets them: a publisher's liveness as receivers look it
-//! up, and the subscriber cap's error.
+//! up, the subscriber cap's error, and a service another program made with room for a
+//! second publisher.
 
 use contract::names::Prefix;
 use contract::ports::{Ipc, MAX_SUBSCRIBERS, PortError};
@@ -34,5 +35,43 @@ fn a_subscriber_beyond_the_cap_is_refused_with_the_limit_named() {
     );
     // One leaves: room again.
     drop(subs);
+    assert!(ipc.command_subscriber(8).is_ok());
+}
+
+/// A command service made the way another program might: room for two publishers (and
+/// otherwise the contract's settings, so that it opens).
+fn foreign_command_service(prefix: &Prefix) -> (iceoryx2::node::Node<contract::ports::Svc>, impl Sized) {
+    use iceoryx2::prelude::*;
+    let node = NodeBuilder::new().create::<contract::ports::Svc>().unwrap();
+    let service = node
+        .service_builder(&ServiceName::new(&prefix.command()).unwrap())
+        .publish_subscribe::<CommandSample>()
+        .history_size(1)
+        .subscriber_max_buffer_size(contract::ports::MONITOR_BUFFER)
+        .subscriber_max_borrowed_samples(4)
+        .max_publishers(2)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .max_nodes(16)
+        .enable_safe_overflow(true)
+        .create()
+        .unwrap();
+    let publisher = service.publisher_builder().create().unwrap();
+    (node, (service, publisher))
+}
+
+#[test]
+fn a_service_made_with_room_for_a_second_publisher_is_refused_naming_it() {
+    let prefix = Prefix::new(&format!("foreign-{}", std::process::id())).unwrap();
+    let (_node, _service) = foreign_command_service(&prefix);
+    let ipc = Ipc::new(&prefix, "controller").unwrap();
+    let Err(e) = ipc.command_publisher() else { panic!("a publisher on a service with room for two was created") };
+    assert!(matches!(e, PortError::ForeignSettings { found: 2, expected: 1, .. }), "{e:?}");
+    assert!(e.is_ownership_refusal());
+    let text = e.to_string();
+    assert!(text.contains(&prefix.command()) && text.contains("max_publishers 2"), "{text}");
+    assert!(text.contains("its publishers now") && text.contains(&format!("pid {}", std::process::id())), "{text}");
+    // The launcher's check before a run says the same.
+    assert!(matches!(ipc.check_unowned(), Err(PortError::ForeignSettings { .. })));
+    // Observers stay free: a subscriber still opens it.
     assert!(ipc.command_subscriber(8).is_ok());
 }
