@@ -72,6 +72,14 @@ impl Supervision {
         new
     }
 
+    /// The hardware side ends (a signal, `--duration`, its controller gone for good):
+    /// brakes on, in the safe stop, so that its last state says `SAFE_STOP`. Not a safe
+    /// stop *event* (`safe_stop_events` counts the stops entered while serving: watchdog
+    /// and faults), since a deliberate end is not a fault of the run.
+    pub fn closing_stop(&mut self) {
+        self.safe_stop = true;
+    }
+
     /// The `status` bits of this state: `SAFE_STOP`, `WATCHDOG`, `WAITING`, `FAULT`.
     pub fn status_bits(&self) -> Status {
         let mut s = Status::empty();
@@ -113,5 +121,14 @@ mod tests {
         assert!(s.safe_stop && s.fault);
         s.resume(|| true);
         assert!(!s.safe_stop && !s.fault);
+    }
+
+    #[test]
+    fn the_closing_stop_is_a_safe_stop_but_not_an_event() {
+        let mut s = Supervision::new(20);
+        s.waiting = false;
+        s.closing_stop();
+        assert_eq!(s.status_bits(), Status::SAFE_STOP, "not the watchdog's");
+        assert_eq!(s.safe_stop_events, 0);
     }
 }

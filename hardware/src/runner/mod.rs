@@ -10,7 +10,9 @@
 //! command each period. In both, when no fresh command arrives for the watchdog, it
 //! enters a safe stop (brakes), flags it, and leaves it only on a command with
 //! `RESUME` ([`crate::supervision`]). Every command is validated ([`crate::gate`]); a
-//! rejected one is counted and never applied.
+//! rejected one is counted and never applied. At its end (SIGINT, SIGTERM, the
+//! launcher's death signal, `--duration`, its controller gone for good) it holds
+//! (brakes), enters the safe stop and publishes one last state with `SAFE_STOP`.
 
 mod args;
 mod counters;
@@ -63,8 +65,9 @@ impl<F: HardwareFactory> robot::DofVisitor for Visit<F> {
         let ranges = Ranges::from_model(&model, margin, 3.0);
         let hw = self.factory.build(model, &self.scenario, q0);
         let mut node = match HardwareNode::configure(self.args, &self.scenario, hw, expect, ranges) {
-            // One hardware side per robot: a live one on this prefix is named, and refused.
-            Err(e) if matches!(e.downcast_ref(), Some(contract::ports::PortError::Owned { .. })) => {
+            // One hardware side per robot: a live one on this prefix is named, and refused;
+            // so is a state service another program made with room for a second one.
+            Err(e) if e.downcast_ref::<contract::ports::PortError>().is_some_and(|p| p.is_ownership_refusal()) => {
                 eprintln!("hardware: {e}");
                 return Ok(ExitCode::from(2));
             }
@@ -451,9 +454,14 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
         let _ = self.ports.state_ready.notify();
     }
 
-    /// End: brakes on, the summary line, the publishers of bad commands named, and
-    /// `hardware.json` (with `--run-dir`).
+    /// End: brakes on and the closing safe stop, announced in one last state (a
+    /// controller still running, or one the launcher's death signal stopped at the same
+    /// moment, sees `SAFE_STOP` rather than a silent arm); then the summary line, the
+    /// publishers of bad commands named, and `hardware.json` (with `--run-dir`).
     pub fn deactivate(mut self) -> Result<ExitCode> {
+        self.hw.hold();
+        self.sup.closing_stop();
+        self.publish_state();
         self.hw.deactivate();
         let name = self.hw.name();
         let c = &self.counters;
