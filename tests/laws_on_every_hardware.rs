@@ -44,7 +44,7 @@ fn run(law: &str, hardware: &str, k: usize) -> (Report, PathBuf, String) {
 /// bounds are 1 deg and 2 mm (open finding, `docs/control.md`).
 fn every_law_runs_on(hardware: &str) {
     let _alone = alone();
-    for law in LAWS {
+    for &law in LAWS {
         let mut reasons = Vec::new();
         let tries = (1..=3).map(|k| run(law, hardware, k));
         let mut tries = tries.skip_while(|(r, ..)| {
@@ -85,23 +85,18 @@ fn every_law_runs_on(hardware: &str) {
     }
 }
 
+/// Every kind of the hardware registry (a kind added there is run here too); a kind
+/// that cannot run on this machine (MuJoCo without its Python packages) is skipped,
+/// saying so.
 #[test]
-fn every_law_runs_on_the_simulator() {
-    every_law_runs_on("sim");
-}
-
-#[test]
-fn every_law_runs_on_the_position_driver() {
-    every_law_runs_on("position");
-}
-
-#[test]
-fn every_law_runs_on_mujoco() {
-    if mujoco_python().is_none() {
-        println!(
-            "skipped: the MuJoCo driver's Python packages are not installed (`cargo run --release -- setup mujoco`)"
-        );
-        return;
+fn every_law_runs_on_every_registered_hardware_kind() {
+    let mut ran = Vec::new();
+    for kind in hardware_sim::registry::KINDS {
+        if !Kind(kind.name).available() {
+            continue;
+        }
+        every_law_runs_on(kind.name);
+        ran.push(kind.name);
     }
-    every_law_runs_on("mujoco");
+    assert!(ran.contains(&"sim") && ran.contains(&"position"), "the Rust kinds always run: {ran:?}");
 }

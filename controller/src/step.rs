@@ -9,7 +9,7 @@ use crate::joint_move::{JointMoveInterp, reference_at};
 use crate::law::{ControlLaw, Law, LawOutput};
 pub use crate::supervisor::HOLD_RAMP_S;
 use crate::supervisor::{Supervisor, SupervisorConfig};
-use contract::wire::{StateSample, Status};
+use contract::wire::{CommandFlags, CommandSample, StateSample, Status};
 use glam::{DQuat, DVec3};
 use robot::dynamics::Wrench;
 use robot::kinematics::{forward_kinematics, jacobian_from_fk};
@@ -72,6 +72,30 @@ pub struct Output<const N: usize> {
     pub limit_clamped: bool,
     /// The reference is a joint-space move.
     pub joint_move: bool,
+    /// The measured tip (position in m, orientation): FK of the measured `q`, computed
+    /// once per tick (by the law where it needs it, else by the step); `None` in a hold.
+    pub ee: Option<(DVec3, DQuat)>,
+}
+impl<const N: usize> Output<N> {
+    /// Fill the command sample's body from this output (the header, the times and the
+    /// answered state are the outbox's): the joint targets, the feed-forward and
+    /// feedback torques (no feedback for position hardware), the gains `kp`, `kd` of
+    /// an impedance command, the wrench, the mode and the resume flag.
+    #[inline]
+    pub fn write_command(&self, c: &mut CommandSample, mode: u32, gains: (&[f64; N], &[f64; N]), position_hw: bool) {
+        c.mode = mode;
+        c.flags = if self.resume { CommandFlags::RESUME } else { CommandFlags::empty() };
+        for i in 0..N {
+            c.q_d[i] = self.q_d[i];
+            c.qd_d[i] = self.qd_d[i];
+            c.qdd_d[i] = self.qdd_d[i];
+            c.tau_ff[i] = self.tau_ff[i];
+            c.tau_fb[i] = if position_hw { 0.0 } else { self.tau_fb[i] };
+            c.kp[i] = gains.0[i];
+            c.kd[i] = gains.1[i];
+        }
+        c.wrench_ff = self.wrench.to_array();
+    }
 }
 
 /// Fixed settings of the step: the supervisor's and the configured law.
@@ -185,7 +209,12 @@ impl<const N: usize> Controller<N> {
             }
             None => self.joint_move.forget(),
         }
+        self.out.measured_tip = None;
         self.law.update(&self.model, &mut self.data, &tr.reference, m, law_dt, &mut self.out);
+        let ee = match self.out.measured_tip {
+            Some((p, r)) => (p, DQuat::from_mat3(&r)),
+            None => self.end_effector(&m.q),
+        };
         let o = &self.out;
         Output {
             hold: false,
@@ -202,6 +231,7 @@ impl<const N: usize> Controller<N> {
             phase: self.sup.phase(),
             limit_clamped: o.limit_clamped,
             joint_move: tr.joint_move.is_some(),
+            ee: Some(ee),
         }
     }
 
@@ -230,6 +260,7 @@ impl<const N: usize> Controller<N> {
             phase: self.sup.phase(),
             limit_clamped: false,
             joint_move: false,
+            ee: None,
         }
     }
 }

@@ -102,3 +102,27 @@ fn after_a_safe_stop_it_asks_to_resume_and_approaches_the_start_along_a_line() {
     assert!(saw_approach);
     assert_eq!(c.phase(), phase::RUNNING);
 }
+
+/// The step's measured tip is FK of the measured `q` for every law (computed once: by
+/// the law where it needs FK there, else by the step), and there is none in a hold.
+#[test]
+fn the_measured_tip_is_fk_of_the_measured_q_for_every_law() {
+    for law in controller::law::LAWS {
+        let (_, q0, mut sc) = setup();
+        sc.controller.law = law.to_string();
+        let model = sc.robot.chain.clone().into_model::<3>().unwrap();
+        let mut c = prepare(model.clone(), &sc, false).unwrap().controller;
+        let mut d = Data::new(&model);
+        let q = q0 + JVec::<3>::new(0.01, -0.02, 0.015);
+        let m = Measured { q, qd: JVec::repeat(0.1), force: DVec3::ZERO, safe_stop: false };
+        for k in 0..3 {
+            let out = c.step(k as f64 * 1e-3, Some(&m));
+            let (p, r) = out.ee.expect("a measured tip while running");
+            let fk = robot::kinematics::forward_kinematics(&model, &mut d, &q);
+            assert!((p - fk.pos).length() < 1e-12, "{law}: {p} against {}", fk.pos);
+            let r_fk = glam::DQuat::from_mat3(&fk.rot);
+            assert!(r.dot(r_fk).abs() > 1.0 - 1e-12, "{law}");
+        }
+        assert!(c.step(0.003, None).ee.is_none(), "{law}: no state, no measured tip");
+    }
+}

@@ -38,25 +38,20 @@ pub struct HardwareKind {
     pub launch: Launch,
 }
 
-fn sim(a: HardwareArgs) -> Result<ExitCode> {
-    run_hardware(a, crate::plant::SimFactory)
-}
-
-fn position(a: HardwareArgs) -> Result<ExitCode> {
-    run_hardware(a, crate::position::PositionFactory)
-}
-
 /// Every hardware kind, the default first.
 pub const KINDS: &[HardwareKind] = &[
     HardwareKind {
         name: "sim",
         about: "The simulated torque-controlled arm (forward dynamics, actuator limits, wall contact)",
-        launch: Launch::Subcommand { name: "hardware-sim", run: sim },
+        launch: Launch::Subcommand { name: "hardware-sim", run: |a| run_hardware(a, crate::plant::SimFactory) },
     },
     HardwareKind {
         name: "position",
         about: "A position-controlled arm (first-order servo) behind the contract",
-        launch: Launch::Subcommand { name: "position-driver", run: position },
+        launch: Launch::Subcommand {
+            name: "position-driver",
+            run: |a| run_hardware(a, crate::position::PositionFactory),
+        },
     },
     HardwareKind {
         name: "mujoco",

@@ -99,7 +99,8 @@ impl<const N: usize> ControlLaw<N> for CartesianImpedance<N> {
         out: &mut LawOutput<N>,
     ) {
         let s = self.ik.step(model, data, reference, dt_s, out);
-        forward_kinematics(model, data, &m.q);
+        let tip = forward_kinematics(model, data, &m.q);
+        out.measured_tip = Some((tip.pos, tip.rot));
         jacobian_from_fk(data);
         let rows = if self.ik.clik.task == Task::Pose { 6 } else { 3 };
         let f = self.spring(data, reference, &m.qd);

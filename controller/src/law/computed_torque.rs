@@ -46,7 +46,8 @@ impl<const N: usize> ControlLaw<N> for ComputedTorque<N> {
     ) {
         let s = self.ik.step(model, data, reference, dt_s, out);
         let a_fb = (s.q - m.q).component_mul(&self.kp) + (s.qd - m.qd).component_mul(&self.kd);
-        forward_kinematics(model, data, &m.q);
+        let tip = forward_kinematics(model, data, &m.q);
+        out.measured_tip = Some((tip.pos, tip.rot));
         out.tau_ff = rnea_from_fk(model, data, &m.qd, &s.qdd, &reference.wrench, true);
         out.tau_fb = rnea_from_fk(model, data, &JVec::zeros(), &a_fb, &Wrench::ZERO, false);
     }

@@ -80,6 +80,9 @@ pub struct LawOutput<const N: usize> {
     pub ref_rot: DQuat,
     /// A joint reference was clamped to its limit.
     pub limit_clamped: bool,
+    /// The measured tip (m, orientation), where the law computed FK of the measured
+    /// `q`: the step then need not compute it again. The step clears it every tick.
+    pub measured_tip: Option<(glam::DVec3, glam::DMat3)>,
 }
 
 impl<const N: usize> Default for LawOutput<N> {
@@ -92,6 +95,7 @@ impl<const N: usize> Default for LawOutput<N> {
             tau_fb: JVec::zeros(),
             ref_rot: DQuat::IDENTITY,
             limit_clamped: false,
+            measured_tip: None,
         }
     }
 }

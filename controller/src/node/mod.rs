@@ -416,7 +416,7 @@ impl<const N: usize> ControllerNode<N> {
     fn measure(&mut self, out: &Output<N>, wake: u64, fresh: Option<&FreshState<N>>) -> Measurement<N> {
         self.refs.push(RefPoint { t_ns: wake, pos: out.ee_ref, rot: out.ee_ref_rot, q_d: out.q_d, held: out.hold });
         let Some(f) = fresh else { return Measurement::none() };
-        let (pos, rot) = self.ctl.end_effector(&f.measured.q);
+        let (pos, rot) = out.ee.unwrap_or_else(|| self.ctl.end_effector(&f.measured.q));
         let errors = self.refs.at(f.measured_at_ns).map(|r| tracking::errors(&r, pos, rot, &f.measured.q));
         Measurement { fresh: Some(*f), ee: pos, ee_rot: rot, errors }
     }

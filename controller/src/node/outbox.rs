@@ -117,22 +117,11 @@ impl<const N: usize> Outbox<N> {
             c.header.model_hash = hash;
             c.header.sequence = seq;
             c.header.tick = tick;
-            c.mode = cmd_mode;
-            c.flags = if out.resume { CommandFlags::RESUME } else { CommandFlags::empty() };
+            out.write_command(c, cmd_mode, (kp, kd), position_hw);
             c.release_time_ns = release_hw;
             c.deadline_ns = release_ns + deadline;
             c.answers_state_sequence = answers.map_or(0, |f| f.sequence);
             c.answers_state_publish_ns = answers.map_or(0, |f| f.publish_ns);
-            for i in 0..N {
-                c.q_d[i] = out.q_d[i];
-                c.qd_d[i] = out.qd_d[i];
-                c.qdd_d[i] = out.qdd_d[i];
-                c.tau_ff[i] = out.tau_ff[i];
-                c.tau_fb[i] = if position_hw { 0.0 } else { out.tau_fb[i] };
-                c.kp[i] = kp[i];
-                c.kd[i] = kd[i];
-            }
-            c.wrench_ff = out.wrench.to_array();
             let t = now_ns();
             c.header.publish_time_ns = t;
             stamped = t;
