@@ -51,11 +51,18 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-import iceoryx2 as iox2  # noqa: E402
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
+# The packages `rtbot setup mujoco` installs (drivers/mujoco/requirements.txt). Without
+# them the driver still parses its options (so --help works) and then refuses to start
+# with one sentence (main, `missing_packages`), never with a traceback.
+try:
+    import iceoryx2 as iox2  # noqa: E402
+    import mujoco  # noqa: E402
+    import numpy as np  # noqa: E402
 
-from rtbot_mjcf import CONTRACT_VERSION, ModelError, read_info  # noqa: E402
+    from rtbot_mjcf import CONTRACT_VERSION, ModelError, read_info  # noqa: E402
+    MISSING: ImportError | None = None
+except ImportError as _e:
+    MISSING = _e
 
 # ---------------------------------------------------------------------------------------
 # The contract's samples, field for field (contract/src/wire.rs, docs/contract.md).
@@ -422,6 +429,22 @@ def repo_root() -> Path:
     return HERE.parent.parent
 
 
+def missing_packages(e: ImportError) -> str:
+    """The one sentence for a Python without the driver's packages."""
+    return (f"mujoco-driver: needs the Python packages iceoryx2, mujoco and numpy, and {sys.executable} cannot "
+            f"import them ({e}); run `cargo run --release -- setup mujoco` once in the repository and start the "
+            f"driver with {repo_root() / '.venvs/mujoco/bin/python'} (`rtbot run --hardware mujoco` finds it itself)")
+
+
+def locate(path: Path) -> Path:
+    """contract::scenario::locate: the path itself when it exists or is absolute, else the
+    same relative path in this repository (so the default works from any folder)."""
+    if path.exists() or path.is_absolute():
+        return path
+    in_tree = repo_root() / path
+    return in_tree if in_tree.exists() else path
+
+
 def find_rtbot(arg: str | None) -> str:
     for c in (arg, os.environ.get("RTBOT_BIN"), str(repo_root() / "target/release/rtbot")):
         if c and Path(c).exists():
@@ -537,6 +560,59 @@ def open_event(node, name: str):
             .max_notifiers(8).max_listeners(8).max_nodes(16).open_or_create())
 
 
+class Refused(Exception):
+    """A refusal before the start (exit 2); its text is the sentence printed."""
+
+
+def check_publishers(svc, name: str) -> None:
+    """The service's own setting, read back (open_or_create only asks an existing
+    service for at least the requested settings): one publisher on command and state."""
+    got, want = svc.static_config.max_publishers, max_publishers(name)
+    if got != want:
+        raise Refused(f"{name} was created with max_publishers {got}, the contract's is {want} (contract::ports); "
+                      "the process that created it does not follow the contract: stop every process of this prefix")
+
+
+def owner_of(svc, own) -> str:
+    """The running hardware side of `svc`, as `node `NAME` (pid N)`: the live nodes
+    connected to it but `own` that are named `rtbot-<prefix>-hardware` (the binding lists
+    a service's nodes, not which node owns which publisher; the others subscribe)."""
+    live = []
+    for st in svc.nodes:
+        if isinstance(st, iox2.NodeState.Alive) and st._0.id.value != own.id.value and st._0.details is not None:
+            live.append((st._0.details.name.as_str(), st._0.details.process_id))
+    hw = [f"node `{n}` (pid {pid})" for n, pid in live if n.endswith("-hardware")]
+    if hw:
+        return " or ".join(hw)
+    names = ", ".join(f"`{n}` (pid {pid})" for n, pid in live) or "none"
+    return f"a publisher whose node is not named rtbot-<prefix>-hardware (live nodes of the service: {names})"
+
+
+def open_ports(pre: str):
+    """The node and its ports in the Rust runner's order (hardware/src/runner/mod.rs): the
+    state publisher first (a second hardware side of the prefix is refused before it
+    subscribes to anything), then the command subscriber, the command-ready listener and
+    the state-ready notifier. Raises Refused for a refusal to state in one sentence."""
+    node = (iox2.NodeBuilder.new().name(iox2.NodeName.new(f"rtbot-{pre}-hardware"))
+            .signal_handling_mode(iox2.SignalHandlingMode.Disabled).create(iox2.ServiceType.Ipc))
+    state_name, command_name = f"rtbot/{pre}/state", f"rtbot/{pre}/command"
+    state_svc = open_pubsub(node, state_name, StateSample)
+    check_publishers(state_svc, state_name)
+    try:
+        states = state_svc.publisher_builder().max_loaned_samples(2).create()
+    except Exception as e:  # noqa: BLE001 - PublisherCreateError
+        if "ExceedsMaxSupportedPublishers" not in repr(e):
+            raise
+        raise Refused(f"{state_name} already has its hardware side: {owner_of(state_svc, node)} (one per prefix, "
+                      "docs/contract.md: Ownership); stop it first, or use another --prefix") from e
+    command_svc = open_pubsub(node, command_name, CommandSample)
+    check_publishers(command_svc, command_name)
+    commands = command_svc.subscriber_builder().buffer_size(16).create()
+    command_ready = open_event(node, f"rtbot/{pre}/command-ready").listener_builder().create()
+    state_ready = open_event(node, f"rtbot/{pre}/state-ready").notifier_builder().create()
+    return node, states, commands, command_ready, state_ready
+
+
 STOP = False
 
 
@@ -565,7 +641,10 @@ def wait_until_ns(t_ns: int, spin_ns: int = 50_000) -> int:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description="MuJoCo hardware driver for the rtbot stack (contract v2).")
-    p.add_argument("--scenario", type=Path, default=Path("config/scenarios/default.toml"))
+    p.add_argument("--scenario", type=Path, default=Path("config/scenarios/default.toml"),
+                   help="scenario file (default: %(default)s); a relative path is looked up in the current "
+                        "folder, then in the repository this driver is in (as contract::scenario::locate), "
+                        "so the default works from any folder")
     p.add_argument("--prefix", default="default")
     p.add_argument("--rate", type=float, help="period rate (Hz); default from the scenario")
     p.add_argument("--clock", choices=["controller", "hardware"], default="controller")
@@ -579,6 +658,10 @@ def main(argv=None) -> int:
     p.add_argument("--no-hash-check", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--test-wrong-model-hash", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
+    if MISSING is not None:
+        print(missing_packages(MISSING), file=sys.stderr)
+        return 2
+    args.scenario = locate(args.scenario)
 
     signal.signal(signal.SIGINT, _on_signal)
     signal.signal(signal.SIGTERM, _on_signal)
@@ -604,17 +687,12 @@ def main(argv=None) -> int:
     iox2.set_log_level(iox2.LogLevel.Error)
     pre = args.prefix
     try:
-        node = (iox2.NodeBuilder.new().name(iox2.NodeName.new(f"rtbot-{pre}-hardware"))
-                .signal_handling_mode(iox2.SignalHandlingMode.Disabled).create(iox2.ServiceType.Ipc))
-        commands = open_pubsub(node, f"rtbot/{pre}/command", CommandSample).subscriber_builder().buffer_size(16).create()
-        states = open_pubsub(node, f"rtbot/{pre}/state", StateSample).publisher_builder().max_loaned_samples(2).create()
-        command_ready = open_event(node, f"rtbot/{pre}/command-ready").listener_builder().create()
-        state_ready = open_event(node, f"rtbot/{pre}/state-ready").notifier_builder().create()
+        node, states, commands, command_ready, state_ready = open_ports(pre)
+    except Refused as e:
+        print(f"mujoco-driver: {e}", file=sys.stderr)
+        return 2
     except Exception as e:  # noqa: BLE001 - iceoryx2 raises its own exception types
         msg = repr(e)
-        if "ExceedsMaxSupportedPublishers" in msg:
-            msg = (f"{msg}: rtbot/{pre}/state already has its hardware side (one per prefix, docs/contract.md: "
-                   "ownership); stop it first, or use another --prefix")
         if "IncompatibleTypes" in msg:
             msg = f"{msg}: the peer was built for another contract version (this driver speaks v{CONTRACT_VERSION})"
         print(f"mujoco-driver: cannot set up iceoryx2: {msg}", file=sys.stderr)
@@ -726,12 +804,13 @@ def main(argv=None) -> int:
                 continue
         else:
             target = next_release
-        if not fresh and not plant.waiting and not plant.safe_stop:
-            missed += 1
         steps = max(0, target - sim_clock) // period_ns
         if steps > 100:
             sim_clock = target - 100 * period_ns
             steps = 100
+        if not fresh and not plant.waiting and not plant.safe_stop:
+            # Each period caught up without a fresh command (HardwareNode::advance).
+            missed += max(steps, 1)
         for _ in range(steps):
             plant.step(period_s)
         sim_clock += steps * period_ns
