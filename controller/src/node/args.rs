@@ -6,7 +6,8 @@ use std::path::PathBuf;
 /// Options of the controller process.
 #[derive(clap::Args, Clone, Debug)]
 pub struct ControllerArgs {
-    /// Scenario file.
+    /// Scenario file (a relative path is looked up in the current folder, then in the
+    /// source tree this binary was built from: `contract::scenario::locate`).
     #[arg(long, default_value = "config/scenarios/default.toml")]
     pub scenario: PathBuf,
     /// Run prefix: services are `rtbot/<prefix>/...`.

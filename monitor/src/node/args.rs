@@ -6,7 +6,9 @@ use std::path::PathBuf;
 /// Options of the monitor (`rtbot monitor`, or the `monitor` binary).
 #[derive(Clone, Debug, PartialEq, clap::Args)]
 pub struct MonitorArgs {
-    /// Scenario file (the robot model used to validate samples, the default rate).
+    /// Scenario file: the robot model used to validate samples, the default rate (a
+    /// relative path is looked up in the current folder, then in the source tree this
+    /// binary was built from: `contract::scenario::locate`).
     #[arg(long, default_value = "config/scenarios/default.toml")]
     pub scenario: PathBuf,
     /// Run prefix: the services `rtbot/<prefix>/...` to subscribe to.
