@@ -18,6 +18,7 @@ use hardware::{CommandMode, Hardware, HardwareError, HardwareFactory, Interface,
 use robot::dynamics::Wrench;
 use robot::dynamics::forward::forward_dynamics;
 use robot::kinematics::{forward_kinematics, jacobian_from_fk};
+use robot::rng::XorShift;
 use robot::{Data, JVec, Model};
 
 /// What the plant currently follows.
@@ -62,7 +63,8 @@ pub struct Plant<const N: usize> {
     time_s: f64,
     /// The period of the last step (s), for the age of a delayed measurement.
     last_period_s: f64,
-    rng: u64,
+    /// The measurement noise's source (fixed seed: the same run gives the same noise).
+    rng: XorShift,
     delay: Vec<(JVec<N>, JVec<N>)>,
     delay_head: usize,
 }
@@ -88,7 +90,7 @@ impl<const N: usize> Plant<N> {
             contact_force_n: 0.0,
             time_s: 0.0,
             last_period_s: 0.0,
-            rng: 0x853c_49e6_748f_ea9b,
+            rng: XorShift::from_state(0x853c_49e6_748f_ea9b),
             delay: vec![(q0, JVec::zeros()); delay_len],
             delay_head: 0,
         }
@@ -216,17 +218,6 @@ impl<const N: usize> Plant<N> {
         self.since_accept_s += dt;
     }
 
-    fn gauss(&mut self) -> f64 {
-        let mut u = || {
-            self.rng ^= self.rng << 13;
-            self.rng ^= self.rng >> 7;
-            self.rng ^= self.rng << 17;
-            ((self.rng >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        };
-        let (a, b) = (u(), u());
-        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
-    }
-
     /// Measured positions and velocities (rad, rad/s): delayed and noisy as configured.
     pub fn measured(&mut self) -> (JVec<N>, JVec<N>) {
         let len = self.delay.len();
@@ -236,8 +227,8 @@ impl<const N: usize> Plant<N> {
         }
         if self.cfg.hw.noise_q_rad > 0.0 || self.cfg.hw.noise_qd_rad_s > 0.0 {
             for i in 0..N {
-                q[i] += self.cfg.hw.noise_q_rad * self.gauss();
-                qd[i] += self.cfg.hw.noise_qd_rad_s * self.gauss();
+                q[i] += self.cfg.hw.noise_q_rad * self.rng.gauss();
+                qd[i] += self.cfg.hw.noise_qd_rad_s * self.rng.gauss();
             }
         }
         (q, qd)
