@@ -1,5 +1,7 @@
 //! Who sends bad samples: a [`SenderLedger`] per stream, and each bad publisher named
-//! (node, pid) at its first bad sample, while it is still connected.
+//! (node, pid) at its first bad sample, while it is still connected; a second publisher
+//! refused as not the owner ([`Reject::NotOwner`]) is named at its first refused sample,
+//! with the owner, in one line.
 //!
 //! The monitor is not real-time, so it can afford the lookup (it reads iceoryx2's node
 //! files) at once; the controller and the hardware side only count in their loops and
@@ -19,10 +21,14 @@ use std::collections::HashMap;
 /// Publishers named so far, at most this many (bounded memory).
 const NAMES_KEEP: usize = 256;
 
-/// Name lookups (and lines about bad publishers) per second, at most.
-const LOOKUPS_PER_S: u32 = 8;
+/// Name lookups (and lines about a publisher's first bad sample) per second, at most.
+/// The line that a publisher is ignored, and the line that names a second publisher,
+/// are printed whatever this limit: only their lookup waits (the pid then comes from
+/// the publisher's id).
+pub const LOOKUPS_PER_S: u32 = 8;
 
-/// Lines about bad publishers not yet taken, at most this many (older ones dropped).
+/// Lines about bad publishers not yet taken, at most this many (older ones dropped,
+/// except the lines that a publisher is ignored: one per episode, never dropped).
 const NOTICES_KEEP: usize = 64;
 
 /// A stream's owner found alive is not looked up again for this long (ns): a live
@@ -38,9 +44,12 @@ pub struct Peers {
     /// answer stands (ns).
     owner_checked: [(u128, u64); 3],
     names: HashMap<u128, PublisherNode>,
+    /// Per stream: the publisher whose sample was last accepted (the owner).
+    accepted_from: [Option<u128>; 3],
     window_start_ns: u64,
     lookups_in_window: u32,
-    notices: Vec<String>,
+    /// Lines not yet taken; `true`: never dropped.
+    notices: Vec<(bool, String)>,
 }
 
 fn index(s: StreamKind) -> usize {
@@ -61,9 +70,10 @@ fn service(ipc: &Ipc, s: StreamKind) -> String {
 
 impl Peers {
     /// Judge one sample of `origin` on `stream` with `check` (the aggregator's fold,
-    /// which validates). A publisher's first bad sample, and the bad sample that gets it
-    /// ignored (once per time it becomes ignored), each give one line naming it
-    /// ([`Peers::take_notices`]).
+    /// which validates and refuses a second publisher). A publisher's first bad sample
+    /// (within [`LOOKUPS_PER_S`]), the bad sample that gets it ignored (once per time it
+    /// becomes ignored, always), and the first sample of a second publisher refused as
+    /// not the owner (always) each give one line naming it ([`Peers::take_notices`]).
     pub fn judge(
         &mut self,
         ipc: &Ipc,
@@ -72,30 +82,55 @@ impl Peers {
         now_ns: u64,
         check: impl FnOnce() -> Result<(), Reject>,
     ) -> Result<(), Reject> {
-        let ledger = &mut self.ledgers[index(stream)];
+        let i = index(stream);
+        let ledger = &mut self.ledgers[i];
         let r = ledger.judge(origin, now_ns, check);
-        // A sample dropped unread because its publisher is ignored says nothing new.
-        let Err(e) = r else { return r };
-        if matches!(e, Reject::IgnoredSender { .. }) {
-            return r;
-        }
+        let e = match r {
+            Ok(()) => {
+                self.accepted_from[i] = Some(origin);
+                return r;
+            }
+            // A sample dropped unread because its publisher is ignored says nothing new.
+            Err(Reject::IgnoredSender { .. }) => return r,
+            Err(e) => e,
+        };
         let rec = ledger.get(origin).copied().unwrap_or_default();
-        let first = rec.rejected == 1;
-        let now_ignored = rec.bad_in_a_row == ledger.ignore_after();
-        if (first || now_ignored) && self.may_look_up(now_ns) {
-            let who = self.name(ipc, stream, origin);
-            let line = if now_ignored {
+        let ignore_after = ledger.ignore_after();
+        if let Reject::NotOwner { owner_for_ms } = e {
+            if rec.not_owner == 1 {
+                self.intruder(ipc, stream, origin, owner_for_ms, now_ns);
+            }
+        } else if rec.bad_in_a_row == ignore_after {
+            let who = self.name_if_allowed(ipc, stream, origin, now_ns);
+            self.notices.push((
+                true,
                 format!(
                     "monitor: {who} sent {} bad {} samples in a row; ignoring it (for 1 s at a time while it keeps sending bad ones)",
                     rec.bad_in_a_row,
                     stream.name()
-                )
-            } else {
-                format!("monitor: bad {} sample from {who}: {e}", stream.name())
-            };
-            self.notice(line);
+                ),
+            ));
+        } else if rec.rejected == 1 && self.may_look_up(now_ns) {
+            let who = self.name(ipc, stream, origin);
+            self.notice(format!("monitor: bad {} sample from {who}: {e}", stream.name()));
         }
         r
+    }
+
+    /// The line naming a second publisher of `stream` at its first refused sample, with
+    /// the owner it was refused for.
+    fn intruder(&mut self, ipc: &Ipc, stream: StreamKind, origin: u128, owner_for_ms: u64, now_ns: u64) {
+        let who = self.name_if_allowed(ipc, stream, origin, now_ns);
+        let owner = match self.accepted_from[index(stream)].filter(|o| *o != origin) {
+            Some(o) => self.name_if_allowed(ipc, stream, o, now_ns),
+            None => "its owner".to_string(),
+        };
+        let role = if stream == StreamKind::State { "hardware side" } else { "controller" };
+        self.notice(format!(
+            "monitor: a second {} publisher, {who}, refused: {owner} owns the stream (for {:.1} s); a second {role} on this prefix",
+            stream.name(),
+            owner_for_ms as f64 * 1e-3
+        ));
     }
 
     /// Whether `owner`, the publisher that owns `stream`, is gone: no longer connected to
@@ -127,16 +162,35 @@ impl Peers {
         true
     }
 
+    /// A line that may be dropped (the oldest such one) when [`NOTICES_KEEP`] are waiting.
     fn notice(&mut self, line: String) {
-        if self.notices.len() >= NOTICES_KEEP {
-            self.notices.remove(0);
+        if self.notices.len() >= NOTICES_KEEP
+            && let Some(i) = self.notices.iter().position(|(keep, _)| !keep)
+        {
+            self.notices.remove(i);
         }
-        self.notices.push(line);
+        self.notices.push((false, line));
     }
 
-    /// The lines about publishers (bad ones, gone owners) since the last call.
+    /// The lines about publishers (bad ones, ignored ones, second ones, gone owners)
+    /// since the last call.
     pub fn take_notices(&mut self) -> Vec<String> {
-        std::mem::take(&mut self.notices)
+        std::mem::take(&mut self.notices).into_iter().map(|(_, l)| l).collect()
+    }
+
+    /// `origin` named: from an earlier lookup, by a lookup within [`LOOKUPS_PER_S`], or
+    /// else by the pid in its id.
+    fn name_if_allowed(&mut self, ipc: &Ipc, stream: StreamKind, origin: u128, now_ns: u64) -> String {
+        if let Some(n) = self.names.get(&origin).filter(|n| n.node_name.is_some()) {
+            return n.to_string();
+        }
+        if self.may_look_up(now_ns) {
+            return self.name(ipc, stream, origin).to_string();
+        }
+        format!(
+            "publisher {origin:032x} (pid {}; not looked up: more than {LOOKUPS_PER_S} lookups this second)",
+            contract::ports::pid_of_iceoryx2_id(origin)
+        )
     }
 
     /// At most [`LOOKUPS_PER_S`] name lookups (and lines) per second, so that a peer
@@ -168,7 +222,8 @@ impl Peers {
     }
 
     /// Reports of every publisher that sent a bad sample or was refused as not the
-    /// owner, on all streams.
+    /// owner, on all streams: its node as looked up, its pid from the lookup or else
+    /// from its id ([`contract::ports::pid_of_iceoryx2_id`]).
     pub fn reports(&self, ipc: &Ipc) -> Vec<SenderReport> {
         let mut out = Vec::new();
         for s in [StreamKind::Telemetry, StreamKind::State, StreamKind::Command] {
@@ -180,7 +235,7 @@ impl Peers {
                     r,
                     ledger.ignore_after(),
                     n.and_then(|n| n.node_name.clone()),
-                    n.and_then(|n| n.pid),
+                    Some(n.and_then(|n| n.pid).unwrap_or(contract::ports::pid_of_iceoryx2_id(r.origin) as i32)),
                 ));
             }
         }
