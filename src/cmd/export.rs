@@ -216,18 +216,6 @@ pub fn hash_words<const N: usize>(m: &Model<N>) -> Vec<u64> {
     m.hash_words()
 }
 
-/// 64-bit FNV-1a over the little-endian bytes of `words`.
-pub fn fnv1a(words: &[u64]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for w in words {
-        for b in w.to_le_bytes() {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    }
-    h
-}
-
 fn xml_escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
@@ -264,7 +252,7 @@ pub fn mjcf<const N: usize>(m: &Model<N>, scenario: Option<&Scenario>) -> Result
 /// The hash words of `m`, if the export covers its joints and reproduces its hash.
 fn exportable_words<const N: usize>(m: &Model<N>) -> Result<Vec<u64>> {
     let words = hash_words(m);
-    if fnv1a(&words) != m.hash {
+    if robot::model::fnv1a(&words) != m.hash {
         bail!("internal: the exported hash words do not reproduce robot::Model::hash (model.rs changed?)");
     }
     Ok(words)

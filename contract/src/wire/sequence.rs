@@ -38,11 +38,8 @@ impl SequenceTracker {
     }
 }
 
-/// A fresh, random sender id (time and pid mixed through splitmix64).
+/// A fresh, random sender id (time and pid mixed through [`robot::rng::splitmix64`]; never 0).
 pub fn new_sender_id() -> u64 {
-    let mut x = rtsys::clock::now_ns() ^ ((std::process::id() as u64) << 32);
-    x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    (x ^ (x >> 31)) | 1
+    let mut seed = rtsys::clock::now_ns() ^ ((std::process::id() as u64) << 32);
+    robot::rng::splitmix64(&mut seed) | 1
 }
