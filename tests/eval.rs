@@ -1,6 +1,9 @@
 //! `rtbot eval` end to end: the binary is run on JSON lines and its answers are
 //! checked against the seed's numbers and against each other.
 
+mod common;
+
+use common::run_with_stdin;
 use serde_json::Value;
 use std::io::{BufRead, BufReader, Write};
 use std::process::{Command, Output, Stdio};
@@ -15,25 +18,9 @@ fn robot(name: &str) -> String {
 
 /// Run `rtbot eval [--robot path]` with `input` on stdin.
 fn eval_raw(robot: Option<&str>, input: &str) -> Output {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_rtbot"));
-    cmd.arg("eval").current_dir(ROOT);
-    if let Some(r) = robot {
-        cmd.args(["--robot", r]);
-    }
-    let mut child =
-        cmd.stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("start rtbot");
-    // Written from a thread while the output is read, so that neither side can block on
-    // a full pipe. A process that refuses its robot file exits without reading stdin;
-    // the write then fails with a broken pipe, which is not this helper's business.
-    let mut stdin = child.stdin.take().unwrap();
-    let input = input.to_owned();
-    let writer = std::thread::spawn(move || match stdin.write_all(input.as_bytes()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e),
-        _ => Ok(()),
-    });
-    let out = child.wait_with_output().unwrap();
-    writer.join().unwrap().expect("writing rtbot's stdin");
-    out
+    let mut args = vec!["eval"];
+    args.extend(robot.into_iter().flat_map(|r| ["--robot", r]));
+    run_with_stdin(&args, input)
 }
 
 /// Run and parse every stdout line; the command must succeed.

@@ -2,35 +2,15 @@
 //! `rtbot robot info [--tip LINK]`, `rtbot export urdf`, `--tip` on `workspace` and
 //! `snake`, and a bad URDF file refused with its location and nothing written.
 
+mod common;
+
+use common::run_with_stdin;
 use robot::kinematics::{forward_kinematics, jacobian};
 use robot::spec::RobotSpec;
 use robot::{Data, JVec, Model};
 use serde_json::Value;
-use std::io::Write;
-use std::process::{Command, Output, Stdio};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
-fn rtbot(args: &[&str], input: &str) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_rtbot"))
-        .args(args)
-        .current_dir(ROOT)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start rtbot");
-    let mut stdin = child.stdin.take().unwrap();
-    let input = input.to_owned();
-    // A command that refuses its robot file exits without reading: a broken pipe is fine.
-    let writer = std::thread::spawn(move || match stdin.write_all(input.as_bytes()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e),
-        _ => Ok(()),
-    });
-    let out = child.wait_with_output().unwrap();
-    writer.join().unwrap().expect("writing rtbot's stdin");
-    out
-}
 
 fn load<const N: usize>(file: &str, tip: Option<&str>) -> Model<N> {
     let text = std::fs::read_to_string(format!("{ROOT}/{file}")).unwrap();
@@ -49,7 +29,7 @@ fn eval_answers_for_the_seven_joint_arm_in_chain_order() {
     let file = "config/robots/panda-like.urdf";
     let q = [0.1, -0.4, 0.2, -2.0, 0.3, 1.8, -0.5];
     let line = serde_json::json!({"q": q, "qd": vec![0.1; 7], "wrench": [1, 2, 3, 0, 0, 0.5]}).to_string() + "\n";
-    let out = rtbot(&["eval", "--robot", file, "--tip", "panda_hand_tcp"], &line);
+    let out = run_with_stdin(&["eval", "--robot", file, "--tip", "panda_hand_tcp"], &line);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let a: Value = serde_json::from_slice(&out.stdout).unwrap();
     let m: Model<7> = load(file, Some("panda_hand_tcp"));
@@ -73,7 +53,7 @@ fn eval_answers_for_the_seven_joint_arm_in_chain_order() {
     assert_eq!(numbers(&a["mass"]).len(), 49);
     // Without --tip the chain ends at the left finger: 8 joints.
     let line8 = serde_json::json!({"q": vec![0.0; 8]}).to_string() + "\n";
-    let out = rtbot(&["eval", "--robot", file], &line8);
+    let out = run_with_stdin(&["eval", "--robot", file], &line8);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let a: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(numbers(&a["tau"]).len(), 8);
@@ -90,24 +70,24 @@ fn a_bad_urdf_is_refused_with_its_location_and_nothing_written() {
     let path = dir.join("bad.urdf");
     std::fs::write(&path, &bad).unwrap();
     let p = path.display().to_string();
-    let out = rtbot(&["eval", "--robot", &p], &"{\"q\":[0,0,0]}\n".repeat(10_000));
+    let out = run_with_stdin(&["eval", "--robot", &p], &"{\"q\":[0,0,0]}\n".repeat(10_000));
     assert_eq!(out.status.code(), Some(2));
     assert!(out.stdout.is_empty(), "nothing on stdout");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains(&format!("{p}:{line}:")), "{err}");
     assert!(err.contains("link[@name=\"link2\"]/inertial/mass/@value") && err.contains("negative"), "{err}");
-    let out = rtbot(&["robot", "info", &p], "");
+    let out = run_with_stdin(&["robot", "info", &p], "");
     assert!(!out.status.success() && out.stdout.is_empty());
     assert!(String::from_utf8_lossy(&out.stderr).contains(&format!("{p}:{line}:")));
     let urdf_out = dir.join("never.urdf");
-    let out = rtbot(&["export", "mjcf", &p, "--out", &urdf_out.display().to_string()], "");
+    let out = run_with_stdin(&["export", "mjcf", &p, "--out", &urdf_out.display().to_string()], "");
     assert!(!out.status.success() && !urdf_out.exists(), "no file written");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn robot_info_shows_the_chain_the_locked_joints_and_the_hash() {
-    let out = rtbot(&["robot", "info", "config/robots/scara-like.urdf"], "");
+    let out = run_with_stdin(&["robot", "info", "config/robots/scara-like.urdf"], "");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let s = String::from_utf8(out.stdout).unwrap();
     let m: Model<3> = load("config/robots/scara-like.urdf", None);
@@ -122,29 +102,29 @@ fn robot_info_shows_the_chain_the_locked_joints_and_the_hash() {
 
 #[test]
 fn export_urdf_of_the_seed_arm_is_the_shipped_file_with_the_same_hash() {
-    let out = rtbot(&["export", "urdf", "config/robots/arm.toml"], "");
+    let out = run_with_stdin(&["export", "urdf", "config/robots/arm.toml"], "");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let shipped = std::fs::read_to_string(format!("{ROOT}/config/robots/arm.urdf")).unwrap();
     assert_eq!(String::from_utf8(out.stdout).unwrap(), shipped);
     let hash = |file: &str| {
-        let out = rtbot(&["robot", "info", file], "");
+        let out = run_with_stdin(&["robot", "info", file], "");
         let s = String::from_utf8(out.stdout).unwrap();
         s.lines().find(|l| l.starts_with("model hash:")).unwrap().to_string()
     };
     assert_eq!(hash("config/robots/arm.toml"), hash("config/robots/arm.urdf"));
     // The snake's gravity is along -y: no URDF can say that.
-    let out = rtbot(&["export", "urdf", "config/robots/snake.toml"], "");
+    let out = run_with_stdin(&["export", "urdf", "config/robots/snake.toml"], "");
     assert!(!out.status.success() && out.stdout.is_empty());
     assert!(String::from_utf8_lossy(&out.stderr).contains("gravity"));
 }
 
 #[test]
 fn export_mjcf_takes_urdf_arms_with_prismatic_joints_as_slides() {
-    let out = rtbot(&["export", "mjcf", "config/robots/ur5-like.urdf"], "");
+    let out = run_with_stdin(&["export", "mjcf", "config/robots/ur5-like.urdf"], "");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let m: Model<6> = load("config/robots/ur5-like.urdf", None);
     assert!(String::from_utf8(out.stdout).unwrap().contains(&format!("data=\"{:#018x}\"", m.hash)));
-    let out = rtbot(&["export", "mjcf", "config/robots/scara-like.urdf", "--tip", "tool"], "");
+    let out = run_with_stdin(&["export", "mjcf", "config/robots/scara-like.urdf", "--tip", "tool"], "");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let xml = String::from_utf8(out.stdout).unwrap();
     let quill = xml.lines().find(|l| l.contains(r#"<joint name="quill""#)).expect("the quill joint");
@@ -158,7 +138,7 @@ fn export_mjcf_with_a_scenario_ends_the_robot_at_the_scenarios_tip() {
     // panda-like's default leaf is a finger (8 joints); the scenario's tip is the TCP (7).
     let args =
         ["export", "mjcf", "config/robots/panda-like.urdf", "--scenario", "config/scenarios/panda-square-press.toml"];
-    let out = rtbot(&args, "");
+    let out = run_with_stdin(&args, "");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let xml = String::from_utf8(out.stdout).unwrap();
     let m: Model<7> = load("config/robots/panda-like.urdf", Some("panda_hand_tcp"));
@@ -174,7 +154,7 @@ fn urdf_total_mass(text: &str) -> f64 {
 #[test]
 fn robot_info_with_a_tip_shows_the_seven_joint_arm_with_its_gripper_locked() {
     let file = "config/robots/panda-like.urdf";
-    let out = rtbot(&["robot", "info", file, "--tip", "panda_hand_tcp"], "");
+    let out = run_with_stdin(&["robot", "info", file, "--tip", "panda_hand_tcp"], "");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let s = String::from_utf8(out.stdout).unwrap();
     let m: Model<7> = load(file, Some("panda_hand_tcp"));
@@ -189,11 +169,11 @@ fn robot_info_with_a_tip_shows_the_seven_joint_arm_with_its_gripper_locked() {
     let text = std::fs::read_to_string(format!("{ROOT}/{file}")).unwrap();
     assert!(s.contains(&format!("total {:.4} kg", urdf_total_mass(&text))), "{s}");
     // Without --tip the chain runs to the left finger.
-    let out = rtbot(&["robot", "info", file], "");
+    let out = run_with_stdin(&["robot", "info", file], "");
     let s = String::from_utf8(out.stdout).unwrap();
     assert!(s.contains("tip (tool) frame: link `panda_leftfinger`") && s.contains("chain: 8 movable joints"), "{s}");
     assert!(s.contains(&format!("total {:.4} kg", urdf_total_mass(&text))), "{s}");
-    let out = rtbot(&["robot", "info", file, "--tip", "nowhere"], "");
+    let out = run_with_stdin(&["robot", "info", file, "--tip", "nowhere"], "");
     assert!(!out.status.success() && out.stdout.is_empty());
     assert!(String::from_utf8_lossy(&out.stderr).contains("`nowhere` is not defined"));
 }
@@ -202,7 +182,7 @@ fn robot_info_with_a_tip_shows_the_seven_joint_arm_with_its_gripper_locked() {
 fn workspace_takes_a_tip_for_the_urdf_of_the_seed_arm() {
     let point = ["--point", "1.70711,0,1.5", "--json"];
     let answer = |args: &[&str]| {
-        let out = rtbot(&[&["workspace"][..], args, &point[..]].concat(), "");
+        let out = run_with_stdin(&[&["workspace"][..], args, &point[..]].concat(), "");
         assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
         serde_json::from_slice::<Value>(&out.stdout).unwrap()
     };
@@ -213,8 +193,10 @@ fn workspace_takes_a_tip_for_the_urdf_of_the_seed_arm() {
     assert_eq!(numbers(&urdf["solutions"][0]["q_rad"]), numbers(&toml["solutions"][0]["q_rad"]));
     assert_eq!(urdf["solutions"].as_array().unwrap().len(), toml["solutions"].as_array().unwrap().len());
     // A tip before the third joint leaves a 2-joint chain, which is not the elbow arm.
-    let out =
-        rtbot(&[&["workspace", "--robot", "config/robots/arm.urdf", "--tip", "link2"][..], &point[..]].concat(), "");
+    let out = run_with_stdin(
+        &[&["workspace", "--robot", "config/robots/arm.urdf", "--tip", "link2"][..], &point[..]].concat(),
+        "",
+    );
     assert!(!out.status.success() && out.stdout.is_empty());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("3-joint elbow arm") && err.contains("has 2 joints"), "{err}");
@@ -253,14 +235,14 @@ fn snake_takes_a_tip_that_ends_a_urdf_chain_at_the_head() {
     let r = robot.display().to_string();
     let short = ["--duration", "0.5", "--ivk-duration", "0.2"];
     // The automatic tip is the branch's end: 11 joints, not the snake.
-    let out = rtbot(&[&["snake", "--robot", &r][..], &short[..]].concat(), "");
+    let out = run_with_stdin(&[&["snake", "--robot", &r][..], &short[..]].concat(), "");
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("10-joint snake") && err.contains("has 11 joints"), "{err}");
     // To the head: the 10 modules, the branch locked.
     let out_dir = dir.join("out");
     let o = out_dir.display().to_string();
-    let out = rtbot(&[&["snake", "--robot", &r, "--tip", "head", "--out", &o][..], &short[..]].concat(), "");
+    let out = run_with_stdin(&[&["snake", "--robot", &r, "--tip", "head", "--out", &o][..], &short[..]].concat(), "");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(out_dir.join("snake.json").exists(), "snake.json written");
     let _ = std::fs::remove_dir_all(&dir);

@@ -18,6 +18,32 @@ pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// `rtbot <args>` from the repository root with `input` on its stdin, to its end: its
+/// exit status, stdout and stderr. The input is written from a thread while the output
+/// is read, so that neither side can block on a full pipe; a command that exits without
+/// reading (it refused its robot file) breaks the pipe, which is not an error here.
+pub fn run_with_stdin(args: &[&str], input: &str) -> std::process::Output {
+    use std::io::Write;
+    use std::process::Stdio;
+    let mut child = Command::new(exe())
+        .args(args)
+        .current_dir(root())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start rtbot");
+    let mut stdin = child.stdin.take().unwrap();
+    let input = input.to_owned();
+    let writer = std::thread::spawn(move || match stdin.write_all(input.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e),
+        _ => Ok(()),
+    });
+    let out = child.wait_with_output().unwrap();
+    writer.join().unwrap().expect("writing rtbot's stdin");
+    out
+}
+
 pub fn scenario() -> String {
     root().join("config/scenarios/default.toml").display().to_string()
 }
