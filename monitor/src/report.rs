@@ -30,7 +30,7 @@
 //! | `deadline_miss_ticks_truncated` | bool | more misses happened than listed |
 //! | `deadline_misses_seen` | integer | misses flagged in telemetry the monitor received |
 //! | `max_miss_fraction`, `verdict_rule` | number, string | the verdict's rule |
-//! | `incomplete`, `incomplete_reason` | bool, string or null | the run ended without the controller's FINAL telemetry, and why (always `true` in `report.partial.json`, with the time it was written) |
+//! | `incomplete`, `incomplete_reason` | bool, string or null | the run ended without the controller's FINAL telemetry, or a signal (SIGINT, SIGTERM) stopped the controller before its planned end (`interrupted: ...`), and why (always `true` in `report.partial.json`, with the time it was written) |
 //! | `scenario` | object | `name`, `path` |
 //! | `prefix`, `clock` | string, string or null | the run prefix; the clock mode (as given to the monitor) |
 //! | `streams.{telemetry,state,command}` | object | `{received, accepted, rejected, missed, missed_before_attach, out_of_order, senders, second_publisher, owners}` (`second_publisher`: samples of another publisher refused while the owner was alive; `owners`: publishers that owned the stream in turn, one more per restart) |
@@ -39,7 +39,8 @@
 //! | `monitor_elapsed_s`, `observed_rate_hz`, `contract_version`, `model_hash`, `joints` | | context |
 //! | `recording` | object | whether every file of the run folder is whole |
 //! | `processes` | object | how each process ended, as the launcher saw it (`name -> exit status`; empty without the launcher) |
-//! | `operator_requests` | array | every operator request seen (the first 200), with its sender |
+//! | `operator_requests` | array | every operator request seen (the first 200), with its sender: `{time_s, request, node, pid, valid}` |
+//! | `operator_requests_total`, `operator_requests_dropped` | integer | operator requests seen in all; of those, not listed in `operator_requests` (beyond the first 200) |
 //! | `remote` | object, only from a remote monitor | [`RemoteReport`]: endpoint, `network_round_trip`, `pings_lost`, `samples_refused_on_arrival`, `clocks` |
 //! | `network` | object, only with a remote hardware side | [`NetworkReport`]: `hardware_round_trip`, `controller_turnaround`, `network_share_p50_ns`, `clocks` |
 
@@ -271,6 +272,32 @@ pub struct OperatorNote {
     pub valid: bool,
 }
 
+/// The operator requests a monitor saw: the first [`OPERATOR_NOTES_KEEP`] kept, all
+/// counted.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct OperatorLog {
+    kept: Vec<OperatorNote>,
+    total: u64,
+}
+
+impl OperatorLog {
+    /// One more request: counted, and kept while fewer than [`OPERATOR_NOTES_KEEP`] are.
+    pub fn push(&mut self, note: OperatorNote) {
+        self.total += 1;
+        if self.kept.len() < OPERATOR_NOTES_KEEP {
+            self.kept.push(note);
+        }
+    }
+
+    /// Into `report`: `operator_requests` (those kept), `operator_requests_total` and
+    /// `operator_requests_dropped` (seen, not listed).
+    pub fn fill(&self, report: &mut Report) {
+        report.operator_requests = self.kept.clone();
+        report.operator_requests_total = self.total;
+        report.operator_requests_dropped = self.total - self.kept.len() as u64;
+    }
+}
+
 /// Whether every file of the run folder is whole.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct RecordingReport {
@@ -340,7 +367,7 @@ pub struct Report {
     pub deadline_miss_ticks_truncated: bool,
     /// Misses flagged in received telemetry.
     pub deadline_misses_seen: u64,
-    /// No FINAL telemetry.
+    /// No FINAL telemetry, or the controller was stopped by a signal.
     pub incomplete: bool,
     /// Why.
     pub incomplete_reason: Option<String>,
@@ -375,6 +402,12 @@ pub struct Report {
     /// Every operator request seen (the first 200), with its sender.
     #[serde(default)]
     pub operator_requests: Vec<OperatorNote>,
+    /// Operator requests seen in all.
+    #[serde(default)]
+    pub operator_requests_total: u64,
+    /// Operator requests seen but not listed (after the first 200).
+    #[serde(default)]
+    pub operator_requests_dropped: u64,
     /// Added by a remote monitor (`rtbot monitor --remote`): what it saw of the network.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub remote: Option<RemoteReport>,
@@ -482,6 +515,23 @@ impl MachineReport {
     }
 }
 
+/// Why the run is incomplete: no FINAL telemetry, or a FINAL that says a signal
+/// (SIGINT, SIGTERM) stopped the controller before its planned end. `None` for a run that
+/// ended as planned (its duration, or an operator's stop).
+fn incomplete_reason(agg: &Aggregator, meta: &RunMeta) -> Option<String> {
+    match agg.final_telemetry() {
+        None => Some(match &meta.stop_reason {
+            Some(r) => format!("no FINAL telemetry from the controller: {r}"),
+            None => "no FINAL telemetry from the controller".to_string(),
+        }),
+        Some(f) if f.stop_cause == stop_cause::SIGNAL => Some(format!(
+            "interrupted: the controller was stopped by a signal (SIGINT or SIGTERM) after {:.3} s of {} s",
+            f.t_s, f.planned_duration_s
+        )),
+        Some(_) => None,
+    }
+}
+
 impl Report {
     /// Build the report of what `agg` has seen.
     pub fn build(agg: &Aggregator, meta: &RunMeta) -> Report {
@@ -494,15 +544,8 @@ impl Report {
         };
         let ticks = agg.ticks();
         let misses = agg.deadline_misses();
-        let incomplete = !agg.final_seen();
-        let incomplete_reason = if incomplete {
-            Some(match &meta.stop_reason {
-                Some(r) => format!("no FINAL telemetry from the controller: {r}"),
-                None => "no FINAL telemetry from the controller".to_string(),
-            })
-        } else {
-            None
-        };
+        let incomplete_reason = incomplete_reason(agg, meta);
+        let incomplete = incomplete_reason.is_some();
         let expect = agg.check().expect();
         let rules = meta.rules.unwrap_or_else(|| VerdictRules::deadline_only(meta.max_miss_fraction));
         let judgement = crate::verdict::judge(agg, &rules, rate_hz, meta.stop_reason.as_deref());
@@ -553,6 +596,8 @@ impl Report {
             recording: RecordingReport { complete: true, problems: Vec::new() },
             processes: BTreeMap::new(),
             operator_requests: Vec::new(),
+            operator_requests_total: 0,
+            operator_requests_dropped: 0,
             remote: None,
             network: None,
         }
@@ -870,6 +915,7 @@ pub fn prewarm_partial_report(mut report: Report, buf: &mut Vec<u8>) -> Result<u
     let op =
         OperatorNote { time_s: wide_f64, request: text(8), node: Some(text(128)), pid: Some(i32::MIN), valid: true };
     report.operator_requests = vec![op; OPERATOR_NOTES_KEEP];
+    (report.operator_requests_total, report.operator_requests_dropped) = (u64::MAX, u64::MAX);
     buf.clear();
     serde_json::to_writer_pretty(&mut *buf, &report)?;
     let worst = buf.len();

@@ -420,6 +420,27 @@ fn final_telemetry_completes_the_run() {
 }
 
 #[test]
+fn a_final_telemetry_that_says_a_signal_stopped_the_controller_is_an_incomplete_run() {
+    let mut a = aggregator();
+    a.on_telemetry(&telemetry(1)).unwrap();
+    let mut t = telemetry(2);
+    t.flags |= TelemetryFlags::FINAL;
+    t.stop_cause = contract::wire::stop_cause::SIGNAL;
+    t.planned_duration_s = 20.0;
+    a.on_telemetry(&t).unwrap();
+    let r = Report::build(&a, &RunMeta::default());
+    assert!(r.incomplete, "stopped by a signal, complete");
+    let why = r.incomplete_reason.unwrap_or_default();
+    assert!(why.starts_with("interrupted: ") && why.contains("of 20 s"), "{why}");
+    assert_eq!(r.stop_cause.as_deref(), Some("signal"));
+    // An operator's stop is the end it asked for: complete.
+    let mut b = aggregator();
+    t.stop_cause = contract::wire::stop_cause::OPERATOR;
+    b.on_telemetry(&t).unwrap();
+    assert!(!Report::build(&b, &RunMeta::default()).incomplete);
+}
+
+#[test]
 fn malformed_bytes_never_panic() {
     // Arbitrary bit patterns in every numeric field: counted, never a panic.
     let mut a = aggregator();
@@ -472,4 +493,25 @@ fn contact_force_counts_from_the_end_of_the_wrench_ramp() {
     a.on_state(&contact_state(2, [10.0, 0.0, 0.0])).unwrap();
     let f = a.contact_force();
     assert_eq!((f.n, f.mean()), (1, 10.0));
+}
+
+#[test]
+fn operator_requests_beyond_those_listed_are_counted() {
+    use monitor::report::{OPERATOR_NOTES_KEEP, OperatorLog, OperatorNote};
+    let mut log = OperatorLog::default();
+    let n = OPERATOR_NOTES_KEEP + 50;
+    for i in 0..n {
+        log.push(OperatorNote { time_s: i as f64, request: "hold".into(), node: None, pid: Some(7), valid: true });
+    }
+    let mut r = Report::build(&aggregator(), &RunMeta::default());
+    log.fill(&mut r);
+    assert_eq!(r.operator_requests.len(), OPERATOR_NOTES_KEEP, "the first ones listed");
+    assert_eq!(r.operator_requests.last().map(|o| o.time_s), Some((OPERATOR_NOTES_KEEP - 1) as f64));
+    assert_eq!((r.operator_requests_total, r.operator_requests_dropped), (n as u64, 50));
+    // In the file too.
+    let v = serde_json::to_value(&r).unwrap();
+    assert_eq!(
+        (v["operator_requests_total"].as_u64(), v["operator_requests_dropped"].as_u64()),
+        (Some(n as u64), Some(50))
+    );
 }

@@ -97,7 +97,7 @@ pub struct MonitorNode {
     screen: Option<Screen>,
     partial: PartialReport,
     /// Operator requests seen.
-    operators: Vec<report::OperatorNote>,
+    operators: report::OperatorLog,
     timers: Timers,
     live: LiveInfo,
     start_wall: SystemTime,
@@ -136,7 +136,7 @@ impl MonitorNode {
             tui: None,
             screen: None,
             partial: PartialReport::default(),
-            operators: Vec::new(),
+            operators: report::OperatorLog::default(),
             timers: Timers::default(),
             live,
             start_wall: SystemTime::now(),
@@ -348,9 +348,7 @@ impl MonitorNode {
             ));
             let sender = who.to_string();
             self.sinks.each(|k| k.operator(&o, &sender, valid));
-            if self.operators.len() < report::OPERATOR_NOTES_KEEP {
-                self.operators.push(note);
-            }
+            self.operators.push(note);
         }
         for l in lines {
             self.say(&l);
@@ -481,7 +479,7 @@ impl MonitorNode {
         let mut rep = Report::build(&self.agg, &self.meta(why.clone(), elapsed));
         rep.incomplete = true;
         rep.incomplete_reason = Some(why);
-        rep.operator_requests = self.operators.clone();
+        self.operators.fill(&mut rep);
         if let Some((ipc, _)) = &self.ipc {
             rep.safety.bad_senders = self.peers.reports(ipc);
         }
@@ -505,7 +503,7 @@ impl MonitorNode {
             rep.safety.bad_senders = self.peers.reports(ipc);
         }
         rep.recording.problems = self.sinks.failures.clone();
-        rep.operator_requests = self.operators.clone();
+        self.operators.fill(&mut rep);
         let _ = std::fs::remove_file(partial::reserve_path(&self.run_dir));
         rep.recording.complete = rep.recording.problems.is_empty();
         let written = report::write_report(&self.run_dir, &rep, &self.agg)
