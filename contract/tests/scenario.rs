@@ -229,7 +229,8 @@ fn a_joint_space_move_after_a_tip_pose_start_takes_the_start_orientation_from_rp
     let rpy = [m(2, 1).atan2(m(2, 2)), -m(2, 0).asin(), m(1, 0).atan2(m(0, 0))].map(f64::to_degrees);
     let hint: Vec<String> = q0.iter().map(|q| format!("{}", q.to_degrees() + 2.0)).collect();
     let q_line = ur5_joint_moves_text().lines().find(|l| l.starts_with("q_deg = ")).unwrap().to_string();
-    let point = format!("point_m = [{}, {}, {}]\nq_hint_deg = [{}]", tip0.pos.x, tip0.pos.y, tip0.pos.z, hint.join(", "));
+    let point =
+        format!("point_m = [{}, {}, {}]\nq_hint_deg = [{}]", tip0.pos.x, tip0.pos.y, tip0.pos.z, hint.join(", "));
     let text = ur5_joint_moves_text().replacen(&q_line, &point, 1);
     let msg = load("joint-point", &text).0.expect_err("a point alone").to_string();
     assert!(msg.contains("task.segments") && msg.contains("rpy_deg"), "{msg}");

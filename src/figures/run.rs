@@ -259,10 +259,16 @@ fn latencies(run_dir: &Path, tab: &Table, rate: Option<f64>, deadline_us: Option
     Ok(out)
 }
 
+/// The tick rate (Hz) of `report.json`, the one key the figures need (a folder from an
+/// older or interrupted run may hold a report that is otherwise not a
+/// `monitor::report::Report`).
 fn read_rate(run_dir: &Path) -> Option<f64> {
+    #[derive(serde::Deserialize)]
+    struct Rate {
+        rate_hz: f64,
+    }
     let text = std::fs::read_to_string(run_dir.join("report.json")).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    v.get("rate_hz").and_then(serde_json::Value::as_f64)
+    serde_json::from_str::<Rate>(&text).ok().map(|r| r.rate_hz)
 }
 
 #[cfg(test)]

@@ -23,8 +23,9 @@ pub struct RunArgs {
     /// Run length (s); default from the scenario.
     #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
-    /// Who owns the clock.
-    #[arg(long, value_enum, default_value_t = ClockMode::Controller)]
+    /// Who owns the clock: `controller` (the controller releases ticks) or `hardware`
+    /// (the hardware runs its own period).
+    #[arg(long, default_value_t = ClockMode::Controller)]
     pub clock: ClockMode,
     /// Run prefix for the services (default: unique per run).
     #[arg(long)]
