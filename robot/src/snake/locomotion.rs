@@ -4,7 +4,9 @@
 //! # Model
 //!
 //! `N` identical links of mass `m`, length `2l` and inertia `J` about their centre (a thin
-//! rod: `J = m l^2 / 3`), joined by `N - 1` revolute yaw joints, lie on flat ground.
+//! rod, `J = m l^2 / 3`, in [`SnakeParams::liljeback`]; a robot file's snake through
+//! [`SnakeParams::from_model`], see [`crate::snake::ground`] for how its pitch and yaw
+//! joints map onto this model), joined by `N - 1` revolute yaw joints, lie on flat ground.
 //! Generalised coordinates: absolute link angles `theta` (rad, from the world x axis) and
 //! the centre of mass `p` (m). With `u_i = (cos theta_i, sin theta_i)`,
 //! `n_i = (-sin theta_i, cos theta_i)`, the joint constraints
@@ -99,7 +101,8 @@ pub struct SnakeParams {
     pub half_length_m: f64,
     /// Link mass `m` (kg).
     pub mass_kg: f64,
-    /// Link inertia about its centre `J` (kg m^2); [`SnakeParams::liljeback`] uses `m l^2 / 3`.
+    /// Link inertia about its centre `J` (kg m^2), about the axis normal to the ground;
+    /// [`SnakeParams::liljeback`] uses `m l^2 / 3`, [`SnakeParams::from_model`] the robot's.
     pub inertia_kg_m2: f64,
     /// Tangential viscous friction coefficient `c_t` (N s/m), along the link.
     pub c_t: f64,
@@ -151,7 +154,7 @@ impl SnakeParams {
         2.0 * self.half_length_m * self.links as f64
     }
 
-    fn validate(&self) -> Result<(), LocomotionError> {
+    pub(crate) fn validate(&self) -> Result<(), LocomotionError> {
         if self.links < 2 {
             return Err(LocomotionError::TooFewLinks(self.links));
         }
