@@ -6,6 +6,7 @@ use common::*;
 use contract::wire::{FUTURE_MARGIN_NS, Reject, Status, TelemetryFlags, phase};
 use monitor::aggregate::{DEADLINE_MISS_KEEP, StreamKind};
 use monitor::{LatencyKind, Report, RunMeta, Verdict, verdict};
+use robot::rng::XorShift;
 
 fn code(name: &str) -> usize {
     Reject::CODE_NAMES.iter().position(|n| *n == name).unwrap()
@@ -444,13 +445,8 @@ fn a_final_telemetry_that_says_a_signal_stopped_the_controller_is_an_incomplete_
 fn malformed_bytes_never_panic() {
     // Arbitrary bit patterns in every numeric field: counted, never a panic.
     let mut a = aggregator();
-    let mut x: u64 = 0x1234_5678_9abc_def1;
-    let mut next = || {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
-        x
-    };
+    let mut rng = XorShift::from_state(0x1234_5678_9abc_def1);
+    let mut next = || rng.next_u64();
     for _ in 0..2000 {
         let mut t = telemetry(1);
         t.header.sequence = next();

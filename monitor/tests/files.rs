@@ -13,6 +13,7 @@ use monitor::hdr::{IntervalLog, parse_percentile_distribution, write_percentile_
 use monitor::record::{CsvRecorder, samples_header, states_header};
 use monitor::report::{ensure_no_report, prewarm_partial_report, write_partial_report, write_report};
 use monitor::{Aggregator, LatencyKind, MonitorError, Report, RunMeta};
+use robot::rng::XorShift;
 use serde_json::Value;
 use std::time::{Duration, SystemTime};
 
@@ -172,12 +173,9 @@ fn a_run_folder_with_a_report_is_refused() {
 #[test]
 fn hgrm_is_a_monotone_percentile_table_in_microseconds() {
     let mut h = latency_histogram().unwrap();
-    let mut x: u64 = 88172645463325252;
+    let mut rng = XorShift::from_state(88172645463325252);
     for _ in 0..100_000 {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
-        h.record(1_000 + x % 200_000).unwrap();
+        h.record(1_000 + rng.next_u64() % 200_000).unwrap();
     }
     h.record(5_000_000).unwrap();
     let mut buf = Vec::new();
@@ -298,13 +296,11 @@ fn the_kept_compressor_writes_what_hdrhistogram_writes_and_reads_back() {
     use hdrhistogram::serialization::{Serializer, V2DeflateSerializer};
     use monitor::hdr::KeptDeflateSerializer;
     let mut kept = KeptDeflateSerializer::default();
-    let mut x = 0x9e37_79b9_7f4a_7c15u64;
+    let mut rng = XorShift::from_state(0x9e37_79b9_7f4a_7c15);
     for n in [0usize, 1, 10, 1000, 100_000] {
         let mut h = latency_histogram().unwrap();
         for _ in 0..n {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
+            let x = rng.next_u64();
             // Spread over 1 ns .. 10 s, as wake-ups with stalls are.
             h.record((1 + (x % 10_000_000_000)) >> (x % 23)).unwrap();
         }
