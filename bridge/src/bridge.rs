@@ -10,9 +10,10 @@
 //!   Zenoh's real-time priority).
 //! - **Import** (Zenoh to iceoryx2), in Zenoh's receiving task (no hand-over to another
 //!   thread): each arriving payload must have the sample's exact size and pass the
-//!   header check (magic, contract version, kind, model hash, joint count); commands
-//!   and states must come from the stream's one live sender
-//!   ([`crate::owner`]). A refused sample is counted by reason and logged, never
+//!   header check (magic, contract version, kind, model hash, joint count); commands,
+//!   states and telemetry must come from the stream's one live sender
+//!   ([`crate::owner`]: one controller, one hardware side, and a remote monitor's report
+//!   from the one controller). A refused sample is counted by reason and logged, never
 //!   published. An accepted one is published into this machine's iceoryx2, and the
 //!   matching event is notified, so local processes cannot tell it from a local sample.
 
@@ -408,7 +409,7 @@ impl<T: Wire> Importer<T> {
         if let Err(r) = t.header().check(T::KIND, &self.ctx.expect) {
             return self.refused(&flow.refused_header[r.code()], format_args!("{r}"));
         }
-        if matches!(s, Service::Command | Service::State)
+        if s.has_one_sender()
             && let Err(o) = self.owner.admit(t.header().sender_id, now)
         {
             let sender = t.header().sender_id;
@@ -476,4 +477,54 @@ fn export_loop<T: Wire>(s: Service, ctx: Ctx, publisher: zenoh::pubsub::Publishe
         });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use contract::wire::{Header, kind};
+
+    const EXPECT: Expect = Expect { model_hash: 0x5eed, n_joints: 3 };
+
+    fn importer<T: Wire>(s: Service, tag: &str) -> Importer<T> {
+        let prefix = Prefix::new(&format!("brimp{tag}{}", std::process::id())).unwrap();
+        let ctx = Ctx {
+            prefix,
+            expect: EXPECT,
+            stats: Arc::new(Stats::default()),
+            stop: Arc::new(AtomicBool::new(false)),
+            exports_state: false,
+        };
+        Importer::new(s, ctx).expect("the import's ports")
+    }
+
+    fn telemetry(sender: u64, seq: u64) -> TelemetrySample {
+        let mut t = TelemetrySample { header: Header::new(kind::TELEMETRY, &EXPECT, sender), ..Default::default() };
+        t.header.sequence = seq;
+        t
+    }
+
+    #[test]
+    fn telemetry_from_a_second_sender_is_refused_while_the_first_lives() {
+        let mut imp = importer::<TelemetrySample>(Service::Telemetry, "tel");
+        for seq in 1..=5 {
+            imp.accept(bytes_of(&telemetry(0xA, seq)));
+            imp.accept(bytes_of(&telemetry(0xB, seq)));
+        }
+        let flow = imp.ctx.stats.inn(Service::Telemetry);
+        let get = |c: &AtomicU64| c.load(Ordering::Relaxed);
+        assert_eq!(get(&flow.forwarded), 5, "only the first controller's telemetry reaches this machine");
+        assert_eq!(get(&flow.refused_not_owner), 5);
+    }
+
+    #[test]
+    fn operator_requests_come_from_any_sender() {
+        let mut imp = importer::<OperatorSample>(Service::Operator, "op");
+        for sender in [0xA, 0xB, 0xC] {
+            let o = OperatorSample { header: Header::new(kind::OPERATOR, &EXPECT, sender), ..Default::default() };
+            imp.accept(bytes_of(&o));
+        }
+        let flow = imp.ctx.stats.inn(Service::Operator);
+        assert_eq!(flow.forwarded.load(Ordering::Relaxed), 3);
+    }
 }

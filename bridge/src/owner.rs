@@ -1,6 +1,8 @@
-//! One sender per stream across the network: the bridge that imports commands (or states)
-//! follows one sender (the header's `sender_id`) at a time, as the contract's ownership
-//! rule does on one machine. Another sender is refused while the owner is alive (it sent
+//! One sender per stream across the network: the bridge that imports commands, states or
+//! telemetry follows one sender (the header's `sender_id`) at a time, as the contract's
+//! ownership rule does on one machine (on the importing machine every imported sample
+//! has the bridge's one iceoryx2 publisher as its origin, so the receivers there cannot
+//! tell two remote senders apart: this check is the one that can). Another sender is refused while the owner is alive (it sent
 //! within [`TAKEOVER_NS`]); after that silence the next sender takes over, so a restarted
 //! controller (a new `sender_id`) resumes the robot within that time.
 

@@ -77,9 +77,49 @@ pub struct BridgeReport {
 }
 
 impl BridgeReport {
+    /// Every import, of this bridge and of the peers it asked at the end, that refused
+    /// samples of a second sender while the stream's owner was alive: one sentence each
+    /// (a verdict reason: a second controller or hardware side was seen), none when no
+    /// bridge refused any.
+    pub fn second_sender_reasons(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for r in std::iter::once(self).chain(&self.peers) {
+            for (service, flow) in r.import.iter().filter(|(_, f)| f.refused_not_owner > 0) {
+                let who = if service == "state" { "hardware side" } else { "controller" };
+                out.push(format!(
+                    "a second {who} sent {} {service} samples over the network while the first was alive (refused by the bridge `{}`)",
+                    flow.refused_not_owner, r.name
+                ));
+            }
+        }
+        out
+    }
+
     /// The hardware's round trip measured by whichever bridge of the run saw one
     /// (this one or a peer), if any did.
     pub fn hardware_round_trip(&self) -> Option<LatencySummary> {
         std::iter::once(self).chain(&self.peers).map(|r| r.latency.hardware_round_trip).find(|h| h.count > 0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_second_sender_refused_by_this_bridge_or_a_peer_is_a_reason() {
+        let flow = |n| FlowReport { refused_not_owner: n, ..Default::default() };
+        let peer = BridgeReport {
+            name: "arm".into(),
+            import: [("command".to_string(), flow(7)), ("operator".to_string(), flow(0))].into(),
+            ..Default::default()
+        };
+        let mut own = BridgeReport { name: "ctl".into(), peers: vec![peer], ..Default::default() };
+        own.import.insert("state".into(), flow(0));
+        let r = own.second_sender_reasons();
+        assert_eq!(r.len(), 1, "{r:?}");
+        assert!(r[0].contains("a second controller sent 7 command samples") && r[0].contains("`arm`"), "{}", r[0]);
+        own.import.insert("state".into(), flow(2));
+        assert!(own.second_sender_reasons()[0].starts_with("a second hardware side sent 2 state samples"));
     }
 }

@@ -59,6 +59,13 @@ impl Service {
         }
     }
 
+    /// Whether an import takes this stream from one sender at a time ([`crate::owner`]):
+    /// commands (one controller), states (one hardware side) and telemetry (the one
+    /// controller's); operator requests come from any operator.
+    pub fn has_one_sender(self) -> bool {
+        !matches!(self, Service::Operator)
+    }
+
     /// The event service notified after each sample of this service, if the contract has one.
     pub fn event(self, prefix: &Prefix) -> Option<String> {
         match self {
