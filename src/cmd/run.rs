@@ -203,7 +203,8 @@ impl Procs {
     }
 
     /// After the controller: let the monitor write its report, then stop the hardware
-    /// (SIGTERM: it holds, then ends). Records how each process ended.
+    /// (SIGTERM: it holds, enters its safe stop and publishes a last state with
+    /// `SAFE_STOP`, then ends). Records how each process ended.
     fn finish(&mut self, o: &mut Outcome) {
         let ctl = self.controller.try_status();
         if !ctl.is_some_and(|s| s.success()) {
