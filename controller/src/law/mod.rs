@@ -259,10 +259,21 @@ macro_rules! laws {
             fn as_ref_dyn(&self) -> &dyn ControlLaw<N> {
                 match self { $(Law::$variant(l) => l,)+ }
             }
+        }
 
-            /// [`ControlLaw::update`] by static dispatch (inlined in the tick).
+        impl<const N: usize> ControlLaw<N> for Law<N> {
+            fn name(&self) -> &'static str {
+                self.as_ref_dyn().name()
+            }
+            fn reset(&mut self, q: &JVec<N>) {
+                self.as_dyn().reset(q)
+            }
+            fn joint_reference(&self) -> &JVec<N> {
+                self.as_ref_dyn().joint_reference()
+            }
+            /// By static dispatch (inlined in the tick).
             #[inline]
-            fn update_static(
+            fn update(
                 &mut self,
                 model: &Model<N>,
                 data: &mut Data<N>,
@@ -287,30 +298,6 @@ laws! {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("unknown control law `{0}`; the laws are {names}", names = LAWS.join(", "))]
 pub struct UnknownLaw(pub String);
-
-impl<const N: usize> ControlLaw<N> for Law<N> {
-    fn name(&self) -> &'static str {
-        self.as_ref_dyn().name()
-    }
-    fn reset(&mut self, q: &JVec<N>) {
-        self.as_dyn().reset(q)
-    }
-    fn joint_reference(&self) -> &JVec<N> {
-        self.as_ref_dyn().joint_reference()
-    }
-    #[inline]
-    fn update(
-        &mut self,
-        model: &Model<N>,
-        data: &mut Data<N>,
-        reference: &Reference,
-        measured: &Measured<N>,
-        dt_s: f64,
-        out: &mut LawOutput<N>,
-    ) {
-        self.update_static(model, data, reference, measured, dt_s, out)
-    }
-}
 
 /// The rows of `tau = J^T f` for a 6-vector `f` (force first), all six rows or the
 /// linear three.
