@@ -20,6 +20,16 @@ fn snake_writes_figures_and_moves_only_with_anisotropic_friction() {
     let iso = v["isotropic_displacement_m"].as_f64().unwrap();
     assert!(iso < 1e-9, "isotropic friction: no progress, moved {iso} m");
     assert!(v["steered_heading_change_rad"].as_f64().unwrap().abs() > 0.1, "the offset steers");
+    // The locomotion runs the robot file's snake: its 5 yaw joints bend the body, the
+    // links are pairs of 0.1 m, 0.25 kg modules, +/- 45 deg and 5 N m.
+    let loco = &v["locomotion"];
+    assert_eq!(loco["links"], 6);
+    assert_eq!(loco["planar_joints"], serde_json::json!(["theta2", "theta4", "theta6", "theta8", "theta10"]));
+    assert!((loco["half_length_m"].as_f64().unwrap() - 0.1).abs() < 1e-12);
+    assert!((loco["mass_kg"].as_f64().unwrap() - 0.5).abs() < 1e-12);
+    assert!((loco["joint_limit_deg"].as_f64().unwrap() - 45.0).abs() < 1e-9);
+    assert_eq!(loco["max_torque_nm"], 5.0);
+    assert_eq!(loco["straight_clamps"]["clamped_samples"], 0);
     assert!((v["gaits"]["hirose_serpenoid_amplitude_deg"].as_f64().unwrap() - 27.81).abs() < 0.01);
     assert!(v["gaits"]["seed_formula_as_written_clamps"]["clamped_samples"].as_u64().unwrap() > 0);
     assert!(v["ivk"]["max_error_m"].as_f64().unwrap() < 0.01);

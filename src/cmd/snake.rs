@@ -11,9 +11,11 @@
 //! * Inverse velocity kinematics of the head for the seed's velocity
 //!   (`x_dot = 0.5/8 m/s`, `z_dot = pi cos(2 pi t) m/s`, `robot::snake::gaits::track_point`).
 //! * Locomotion on the ground with anisotropic viscous friction (Liljeback's model,
-//!   `robot::snake::locomotion`): CM path and body snapshots for a straight and a steered
-//!   (offset gamma) serpenoid, and the isotropic case that must not progress.
-//!   Numbers go to `snake.json`.
+//!   `robot::snake::locomotion`) of the `--robot` snake lying on the ground
+//!   (`robot::snake::ground`: its yaw joints bend the body, its pitch joints are held at 0,
+//!   the pieces between yaw joints are the links; Liljeback's friction and PD gains): CM
+//!   path and body snapshots for a straight and a steered (offset gamma) serpenoid, and
+//!   the isotropic case that must not progress. Numbers go to `snake.json`.
 
 use crate::figures::{self, Figure, LinePlot, Series};
 use anyhow::{Context, Result, bail};
@@ -24,6 +26,7 @@ use robot::snake::gaits::{
     ClampStats, Gait, HiroseParams, IvkParams, SeedHeadVelocity, SeedSinusoid, Serpenoid, sample_clamped,
     seed_snake_start, tool_point, track_point,
 };
+use robot::snake::ground::{FrictionAndGains, PlanarSnake};
 use robot::snake::locomotion::{SnakeParams, Trajectory as SnakeRun, simulate};
 use robot::spec::RobotSpec;
 use robot::{Data, JVec, Model};
@@ -74,8 +77,12 @@ struct Gaits {
     written_stats: ClampStats,
 }
 
-/// The three locomotion runs.
+/// The three locomotion runs of the robot's planar snake.
 struct Locomotion {
+    snake: PlanarSnake,
+    /// Names of the model's planar joints and held joints.
+    planar_names: Vec<String>,
+    held_names: Vec<String>,
     params: SnakeParams,
     dt: f64,
     straight: SnakeRun,
@@ -112,7 +119,7 @@ pub fn run(a: Args) -> Result<()> {
     let reference = SeedHeadVelocity { start_m: tool_point(&model, &q0), scale: 1.0 };
     let ivk = track_point(&model, &q0, &reference, &IvkParams { duration_s: a.ivk_duration, ..Default::default() })?;
     files.extend(ivk_figures(&dir, &model, &ivk)?);
-    let loco = locomotion(&a)?;
+    let loco = locomotion(&a, &model)?;
     files.extend(locomotion_figures(&dir, &loco.params, &loco.straight, &loco.steered, &loco.iso, a.steer_deg)?);
     let summary = summary_json(&a, &gaits, &ivk, &loco, &files);
     let path = dir.join("snake.json");
@@ -151,9 +158,14 @@ fn gaits(dir: &Path, model: &Model<N>, planar: &Model<N>, files: &mut Vec<PathBu
     Ok(Gaits { seed, hirose, hirose_stats, as_written, written_stats })
 }
 
-/// Liljeback's snake: straight, steered by `--steer-deg`, and with isotropic friction.
-fn locomotion(a: &Args) -> Result<Locomotion> {
-    let params = SnakeParams::liljeback();
+/// The robot's snake on the ground with Liljeback's friction and gains: straight,
+/// steered by `--steer-deg`, and with isotropic friction.
+fn locomotion(a: &Args, model: &Model<N>) -> Result<Locomotion> {
+    let snake = PlanarSnake::from_model(model, &FrictionAndGains::liljeback())
+        .with_context(|| format!("{} as a planar snake on the ground", a.robot.display()))?;
+    let names = |js: &[usize]| js.iter().map(|&j| model.joints[j].name.clone()).collect::<Vec<_>>();
+    let (planar_names, held_names) = (names(&snake.planar_joints), names(&snake.held_joints));
+    let params = snake.params;
     let dt = params.stable_step_s().min(1e-3);
     let joints = params.links - 1;
     let gait = |gamma_deg: f64| {
@@ -170,7 +182,7 @@ fn locomotion(a: &Args) -> Result<Locomotion> {
     let steered = simulate(&params, gait(a.steer_deg)?, a.duration, dt, &snaps).context("steered gait")?;
     let iso_params = SnakeParams { c_n: params.c_t, ..params };
     let iso = simulate(&iso_params, gait(0.0)?, a.duration, dt, &snaps).context("isotropic friction")?;
-    Ok(Locomotion { params, dt, straight, steered, iso })
+    Ok(Locomotion { snake, planar_names, held_names, params, dt, straight, steered, iso })
 }
 
 fn clamps(s: &ClampStats) -> serde_json::Value {
@@ -197,8 +209,17 @@ fn summary_json(
         "isotropic_forward_speed_m_s": l.iso.average_forward_speed_m_s,
         "locomotion": {
             "duration_s": a.duration, "dt_s": l.dt, "links": p.links, "half_length_m": p.half_length_m,
-            "mass_kg": p.mass_kg, "c_t": p.c_t, "c_n": p.c_n, "kp": p.kp, "kd": p.kd,
+            "mass_kg": p.mass_kg, "inertia_kg_m2": p.inertia_kg_m2, "joint_limit_deg": p.joint_limit_rad.to_degrees(),
+            "max_torque_nm": p.max_torque_nm, "c_t": p.c_t, "c_n": p.c_n, "kp": p.kp, "kd": p.kd,
             "gait_amplitude_deg": LOCO_A_DEG, "gait_omega_deg_s": LOCO_OMEGA_DEG_S, "gait_beta_deg": LOCO_BETA_DEG,
+            "straight_clamps": clamps(&l.straight.clamps),
+            "planar_joints": l.planar_names, "held_joints": l.held_names,
+            "body_length_m": p.body_length_m(), "robot_length_m": l.snake.robot_length_m(),
+            "robot_mass_kg": l.snake.robot_mass_kg(), "exact": l.snake.exact(),
+            "pieces": l.snake.pieces.iter().map(|q| json!({
+                "modules": (q.bodies.start + 1..=q.bodies.end).collect::<Vec<_>>(), "length_m": q.length_m, "mass_kg": q.mass_kg,
+                "inertia_kg_m2": q.inertia_kg_m2,
+            })).collect::<Vec<_>>(),
         },
         "gaits": {
             "seed_sinusoid_clamps": clamps(&g.seed),
@@ -233,6 +254,26 @@ fn print_summary(a: &Args, g: &Gaits, ivk: &robot::snake::gaits::IvkRun<N>, l: &
         ivk.max_error_m * 1e3,
         ivk.rms_error_m * 1e3,
         ivk.clamps.clamped_samples
+    );
+    let (p, s) = (&l.params, &l.snake);
+    println!(
+        "  planar snake on the ground: {} links of {:.3} m, {:.3} kg (yaw joints {}; held at 0: {}){}",
+        p.links,
+        2.0 * p.half_length_m,
+        p.mass_kg,
+        l.planar_names.join(" "),
+        l.held_names.join(" "),
+        if s.exact() {
+            String::new()
+        } else {
+            format!(
+                "; {:.2} m and {:.2} kg where the robot is {:.2} m and {:.2} kg (its end pieces differ)",
+                p.body_length_m(),
+                p.mass_kg * p.links as f64,
+                s.robot_length_m(),
+                s.robot_mass_kg()
+            )
+        }
     );
     println!(
         "  locomotion ({} s): forward speed {:.4} m/s straight, {:.4} m/s steered (heading change {:.1}°), \
@@ -477,8 +518,12 @@ fn locomotion_figures(
         None,
     );
     let title = format!(
-        "Snake locomotion, anisotropic viscous friction (c_t = {}, c_n = {} N s/m), φ = {LOCO_A_DEG}° sin({LOCO_OMEGA_DEG_S}°/s t + {LOCO_BETA_DEG}° i) + γ",
-        params.c_t, params.c_n
+        "Snake locomotion ({} links of {:.2} m, {:.2} kg), anisotropic viscous friction (c_t = {}, c_n = {} N s/m), φ = {LOCO_A_DEG}° sin({LOCO_OMEGA_DEG_S}°/s t + {LOCO_BETA_DEG}° i) + γ",
+        params.links,
+        2.0 * params.half_length_m,
+        params.mass_kg,
+        params.c_t,
+        params.c_n
     );
     figures::save(dir, "locomotion", (1600, 800), &Figure::Panels { title, panels: vec![a, b], cols: 2 })
 }
