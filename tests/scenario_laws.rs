@@ -6,8 +6,8 @@
 //! pressing; and the joint-space moves of the 6- and 7-joint scenarios.
 
 use contract::scenario::Scenario;
-use controller::law::LAWS;
 use contract::wire::phase;
+use controller::law::LAWS;
 use controller::setup::prepare;
 use controller::step::{Controller, Measured};
 use glam::DVec3;
