@@ -3,7 +3,8 @@
 //! one that loses the race for the telemetry port); the run goes on and passes; a
 //! controller or hardware side restarted at once after a SIGKILL takes over, never a
 //! second publisher; observers are free (two monitors write the same report); no process
-//! outlives the launcher; an interrupted run fails.
+//! outlives the launcher, and the hardware side ends in its safe stop; an interrupted run
+//! fails, its report incomplete; a bridge whose import is owned here exits 2.
 
 mod common;
 use common::*;
@@ -183,6 +184,29 @@ fn a_controller_that_loses_the_telemetry_port_exits_2_naming_its_owner() {
 }
 
 #[test]
+fn a_bridge_whose_import_is_owned_here_exits_2_naming_the_owner() {
+    let (p, sc, dir) = (prefix("brown"), tolerant_scenario(), tmp("brown"));
+    let certs = dir.join("certs");
+    let made = Command::new(exe()).args(["bridge", "certs", "--out"]).arg(&certs).arg("arm").output().unwrap();
+    assert!(made.status.success(), "{}", String::from_utf8_lossy(&made.stderr));
+    // A controller here owns the command service the hardware's bridge would import into.
+    let rival = contract::ports::Ipc::new(&contract::names::Prefix::new(&p).unwrap(), "rival").unwrap();
+    let _commands = rival.command_publisher().unwrap();
+    let listen = format!("quic/127.0.0.1:{}", 20_000 + std::process::id() % 20_000);
+    let mut c = Command::new(exe());
+    c.args(["bridge", "--role", "hardware", "--prefix", &p, "--listen", &listen, "--name", "arm"]);
+    c.args(["--scenario", &sc, "--duration", "30", "--tls-dir"]).arg(&certs).current_dir(root());
+    let mut b = Proc::spawn("bridge", c, &Output::Piped).expect("start the bridge");
+    let st = b.wait_timeout(Duration::from_secs(60));
+    let mut err = String::new();
+    if let Some(mut e) = b.take_stderr() {
+        let _ = e.read_to_string(&mut err);
+    }
+    assert_eq!(st.and_then(|s| s.code()), Some(2), "a bridge refused here must exit 2: {err}");
+    assert!(err.contains("already has its controller") && err.contains(&format!("rtbot-{p}-rival")), "{err}");
+}
+
+#[test]
 fn a_hardware_side_whose_controller_is_gone_for_good_ends_after_its_safe_stop() {
     let (p, dir) = (prefix("lost"), tmp("lost"));
     std::fs::create_dir_all(&dir).unwrap();
@@ -257,7 +281,9 @@ fn processes_of(prefix: &str) -> Vec<u32> {
 fn no_process_outlives_a_killed_launcher() {
     let (p, sc, out) = (prefix("orphan"), tolerant_scenario(), tmp("orphan"));
     let mut w = Watch::new(&p);
-    let mut run = launcher(&sc, &p, "20", &out, &[]);
+    // The case: the hardware side at its real-time policy (SCHED_FIFO where the
+    // machine allows it), which must not keep running after the launcher.
+    let mut run = launcher(&sc, &p, "20", &out, &["--rt", "--max-miss-fraction", "1"]);
     // Half a second into the run: RUNNING comes within 0.1 s of the start here, before
     // the monitor's first drain has taken any telemetry.
     let running = |t: &contract::wire::TelemetrySample| t.phase == contract::wire::phase::RUNNING;
@@ -266,8 +292,14 @@ fn no_process_outlives_a_killed_launcher() {
     run.kill();
     let gone = until(Duration::from_secs(20), || processes_of(&p).is_empty());
     assert!(gone, "children left after the launcher died: {:?}", processes_of(&p));
+    // The hardware side went through its safe stop first: its last state says so.
+    w.pump(Duration::from_millis(50));
+    let (_, last) = w.state_log.last().expect("no state seen");
+    println!("the hardware side ran with {:?}", last.process);
+    assert!(last.status.contains(contract::wire::Status::SAFE_STOP), "last state {:?}", last.status);
     // They ended as on Ctrl-C: the monitor wrote a report, incomplete, failed.
     let r = monitor::report::read(&out).expect("the monitor's report");
+    assert!(r.incomplete, "{:?}", r.incomplete_reason);
     assert_eq!(r.verdict, monitor::Verdict::Fail);
     assert_eq!(r.stop_cause.as_deref(), Some("signal"), "{:?}", r.verdict_reasons);
 }
@@ -285,6 +317,8 @@ fn an_interrupted_run_fails_with_its_reason() {
     assert_eq!(st.and_then(|s| s.code()), Some(3), "a failed verdict exits 3");
     let r = monitor::report::read(&out).unwrap();
     assert_eq!(r.verdict, monitor::Verdict::Fail);
+    assert!(r.incomplete, "an interrupted run's report must say incomplete");
+    assert!(r.incomplete_reason.as_deref().is_some_and(|w| w.starts_with("interrupted")), "{:?}", r.incomplete_reason);
     assert!(r.verdict_reasons.iter().any(|s| s.contains("interrupted")), "{:?}", r.verdict_reasons);
     assert!(r.verdict_reasons.iter().any(|s| s.contains("stopped by a signal")), "{:?}", r.verdict_reasons);
     assert_eq!(r.processes.get("controller").map(String::as_str), Some("exit status 0"), "{:?}", r.processes);

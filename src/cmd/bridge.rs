@@ -9,7 +9,7 @@ use bridge::certs::Machine;
 use bridge::{Access, Directions, NetConfig, Role, Service, TlsFiles};
 use contract::names::Prefix;
 use hardware_sim::registry::{self, Launch};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitCode, Stdio};
 use std::time::Duration;
 
@@ -234,7 +234,16 @@ fn serve(a: RunArgs) -> Result<ExitCode> {
         ping_every_ms: 0,
         never_block: a.zenoh_one_worker,
     };
-    let b = bridge::Bridge::start(opts).context("starting the bridge")?;
+    let b = match bridge::Bridge::start(opts) {
+        Ok(b) => b,
+        // An import's stream already has its controller or hardware side here: refused,
+        // named, as a second local one is (exit 2).
+        Err(bridge::BridgeError::Port(e)) if e.is_ownership_refusal() => {
+            eprintln!("bridge: {e}");
+            return Ok(ExitCode::from(2));
+        }
+        Err(e) => return Err(anyhow::Error::from(e).context("starting the bridge")),
+    };
     let names = |l: &[Service]| l.iter().map(|s| s.name()).collect::<Vec<_>>().join(",");
     println!(
         "bridge: prefix {}, {} as {name}, {}{}; export [{}], import [{}]{}",
@@ -266,6 +275,12 @@ fn serve(a: RunArgs) -> Result<ExitCode> {
         unsafe { libc::kill(c.id() as i32, libc::SIGINT) };
         let _ = c.wait();
     }
+    finish(b, a.run_dir.as_deref())
+}
+
+/// Stop the bridge, say what it refused, and with a run folder write `bridge.json` and
+/// fold a second sender it or a peer refused into the run's verdict.
+fn finish(b: bridge::Bridge, run_dir: Option<&Path>) -> Result<ExitCode> {
     let peers = b.peer_stats(Duration::from_millis(500));
     let stats = bridge::report::BridgeReport { peers, ..b.stop() };
     let r = &stats.refusals;
@@ -273,13 +288,38 @@ fn serve(a: RunArgs) -> Result<ExitCode> {
         "bridge: {} samples refused on arrival, {} TLS connections refused, {} messages denied by access control",
         r.samples_refused_on_arrival, r.tls_connections_refused, r.access_denied_messages
     );
-    if let Some(dir) = &a.run_dir {
+    for why in stats.second_sender_reasons() {
+        println!("bridge: {why}");
+    }
+    if let Some(dir) = run_dir {
         std::fs::create_dir_all(dir).ok();
         let p = dir.join("bridge.json");
         std::fs::write(&p, serde_json::to_string_pretty(&stats)?)
             .with_context(|| format!("writing {}", p.display()))?;
+        second_senders_into_verdict(dir, &stats)?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A second controller or hardware side that a bridge of the run refused (this one or a
+/// peer it asked at the end, [`bridge::report::BridgeReport::second_sender_reasons`]):
+/// a verdict reason in the run folder's `report.json`, when there is one (the
+/// launcher's run with a remote hardware side, whose monitor has written it by the
+/// time its bridge stops; a remote monitor's). The verdict then fails.
+pub fn second_senders_into_verdict(dir: &Path, stats: &bridge::report::BridgeReport) -> Result<()> {
+    let reasons = stats.second_sender_reasons();
+    if reasons.is_empty() || !monitor::report::report_path(dir).is_file() {
+        return Ok(());
+    }
+    monitor::report::rewrite(dir, |doc| {
+        for r in reasons {
+            if !doc.verdict_reasons.contains(&r) {
+                doc.verdict_reasons.push(r);
+            }
+        }
+        doc.verdict = monitor::Verdict::Fail;
+    })?;
+    Ok(())
 }
 
 fn start_hardware(kind: &str, a: &RunArgs) -> Result<Child> {

@@ -95,6 +95,8 @@ pub fn monitor(cmd: MonitorCmd) -> Result<ExitCode> {
     let code = monitor::run(args);
     let stats = b.stop();
     annotate(&run_dir, &endpoint, &stats)?;
+    // A second remote controller's telemetry, refused by this monitor's bridge, fails the verdict.
+    crate::cmd::bridge::second_senders_into_verdict(&run_dir, &stats)?;
     code
 }
 
