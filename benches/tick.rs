@@ -26,7 +26,6 @@ use contract::wire::{Expect, Header, kind, mode};
 use controller::step::{Controller, Measured};
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::{DMat3, DVec3};
-use hardware::JointCommand;
 use hardware_sim::plant::{Plant, PlantConfig};
 use robot::dynamics::Wrench;
 use robot::dynamics::rnea::rnea_from_fk;
@@ -107,12 +106,7 @@ fn bench_sim(c: &mut Criterion, sc: &Scenario) {
         let (q, qd) = plant.measured();
         let m = Measured { q, qd, force: DVec3::new(plant.contact_force_n(), 0.0, 0.0), safe_stop: false };
         let out = ctl.step(k as f64 * dt, Some(&m));
-        let mut cmd = if out.hold {
-            JointCommand::hold()
-        } else {
-            JointCommand::torque(out.q_d, out.qd_d, out.tau_ff, out.tau_fb)
-        };
-        cmd.resume = out.resume;
+        let cmd = rtbot::closed_loop::torque_command(&out);
         let _ = plant.accept(&cmd, dt);
     };
     for k in 0..2000 {

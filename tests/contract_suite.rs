@@ -432,7 +432,19 @@ macro_rules! suite {
                 super::a_hardware_side_opens_its_services_with_the_contract_settings($kind)
             }
         }
-    )*};
+    )*
+        /// The kinds the suite runs.
+        const IN_SUITE: &[&str] = &[$($kind.0),*];
+    };
 }
 
 suite!(sim: Kind::Sim, position: Kind::Position, mujoco: Kind::Mujoco, external: Kind::External);
+
+/// Every kind of the hardware registry runs the suite: a kind added to the registry and
+/// not to the `suite!` line fails here.
+#[test]
+fn every_registered_hardware_kind_runs_the_suite() {
+    for name in hardware_sim::registry::names() {
+        assert!(IN_SUITE.contains(&name), "hardware kind `{name}` is not in the contract suite: add it to suite!(...)");
+    }
+}

@@ -11,7 +11,6 @@ use controller::law::LAWS;
 use controller::setup::prepare;
 use controller::step::{Controller, Measured};
 use glam::DVec3;
-use hardware::JointCommand;
 use hardware_sim::plant::{Plant, PlantConfig};
 use robot::JVec;
 use std::path::Path;
@@ -115,12 +114,7 @@ fn closed_loop_probed<const N: usize>(sc: &Scenario, law: &str, duration_s: f64,
         if out.phase == phase::RUNNING && run.q_d_at_probe.is_none() && out.t_traj_s >= probe_s {
             run.q_d_at_probe = Some(out.q_d.iter().copied().collect());
         }
-        let mut cmd = if out.hold {
-            JointCommand::hold()
-        } else {
-            JointCommand::torque(out.q_d, out.qd_d, out.tau_ff, out.tau_fb)
-        };
-        cmd.resume = out.resume;
+        let cmd = rtbot::closed_loop::torque_command(&out);
         run.rejected += usize::from(plant.accept(&cmd, dt).is_err());
         plant.step(dt);
         if plant.take_failure() || run.rejected > 100 {

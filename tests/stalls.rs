@@ -136,11 +136,7 @@ fn hardware_loss(stall: std::ops::Range<usize>) -> (f64, bool) {
             let e = (ctl.end_effector(&plant.measured().0).0 - out.ee_ref).length();
             worst = worst.max(e);
         }
-        let cmd = if out.hold {
-            JointCommand::hold()
-        } else {
-            JointCommand::torque(out.q_d, out.qd_d, out.tau_ff, out.tau_fb)
-        };
+        let cmd = rtbot::closed_loop::torque_command(&out);
         if stalled {
             newest = Some(cmd);
             continue;

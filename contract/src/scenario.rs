@@ -1027,11 +1027,15 @@ fn segment(cx: &Cx, seg: &Spanned<SegSpec>, k: usize, from: DVec3) -> Result<Mov
 /// The start's tip orientation, as the controller's start configuration will have it:
 /// FK of the start's joint values, or the start pose's `rpy_deg` (the start IK solves
 /// it exactly). A start given as a point alone leaves its orientation to IK, which is
-/// the controller's, not the contract's: a joint-space move needs `rpy_deg` then.
+/// the controller's, not the contract's: on an arm of 6 or more joints (whose task is
+/// the full pose) a joint-space move needs `rpy_deg` then.
 fn start_rotation(cx: &Cx, at: usize, start: &TaskStart, rpy: Option<DMat3>) -> Result<DMat3, SpecError> {
     match (start.q, rpy) {
         (Some(q), _) => Ok(tip_pose_at(start.robot, q).1),
         (None, Some(r)) => Ok(r),
+        // An arm under 6 joints follows the tip's position only (the controller's task):
+        // the orientation a joint-space move leaves is then never asked for.
+        (None, None) if start.robot.chain.dof() < 6 => Ok(DMat3::IDENTITY),
         (None, None) => Err(cx.err(
             at,
             "task.segments",

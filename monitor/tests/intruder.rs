@@ -23,19 +23,7 @@ fn a_second_command_publisher_is_refused_and_named_in_the_report() {
         NodeBuilder::new().name(&n).create::<Svc>().unwrap()
     };
     let (first, second) = (node("controller"), node("intruder"));
-    let open = |n: &iceoryx2::node::Node<Svc>| {
-        n.service_builder(&ServiceName::new(&prefix.command()).unwrap())
-            .publish_subscribe::<CommandSample>()
-            .history_size(1)
-            .subscriber_max_buffer_size(contract::ports::MONITOR_BUFFER)
-            .subscriber_max_borrowed_samples(4)
-            .max_publishers(2)
-            .max_subscribers(contract::ports::MAX_SUBSCRIBERS)
-            .max_nodes(16)
-            .enable_safe_overflow(true)
-            .open_or_create()
-            .unwrap()
-    };
+    let open = |n: &iceoryx2::node::Node<Svc>| open_for_two::<CommandSample>(n, &prefix.command());
     let (sa, sb) = (open(&first), open(&second));
     let (owner, intruder) = (sa.publisher_builder().create().unwrap(), sb.publisher_builder().create().unwrap());
     let args = MonitorArgs {

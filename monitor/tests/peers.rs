@@ -2,6 +2,8 @@
 //! sample, and that line is never dropped; a second publisher is named, with its owner,
 //! at its first refused sample.
 
+mod common;
+
 use contract::names::Prefix;
 use contract::ports::Ipc;
 use contract::senders::IGNORE_AFTER;
@@ -90,17 +92,7 @@ fn a_second_publisher_refused_as_not_the_owner_is_named_at_once_with_its_owner()
     };
     let (first, second) = (node("hardware"), node("intruder"));
     let open = |n: &iceoryx2::node::Node<contract::ports::Svc>| {
-        n.service_builder(&ServiceName::new(&prefix.state()).unwrap())
-            .publish_subscribe::<contract::wire::StateSample>()
-            .history_size(1)
-            .subscriber_max_buffer_size(contract::ports::MONITOR_BUFFER)
-            .subscriber_max_borrowed_samples(4)
-            .max_publishers(2)
-            .max_subscribers(contract::ports::MAX_SUBSCRIBERS)
-            .max_nodes(16)
-            .enable_safe_overflow(true)
-            .open_or_create()
-            .unwrap()
+        common::open_for_two::<contract::wire::StateSample>(n, &prefix.state())
     };
     let (sa, sb) = (open(&first), open(&second));
     let (pa, pb) = (sa.publisher_builder().create().unwrap(), sb.publisher_builder().create().unwrap());

@@ -8,9 +8,10 @@ use anyhow::{Context, Result};
 use bridge::certs::Machine;
 use bridge::{Access, Directions, NetConfig, Role, Service, TlsFiles};
 use contract::names::Prefix;
-use hardware_sim::registry::{self, Launch};
+use hardware_sim::registry;
+use rtsys::child::{ChildProc, Output};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitCode, Stdio};
+use std::process::ExitCode;
 use std::time::Duration;
 
 /// Options of `rtbot bridge`.
@@ -262,7 +263,7 @@ fn serve(a: RunArgs) -> Result<ExitCode> {
             break;
         }
         if let Some(c) = &mut hw
-            && let Ok(Some(s)) = c.try_wait()
+            && let Some(s) = c.try_status()
         {
             eprintln!("bridge: the hardware side exited ({s})");
             hw = None;
@@ -271,9 +272,8 @@ fn serve(a: RunArgs) -> Result<ExitCode> {
         std::thread::sleep(Duration::from_millis(50));
     }
     if let Some(mut c) = hw {
-        // SAFETY: kill(2) on our own child.
-        unsafe { libc::kill(c.id() as i32, libc::SIGINT) };
-        let _ = c.wait();
+        c.signal(libc::SIGINT);
+        c.wait_timeout(Duration::from_secs(10));
     }
     finish(b, a.run_dir.as_deref())
 }
@@ -322,38 +322,19 @@ pub fn second_senders_into_verdict(dir: &Path, stats: &bridge::report::BridgeRep
     Ok(())
 }
 
-fn start_hardware(kind: &str, a: &RunArgs) -> Result<Child> {
+/// The hardware side `kind`, in the hardware clock mode, started as the launcher starts
+/// it (the venv of `rtbot setup`, a death signal: it ends with this bridge, even one
+/// killed with SIGKILL, so no orphan drives the arm).
+fn start_hardware(kind: &str, a: &RunArgs) -> Result<ChildProc> {
     let exe = std::env::current_exe().context("finding this executable")?;
     let k = registry::find(kind).with_context(|| format!("unknown hardware kind `{kind}`"))?;
-    let mut cmd = match k.launch {
-        Launch::Subcommand { name, .. } => {
-            let mut c = Command::new(&exe);
-            c.arg(name);
-            c
-        }
-        Launch::Python { script, .. } => {
-            let python = std::env::var_os("RTBOT_PYTHON").unwrap_or_else(|| "python3".into());
-            let mut c = Command::new(python);
-            let file = rtbot::launch::repo_file(script).with_context(|| format!("{script} not found"))?;
-            c.arg(file).env("RTBOT_BIN", &exe);
-            c
-        }
-    };
-    cmd.args(["--clock", "hardware", "--prefix", &a.prefix, "--scenario"]).arg(&a.scenario);
+    let mut extra: Vec<String> = vec!["--clock".into(), "hardware".into()];
     if a.no_rt {
-        cmd.arg("--no-rt");
+        extra.push("--no-rt".into());
     }
     if let Some(d) = &a.run_dir {
-        cmd.arg("--run-dir").arg(d);
+        extra.extend(["--run-dir".into(), d.display().to_string()]);
     }
-    // It ends with this bridge, even one killed with SIGKILL: no orphan driving the arm.
-    // SAFETY: prctl is async-signal-safe and touches only the child's own settings.
-    unsafe {
-        use std::os::unix::process::CommandExt;
-        cmd.pre_exec(|| {
-            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-            Ok(())
-        });
-    }
-    cmd.stdin(Stdio::null()).spawn().context("starting the hardware side")
+    let plan = rtbot::launch::Plan::new(exe, &a.scenario, &a.prefix, k);
+    plan.spawn(rtbot::launch::Role::Hardware, &extra, &Output::Inherit).context("starting the hardware side")
 }

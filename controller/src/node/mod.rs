@@ -164,11 +164,12 @@ impl Inbox {
 }
 
 /// The publisher `opened`, or `None` (the message, naming the owner, printed) when a live
-/// controller already owns the service: the command service, or the telemetry service
-/// (a race between two controllers starting at once).
+/// controller already owns the service (the command service, or the telemetry service in
+/// a race between two controllers starting at once), or another program made it with
+/// room for a second publisher.
 fn owned_or_refused<P>(opened: Result<P, contract::ports::PortError>) -> Result<Option<P>> {
     match opened {
-        Err(e @ contract::ports::PortError::Owned { .. }) => {
+        Err(e) if e.is_ownership_refusal() => {
             eprintln!("controller: {e}");
             Ok(None)
         }

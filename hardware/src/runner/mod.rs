@@ -58,13 +58,7 @@ impl<F: HardwareFactory> robot::DofVisitor for Visit<F> {
     type Output = Result<ExitCode>;
     fn visit<const N: usize>(self, model: robot::Model<N>) -> Result<ExitCode> {
         signals::install();
-        let q0 = robot::ik::start::start_configuration(&model, &self.scenario.start())
-            .map_err(|e| anyhow::anyhow!("{}, [start]: {e}", self.scenario.path.display()))?;
-        let expect = Expect::for_model(&model);
-        let margin = if self.args.ignore_joint_limits { 10.0 } else { 0.2 };
-        let ranges = Ranges::from_model(&model, margin, 3.0);
-        let hw = self.factory.build(model, &self.scenario, q0);
-        let mut node = match HardwareNode::configure(self.args, &self.scenario, hw, expect, ranges) {
+        let mut node = match configure_with(self.args, &self.scenario, &self.factory, model) {
             // One hardware side per robot: a live one on this prefix is named, and refused;
             // so is a state service another program made with room for a second one.
             Err(e) if e.downcast_ref::<contract::ports::PortError>().is_some_and(|p| p.is_ownership_refusal()) => {
@@ -77,6 +71,24 @@ impl<F: HardwareFactory> robot::DofVisitor for Visit<F> {
         while node.tick() == Tick::Continue {}
         node.deactivate()
     }
+}
+
+/// The hardware side `factory` builds for `model`, at the scenario's start configuration
+/// (the start IK the controller solves too), with the validation the model gives (its
+/// identity, and the value ranges with a margin over its limits), configured.
+fn configure_with<const N: usize, F: HardwareFactory>(
+    args: HardwareArgs,
+    scenario: &Scenario,
+    factory: &F,
+    model: robot::Model<N>,
+) -> Result<HardwareNode<N, impl Hardware<N>>> {
+    let q0 = robot::ik::start::start_configuration(&model, &scenario.start())
+        .map_err(|e| anyhow::anyhow!("{}, [start]: {e}", scenario.path.display()))?;
+    let expect = Expect::for_model(&model);
+    let margin = if args.ignore_joint_limits { 10.0 } else { 0.2 };
+    let ranges = Ranges::from_model(&model, margin, 3.0);
+    let hw = factory.build(model, scenario, q0);
+    HardwareNode::configure(args, scenario, hw, expect, ranges)
 }
 
 /// Whether the loop goes on after a tick.

@@ -97,3 +97,26 @@ pub fn command(seq: u64) -> CommandSample {
     c.kd[..3].copy_from_slice(&[150.0, 150.0, 80.0]);
     c
 }
+
+/// The contract's service `name` of payload `T` opened on `node` the way a program that
+/// ignores the one-owner rule would: the contract's settings, but room for two
+/// publishers (the owner and an intruder).
+pub fn open_for_two<T>(
+    node: &iceoryx2::node::Node<contract::ports::Svc>,
+    name: &str,
+) -> iceoryx2::service::port_factory::publish_subscribe::PortFactory<contract::ports::Svc, T, ()>
+where
+    T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy + 'static,
+{
+    node.service_builder(&iceoryx2::prelude::ServiceName::new(name).unwrap())
+        .publish_subscribe::<T>()
+        .history_size(1)
+        .subscriber_max_buffer_size(contract::ports::MONITOR_BUFFER)
+        .subscriber_max_borrowed_samples(4)
+        .max_publishers(2)
+        .max_subscribers(contract::ports::MAX_SUBSCRIBERS)
+        .max_nodes(16)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .unwrap()
+}

@@ -15,7 +15,6 @@ use contract::scenario::Scenario;
 
 use controller::step::{Controller, Measured};
 use glam::DVec3;
-use hardware::JointCommand;
 use hardware_sim::plant::{Plant, PlantConfig};
 use hdrhistogram::Histogram;
 use rtsys::clock::now_ns;
@@ -102,12 +101,7 @@ fn arm_closed_loop(scenario: &Scenario, ticks: u64) -> Result<(Histogram<u64>, H
         let t1 = now_ns();
         black_box(&out);
         record(&mut tick_h, t1 - t0);
-        let mut cmd = if out.hold {
-            JointCommand::hold()
-        } else {
-            JointCommand::torque(out.q_d, out.qd_d, out.tau_ff, out.tau_fb)
-        };
-        cmd.resume = out.resume;
+        let cmd = rtbot::closed_loop::torque_command(&out);
         let _ = plant.accept(&cmd, dt);
         let t2 = now_ns();
         plant.step(black_box(dt));
