@@ -413,38 +413,40 @@ fn a_hardware_side_opens_its_services_with_the_contract_settings(k: Kind) {
     }
 }
 
+/// Every kind of the hardware registry: a kind added there is checked here with no
+/// edit. A kind that cannot run on this machine says so and is skipped by each check.
+fn registry_kinds() -> Vec<Kind> {
+    hardware_sim::registry::KINDS.iter().map(|k| Kind(k.name)).collect()
+}
+
+/// In module `$m`, one test per check, run on each of `$kinds` in turn (a failure names
+/// the kind).
 macro_rules! suite {
-    ($($name:ident: $kind:expr),*) => {$(
-        mod $name {
+    ($m:ident: $kinds:expr) => {
+        mod $m {
             use super::*;
-            #[test]
-            fn start_in_any_order_track_and_shut_down_cleanly() { super::start_in_any_order_track_and_shut_down_cleanly($kind) }
-            #[test]
-            fn alone_it_waits_at_the_start_configuration() { super::alone_it_waits_at_the_start_configuration($kind) }
-            #[test]
-            fn watchdog_safe_stop_and_recovery() { super::watchdog_safe_stop_and_recovery($kind) }
-            #[test]
-            fn refuses_bad_peers_and_bad_commands() { super::refuses_bad_peers_and_bad_commands($kind) }
-            #[test]
-            fn a_second_hardware_side_is_refused() { super::a_second_hardware_side_is_refused($kind) }
-            #[test]
-            fn a_hardware_side_opens_its_services_with_the_contract_settings() {
-                super::a_hardware_side_opens_its_services_with_the_contract_settings($kind)
+            suite!(@checks $kinds;
+                start_in_any_order_track_and_shut_down_cleanly,
+                alone_it_waits_at_the_start_configuration,
+                watchdog_safe_stop_and_recovery,
+                refuses_bad_peers_and_bad_commands,
+                a_second_hardware_side_is_refused,
+                a_hardware_side_opens_its_services_with_the_contract_settings
+            );
+        }
+    };
+    (@checks $kinds:expr; $($check:ident),*) => {$(
+        #[test]
+        fn $check() {
+            for k in $kinds {
+                println!("{}: {k:?}", stringify!($check));
+                super::$check(k);
             }
         }
-    )*
-        /// The kinds the suite runs.
-        const IN_SUITE: &[&str] = &[$($kind.0),*];
-    };
+    )*};
 }
 
-suite!(sim: Kind::Sim, position: Kind::Position, mujoco: Kind::Mujoco, external: Kind::External);
-
-/// Every kind of the hardware registry runs the suite: a kind added to the registry and
-/// not to the `suite!` line fails here.
-#[test]
-fn every_registered_hardware_kind_runs_the_suite() {
-    for name in hardware_sim::registry::names() {
-        assert!(IN_SUITE.contains(&name), "hardware kind `{name}` is not in the contract suite: add it to suite!(...)");
-    }
-}
+suite!(registry: registry_kinds());
+// A driver from outside the repository, `$RTBOT_DRIVER_CMD` (docs/drivers.md):
+// `cargo test --test contract_suite external`.
+suite!(external: [Kind::External]);

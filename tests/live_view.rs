@@ -67,6 +67,28 @@ impl Tmux {
     }
 }
 
+impl Tmux {
+    /// Capture as often as tmux can until `done` holds (or `timeout`): the last capture
+    /// for which `keep` held.
+    fn last_while(
+        &self,
+        timeout: Duration,
+        keep: impl Fn(&[String]) -> bool,
+        done: impl Fn(&[String]) -> bool,
+    ) -> Option<Vec<String>> {
+        let (t0, mut kept) = (Instant::now(), None);
+        while t0.elapsed() < timeout {
+            let c = self.capture();
+            if keep(&c) {
+                kept = Some(c);
+            } else if done(&c) {
+                break;
+            }
+        }
+        kept
+    }
+}
+
 impl Drop for Tmux {
     fn drop(&mut self) {
         let _ = self.cmd(&["kill-server"]);
@@ -246,9 +268,10 @@ fn the_live_view_in_a_real_terminal() {
     assert!(counts.windows(2).all(|w| w[0] <= w[1]) && counts.last() > counts.first(), "ticks grow: {counts:?}");
     // The run's last frame, drawn once the controller's FINAL telemetry is in (shown for
     // the monitor's linger, 300 ms): its figures are final. Captured as often as tmux can.
+    // The monitor draws it again from everything it drained before giving the terminal
+    // back (for the linger again): the last final frame seen is the one compared.
     let last = t
-        .until_every(Duration::ZERO, Duration::from_secs(90), |c| final_frame(c) || exit_code(c).is_some())
-        .filter(|c| final_frame(c))
+        .last_while(Duration::from_secs(90), final_frame, |c| exit_code(c).is_some())
         .unwrap_or_else(|| panic!("the final frame of the view was not seen:\n{}", t.capture_all().join("\n")));
     // The end: the terminal back, the usual lines, no box left.
     t.until(Duration::from_secs(90), |c| exit_code(c).is_some()).expect("the run ends");

@@ -386,6 +386,18 @@ impl MonitorNode {
         length
     }
 
+    /// The run's very last frame, from everything drained (what the report is built
+    /// from), shown for [`FINAL_LINGER_MS`] before the terminal is given back: samples
+    /// that arrived during the linger after the FINAL frame are in it too.
+    fn draw_last(&mut self, now: u64) {
+        if self.tui.is_none() || !self.agg.final_seen() {
+            return;
+        }
+        self.timers.final_drawn = false;
+        self.draw(now);
+        std::thread::sleep(Duration::from_millis(FINAL_LINGER_MS));
+    }
+
     fn draw(&mut self, now: u64) {
         // The run's last frame, its figures final, as soon as the FINAL telemetry is in.
         let last = self.agg.final_seen() && !self.timers.final_drawn;
@@ -492,6 +504,7 @@ impl MonitorNode {
         self.drain_all();
         let end = now_ns();
         self.close_interval(end);
+        self.draw_last(end);
         self.tui = None;
         self.sinks.close();
         let reason = match self.sinks.failures.first() {
