@@ -13,42 +13,15 @@ use robot::{Data, JVec, Model};
 
 const LABEL: &str = "lock.urdf";
 
-/// A two-joint arm (revolute about y of an rpy-turned frame, then prismatic along x)
-/// with a finger on `l1` off the chain. `FINGER` is replaced by the finger joint.
-const TEMPLATE: &str = r#"<?xml version="1.0"?>
-<robot name="lock">
-  <link name="base"/>
-  <joint name="j1" type="revolute">
-    <parent link="base"/><child link="l1"/>
-    <origin xyz="0 0 0.5" rpy="0.1 0.2 0.3"/>
-    <axis xyz="0 1 0"/>
-    <limit lower="-1.5" upper="1.5" effort="10" velocity="2"/>
-  </joint>
-  <link name="l1">
-    <inertial>
-      <origin xyz="0.2 0 0" rpy="0 0.4 0"/>
-      <mass value="2.0"/>
-      <inertia ixx="0.01" ixy="0.001" ixz="0" iyy="0.03" iyz="0" izz="0.03"/>
-    </inertial>
-  </link>
-  <joint name="j2" type="prismatic">
-    <parent link="l1"/><child link="l2"/>
-    <origin xyz="0.4 0 0"/>
-    <axis xyz="1 0 0"/>
-    <limit lower="0" upper="0.3" effort="50" velocity="0.5"/>
-  </joint>
-  <link name="l2">
-    <inertial>
-      <mass value="1.0"/>
-      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.002"/>
-    </inertial>
-  </link>
-  <joint name="tool_joint" type="fixed">
-    <parent link="l2"/><child link="tool"/>
-    <origin xyz="0.1 0 0"/>
-  </joint>
-  <link name="tool"/>
-  FINGER
+/// The tests' two-joint arm (`common::TWO_JOINT_ARM`: revolute about y of an rpy-turned
+/// frame, then prismatic along x) with its finger on `l1` off the chain replaced:
+/// `FINGER` is the finger joint, its link as below.
+fn template() -> String {
+    let at = TWO_JOINT_ARM.find("  <joint name=\"finger\"").expect("the arm has a finger joint");
+    format!("{}{FINGER_LINK}", &TWO_JOINT_ARM[..at])
+}
+
+const FINGER_LINK: &str = r#"  FINGER
   <link name="finger_link">
     <inertial>
       <origin xyz="0.03 0 0.01" rpy="0.2 0 0"/>
@@ -114,7 +87,7 @@ fn a_prismatic_finger_locked_mid_limits_is_lumped_by_the_parallel_axis_theorem()
     <axis xyz="0 1 0"/>
     <limit lower="0.01" upper="0.03" effort="1" velocity="1"/>
   </joint>"#;
-    let text = TEMPLATE.replace("FINGER", finger);
+    let text = template().replace("FINGER", finger);
     let spec = RobotSpec::parse_with_tip(&text, LABEL, Some("tool")).unwrap();
     let l = &spec.info.locked[0];
     assert_eq!(
@@ -135,7 +108,7 @@ fn a_revolute_finger_locked_mid_limits_turns_its_inertia() {
     <axis xyz="0 0 1"/>
     <limit lower="0.2" upper="0.6" effort="1" velocity="1"/>
   </joint>"#;
-    let text = TEMPLATE.replace("FINGER", finger);
+    let text = template().replace("FINGER", finger);
     let spec = RobotSpec::parse_with_tip(&text, LABEL, Some("tool")).unwrap();
     let l = &spec.info.locked[0];
     assert_eq!((l.kind.as_str(), l.value, l.why), ("revolute", 0.4, "middle of its limits"));
@@ -151,7 +124,7 @@ fn a_finger_whose_limits_hold_zero_is_locked_at_zero() {
     <axis xyz="0 1 0"/>
     <limit lower="-0.01" upper="0.03" effort="1" velocity="1"/>
   </joint>"#;
-    let text = TEMPLATE.replace("FINGER", finger);
+    let text = template().replace("FINGER", finger);
     let spec = RobotSpec::parse_with_tip(&text, LABEL, Some("tool")).unwrap();
     assert_eq!((spec.info.locked[0].value, spec.info.locked[0].why), (0.0, "zero"));
     check_body0(&text, hand_lump(DVec3::new(0.1, 0.05, 0.0), DMat3::IDENTITY));
