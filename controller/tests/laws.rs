@@ -318,3 +318,14 @@ fn a_scenario_with_an_unknown_law_is_refused_where_it_names_it() {
         assert!(msg.contains(law), "{msg} lists {law}");
     }
 }
+
+/// The contract's default law (a scenario without `law`) is the registry's first, and
+/// every registered name configures its own law.
+#[test]
+fn the_default_law_is_registered_and_every_name_configures_its_law() {
+    assert_eq!(controller::law::LAWS[0], contract::scenario::DEFAULT_LAW);
+    for name in controller::law::LAWS {
+        let law = Law::<3>::configure(name, &config(&arm3().model, &arm3().q0)).unwrap();
+        assert_eq!(law.name(), *name);
+    }
+}
