@@ -78,6 +78,27 @@ fn a_real_runs_report_and_figures_agree_with_its_samples() {
     let rms = (sq / n as f64).sqrt();
     assert!((rms - r.tracking.ee_error_rms_m).abs() < 1e-9 * rms, "{rms} vs {}", r.tracking.ee_error_rms_m);
     assert!(max > 0.0 && max < 0.01, "the arm tracked: {max} m");
+    // Each state is stamped at the release of the tick that answers it (the simulator's
+    // clock on the controller's grid), so the tip is compared with the reference of the
+    // instant it was at: the release (publish - compute - wake latency) less the state's
+    // `measured_at_ns` is the time from the step's end to the telemetry's publish stamp
+    // (`publish_ns` of the row: 16 us median in a release run here, more in this build).
+    // Off the grid it is a random fraction of a period, below the bound about one run
+    // in seven.
+    // (Off the grid, it was the same fraction of a period on every row: 0.85 ms in one run.)
+    let mut lead: Vec<f64> = rows
+        .iter()
+        .filter(|r| num(r, "phase") == Some(2.0) && num(r, "measured_at_ns").is_some_and(|m| m > 0.0))
+        .map(|r| {
+            let release =
+                num(r, "publish_ns").unwrap() - num(r, "compute_ns").unwrap() - num(r, "wake_latency_ns").unwrap();
+            release - num(r, "measured_at_ns").unwrap()
+        })
+        .collect();
+    lead.sort_by(f64::total_cmp);
+    assert!(!lead.is_empty(), "running rows with a state");
+    let median = lead[lead.len() / 2];
+    assert!((0.0..150e3).contains(&median), "the states' stamps are {median} ns before their ticks' releases");
     // The figures of this real folder.
     let f = Command::new(exe()).arg("figures").arg(&out).output().unwrap();
     assert!(f.status.success(), "{}", String::from_utf8_lossy(&f.stderr));

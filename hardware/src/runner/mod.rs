@@ -280,6 +280,9 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
             self.catch_up(cmd, now);
         }
         let fresh = newest.is_some_and(|cmd| self.apply(cmd, now));
+        if let (true, ClockMode::Controller, Some(cmd)) = (fresh, self.timing.clock, &self.last.cmd) {
+            self.sim_clock_ns = pacing::on_grid(self.sim_clock_ns, cmd.release_time_ns, self.timing.period_ns);
+        }
         let final_hold = self.last.cmd.is_some_and(|c| c.final_sample && c.mode == CommandMode::Hold);
         let just_stopped = self.sup.check_watchdog(now, self.last.received_ns, final_hold);
         if just_stopped {

@@ -49,3 +49,38 @@ impl<const N: usize, H: Hardware<N>> HardwareNode<N, H> {
         }
     }
 }
+
+/// The simulated clock `clock_ns` moved onto the controller's release grid: the first
+/// time at or after it that is a whole number of periods from `release_ns`. A state is
+/// stamped with this clock (`measured_at_ns`); off the grid, every stamp would be early
+/// by the same fraction of a period and the report would compare the arm with an older
+/// reference than the one it was at. Moves forward by less than a period; on the grid,
+/// changes nothing.
+pub(super) fn on_grid(clock_ns: u64, release_ns: u64, period_ns: u64) -> u64 {
+    if period_ns == 0 {
+        return clock_ns;
+    }
+    if clock_ns <= release_ns {
+        release_ns - (release_ns - clock_ns) / period_ns * period_ns
+    } else {
+        release_ns + (clock_ns - release_ns).div_ceil(period_ns) * period_ns
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::on_grid;
+
+    #[test]
+    fn a_clock_off_the_release_grid_moves_forward_onto_it_by_less_than_a_period() {
+        let p = 1_000_000;
+        let release = 50 * p + 123;
+        for clock in [release, release - 3 * p, release + 2 * p, release - 850_000, release + 1, release - 7 * p - 1] {
+            let t = on_grid(clock, release, p);
+            assert!(t >= clock && t - clock < p, "{clock} -> {t}");
+            assert_eq!((t as i128 - release as i128).rem_euclid(p as i128), 0, "{clock} -> {t}");
+        }
+        assert_eq!(on_grid(release - 3 * p, release, p), release - 3 * p, "on the grid: unchanged");
+        assert_eq!(on_grid(release - 850_000, release, p), release, "0.85 periods behind: onto the release");
+    }
+}
