@@ -5,7 +5,7 @@
 //! tip error < 1 mm and < 0.1 deg while running, contact force 10 +/- 0.5 N (mean) while
 //! pressing; and the joint-space moves of the 6- and 7-joint scenarios.
 
-use contract::scenario::Scenario;
+use contract::scenario::{ControlMode, Scenario};
 use contract::wire::phase;
 use controller::law::LAWS;
 use controller::setup::prepare;
@@ -80,13 +80,33 @@ struct Run {
 }
 
 /// `duration_s` of the scenario with `law`, the controller and the simulator stepped in
-/// turn at the scenario's rate.
+/// turn at the scenario's rate, the commands in the scenario's `[controller] mode`.
 fn closed_loop<const N: usize>(sc: &Scenario, law: &str, duration_s: f64, settle_s: f64) -> Run {
-    closed_loop_probed::<N>(sc, law, duration_s, settle_s, f64::INFINITY)
+    closed_loop_probed::<N>(sc, law, duration_s, settle_s, f64::INFINITY, None)
 }
 
-/// [`closed_loop`], keeping the joint reference at trajectory time `probe_s` (s).
-fn closed_loop_probed<const N: usize>(sc: &Scenario, law: &str, duration_s: f64, settle_s: f64, probe_s: f64) -> Run {
+/// Stalls of both processes (the VM) of `len` periods every `every` ticks, from the
+/// second second on: the arm runs on with the command in force meanwhile, as the
+/// hardware side's catch-up does, and the controller's first tick after one answers the
+/// last state from before it, carried forward to now as the controller process does
+/// ([`Measured::predicted`]) when `predict`.
+#[derive(Clone, Copy)]
+struct Stalls {
+    every: usize,
+    len: usize,
+    predict: bool,
+}
+
+/// [`closed_loop`], keeping the joint reference at trajectory time `probe_s` (s), with
+/// `stalls`.
+fn closed_loop_probed<const N: usize>(
+    sc: &Scenario,
+    law: &str,
+    duration_s: f64,
+    settle_s: f64,
+    probe_s: f64,
+    stalls: Option<Stalls>,
+) -> Run {
     let mut sc = sc.clone();
     sc.controller.law = law.to_string();
     let model = sc.robot.chain.clone().into_model::<N>().unwrap();
@@ -96,10 +116,24 @@ fn closed_loop_probed<const N: usize>(sc: &Scenario, law: &str, duration_s: f64,
     let mut plant = Plant::new(model, cfg, p.q_start);
     let dt = 1.0 / sc.rate_hz;
     let (mut run, mut forces) = (Run::default(), Vec::new());
+    let stalled = |k: usize| stalls.is_some_and(|s| k > 1000 && k % s.every < s.len);
+    let mut before_stall: Option<Measured<N>> = None;
     for k in 0..(duration_s / dt) as usize {
+        if stalled(k) {
+            plant.step(dt);
+            continue;
+        }
         let (q, qd) = plant.measured();
         let force = -sc.wall.normal * plant.contact_force_n();
-        let out = ctl.step(k as f64 * dt, Some(&Measured { q, qd, force, safe_stop: false }));
+        let mut m = Measured { q, qd, force, safe_stop: false };
+        // The first tick after a stall answers the state from before it (the hardware
+        // side had not published since), so the law works on a state `len` periods old.
+        if let (Some(s), Some(b), true) = (stalls, before_stall, k > 0 && stalled(k - 1)) {
+            // Taken a period before the stall began: `len + 1` periods old.
+            m = if s.predict { b.predicted((s.len + 1) as f64 * dt, dt) } else { b };
+        }
+        before_stall = Some(m);
+        let out = ctl.step(k as f64 * dt, Some(&m));
         if out.phase == phase::RUNNING && k as f64 * dt > settle_s {
             let (pos, rot) = ctl.end_effector(&q);
             run.tip_max_m = run.tip_max_m.max((pos - out.ee_ref).length());
@@ -114,7 +148,7 @@ fn closed_loop_probed<const N: usize>(sc: &Scenario, law: &str, duration_s: f64,
         if out.phase == phase::RUNNING && run.q_d_at_probe.is_none() && out.t_traj_s >= probe_s {
             run.q_d_at_probe = Some(out.q_d.iter().copied().collect());
         }
-        let cmd = rtbot::closed_loop::torque_command(&out);
+        let cmd = rtbot::closed_loop::command(&out, &m, &sc.controller);
         run.rejected += usize::from(plant.accept(&cmd, dt).is_err());
         plant.step(dt);
         if plant.take_failure() || run.rejected > 100 {
@@ -175,7 +209,7 @@ fn check_joint_moves<const N: usize>(name: &str) {
         sc.trajectory.joint_move(end_of_first_move - 1e-9).expect("the task starts with a joint-space move").to;
     assert!(sc.trajectory.joint_move(end_of_first_move + 0.1).is_none(), "{name}: a hold follows");
     for law in LAWS {
-        let r = closed_loop_probed::<N>(&sc, law, 12.0, 1.0, end_of_first_move);
+        let r = closed_loop_probed::<N>(&sc, law, 12.0, 1.0, end_of_first_move, None);
         println!(
             "{name} {law}: tip max {:.1} um, orientation max {:.4} deg, joints max {:.4} deg over {} joint-move ticks",
             r.tip_max_m * 1e6,
@@ -209,6 +243,45 @@ fn check_joint_moves<const N: usize>(name: &str) {
 fn every_law_follows_joint_space_moves_on_the_6_and_7_joint_arms() {
     check_joint_moves::<6>("ur5-joint-moves.toml");
     check_joint_moves::<7>("panda-joint-moves.toml");
+}
+
+/// A 9 ms stall of both processes every 1.5 s, through the joint-space moves and the
+/// Cartesian move between them, with torque and with impedance commands: every law stays
+/// within the targets, because its first tick after a stall answers the old state
+/// carried forward to now; answering the old state as it was throws the arm off its
+/// path (so the stalls are real).
+fn check_stalls<const N: usize>(name: &str) {
+    let (predicted, as_it_was) =
+        (Stalls { every: 1500, len: 9, predict: true }, Stalls { every: 1500, len: 9, predict: false });
+    for mode in [ControlMode::Torque, ControlMode::Impedance] {
+        let mut sc = scenario(name);
+        sc.controller.mode = mode;
+        for law in LAWS {
+            let r = closed_loop_probed::<N>(&sc, law, 8.0, 1.0, f64::INFINITY, Some(predicted));
+            let old = closed_loop_probed::<N>(&sc, law, 8.0, 1.0, f64::INFINITY, Some(as_it_was));
+            println!(
+                "{name} {law} {mode:?}, 9 ms stalls: tip {:.1} um / {:.4} deg (the old state as it was: {:.1} um / {:.4} deg)",
+                r.tip_max_m * 1e6,
+                r.rot_max_rad.to_degrees(),
+                old.tip_max_m * 1e6,
+                old.rot_max_rad.to_degrees()
+            );
+            assert!(r.running_ticks > 5_000 && r.rejected == 0, "{name} {law} {mode:?}: it ran ({r:?})");
+            assert!(r.tip_max_m < 0.2e-3, "{name} {law} {mode:?}: tip error {:.3} mm", r.tip_max_m * 1e3);
+            assert!(
+                r.rot_max_rad < 0.1f64.to_radians(),
+                "{name} {law} {mode:?}: {:.4} deg",
+                r.rot_max_rad.to_degrees()
+            );
+            assert!(old.tip_max_m > 3.0 * r.tip_max_m, "{name} {law} {mode:?}: the stalls left no trace");
+        }
+    }
+}
+
+#[test]
+fn through_stalls_an_old_state_carried_forward_keeps_every_law_on_its_path() {
+    check_stalls::<6>("ur5-joint-moves.toml");
+    check_stalls::<7>("panda-joint-moves.toml");
 }
 
 #[test]

@@ -9,7 +9,8 @@ use crate::joint_move::{JointMoveInterp, reference_at};
 use crate::law::{ControlLaw, Law, LawOutput};
 pub use crate::supervisor::HOLD_RAMP_S;
 use crate::supervisor::{Supervisor, SupervisorConfig};
-use contract::wire::{CommandFlags, CommandSample, StateSample, Status};
+use contract::scenario::ControlMode;
+use contract::wire::{CommandFlags, CommandSample, StateSample, Status, mode as wire_mode};
 use glam::{DQuat, DVec3};
 use robot::dynamics::Wrench;
 use robot::kinematics::{forward_kinematics, jacobian_from_fk};
@@ -27,6 +28,17 @@ pub struct Measured<const N: usize> {
     pub force: DVec3,
     /// The hardware is in safe stop.
     pub safe_stop: bool,
+}
+
+impl<const N: usize> Measured<N> {
+    /// The measurement carried `age_s` (s) forward at its velocity, `q + qd age_s`, when
+    /// it is older than `period_s` (a state from before a stall of the hardware side or
+    /// of the machine); as it is otherwise. The law then answers where the arm is now,
+    /// not where it was when the state was taken.
+    #[inline]
+    pub fn predicted(&self, age_s: f64, period_s: f64) -> Self {
+        if age_s > period_s { Measured { q: self.q + self.qd * age_s, ..*self } } else { *self }
+    }
 }
 
 impl<const N: usize> From<&StateSample> for Measured<N> {
@@ -56,7 +68,7 @@ pub struct Output<const N: usize> {
     pub qdd_d: JVec<N>,
     /// Feed-forward torque (N m).
     pub tau_ff: JVec<N>,
-    /// PD torque on the measured state (N m).
+    /// The law's feedback torque on the measured state (N m).
     pub tau_fb: JVec<N>,
     /// Wrench the feed-forward assumes (N, N m).
     pub wrench: Wrench,
@@ -77,25 +89,74 @@ pub struct Output<const N: usize> {
     pub ee: Option<(DVec3, DQuat)>,
 }
 impl<const N: usize> Output<N> {
+    /// The wire `mode` of this output's command: `HOLD` in a hold, `POSITION` for
+    /// position-controlled hardware, else the scenario's `[controller] mode`.
+    #[inline]
+    pub fn wire_mode(&self, mode: ControlMode, position_hw: bool) -> u32 {
+        match (self.hold, position_hw, mode) {
+            (true, ..) => wire_mode::HOLD,
+            (false, true, _) => wire_mode::POSITION,
+            (false, false, ControlMode::Torque) => wire_mode::TORQUE,
+            (false, false, ControlMode::Impedance) => wire_mode::IMPEDANCE,
+        }
+    }
+
     /// Fill the command sample's body from this output (the header, the times and the
     /// answered state are the outbox's): the joint targets, the feed-forward and
     /// feedback torques (no feedback for position hardware), the gains `kp`, `kd` of
     /// an impedance command, the wrench, the mode and the resume flag.
+    ///
+    /// An `IMPEDANCE` command about the `measured` state the law answered carries as
+    /// `tau_ff` [`impedance_feedforward`]: the law's torque there less the joint PD
+    /// there, so that the hardware applies the law's own torque at that state and its
+    /// joint stiffness acts on the motion since (for `clik_rnea_pd`, whose feedback is
+    /// that PD, it is the feed-forward itself); and as `tau_fb` that joint PD, so that
+    /// `tau_ff + tau_fb` is the law's torque, as in a torque command.
     #[inline]
-    pub fn write_command(&self, c: &mut CommandSample, mode: u32, gains: (&[f64; N], &[f64; N]), position_hw: bool) {
+    pub fn write_command(
+        &self,
+        c: &mut CommandSample,
+        mode: u32,
+        gains: (&[f64; N], &[f64; N]),
+        position_hw: bool,
+        measured: Option<&Measured<N>>,
+    ) {
         c.mode = mode;
         c.flags = if self.resume { CommandFlags::RESUME } else { CommandFlags::empty() };
+        let (tau_ff, tau_fb) = match measured {
+            Some(m) if mode == wire_mode::IMPEDANCE => {
+                let ff = impedance_feedforward(self, m, gains);
+                (ff, self.tau_ff + self.tau_fb - ff)
+            }
+            _ => (self.tau_ff, self.tau_fb),
+        };
         for i in 0..N {
             c.q_d[i] = self.q_d[i];
             c.qd_d[i] = self.qd_d[i];
             c.qdd_d[i] = self.qdd_d[i];
-            c.tau_ff[i] = self.tau_ff[i];
-            c.tau_fb[i] = if position_hw { 0.0 } else { self.tau_fb[i] };
+            c.tau_ff[i] = tau_ff[i];
+            c.tau_fb[i] = if position_hw { 0.0 } else { tau_fb[i] };
             c.kp[i] = gains.0[i];
             c.kd[i] = gains.1[i];
         }
         c.wrench_ff = self.wrench.to_array();
     }
+}
+
+/// The feed-forward torque (N m) of an impedance command that applies the law's torque
+/// `tau_ff + tau_fb` at the measured state `m` and the joint PD `kp`, `kd` about the
+/// motion since: `tau_ff + tau_fb - kp (q_d - q_m) - kd (qd_d - qd_m)`. The hardware
+/// adds `kp (q_d(a) - q) + kd (qd_d(a) - qd)` at its own rate, so the arm is held on
+/// the command's extrapolated motion also when the next command is late.
+#[inline]
+pub fn impedance_feedforward<const N: usize>(
+    out: &Output<N>,
+    m: &Measured<N>,
+    (kp, kd): (&[f64; N], &[f64; N]),
+) -> JVec<N> {
+    JVec::<N>::from_fn(|i, _| {
+        out.tau_ff[i] + out.tau_fb[i] - kp[i] * (out.q_d[i] - m.q[i]) - kd[i] * (out.qd_d[i] - m.qd[i])
+    })
 }
 
 /// Fixed settings of the step: the supervisor's and the configured law.

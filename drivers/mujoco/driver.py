@@ -7,8 +7,9 @@ commanded torques, publishes `rtbot/<prefix>/state` and notifies `state-ready`.
 
 Behaviour, as the Rust simulator (hardware-sim/src/{plant.rs,node.rs}):
 
-- TORQUE: apply tau_ff + tau_fb; IMPEDANCE: tau_ff + kp (q_d - q) + kd (qd_d - qd)
-  evaluated every substep with the current state; HOLD: brakes (the joints are held,
+- TORQUE: apply tau_ff + tau_fb; IMPEDANCE: tau_ff + kp (q_d(a) - q) + kd (qd_d(a) - qd)
+  evaluated every substep with the current state, about the command's motion
+  extrapolated over the time a since its receipt (`extrapolate`); HOLD: brakes (the joints are held,
   motion decays with a 5 ms time constant, no torque). POSITION is not served
   (rejected, counted as unknown_code), as by the simulator.
 - Every substep the torque moves toward its target by at most
@@ -71,6 +72,25 @@ MAGIC = 0x31425452  # "RTB1" little-endian
 MAX_JOINTS = 12
 KIND_COMMAND, KIND_STATE = 1, 2
 MODE_HOLD, MODE_TORQUE, MODE_IMPEDANCE, MODE_POSITION = 0, 1, 2, 3
+# How long an impedance command's desired motion is extrapolated (s); docs/contract.md.
+EXTRAPOLATE_MAX_S = 0.1
+
+
+def on_grid(clock_ns, release_ns, period_ns):
+    """The first time at or after clock_ns a whole number of periods from release_ns."""
+    if clock_ns <= release_ns:
+        return release_ns - (release_ns - clock_ns) // period_ns * period_ns
+    return release_ns + -(-(clock_ns - release_ns) // period_ns) * period_ns
+
+
+def extrapolate(q_d, qd_d, qdd_d, age_s):
+    """An impedance command's desired position and velocity age_s after its receipt
+    (docs/contract.md, IMPEDANCE): q_d + qd_d a + qdd_d a^2 / 2 and qd_d + qdd_d a, a at
+    most EXTRAPOLATE_MAX_S, the velocity 0 beyond it."""
+    a = min(max(age_s, 0.0), EXTRAPOLATE_MAX_S)
+    q = q_d + qd_d * a + qdd_d * (0.5 * a * a)
+    qd = np.zeros_like(qd_d) if age_s > EXTRAPOLATE_MAX_S else qd_d + qdd_d * a
+    return q, qd
 FLAG_RESUME, FLAG_FINAL = 1, 2
 ST_SAFE_STOP, ST_CONTACT, ST_WATCHDOG, ST_REJECTED, ST_SATURATED, ST_WAITING = 1, 2, 4, 8, 16, 32
 REJECT_NAMES = ["bad_magic", "contract_version", "model_hash", "wrong_kind", "joint_count",
@@ -289,6 +309,7 @@ class MujocoPlant:
         self.target = ("hold",)
         self.last_total = None
         self.periods_since_accept = 0
+        self.accepted_at_s = 0.0
         self.safe_stop = self.watchdog_tripped = self.saturated = False
         self.waiting = True
         self.safe_stop_events = 0
@@ -316,7 +337,7 @@ class MujocoPlant:
             target = ("torque", np.array(c.tau_ff[:n]) + np.array(c.tau_fb[:n]))
         elif c.mode == MODE_IMPEDANCE:
             target = ("impedance", np.array(c.tau_ff[:n]), np.array(c.kp[:n]), np.array(c.kd[:n]),
-                      np.array(c.q_d[:n]), np.array(c.qd_d[:n]))
+                      np.array(c.q_d[:n]), np.array(c.qd_d[:n]), np.array(c.qdd_d[:n]))
         else:
             return "unknown_code"
         if target[0] == "torque" and self.last_total is not None:
@@ -325,6 +346,7 @@ class MujocoPlant:
                 return "torque_rate"
         self.last_total = target[1] if target[0] == "torque" else None
         self.periods_since_accept = 0
+        self.accepted_at_s = self.d.time
         self.waiting = False
         self.target = target
         return None
@@ -372,8 +394,9 @@ class MujocoPlant:
         if t[0] == "torque":
             wanted_raw = t[1]
         else:
-            _, tau_ff, kp, kd, q_d, qd_d = t
-            wanted_raw = tau_ff + kp * (q_d - d.qpos) + kd * (qd_d - d.qvel)
+            _, tau_ff, kp, kd, q_d, qd_d, qdd_d = t
+            q_a, qd_a = extrapolate(q_d, qd_d, qdd_d, d.time - self.accepted_at_s)
+            wanted_raw = tau_ff + kp * (q_a - d.qpos) + kd * (qd_a - d.qvel)
         lim = self.info.effort
         wanted = np.clip(wanted_raw, -lim, lim)
         max_step = self.info.torque_rate_limit * dt
@@ -780,6 +803,20 @@ def main(argv=None) -> int:
             else:
                 reject(why)
         fresh = False
+        if newest is not None and args.clock == "controller" and last_cmd is not None and not plant.safe_stop:
+            # Catch-up (HardwareNode::catch_up): after a gap in this driver's own running,
+            # the periods before the new command's release run with the command in force,
+            # as an arm that kept running would have; the new one takes over from its
+            # release (the controller answers where the arm then is).
+            gap = max(0, min(newest.release_time_ns, now) - sim_clock) // period_ns
+            if gap >= 2:
+                if gap > 100:
+                    sim_clock = min(newest.release_time_ns, now) - 100 * period_ns
+                    gap = 100
+                for _ in range(gap):
+                    plant.step(period_s)
+                sim_clock += gap * period_ns
+                periods += gap
         if newest is not None:
             why = plant.accept(newest, period_s)
             if why is None:
@@ -797,6 +834,10 @@ def main(argv=None) -> int:
             plant.enter_safe_stop(True)
         if args.clock == "controller":
             if fresh:
+                # The clock onto the controller's release grid (the runner's on_grid):
+                # off it, every state's measured_at_ns would be early by the same
+                # fraction of a period.
+                sim_clock = on_grid(sim_clock, last_cmd.release_time_ns, period_ns)
                 target = max(last_cmd.release_time_ns + period_ns, sim_clock)
             elif now - last_step >= period_ns * 3 // 2:
                 target = now

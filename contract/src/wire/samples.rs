@@ -90,9 +90,11 @@ pub struct CommandSample {
     pub qd_d: [f64; super::MAX_JOINTS],
     /// Desired joint accelerations (rad/s^2).
     pub qdd_d: [f64; super::MAX_JOINTS],
-    /// Feed-forward torque `RNEA(q_d, qd_d, qdd_d) + J^T w` (N m).
+    /// The law's feed-forward torque (N m); in `IMPEDANCE` mode its whole torque at the
+    /// answered state less the joint PD there (`docs/contract.md`).
     pub tau_ff: [f64; super::MAX_JOINTS],
-    /// The controller's PD torque on the measured state (N m); applied in `TORQUE` mode.
+    /// The law's feedback torque on the measured state (N m); applied in `TORQUE` mode;
+    /// in `IMPEDANCE` the joint PD at the answered state, not applied.
     pub tau_fb: [f64; super::MAX_JOINTS],
     /// Proportional gains (N m/rad); used in `IMPEDANCE` mode.
     pub kp: [f64; super::MAX_JOINTS],

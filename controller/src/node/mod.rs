@@ -37,7 +37,7 @@ use contract::ports::{Ipc, Svc, wait_event};
 use contract::scenario::{ControlMode, Scenario};
 use contract::wire::{
     self, CommandSample, Expect, OperatorSample, ProcessInfo, Ranges, StateSample, TelemetryFlags, TelemetrySample,
-    mode, stop_cause,
+    stop_cause,
 };
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::publisher::Publisher;
@@ -208,10 +208,7 @@ fn open_outbox<const N: usize>(
         seq_tel: 0,
         kp: std::array::from_fn(|i| c.kp[i]),
         kd: std::array::from_fn(|i| c.kd[i]),
-        cmd_mode: match s.mode {
-            ControlMode::Torque => mode::TORQUE,
-            ControlMode::Impedance => mode::IMPEDANCE,
-        },
+        control_mode: s.mode,
         deadline_ns: timing.deadline_ns,
         rate_hz: timing.rate_hz,
         planned_duration_s: timing.duration_s,
@@ -220,6 +217,10 @@ fn open_outbox<const N: usize>(
         last_answered: None,
     })
 }
+
+/// The longest a state is carried forward (s), as long as the hardware extrapolates an
+/// impedance command's motion.
+pub const PREDICT_MAX_S: f64 = 0.1;
 
 impl<const N: usize> ControllerNode<N> {
     /// Check the options and the scenario (preflight before anything moves), build the
@@ -335,15 +336,20 @@ impl<const N: usize> ControllerNode<N> {
             (ClockMode::Hardware, None) => wake,
             (ClockMode::Controller, _) => release,
         };
-        let out = self.ctl.step(t_s, fresh.as_ref().map(|f| &f.measured));
+        let law_state = fresh.as_ref().map(|f| self.law_state(f, release));
+        let step_start = now_ns();
+        let out = self.ctl.step(t_s, law_state.as_ref());
         let compute_done = now_ns();
+        self.hist.step.saturating_record(compute_done.saturating_sub(step_start).max(1));
         // A remote hardware side gets commands only in answer to a fresh state.
         let published = if self.outbox.remote_hw && fresh.is_none() {
             now_ns()
         } else {
-            self.outbox.send_command(&out, tick, release, fresh.as_ref(), self.states.position_hardware())
+            let answered = fresh.as_ref().zip(law_state.as_ref());
+            self.outbox.send_command(&out, tick, release, answered, self.states.position_hardware())
         };
-        let m = self.measure(&out, wake, fresh.as_ref());
+        let predicted = fresh.as_ref().zip(law_state.as_ref()).is_some_and(|(f, l)| f.measured != *l);
+        let m = self.measure(&out, wake, fresh.as_ref(), predicted);
         self.last_measured = fresh.map(|f| f.measured);
         let record = self.account(&out, &m, tick, state_flags, (release, wake, compute_done, published), fresh);
         self.outbox.send_telemetry(&out, &record, &self.counters);
@@ -410,14 +416,41 @@ impl<const N: usize> ControllerNode<N> {
         }
     }
 
+    /// What the law answers for the fresh state `f` at the tick's `release` (ns). In the
+    /// controller clock of a local hardware side, a state older than a period at the
+    /// release (the hardware side or the machine stalled; the hardware waits up to 1.5
+    /// periods for a late command, so a late wake-up alone does not age it; or the
+    /// scenario's `transport_delay_periods` is 2 or more) is carried forward to the
+    /// release, by at most [`PREDICT_MAX_S`]: the hardware ran its own gap with the
+    /// command in force, so the arm is there. In the hardware clock the hardware applies
+    /// the answer from the state's own instant: the state as it is.
+    #[inline]
+    fn law_state(&self, f: &FreshState<N>, release: u64) -> Measured<N> {
+        if self.timing.clock != ClockMode::Controller || self.outbox.remote_hw {
+            return f.measured;
+        }
+        let age_s = (release.saturating_sub(f.measured_at_ns) as f64 * 1e-9).min(PREDICT_MAX_S);
+        f.measured.predicted(age_s, self.timing.period_ns as f64 * 1e-9)
+    }
+
     /// After the command is out: keep this tick's reference (for the instant of its
     /// wake-up), then the measured tip pose and the tracking errors against the
-    /// reference at the instant the state describes ([`tracking`]).
+    /// reference at the instant the state describes ([`tracking`]); `predicted`: the law
+    /// answered the state carried forward, so its tip is not the measured one.
     #[inline]
-    fn measure(&mut self, out: &Output<N>, wake: u64, fresh: Option<&FreshState<N>>) -> Measurement<N> {
+    fn measure(
+        &mut self,
+        out: &Output<N>,
+        wake: u64,
+        fresh: Option<&FreshState<N>>,
+        predicted: bool,
+    ) -> Measurement<N> {
         self.refs.push(RefPoint { t_ns: wake, pos: out.ee_ref, rot: out.ee_ref_rot, q_d: out.q_d, held: out.hold });
         let Some(f) = fresh else { return Measurement::none() };
-        let (pos, rot) = out.ee.unwrap_or_else(|| self.ctl.end_effector(&f.measured.q));
+        let (pos, rot) = match out.ee {
+            Some(ee) if !predicted => ee,
+            _ => self.ctl.end_effector(&f.measured.q),
+        };
         let errors = self.refs.at(f.measured_at_ns).map(|r| tracking::errors(&r, pos, rot, &f.measured.q));
         Measurement { fresh: Some(*f), ee: pos, ee_rot: rot, errors }
     }
@@ -527,7 +560,7 @@ impl<const N: usize> ControllerNode<N> {
         );
         let us = |ns: u64| ns as f64 / 1e3;
         println!(
-            "controller: {} ticks ({} waiting for the hardware's first state), {} deadline misses, {} overruns, {} stale-state ticks, {} rejected states{}; wake p50 {:.1} us p99 {:.1} us max {:.1} us; compute p50 {:.2} us",
+            "controller: {} ticks ({} waiting for the hardware's first state), {} deadline misses, {} overruns, {} stale-state ticks, {} rejected states{}; wake p50 {:.1} us p99 {:.1} us max {:.1} us; compute p50 {:.2} us (the step {:.2} us)",
             c.ticks,
             c.waiting_ticks,
             c.deadline_misses,
@@ -539,6 +572,7 @@ impl<const N: usize> ControllerNode<N> {
             us(self.hist.wake.value_at_quantile(0.99)),
             us(self.hist.wake.max()),
             us(self.hist.compute.value_at_quantile(0.5)),
+            us(self.hist.step.value_at_quantile(0.5)),
         );
     }
 }

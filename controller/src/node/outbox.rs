@@ -4,8 +4,9 @@
 use super::intake::FreshState;
 use super::stats::Counters;
 use super::tracking::Errors;
-use crate::step::Output;
+use crate::step::{Measured, Output};
 use contract::ports::{Svc, publish_in_place};
+use contract::scenario::ControlMode;
 use contract::wire::{
     CommandFlags, CommandSample, Expect, Header, ProcessInfo, TelemetryFlags, TelemetrySample, kind, mode, phase,
 };
@@ -66,8 +67,8 @@ pub(crate) struct Outbox<const N: usize> {
     pub seq_tel: u64,
     pub kp: [f64; N],
     pub kd: [f64; N],
-    /// `TORQUE` or `IMPEDANCE`, from the scenario.
-    pub cmd_mode: u32,
+    /// Torque or impedance commands, from the scenario.
+    pub control_mode: ControlMode,
     pub deadline_ns: u64,
     pub rate_hz: f64,
     pub planned_duration_s: f64,
@@ -82,25 +83,22 @@ pub(crate) struct Outbox<const N: usize> {
 impl<const N: usize> Outbox<N> {
     /// Publish the tick's command and wake the hardware; returns its publish time (ns),
     /// which decides the deadline. Position-controlled hardware gets position commands
-    /// (the feed-forward torque is computed and reported, not applied).
+    /// (the feed-forward torque is computed and reported, not applied). `answered`: the
+    /// fresh state the command answers and the measurement the law worked on (that
+    /// state, carried forward when it was old: [`Measured::predicted`]).
     #[inline]
     pub fn send_command(
         &mut self,
         out: &Output<N>,
         tick: u64,
         release_ns: u64,
-        answers: Option<&FreshState<N>>,
+        answered: Option<(&FreshState<N>, &Measured<N>)>,
         position_hw: bool,
     ) -> u64 {
+        let answers = answered.map(|(f, _)| f);
         self.seq_cmd += 1;
         let (seq, hash, sender, deadline) = (self.seq_cmd, self.published_hash, self.sender, self.deadline_ns);
-        let cmd_mode = if out.hold {
-            mode::HOLD
-        } else if position_hw {
-            mode::POSITION
-        } else {
-            self.cmd_mode
-        };
+        let cmd_mode = out.wire_mode(self.control_mode, position_hw);
         let (expect, kp, kd) = (&self.expect, &self.kp, &self.kd);
         if let Some(f) = answers {
             self.last_answered = Some((f.sequence, f.publish_ns));
@@ -117,7 +115,7 @@ impl<const N: usize> Outbox<N> {
             c.header.model_hash = hash;
             c.header.sequence = seq;
             c.header.tick = tick;
-            out.write_command(c, cmd_mode, (kp, kd), position_hw);
+            out.write_command(c, cmd_mode, (kp, kd), position_hw, answered.map(|(_, m)| m));
             c.release_time_ns = release_hw;
             c.deadline_ns = release_ns + deadline;
             c.answers_state_sequence = answers.map_or(0, |f| f.sequence);

@@ -44,6 +44,7 @@ pub(crate) fn document<const N: usize>(cx: &ReportContext<N>, c: &Counters, h: &
         "latency": {
             "wake": summary(&h.wake),
             "compute": summary(&h.compute),
+            "step": summary(&h.step),
             "state_age": summary(&h.state_age),
             "round_trip": summary(&h.round_trip),
         },

@@ -10,6 +10,8 @@ pub(crate) struct Histograms {
     pub wake: Histogram<u64>,
     /// State intake + step.
     pub compute: Histogram<u64>,
+    /// The step alone (the supervisor and the law: IK, dynamics, feedback).
+    pub step: Histogram<u64>,
     /// Age of the state used, at wake-up.
     pub state_age: Histogram<u64>,
     /// State publish to the answering command's publish.
@@ -19,7 +21,7 @@ pub(crate) struct Histograms {
 impl Histograms {
     pub fn new() -> Result<Self, hdrhistogram::CreationError> {
         let h = contract::latency::histogram;
-        Ok(Histograms { wake: h()?, compute: h()?, state_age: h()?, round_trip: h()? })
+        Ok(Histograms { wake: h()?, compute: h()?, step: h()?, state_age: h()?, round_trip: h()? })
     }
 }
 

@@ -97,8 +97,8 @@ pub fn command_schema() -> Vec<u8> {
         "q_d": nums("desired q (rad)"),
         "qd_d": nums("desired qd (rad/s)"),
         "qdd_d": nums("desired qdd (rad/s^2)"),
-        "tau_ff": nums("feed-forward torque RNEA + J^T w (N m)"),
-        "tau_fb": nums("PD torque on the measured state (N m)"),
+        "tau_ff": nums("feed-forward torque as sent (N m; in impedance mode the law's torque at the answered state less the joint PD there, docs/contract.md)"),
+        "tau_fb": nums("the law's feedback torque on the measured state (N m)"),
     });
     schema("rtbot.Command", "The controller's command, one per tick", p)
 }
