@@ -16,6 +16,13 @@
 //! (`docs/robots.md`). Targets: 0.7 / 0.8 us and
 //! 0.35 / 0.40 us; Pinocchio 4.1: J + 3x3 solve + RNEA 1.27-1.30 us, RNEA 0.80 us.
 //!
+//! `ur5/step/<law>`, `panda/step/<law>`: `Controller::step` with each registered law on
+//! `ur5-pose-line` / `panda-pose-line` (the law objects of the real-time loop), RUNNING.
+//! Medians on 2026-12-22 (a slower hour: pose tick 912 / 978 ns, seed arm tick 543 ns):
+//! ur5 clik_rnea_pd 1.78 us, computed_torque 1.58 us, cartesian_impedance 1.77 us; panda
+//! 1.69, 2.05 and 2.51 us. In the loop the same day (`controller.json` `latency.step`,
+//! `scripts/laws.sh`): 2.4-3.7 us.
+//!
 //! `rtbot bench` measures the same tick per call (median and tail over 1e6 ticks);
 //! criterion gives the mean cost of a call in a tight loop.
 
@@ -56,8 +63,9 @@ fn controller<const N: usize>(sc: &Scenario) -> (Controller<N>, JVec<N>) {
     (prepared.controller, prepared.q_start)
 }
 
-/// Whole tick in the RUNNING phase with perfect tracking (measured = last reference).
-fn bench_tick<const N: usize>(c: &mut Criterion, group: &str, sc: &Scenario) {
+/// The controller of `sc` in the RUNNING phase with perfect tracking (measured = last
+/// reference): it, the measurement and the next tick.
+fn into_running<const N: usize>(sc: &Scenario) -> (Controller<N>, Measured<N>, u64, JVec<N>) {
     let (mut ctl, q0) = controller::<N>(sc);
     let dt = 1e-3;
     let mut m = Measured { q: q0, qd: JVec::<N>::zeros(), force: DVec3::new(10.0, 0.0, 0.0), safe_stop: false };
@@ -70,6 +78,34 @@ fn bench_tick<const N: usize>(c: &mut Criterion, group: &str, sc: &Scenario) {
         k += 1;
     }
     assert_eq!(ctl.phase(), contract::wire::phase::RUNNING);
+    (ctl, m, k, q0)
+}
+
+/// `Controller::step` of every registered law on the scenario `name` (the law objects
+/// the real-time loop runs), in the RUNNING phase.
+fn bench_law_steps<const N: usize>(c: &mut Criterion, arm: &str, name: &str) {
+    let mut g = c.benchmark_group(format!("{arm}/step"));
+    for law in controller::law::LAWS {
+        let mut sc = scenario(name);
+        sc.controller.law = law.to_string();
+        let (mut ctl, mut m, mut k, _) = into_running::<N>(&sc);
+        g.bench_function(*law, |b| {
+            b.iter(|| {
+                let out = ctl.step(black_box(k as f64 * 1e-3), Some(black_box(&m)));
+                m.q = out.q_d;
+                m.qd = out.qd_d;
+                k += 1;
+                out.tau_ff
+            })
+        });
+    }
+    g.finish();
+}
+
+/// Whole tick in the RUNNING phase with perfect tracking (measured = last reference).
+fn bench_tick<const N: usize>(c: &mut Criterion, group: &str, sc: &Scenario) {
+    let (mut ctl, mut m, mut k, q0) = into_running::<N>(sc);
+    let dt = 1e-3;
     let mut g = c.benchmark_group(group);
     g.bench_function("tick", |b| {
         b.iter(|| {
@@ -252,6 +288,8 @@ fn ticks(c: &mut Criterion) {
     let panda = urdf::<7>("panda-like.urdf", Some("panda_hand_tcp"));
     let q_panda = JVec::<7>::from_column_slice(&[0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8]);
     bench_pose_tick(c, "panda", panda, q_panda);
+    bench_law_steps::<6>(c, "ur5", "ur5-pose-line.toml");
+    bench_law_steps::<7>(c, "panda", "panda-pose-line.toml");
     let arm = scenario("default.toml");
     let snake = scenario("snake-bench.toml");
     bench_tick::<3>(c, "arm", &arm);

@@ -33,20 +33,22 @@ run() {
     echo "| $name | no report (see $name.log) |"
     return
   fi
-  jq -r --arg name "$name" '
+  local step
+  step=$(jq -r '(.latency.step.p50_ns // 0) / 1000 * 100 | round / 100' "$out/$name/controller.json" 2>/dev/null || echo "?")
+  jq -r --arg name "$name" --arg step "$step" '
     def r(x; n): (x * pow(10; n) | round) / pow(10; n);
     "| \($name) | \(.verdict) | \(r(.tracking.ee_error_max_m * 1e3; 3)) / \(r(.tracking.ee_error_rms_m * 1e3; 3)) | "
     + "\(r(.tracking.orientation_error_max_rad * 57.29577951308232; 4)) | "
     + "\(if (.tracking.joint_move_samples // 0) > 0 then r(.tracking.joint_move_error_max_rad * 57.29577951308232; 4) else "-" end) | "
     + "\(if .contact_force.samples > 0 then "\(r(.contact_force.mean_n; 3)) +/- \(r(.contact_force.std_n; 3))" else "-" end) | "
-    + "\(.deadline_misses) of \(.ticks) | \(r(.latency.compute.p50_ns / 1000; 2)) | \(.waiting_ticks // 0) | "
+    + "\(.deadline_misses) of \(.ticks) | \(r(.latency.compute.p50_ns / 1000; 2)) / \($step) | \(.waiting_ticks // 0) | "
     + "\(.verdict_reasons | join("; ")) |"' "$r"
 }
 
 {
   echo "Every law, three processes, $hardware, $duration s each, release, $(date -u +%Y-%m-%dT%H:%MZ), $(nproc) cores"
   echo
-  echo "| run | verdict | tip max / rms (mm) | orientation max (deg) | joint-space moves: joints max (deg) | force (N) | deadline misses | compute p50 (us) | waiting ticks | reasons |"
+  echo "| run | verdict | tip max / rms (mm) | orientation max (deg) | joint-space moves: joints max (deg) | force (N) | deadline misses | compute p50: tick / step (us) | waiting ticks | reasons |"
   echo "|---|---|---|---|---|---|---|---|---|---|"
   run seed-arm-default config/scenarios/default.toml
   for s in "${scenarios[@]}"; do
