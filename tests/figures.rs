@@ -76,8 +76,9 @@ fn figures(dir: &Path, extra: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_rtbot")).arg("figures").arg(dir).args(extra).output().unwrap()
 }
 
-const EXPECTED: [&str; 11] = [
+const EXPECTED: [&str; 12] = [
     "rt_ee_path",
+    "rt_ee_path_3d",
     "rt_joint_angles",
     "rt_torques",
     "rt_contact_force",

@@ -1,7 +1,7 @@
 //! Figures of a real-time run folder, from the monitor's `samples.csv` (and the tick
 //! rate from `report.json`), and the `rtbot figures RUN_DIR` command that redraws them.
 
-use super::{Figure, LinePlot, SIZE, Series, histogram_ns, percentile_plot, save};
+use super::{Figure, LinePlot, Plot3d, SIZE, Series, Series3, Style, histogram_ns, percentile_plot, save};
 use anyhow::{Context, Result, bail};
 use contract::wire::TelemetryFlags;
 use monitor::record::measured_column;
@@ -115,6 +115,7 @@ pub fn run_figures_with_rate(run_dir: &Path, fallback_rate_hz: Option<f64>) -> R
     let t = tab.need("t_s")?;
     let caption = caption(run_dir);
     let mut out = ee_path(run_dir, &tab, t)?;
+    out.extend(ee_path_3d(run_dir, &tab, &caption)?);
     out.extend(joint_and_task(run_dir, &tab, t, &caption)?);
     out.extend(joint_error(run_dir, &tab, t, &caption)?);
     out.extend(latencies(run_dir, &tab, rate, deadline_us)?);
@@ -156,6 +157,38 @@ fn ee_path(run_dir: &Path, tab: &Table, t: &[f64]) -> Result<Vec<PathBuf>> {
         }
     }
     Ok(out)
+}
+
+/// The tip's path in 3-D against its reference (`rt_ee_path_3d`), from the rows that
+/// measured it (a row without a fresh state has no tip).
+fn ee_path_3d(run_dir: &Path, tab: &Table, caption: &[String]) -> Result<Vec<PathBuf>> {
+    let cols = |stem: &str| ["x", "y", "z"].map(|a| tab.get(&format!("{stem}_{a}")));
+    let ([Some(rx), Some(ry), Some(rz)], [Some(ex), Some(ey), Some(ez)]) = (cols("ee_ref"), cols("ee")) else {
+        return Ok(Vec::new());
+    };
+    let points = |x: &[f64], y: &[f64], z: &[f64]| -> Vec<[f64; 3]> {
+        (0..tab.rows).map(|i| [x[i], y[i], z[i]]).filter(|p| p.iter().all(|v| v.is_finite())).collect()
+    };
+    let mut p = Plot3d {
+        title: "End-effector path in 3-D: reference (dashed) and measured".into(),
+        labels: ["x (m)".into(), "y (m)".into(), "z (m)".into()],
+        notes: caption.to_vec(),
+        ..Default::default()
+    };
+    let color = |i| Some(super::color(i));
+    p.series.push(Series3 {
+        name: "reference".into(),
+        points: points(rx, ry, rz),
+        style: Style::Dashed(2),
+        color: color(0),
+    });
+    p.series.push(Series3 {
+        name: "measured".into(),
+        points: points(ex, ey, ez),
+        style: Style::Line(2),
+        color: color(1),
+    });
+    save(run_dir, "rt_ee_path_3d", (900, 800), &Figure::ThreeD(p))
 }
 
 /// What ran, for the figures' notes: the control law (`controller.json`).
