@@ -6,6 +6,7 @@ mod common;
 use common::*;
 use serde_json::{Value, json};
 use std::collections::HashMap;
+use std::io::ErrorKind;
 use std::net::TcpStream;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -70,8 +71,9 @@ fn a_client_gets_the_run_live_and_a_stalled_one_does_not_grow_the_monitor() {
     let monitor_args = ["--scenario", &sc, "--prefix", &p, "--run-dir", &d, "--view", "none", "--no-lock-memory"];
     // Every sample live (the default is 100 Hz per stream), so that the stalled client
     // below is offered the full stream.
-    let mon = spawn("monitor", &[&monitor_args[..], &["--foxglove", &addr, "--foxglove-hz", "1000"]].concat());
-    let _ctl = controller_in(&sc, &p, "30", &[]);
+    let mon_out = dir.with_extension("monitor.out");
+    let mut mon = monitor_to(&[&monitor_args[..], &["--foxglove", &addr, "--foxglove-hz", "1000"]].concat(), &mon_out);
+    let mut ctl = controller_in(&sc, &p, "30", &[]);
 
     let mut ws = connect(port);
     let topics = ["/telemetry", "/joint_states", "/tf", "/robot_description"];
@@ -84,6 +86,7 @@ fn a_client_gets_the_run_live_and_a_stalled_one_does_not_grow_the_monitor() {
     subscribe(&mut stalled, &all, &every);
     let rss0 = rss_kb(mon.pid());
 
+    let (me, stalled_at) = (ws.get_ref().local_addr().unwrap(), stalled.get_ref().local_addr().unwrap());
     let (mut counts, mut ticks, mut urdf) = (HashMap::<u32, u64>::new(), Vec::new(), String::new());
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(10) {
@@ -112,5 +115,43 @@ fn a_client_gets_the_run_live_and_a_stalled_one_does_not_grow_the_monitor() {
     // The stalled client was sent about 3 kB per tick for 10 s (30 MB); the server keeps
     // at most its backlog of 1024 messages for it.
     assert!(grown_kb < 12_000, "the monitor grew by {grown_kb} kB with a stalled client");
+
+    // The run ends; the reading client takes everything until the monitor closes it.
+    ctl.signal(libc::SIGINT);
+    let mut received: u64 = counts.values().sum();
+    let t1 = Instant::now();
+    while t1.elapsed() < Duration::from_secs(60) {
+        match ws.read() {
+            Ok(m) => received += u64::from(matches!(m, Message::Binary(b) if b[0] == 1)),
+            Err(tungstenite::Error::Io(e)) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {}
+            Err(_) => break,
+        }
+    }
+    assert!(mon.wait_timeout(Duration::from_secs(60)).is_some(), "the monitor ended");
+    let out = std::fs::read_to_string(&mon_out).unwrap();
+    let (reader, slow) = (client_count(&out, me), client_count(&out, stalled_at));
+    eprintln!("relay: reading client {reader:?} (received {received}); stalled client {slow:?}");
+    for c in [reader, slow] {
+        assert_eq!(c[0], c[1] + c[2] + c[3], "offered = written + dropped + unsent: {c:?}");
+    }
+    assert_eq!(reader[1], received, "every sample written to the reading client arrived");
+    // Unsent: its backlog of 1024, and the one being written when it was closed.
+    assert!(slow[2] > 0 && slow[3] <= 1025, "the stalled client's oldest were dropped, counted: {slow:?}");
+    assert!(slow[2] > reader[2], "the stalled client lost more than the reading one");
     drop(stalled);
+}
+
+fn monitor_to(args: &[&str], out: &std::path::Path) -> Proc {
+    let mut c = std::process::Command::new(exe());
+    c.arg("monitor").args(args).current_dir(root());
+    Proc::spawn("monitor", c, &Output::File(out.to_path_buf())).expect("start the monitor")
+}
+
+/// `[offered, written, dropped, unsent]` of the monitor's line for the live client at `peer`.
+fn client_count(out: &str, peer: std::net::SocketAddr) -> [u64; 4] {
+    let tag = format!("monitor: live client {peer}: ");
+    let line = out.lines().find_map(|l| l.strip_prefix(&tag)).unwrap_or_else(|| panic!("no `{tag}` in:\n{out}"));
+    let nums: Vec<u64> = line.split(|c: char| !c.is_ascii_digit()).filter_map(|w| w.parse().ok()).collect();
+    // offered, written, dropped, (the backlog's size), unsent
+    [nums[0], nums[1], nums[2], nums[4]]
 }

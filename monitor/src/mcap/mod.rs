@@ -13,12 +13,15 @@
 //! - [`scene`]: the arm line and the contact-force arrow.
 //! - [`writer`]: the recorder of the thread.
 //! - [`live`]: which samples the live server gets (`--foxglove-hz`, 100 Hz per stream).
+//! - [`relay`]: the live server's front door, which bounds and counts per client what
+//!   a slow client is not sent.
 
 pub mod clock;
 pub mod frames;
 pub mod from_csv;
 pub mod live;
 pub mod messages;
+pub mod relay;
 pub mod scene;
 pub mod writer;
 
@@ -44,8 +47,8 @@ pub const FILE_NAME: &str = "run.mcap";
 pub const DEFAULT_LIVE_ADDR: &str = "127.0.0.1:8765";
 /// Samples the queue to the recorder holds (about 3.4 MB; 1.3 s of a 1 kHz run).
 pub const QUEUE_EVENTS: usize = 4096;
-/// Messages the live server keeps per client before it drops that client's oldest
-/// (the SDK's outbox): at most about 1 MB per client at this project's message sizes.
+/// Messages the SDK's server keeps per client (its outbox, between it and the client's
+/// [`relay`], which reads it at once; the relay's own bound is [`relay::BACKLOG`]).
 pub const LIVE_BACKLOG: usize = 1024;
 
 enum Msg {
@@ -68,12 +71,18 @@ pub struct Summary {
     pub live_skipped: u64,
     /// The live view's rate per stream (Hz).
     pub live_hz: f64,
+    /// Per live client, what its relay was offered, wrote and dropped.
+    pub live_clients: Vec<relay::ClientCount>,
+    /// Live clients refused because the SDK's server could not be reached.
+    pub live_refused: u64,
 }
 
-/// The live view: its own recorder (a context without a file), its server, its share.
+/// The live view: its own recorder (a context without a file), its server behind the
+/// relay, its share.
 struct Live {
     rec: Recorder,
     server: WebSocketServerHandle,
+    relay: relay::Relay,
     share: live::Decimator,
 }
 
@@ -111,16 +120,25 @@ impl ServerListener for LateJoiner {
     }
 }
 
-fn start_server(rec: &Recorder, addr: &str) -> Result<WebSocketServerHandle, String> {
+/// The SDK's server on a loopback port of its own, and the relay on `addr` in front.
+fn start_server(rec: &Recorder, addr: &str) -> Result<(WebSocketServerHandle, relay::Relay), String> {
     let (host, port) = parse_addr(addr)?;
-    foxglove::WebSocketServer::new()
+    let server = foxglove::WebSocketServer::new()
         .context(rec.context())
         .name("rtbot monitor")
-        .bind(host, port)
+        .bind("127.0.0.1", 0)
         .message_backlog_size(LIVE_BACKLOG)
         .listener(Arc::new(LateJoiner(rec.description())))
         .start_blocking()
-        .map_err(|e| format!("cannot serve Foxglove on {addr}: {e}"))
+        .map_err(|e| format!("cannot start the Foxglove server: {e}"))?;
+    let upstream = std::net::SocketAddr::from(([127, 0, 0, 1], server.port()));
+    match relay::Relay::start((host.as_str(), port), upstream) {
+        Ok(r) => Ok((server, r)),
+        Err(e) => {
+            server.stop().wait_blocking();
+            Err(format!("cannot serve Foxglove on {addr}: {e}"))
+        }
+    }
 }
 
 impl McapSink {
@@ -131,8 +149,8 @@ impl McapSink {
             Some((a, hz)) => {
                 live::check_rate(hz)?;
                 let rec = Recorder::open(None, setup.clone())?;
-                let server = start_server(&rec, a)?;
-                Some(Live { rec, server, share: live::Decimator::new(hz) })
+                let (server, relay) = start_server(&rec, a)?;
+                Some(Live { rec, server, relay, share: live::Decimator::new(hz) })
             }
             None => None,
         };
@@ -221,6 +239,7 @@ fn record(
     }
     if let Some(l) = live {
         l.server.stop().wait_blocking();
+        (sum.live_clients, sum.live_refused) = l.relay.stop();
         (sum.live_passed, sum.live_skipped, sum.live_hz) = (l.share.passed, l.share.skipped, l.share.rate_hz());
     }
     if let Some(r) = rec {
@@ -273,6 +292,7 @@ impl Sink for McapSink {
                 sum.live_hz
             );
         }
+        print_clients(&sum);
         if self.dropped > 0 {
             return Err(io::Error::other(format!(
                 "{} samples found its queue ({QUEUE_EVENTS}) full and are not in it",
@@ -280,6 +300,25 @@ impl Sink for McapSink {
             )));
         }
         Ok(())
+    }
+}
+
+/// One line per live client: what its relay was offered, wrote and dropped.
+fn print_clients(sum: &Summary) {
+    for c in &sum.live_clients {
+        let peer = c.peer.map_or_else(|| "?".to_string(), |p| p.to_string());
+        println!(
+            "monitor: live client {peer}: {} messages offered, {} written, {} dropped (its backlog of {} full, the oldest first), {} unsent at its end{}",
+            c.offered,
+            c.written,
+            c.dropped,
+            relay::BACKLOG,
+            c.unsent,
+            if c.closed_for_backlog { "; closed: its control messages exceeded 8 MiB" } else { "" }
+        );
+    }
+    if sum.live_refused > 0 {
+        println!("monitor: {} live clients refused: the SDK's server could not be reached", sum.live_refused);
     }
 }
 
