@@ -123,6 +123,9 @@ fn start(args: &Args, c: &Checked, run_dir: &Path, view: monitor::ViewMode) -> R
     if args.remote_hardware.is_some() {
         mon.push("--other-clocks".into());
     }
+    if let Some(free) = monitor_core(&c.cpus) {
+        mon.extend(["--cpu".into(), free.to_string()]);
+    }
     let mon_out = if view == monitor::ViewMode::None { log(Role::Monitor) } else { Output::Inherit };
     let monitor = plan.spawn(Role::Monitor, &mon, &mon_out).context("starting the monitor")?;
     let rt = |cpu: Option<&usize>| -> Vec<String> {
@@ -324,4 +327,13 @@ fn print_logs(run_dir: &Path, skip: usize) {
             }
         }
     }
+}
+
+/// The core the monitor is pinned to: the first of this machine's cores that the loop
+/// (`--cpus`) does not use; none (not pinned) when the loop has them all. So that
+/// `--cpus 1,1` on a 2-core machine keeps the monitor, its files and its live server
+/// off the loop's core.
+fn monitor_core(loop_cpus: &[usize]) -> Option<usize> {
+    let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+    (0..n).find(|k| !loop_cpus.contains(k))
 }

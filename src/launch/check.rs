@@ -53,7 +53,8 @@ pub struct RunArgs {
     /// Do not ask for SCHED_FIFO, mlockall or cpu_dma_latency (nor the monitor's mlockall).
     #[arg(long)]
     pub no_rt: bool,
-    /// Cores for the controller and the hardware side (default: the last two cores).
+    /// Cores for the controller and the hardware side (default: the last two cores; both
+    /// may be one). The monitor is pinned to the first core they leave free, if any.
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub cpus: Option<Vec<usize>>,
     /// Do not draw the run's figures.
