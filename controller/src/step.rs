@@ -84,8 +84,9 @@ pub struct Output<const N: usize> {
     pub limit_clamped: bool,
     /// The reference is a joint-space move.
     pub joint_move: bool,
-    /// The measured tip (position in m, orientation): FK of the measured `q`, computed
-    /// once per tick (by the law where it needs it, else by the step); `None` in a hold.
+    /// The measured tip (position in m, orientation): FK of the measured `q` where the
+    /// law computed it anyway; `None` otherwise and in a hold (the caller then computes
+    /// it, after the command is out: [`Controller::end_effector`]).
     pub ee: Option<(DVec3, DQuat)>,
 }
 impl<const N: usize> Output<N> {
@@ -272,10 +273,6 @@ impl<const N: usize> Controller<N> {
         }
         self.out.measured_tip = None;
         self.law.update(&self.model, &mut self.data, &tr.reference, m, law_dt, &mut self.out);
-        let ee = match self.out.measured_tip {
-            Some((p, r)) => (p, DQuat::from_mat3(&r)),
-            None => self.end_effector(&m.q),
-        };
         let o = &self.out;
         Output {
             hold: false,
@@ -292,7 +289,7 @@ impl<const N: usize> Controller<N> {
             phase: self.sup.phase(),
             limit_clamped: o.limit_clamped,
             joint_move: tr.joint_move.is_some(),
-            ee: Some(ee),
+            ee: o.measured_tip.map(|(p, r)| (p, DQuat::from_mat3(&r))),
         }
     }
 

@@ -103,8 +103,9 @@ fn after_a_safe_stop_it_asks_to_resume_and_approaches_the_start_along_a_line() {
     assert_eq!(c.phase(), phase::RUNNING);
 }
 
-/// The step's measured tip is FK of the measured `q` for every law (computed once: by
-/// the law where it needs FK there, else by the step), and there is none in a hold.
+/// The measured tip, as the node takes it (the step's where the law computed FK at the
+/// measured `q` anyway, else FK after the step), is FK of the measured `q` for every
+/// law; a law that needs no FK there leaves it out of the step; none in a hold.
 #[test]
 fn the_measured_tip_is_fk_of_the_measured_q_for_every_law() {
     for law in controller::law::LAWS {
@@ -117,7 +118,9 @@ fn the_measured_tip_is_fk_of_the_measured_q_for_every_law() {
         let m = Measured { q, qd: JVec::repeat(0.1), force: DVec3::ZERO, safe_stop: false };
         for k in 0..3 {
             let out = c.step(k as f64 * 1e-3, Some(&m));
-            let (p, r) = out.ee.expect("a measured tip while running");
+            let needs_fk = *law != controller::law::clik_rnea_pd::NAME;
+            assert_eq!(out.ee.is_some(), needs_fk, "{law}: the step's own measured tip");
+            let (p, r) = out.ee.unwrap_or_else(|| c.end_effector(&q));
             let fk = robot::kinematics::forward_kinematics(&model, &mut d, &q);
             assert!((p - fk.pos).length() < 1e-12, "{law}: {p} against {}", fk.pos);
             let r_fk = glam::DQuat::from_mat3(&fk.rot);
