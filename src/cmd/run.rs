@@ -337,3 +337,19 @@ fn monitor_core(loop_cpus: &[usize]) -> Option<usize> {
     let n = std::thread::available_parallelism().map_or(1, |n| n.get());
     (0..n).find(|k| !loop_cpus.contains(k))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::monitor_core;
+
+    #[test]
+    fn the_monitor_gets_the_first_core_the_loop_leaves_free_and_none_when_it_has_all() {
+        let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let all: Vec<usize> = (0..n).collect();
+        assert_eq!(monitor_core(&all), None, "the loop has every core");
+        if n >= 2 {
+            assert_eq!(monitor_core(&[n - 1, n - 1]), Some(0), "--cpus {0},{0}", n - 1);
+            assert_eq!(monitor_core(&[0, 0]), Some(1));
+        }
+    }
+}
