@@ -15,7 +15,7 @@
 use std::collections::VecDeque;
 use std::io::{self, BufReader, Read, Write};
 use std::net::{Shutdown, SocketAddr, TcpListener, TcpStream};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::Duration;
@@ -23,6 +23,9 @@ use std::time::Duration;
 /// Samples (message-data frames) a relay holds for its client before it drops the
 /// oldest: about 1 MB at this project's message sizes.
 pub const BACKLOG: usize = 1024;
+/// Bytes of samples a relay holds for its client before it drops the oldest, whatever
+/// their number (a bound on memory for large messages).
+pub const SAMPLE_BYTES: usize = 8 << 20;
 /// Bytes of other frames a relay holds for its client before it closes that client.
 pub const CONTROL_BYTES: usize = 8 << 20;
 /// The largest frame a relay accepts from the SDK (bytes).
@@ -59,6 +62,7 @@ struct Frame {
 struct Queue {
     frames: VecDeque<Frame>,
     samples: usize,
+    sample_bytes: usize,
     control_bytes: usize,
     /// The SDK's side ended (or the relay was stopped).
     done: bool,
@@ -78,19 +82,24 @@ impl Shared {
 }
 
 impl Queue {
-    /// Queue `f`; a sample beyond [`BACKLOG`] drops the oldest waiting sample. False
-    /// when the client must be closed (too many control bytes waiting).
+    /// Queue `f`; a sample beyond [`BACKLOG`] (or [`SAMPLE_BYTES`]) drops the oldest
+    /// waiting samples. False when the client must be closed (too many control bytes
+    /// waiting).
     fn push(&mut self, f: Frame) -> bool {
         if f.sample {
             self.count.offered += 1;
-            if self.samples >= BACKLOG
+            while self.samples > 0
+                && (self.samples >= BACKLOG || self.sample_bytes + f.bytes.len() > SAMPLE_BYTES)
                 && let Some(i) = self.frames.iter().position(|w| w.sample)
             {
-                self.frames.remove(i);
-                self.samples -= 1;
-                self.count.dropped += 1;
+                if let Some(old) = self.frames.remove(i) {
+                    self.samples -= 1;
+                    self.sample_bytes -= old.bytes.len();
+                    self.count.dropped += 1;
+                }
             }
             self.samples += 1;
+            self.sample_bytes += f.bytes.len();
         } else {
             self.control_bytes += f.bytes.len();
             if self.control_bytes > CONTROL_BYTES {
@@ -106,10 +115,19 @@ impl Queue {
         let f = self.frames.pop_front()?;
         if f.sample {
             self.samples -= 1;
+            self.sample_bytes -= f.bytes.len();
         } else {
             self.control_bytes -= f.bytes.len();
         }
         Some(f)
+    }
+
+    /// Give up on what waits: its samples are unsent; nothing more is queued.
+    fn abandon(&mut self) {
+        self.count.unsent += self.samples as u64;
+        self.frames.clear();
+        (self.samples, self.sample_bytes, self.control_bytes) = (0, 0, 0);
+        self.done = true;
     }
 }
 
@@ -119,16 +137,42 @@ pub struct Relay {
     addr: SocketAddr,
     stop: Arc<AtomicBool>,
     accept: Option<JoinHandle<()>>,
-    links: Arc<Mutex<Vec<Link>>>,
-    /// Clients refused because the SDK's server could not be reached.
-    refused: Arc<AtomicU64>,
+    links: Arc<Mutex<Links>>,
 }
 
-/// One client's relay: its sockets (to shut them down at the end), threads and queue.
+/// The clients: those connected, and the counts of those gone (in the order they
+/// connected), and the clients refused because the SDK's server could not be reached.
+#[derive(Default)]
+struct Links {
+    live: Vec<Link>,
+    gone: Vec<(u64, ClientCount)>,
+    next: u64,
+    refused: u64,
+}
+
+/// One client's relay: its sockets (to shut them down), threads and queue.
 struct Link {
-    sockets: [TcpStream; 2],
+    order: u64,
+    sockets: Sockets,
     threads: Vec<JoinHandle<()>>,
     shared: Arc<Shared>,
+}
+
+/// The two sockets of a link: the client's and the SDK's.
+struct Sockets {
+    client: TcpStream,
+    sdk: TcpStream,
+}
+
+impl Sockets {
+    fn try_clone(&self) -> io::Result<Sockets> {
+        Ok(Sockets { client: self.client.try_clone()?, sdk: self.sdk.try_clone()? })
+    }
+
+    fn shutdown(&self) {
+        let _ = self.client.shutdown(Shutdown::Both);
+        let _ = self.sdk.shutdown(Shutdown::Both);
+    }
 }
 
 impl Relay {
@@ -137,15 +181,14 @@ impl Relay {
         let listener = TcpListener::bind(addr)?;
         listener.set_nonblocking(true)?;
         let addr = listener.local_addr()?;
-        let (stop, links, refused) = (Arc::new(AtomicBool::new(false)), Arc::default(), Arc::default());
+        let (stop, links) = (Arc::new(AtomicBool::new(false)), Arc::new(Mutex::new(Links::default())));
         let accept = {
-            let (stop, links, refused): (Arc<AtomicBool>, Arc<Mutex<Vec<Link>>>, Arc<AtomicU64>) =
-                (Arc::clone(&stop), Arc::clone(&links), Arc::clone(&refused));
+            let (stop, links) = (Arc::clone(&stop), Arc::clone(&links));
             std::thread::Builder::new()
                 .name("live-accept".into())
-                .spawn(move || accept_loop(listener, upstream, &stop, &links, &refused))?
+                .spawn(move || accept_loop(listener, upstream, &stop, &links))?
         };
-        Ok(Relay { addr, stop, accept: Some(accept), links, refused })
+        Ok(Relay { addr, stop, accept: Some(accept), links })
     }
 
     /// The address it listens on.
@@ -153,78 +196,106 @@ impl Relay {
         self.addr
     }
 
-    /// Stop accepting, close every client, and return each client's counts (in the
-    /// order they connected) and the clients refused because the SDK was unreachable.
+    /// Stop accepting; give the clients together up to 200 ms to take what waits for
+    /// them, close them all, and return each client's counts (in the order they
+    /// connected) and the clients refused because the SDK was unreachable.
     pub fn stop(mut self) -> (Vec<ClientCount>, u64) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(a) = self.accept.take() {
-            let _ = a.join();
-        }
-        let links = std::mem::take(&mut *self.links.lock().unwrap_or_else(|p| p.into_inner()));
-        let counts = links.into_iter().map(Link::close).collect();
-        (counts, self.refused.load(Ordering::Relaxed))
-    }
-}
-
-impl Link {
-    /// Give a reading client up to 200 ms to take what waits for it, then close it.
-    fn close(self) -> ClientCount {
+        self.halt();
+        let mut links = std::mem::take(&mut *self.links.lock().unwrap_or_else(|p| p.into_inner()));
         for _ in 0..20 {
-            if self.shared.lock().frames.is_empty() {
+            if links.live.iter().all(|l| l.shared.lock().frames.is_empty()) {
                 break;
             }
             std::thread::sleep(Duration::from_millis(10));
         }
-        for s in &self.sockets {
-            let _ = s.shutdown(Shutdown::Both);
+        for l in &links.live {
+            l.sockets.shutdown();
         }
-        {
-            let mut q = self.shared.lock();
-            q.done = true;
-            self.shared.ready.notify_all();
-            drop(q);
+        let closed: Vec<(u64, ClientCount)> = links.live.drain(..).map(|l| (l.order, l.close())).collect();
+        links.gone.extend(closed);
+        links.gone.sort_by_key(|(order, _)| *order);
+        (links.gone.into_iter().map(|(_, c)| c).collect(), links.refused)
+    }
+
+    fn halt(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(a) = self.accept.take() {
+            let _ = a.join();
         }
+    }
+}
+
+impl Drop for Relay {
+    /// A relay dropped without [`Relay::stop`] (the monitor failed to start): stop
+    /// accepting and close its clients.
+    fn drop(&mut self) {
+        self.halt();
+        let links = std::mem::take(&mut *self.links.lock().unwrap_or_else(|p| p.into_inner()));
+        for l in links.live {
+            l.sockets.shutdown();
+            let _ = l.close();
+        }
+    }
+}
+
+impl Link {
+    /// Close (its sockets shut down: every thread of it ends), join, and count what
+    /// still waits as unsent; its counts.
+    fn close(self) -> ClientCount {
+        self.sockets.shutdown();
         for t in self.threads {
             let _ = t.join();
         }
         let mut q = self.shared.lock();
-        q.count.unsent += q.samples as u64;
+        q.abandon();
         q.count.clone()
+    }
+
+    fn finished(&self) -> bool {
+        self.threads.iter().all(JoinHandle::is_finished)
     }
 }
 
-fn accept_loop(
-    listener: TcpListener,
-    upstream: SocketAddr,
-    stop: &AtomicBool,
-    links: &Mutex<Vec<Link>>,
-    refused: &AtomicU64,
-) {
+fn accept_loop(listener: TcpListener, upstream: SocketAddr, stop: &AtomicBool, links: &Mutex<Links>) {
     while !stop.load(Ordering::Relaxed) {
-        match listener.accept() {
-            Ok((client, peer)) => match open_link(client, peer, upstream) {
-                Ok(l) => links.lock().unwrap_or_else(|p| p.into_inner()).push(l),
-                Err(_) => {
-                    refused.fetch_add(1, Ordering::Relaxed);
+        let accepted = listener.accept();
+        let mut l = links.lock().unwrap_or_else(|p| p.into_inner());
+        reap(&mut l);
+        match accepted {
+            Ok((client, peer)) => match open_link(client, peer, upstream, l.next) {
+                Ok(link) => {
+                    l.next += 1;
+                    l.live.push(link);
                 }
+                Err(_) => l.refused += 1,
             },
-            Err(e) if e.kind() == io::ErrorKind::WouldBlock => std::thread::sleep(Duration::from_millis(20)),
-            Err(_) => std::thread::sleep(Duration::from_millis(20)),
+            Err(_) => {
+                drop(l);
+                std::thread::sleep(Duration::from_millis(20));
+            }
         }
     }
 }
 
+/// Join the links whose client and SDK connection are gone; keep their counts.
+fn reap(l: &mut Links) {
+    let (gone, live): (Vec<Link>, Vec<Link>) = std::mem::take(&mut l.live).into_iter().partition(Link::finished);
+    l.live = live;
+    l.gone.extend(gone.into_iter().map(|k| (k.order, k.close())));
+}
+
 /// Connect `client` to the SDK's server and start its three threads: the client's
 /// bytes up unchanged, the SDK's frames into the queue, the queue down to the client.
-fn open_link(client: TcpStream, peer: SocketAddr, upstream: SocketAddr) -> io::Result<Link> {
+fn open_link(client: TcpStream, peer: SocketAddr, upstream: SocketAddr, order: u64) -> io::Result<Link> {
     client.set_nonblocking(false)?;
     let _ = client.set_nodelay(true);
     let sdk = TcpStream::connect_timeout(&upstream, Duration::from_secs(2))?;
     let _ = sdk.set_nodelay(true);
+    let sockets = Sockets { client, sdk };
     let shared = Arc::new(Shared::default());
     shared.lock().count.peer = Some(peer);
     let spawn = |name: &str, f: Box<dyn FnOnce() + Send>| std::thread::Builder::new().name(name.into()).spawn(f);
-    let (mut c_in, mut s_out) = (client.try_clone()?, sdk.try_clone()?);
+    let (mut c_in, mut s_out) = (sockets.client.try_clone()?, sockets.sdk.try_clone()?);
     let up = spawn(
         "live-up",
         Box::new(move || {
@@ -232,38 +303,77 @@ fn open_link(client: TcpStream, peer: SocketAddr, upstream: SocketAddr) -> io::R
             let _ = s_out.shutdown(Shutdown::Write);
         }),
     )?;
-    let (s_in, sh) = (sdk.try_clone()?, Arc::clone(&shared));
-    let read = spawn("live-read", Box::new(move || read_sdk(s_in, &sh)))?;
-    let (c_out, sh) = (client.try_clone()?, Arc::clone(&shared));
-    let write = spawn("live-write", Box::new(move || write_client(c_out, &sh)))?;
-    Ok(Link { sockets: [client, sdk], threads: vec![up, read, write], shared })
+    let (socks, sh) = (sockets.try_clone()?, Arc::clone(&shared));
+    let read = spawn("live-read", Box::new(move || read_sdk(socks, &sh)))?;
+    let (socks, sh) = (sockets.try_clone()?, Arc::clone(&shared));
+    let write = spawn("live-write", Box::new(move || write_client(socks, &sh)))?;
+    Ok(Link { order, sockets, threads: vec![up, read, write], shared })
 }
 
-/// The SDK's stream for one client: the upgrade response, then frame by frame, into
-/// the queue, until it ends or the client must be closed.
-fn read_sdk(sdk: TcpStream, shared: &Shared) {
-    let mut r = BufReader::with_capacity(64 << 10, sdk);
-    let mut next = match read_header(&mut r) {
-        Ok(h) => Some(Frame { bytes: h, sample: false }),
-        Err(_) => None,
-    };
-    while let Some(f) = next {
-        let mut q = shared.lock();
-        let ok = q.push(f);
-        shared.ready.notify_one();
-        if !ok {
-            break;
-        }
-        drop(q);
-        next = read_frame(&mut r).ok().flatten();
-    }
-    shared.lock().done = true;
+/// Give up on a link: both sockets shut down (every thread of it ends), what waits is
+/// unsent.
+fn abort(s: &Sockets, shared: &Shared) {
+    s.shutdown();
+    shared.lock().abandon();
     shared.ready.notify_all();
 }
 
-/// Write the queue to the client until the SDK's side is done and the queue empty, or
-/// the client's socket fails.
-fn write_client(mut client: TcpStream, shared: &Shared) {
+/// The SDK's stream for one client: the upgrade response, then frame by frame, into
+/// the queue. At its clean end the writer drains the queue; on anything else (a bad
+/// frame, a client to close, a failed read) the link is given up.
+fn read_sdk(s: Sockets, shared: &Shared) {
+    let Ok(sdk) = s.sdk.try_clone() else { return abort(&s, shared) };
+    let mut r = BufReader::with_capacity(64 << 10, sdk);
+    let clean = match read_header(&mut r) {
+        Ok(h) if h.starts_with(b"HTTP/1.1 101") => pump(&mut r, shared, Frame { bytes: h, sample: false }),
+        Ok(h) => push(shared, Frame { bytes: h, sample: false }) && copy_raw(&mut r, shared),
+        Err(_) => false,
+    };
+    if clean {
+        shared.lock().done = true;
+        shared.ready.notify_all();
+    } else {
+        abort(&s, shared);
+    }
+}
+
+/// Queue `first`, then every frame until a clean end (true) or a failure (false).
+fn pump(r: &mut impl Read, shared: &Shared, first: Frame) -> bool {
+    let mut next = first;
+    loop {
+        if !push(shared, next) {
+            return false;
+        }
+        match read_frame(r) {
+            Ok(Some(f)) => next = f,
+            Ok(None) => return true,
+            Err(_) => return false,
+        }
+    }
+}
+
+/// An upgrade the SDK refused: its response's body passes unchanged, as it is.
+fn copy_raw(r: &mut impl Read, shared: &Shared) -> bool {
+    let mut buf = vec![0u8; 16 << 10];
+    loop {
+        match r.read(&mut buf) {
+            Ok(0) => return true,
+            Ok(n) if push(shared, Frame { bytes: buf[..n].to_vec(), sample: false }) => {}
+            _ => return false,
+        }
+    }
+}
+
+fn push(shared: &Shared, f: Frame) -> bool {
+    let ok = shared.lock().push(f);
+    shared.ready.notify_one();
+    ok
+}
+
+/// Write the queue to the client until the SDK's side is done and the queue empty
+/// (then close the client), or the client's socket fails (then give the link up).
+fn write_client(s: Sockets, shared: &Shared) {
+    let Ok(mut client) = s.client.try_clone() else { return abort(&s, shared) };
     loop {
         let f = {
             let mut q = shared.lock();
@@ -272,17 +382,15 @@ fn write_client(mut client: TcpStream, shared: &Shared) {
                     break f;
                 }
                 if q.done {
-                    let _ = client.shutdown(Shutdown::Both);
-                    return;
+                    drop(q);
+                    return s.shutdown();
                 }
                 q = shared.ready.wait(q).unwrap_or_else(|p| p.into_inner());
             }
         };
         if client.write_all(&f.bytes).is_err() {
-            let mut q = shared.lock();
-            q.count.unsent += u64::from(f.sample);
-            q.done = true;
-            return;
+            shared.lock().count.unsent += u64::from(f.sample);
+            return abort(&s, shared);
         }
         if f.sample {
             shared.lock().count.written += 1;
@@ -305,7 +413,8 @@ fn read_header(r: &mut impl Read) -> io::Result<Vec<u8>> {
 }
 
 /// One WebSocket frame as it came (header and payload), and whether it is a whole
-/// Foxglove `MessageData` (FIN, binary, first payload byte 1). `None` at a clean end.
+/// Foxglove `MessageData` (FIN, no reserved bits, binary, first payload byte 1). `None`
+/// at a clean end.
 fn read_frame(r: &mut impl Read) -> io::Result<Option<Frame>> {
     let mut h = [0u8; 2];
     match r.read_exact(&mut h) {
@@ -313,7 +422,7 @@ fn read_frame(r: &mut impl Read) -> io::Result<Option<Frame>> {
         Err(e) if e.kind() == io::ErrorKind::UnexpectedEof => return Ok(None),
         Err(e) => return Err(e),
     }
-    let (fin, opcode, masked) = (h[0] & 0x80 != 0, h[0] & 0x0f, h[1] & 0x80 != 0);
+    let (fin, rsv, opcode, masked) = (h[0] & 0x80 != 0, h[0] & 0x70, h[0] & 0x0f, h[1] & 0x80 != 0);
     let mut bytes = h.to_vec();
     let len = match h[1] & 0x7f {
         126 => u64::from(u16::from_be_bytes(read_n::<2>(r, &mut bytes)?)),
@@ -328,7 +437,8 @@ fn read_frame(r: &mut impl Read) -> io::Result<Option<Frame>> {
     bytes.resize(start + len as usize, 0);
     r.read_exact(&mut bytes[start..])?;
     let first = bytes.get(start).map(|b| b ^ key[0]);
-    Ok(Some(Frame { sample: fin && opcode == 2 && first == Some(1), bytes }))
+    // Reserved bits set (a compressed frame, say) make it not a plain sample.
+    Ok(Some(Frame { sample: fin && rsv == 0 && opcode == 2 && first == Some(1), bytes }))
 }
 
 fn read_n<const K: usize>(r: &mut impl Read, into: &mut Vec<u8>) -> io::Result<[u8; K]> {
@@ -397,5 +507,73 @@ mod tests {
         let huge = Frame { bytes: vec![0; CONTROL_BYTES + 1], sample: false };
         assert!(!q.push(huge), "too many control bytes waiting: the client is closed");
         assert!(q.count.closed_for_backlog);
+    }
+
+    /// A stand-in for the SDK's server: to each connection, the upgrade response, then
+    /// `n` samples of 1 kB and a text frame, then it closes.
+    fn fake_sdk(n: usize) -> SocketAddr {
+        let l = TcpListener::bind("127.0.0.1:0").unwrap();
+        let addr = l.local_addr().unwrap();
+        std::thread::spawn(move || {
+            for c in l.incoming() {
+                let Ok(mut c) = c else { return };
+                std::thread::spawn(move || {
+                    let mut req = [0u8; 1];
+                    let _ = c.read(&mut req); // the client's first byte: it is there
+                    let _ = c.write_all(b"HTTP/1.1 101 Switching Protocols\r\n\r\n");
+                    let mut p = vec![0u8; 1000];
+                    p[0] = 1;
+                    for _ in 0..n {
+                        if c.write_all(&frame(2, true, &p)).is_err() {
+                            return;
+                        }
+                    }
+                    let _ = c.write_all(&frame(1, true, b"{}"));
+                });
+            }
+        });
+        addr
+    }
+
+    #[test]
+    fn every_client_is_counted_a_reader_gets_whole_frames_a_stalled_one_loses_its_oldest_one_that_left_is_reaped() {
+        let n = 20_000; // 20 MB: more than the kernel's socket buffers take for the stalled client
+        let relay = Relay::start(("127.0.0.1", 0), fake_sdk(n)).unwrap();
+        let connect = || {
+            let mut c = TcpStream::connect(relay.addr()).unwrap();
+            c.write_all(b"G").unwrap();
+            c
+        };
+        // A reader takes everything until the stand-in closes (the stand-in writes faster
+        // than any client reads, so even a reader may lose its oldest).
+        let mut reader = connect();
+        let mut got = Vec::new();
+        reader.read_to_end(&mut got).unwrap();
+        assert!(got.starts_with(b"HTTP/1.1 101 Switching Protocols\r\n\r\n"));
+        let mut rest = &got[36..];
+        let (mut samples, mut last) = (0u64, None);
+        while let Some(f) = read_frame(&mut rest).unwrap() {
+            samples += u64::from(f.sample);
+            assert!(f.bytes.len() == 1004 || !f.sample, "whole frames, unchanged");
+            last = Some(f.bytes);
+        }
+        assert_eq!(last.as_deref(), Some(&frame(1, true, b"{}")[..]), "the control frame is never dropped");
+        // One that leaves at once, and one that never reads.
+        drop(connect());
+        let t0 = std::time::Instant::now();
+        while relay.links.lock().unwrap().gone.len() < 2 {
+            assert!(t0.elapsed() < Duration::from_secs(10), "the links of the clients gone are reaped");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let stalled = connect();
+        std::thread::sleep(Duration::from_millis(500));
+        let (counts, refused) = relay.stop();
+        drop(stalled);
+        assert_eq!((counts.len(), refused), (3, 0), "{counts:?}");
+        for c in &counts {
+            assert_eq!(c.offered, c.written + c.dropped + c.unsent, "{c:?}");
+        }
+        assert_eq!((counts[0].offered, counts[0].written, counts[0].unsent), (n as u64, samples, 0), "{:?}", counts[0]);
+        assert!(counts[2].dropped > 0 && counts[2].unsent <= BACKLOG as u64 + 1, "{:?}", counts[2]);
     }
 }
