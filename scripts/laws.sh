@@ -34,7 +34,8 @@ run() {
     return
   fi
   local step
-  step=$(jq -r '(.latency.step.p50_ns // 0) / 1000 * 100 | round / 100' "$out/$name/controller.json" 2>/dev/null || echo "?")
+  step=$(jq -r '[.latency.step.p50_ns, .latency.prepare.p50_ns] | map((. // 0) / 1000 * 100 | round / 100 | tostring) | join(" / ")' \
+    "$out/$name/controller.json" 2>/dev/null || echo "?")
   jq -r --arg name "$name" --arg step "$step" '
     def r(x; n): (x * pow(10; n) | round) / pow(10; n);
     "| \($name) | \(.verdict) | \(r(.tracking.ee_error_max_m * 1e3; 3)) / \(r(.tracking.ee_error_rms_m * 1e3; 3)) | "
@@ -48,7 +49,7 @@ run() {
 {
   echo "Every law, three processes, $hardware, $duration s each, release, $(date -u +%Y-%m-%dT%H:%MZ), $(nproc) cores"
   echo
-  echo "| run | verdict | tip max / rms (mm) | orientation max (deg) | joint-space moves: joints max (deg) | force (N) | deadline misses | compute p50: tick / step (us) | waiting ticks | reasons |"
+  echo "| run | verdict | tip max / rms (mm) | orientation max (deg) | joint-space moves: joints max (deg) | force (N) | deadline misses | compute p50: tick / step / prepare (us) | waiting ticks | reasons |"
   echo "|---|---|---|---|---|---|---|---|---|---|"
   run seed-arm-default config/scenarios/default.toml
   for s in "${scenarios[@]}"; do

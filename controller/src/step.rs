@@ -8,7 +8,7 @@
 use crate::joint_move::{JointMoveInterp, reference_at};
 use crate::law::{ControlLaw, Law, LawOutput};
 pub use crate::supervisor::HOLD_RAMP_S;
-use crate::supervisor::{Supervisor, SupervisorConfig};
+use crate::supervisor::{Supervisor, SupervisorConfig, SupervisorState, Tracking};
 use contract::scenario::ControlMode;
 use contract::wire::{CommandFlags, CommandSample, StateSample, Status, mode as wire_mode};
 use glam::{DQuat, DVec3};
@@ -178,6 +178,27 @@ pub struct Controller<const N: usize> {
     law: Law<N>,
     out: LawOutput<N>,
     joint_move: JointMoveInterp<N>,
+    /// The reference half of the next step, computed ahead by [`Controller::prepare`].
+    prepared: Option<Prepared<N>>,
+    /// Steps that used a prepared reference half.
+    prepared_steps: u64,
+}
+
+/// What a step changes before it reads the measured state: kept to undo a prepared
+/// reference the step cannot use.
+#[derive(Clone, Debug)]
+struct Undo<const N: usize> {
+    sup: SupervisorState,
+    law: Law<N>,
+    joint_move: JointMoveInterp<N>,
+}
+
+/// The reference half of the step at `t_s` (s), done ahead, and how to undo it.
+#[derive(Clone, Debug)]
+struct Prepared<const N: usize> {
+    t_s: f64,
+    tracking: Tracking,
+    undo: Undo<N>,
 }
 
 impl<const N: usize> Controller<N> {
@@ -188,16 +209,61 @@ impl<const N: usize> Controller<N> {
         let mut law = cfg.law;
         law.reset(&q_start);
         let sup = Supervisor::new(cfg.supervisor, traj);
-        Controller { model, data, sup, law, out: LawOutput::default(), joint_move: JointMoveInterp::default() }
+        Controller {
+            model,
+            data,
+            sup,
+            law,
+            out: LawOutput::default(),
+            joint_move: JointMoveInterp::default(),
+            prepared: None,
+            prepared_steps: 0,
+        }
     }
 
-    /// Run a step and undo it: touches the same code and memory as the next real step,
-    /// so that it finds them in the caches (a VM flushes L1 on every exit). The loop calls
-    /// it in the spin before a release.
-    pub fn warm_up(&mut self, t_s: f64, measured: Option<&Measured<N>>) {
-        let (state, law, joint_move) = (self.sup.state, self.law.clone(), self.joint_move);
-        let _ = std::hint::black_box(self.step(t_s, measured));
-        (self.sup.state, self.law, self.joint_move) = (state, law, joint_move);
+    /// Compute ahead the half of the step at `t_s` (s) that does not read the measured
+    /// state: the supervisor's reference (its force loop acts on the last state's force)
+    /// and the law's [`ControlLaw::reference`]. The loop calls it in the spin before a
+    /// release, so that the step at that release does only the law's
+    /// [`ControlLaw::feedback`] between the state and the command. A step at another
+    /// time, without a state, in a safe stop, or an operator's request meanwhile, undoes
+    /// it first and steps as it would have without it: `prepare` never changes what a
+    /// step answers (`controller/tests/prepare.rs`). Nothing is prepared where the next
+    /// step needs the state to start from (an attach, a gap). `warm`, the last state:
+    /// the feedback is run on it once (and forgotten), to bring its code and data into
+    /// the caches (this VM flushes L1 on every exit).
+    pub fn prepare(&mut self, t_s: f64, warm: Option<&Measured<N>>) {
+        self.discard_prepared();
+        let undo = Undo { sup: self.sup.state, law: self.law.clone(), joint_move: self.joint_move };
+        let dt = self.sup.clock(t_s);
+        let (law_dt, after_gap) = self.sup.law_dt(dt);
+        if self.sup.needs_attach() || after_gap {
+            self.restore(undo);
+            return;
+        }
+        let tracking = self.reference_half(t_s, dt, law_dt);
+        if let Some(m) = warm {
+            let (mut law, mut out) = (self.law.clone(), self.out);
+            law.feedback(&self.model, &mut self.data, &tracking.reference, m, &mut out);
+            std::hint::black_box(&out);
+        }
+        self.prepared = Some(Prepared { t_s, tracking, undo });
+    }
+
+    /// How many steps used the reference half [`Controller::prepare`] had computed.
+    pub fn prepared_steps(&self) -> u64 {
+        self.prepared_steps
+    }
+
+    /// Undo a prepared reference half, if there is one.
+    fn discard_prepared(&mut self) {
+        if let Some(p) = self.prepared.take() {
+            self.restore(p.undo);
+        }
+    }
+
+    fn restore(&mut self, u: Undo<N>) {
+        (self.sup.state, self.law, self.joint_move) = (u.sup, u.law, u.joint_move);
     }
 
     /// End-effector pose at `q`: position (m) and orientation, with the step's buffers.
@@ -220,6 +286,7 @@ impl<const N: usize> Controller<N> {
     /// back along its path), and ask the hardware to leave its safe stop (needed when
     /// `auto_resume` is off).
     pub fn request_resume(&mut self) {
+        self.discard_prepared();
         self.sup.request_resume();
     }
 
@@ -227,6 +294,7 @@ impl<const N: usize> Controller<N> {
     /// ([`HOLD_RAMP_S`]) and the arm is held there, under control, until
     /// [`Controller::request_resume`].
     pub fn request_hold(&mut self) {
+        self.discard_prepared();
         self.sup.request_hold();
     }
 
@@ -236,8 +304,19 @@ impl<const N: usize> Controller<N> {
     }
 
     /// One tick at controller time `t_s` (s, monotonic) with the newest valid, fresh
-    /// state (`None`: no fresh state, the hardware is lost).
+    /// state (`None`: no fresh state, the hardware is lost). With the reference half
+    /// prepared for `t_s` ([`Controller::prepare`]) only the law's feedback runs.
     pub fn step(&mut self, t_s: f64, measured: Option<&Measured<N>>) -> Output<N> {
+        if let (Some(p), Some(m)) = (&self.prepared, measured)
+            && p.t_s == t_s
+            && !m.safe_stop
+        {
+            let tracking = p.tracking;
+            self.prepared = None;
+            self.prepared_steps += 1;
+            return self.finish(&tracking, m);
+        }
+        self.discard_prepared();
         let dt = self.sup.clock(t_s);
         let Some(m) = measured else {
             self.sup.lost(t_s);
@@ -258,11 +337,21 @@ impl<const N: usize> Controller<N> {
             let v = self.data.jacobian.fixed_rows::<3>(0) * m.qd;
             self.sup.attach(t_s, tip.pos, DVec3::new(v[0], v[1], v[2]), tip.rot);
         }
-        let mut tr = self.sup.track(t_s, dt_task, m.force);
         let (law_dt, after_gap) = self.sup.law_dt(dt);
         if after_gap {
             self.reset_law(&m.q);
         }
+        let tracking = self.reference_half(t_s, dt_task, law_dt);
+        self.finish(&tracking, m)
+    }
+
+    /// The half of a step that reads no measured state: the supervisor's reference (a
+    /// joint-space move's resolved by FK of its joint reference) and the law's
+    /// [`ControlLaw::reference`], `dt_task` (s) for the task's clock, `law_dt` (s) for
+    /// the law's integration.
+    #[inline]
+    fn reference_half(&mut self, t_s: f64, dt_task: f64, law_dt: f64) -> Tracking {
+        let mut tr = self.sup.track(t_s, dt_task);
         match tr.joint_move {
             Some(j) => {
                 let js = self.joint_move.sample(&j, self.law.joint_reference(), t_s);
@@ -271,8 +360,17 @@ impl<const N: usize> Controller<N> {
             }
             None => self.joint_move.forget(),
         }
+        self.law.reference(&self.model, &mut self.data, &tr.reference, law_dt, &mut self.out);
+        tr
+    }
+
+    /// The half that reads the measured state `m`: the law's feedback, the force for
+    /// the next tick's force loop, and the output.
+    #[inline]
+    fn finish(&mut self, tr: &Tracking, m: &Measured<N>) -> Output<N> {
         self.out.measured_tip = None;
-        self.law.update(&self.model, &mut self.data, &tr.reference, m, law_dt, &mut self.out);
+        self.law.feedback(&self.model, &mut self.data, &tr.reference, m, &mut self.out);
+        self.sup.note_force(m.force);
         let o = &self.out;
         Output {
             hold: false,

@@ -67,6 +67,9 @@ pub struct SupervisorState {
     last_ref: DVec3,
     t_last: Option<f64>,
     force_shift_m: f64,
+    /// The force the tip exerted in the last state a step answered (N, base frame):
+    /// the force loop's input, so that a tick's reference does not wait for its state.
+    last_force: DVec3,
     needs_approach: bool,
     resume_requested: bool,
     operator_hold: bool,
@@ -106,6 +109,7 @@ impl Supervisor {
             last_ref: DVec3::ZERO,
             t_last: None,
             force_shift_m: 0.0,
+            last_force: DVec3::ZERO,
             needs_approach: true,
             resume_requested: false,
             operator_hold: false,
@@ -235,10 +239,12 @@ impl Supervisor {
         s.phase = phase::APPROACH;
     }
 
-    /// The reference of this tick (after [`Supervisor::attach`] if it was needed),
-    /// with `force` the measured force the tip exerts (N, base frame).
+    /// The reference of this tick (after [`Supervisor::attach`] if it was needed). The
+    /// force loop acts on the force of the last state answered ([`Supervisor::note_force`]):
+    /// it reads no state of this tick, so that the reference can be computed before the
+    /// state arrives.
     #[inline]
-    pub fn track(&mut self, t_s: f64, dt: f64, force: DVec3) -> Tracking {
+    pub fn track(&mut self, t_s: f64, dt: f64) -> Tracking {
         if let Some(a) = self.state.approach {
             let ta = t_s - a.t0_s;
             if ta < a.line.duration_s {
@@ -248,12 +254,12 @@ impl Supervisor {
             self.state.scale.restart(0.0);
             self.state.phase = phase::RUNNING;
         }
-        self.running(t_s, dt, force)
+        self.running(t_s, dt)
     }
 
     /// Running: the trajectory at the time scale's pace, the wrench ramp, the force loop.
     #[inline]
-    fn running(&mut self, t_s: f64, dt: f64, force: DVec3) -> Tracking {
+    fn running(&mut self, t_s: f64, dt: f64) -> Tracking {
         let (s, cfg) = (&mut self.state, &self.cfg);
         s.scale.ramp_to(if s.operator_hold { 0.0 } else { 1.0 }, t_s);
         let tau = s.scale.advance(t_s, dt);
@@ -267,7 +273,7 @@ impl Supervisor {
         let joint_move = self.traj.joint_move(tau).map(|j| s.scale.scale_joint_move(j));
         if cfg.force_gain_m_per_n_s > 0.0 && f_des > 1e-9 && joint_move.is_none() {
             let dir = wrench.force / f_des;
-            let err = f_des - force.dot(dir);
+            let err = f_des - s.last_force.dot(dir);
             s.force_shift_m = (s.force_shift_m + cfg.force_gain_m_per_n_s * err * dt)
                 .clamp(-cfg.force_shift_max_m, cfg.force_shift_max_m);
             target.p += dir * s.force_shift_m;
@@ -275,6 +281,13 @@ impl Supervisor {
         s.last_ref = target.p;
         s.phase = if s.operator_hold && s.scale.at_rest() { phase::HOLDING } else { phase::RUNNING };
         Tracking { reference: Reference { pose: target, wrench, joint: None }, t_traj_s: tau, joint_move }
+    }
+
+    /// The force the tip exerts in the state this tick answered (N, base frame): the
+    /// force loop's input from the next tick on.
+    #[inline]
+    pub fn note_force(&mut self, force: DVec3) {
+        self.state.last_force = force;
     }
 
     /// The tip reference the controller resolved this tick (m): FK of the joint

@@ -220,7 +220,9 @@ fn urdf_arm_ticks_allocate_nothing() {
 }
 
 /// `steps` pure ticks of the controller `sc` builds with the law `law`, following its
-/// own reference; the allocations counted after 100 warm-up ticks.
+/// own reference, every other one prepared ahead as the loop does
+/// (`Controller::prepare` with the last state); the allocations counted after 100
+/// warm-up ticks.
 fn law_ticks<const N: usize>(mut sc: Scenario, model: Model<N>, law: &str) -> (ThreadCounts, u32) {
     sc.controller.law = law.to_string();
     let mut p = prepare(model, &sc, false).unwrap();
@@ -229,6 +231,9 @@ fn law_ticks<const N: usize>(mut sc: Scenario, model: Model<N>, law: &str) -> (T
     let mut m = Measured { q: p.q_start, qd: JVec::zeros(), force: f, safe_stop: false };
     let mut sum = 0.0;
     let mut tick = |k: usize, m: &mut Measured<N>| {
+        if k % 2 == 0 {
+            p.controller.prepare(k as f64 * 1e-3, Some(m));
+        }
         let o = p.controller.step(k as f64 * 1e-3, Some(m));
         m.q = o.q_d;
         m.qd = o.qd_d;
@@ -243,6 +248,7 @@ fn law_ticks<const N: usize>(mut sc: Scenario, model: Model<N>, law: &str) -> (T
     }
     let c = ThreadCounts::since(&before);
     assert!(sum.is_finite() && sum.abs() > 0.0);
+    assert!(p.controller.prepared_steps() >= 5_000, "{law}: prepared {}", p.controller.prepared_steps());
     (c, p.controller.phase())
 }
 

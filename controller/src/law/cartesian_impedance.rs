@@ -89,23 +89,18 @@ impl<const N: usize> CartesianImpedance<N> {
 impl<const N: usize> ControlLaw<N> for CartesianImpedance<N> {
     ik_reference_law!();
     #[inline]
-    fn update(
-        &mut self,
-        model: &Model<N>,
-        data: &mut Data<N>,
-        reference: &Reference,
-        m: &Measured<N>,
-        dt_s: f64,
-        out: &mut LawOutput<N>,
-    ) {
-        let s = self.ik.step(model, data, reference, dt_s, out);
+    fn reference(&mut self, model: &Model<N>, data: &mut Data<N>, reference: &Reference, dt_s: f64, out: &mut LawOutput<N>) {
+        self.ik.step(model, data, reference, dt_s, out);
+    }
+    #[inline]
+    fn feedback(&mut self, model: &Model<N>, data: &mut Data<N>, reference: &Reference, m: &Measured<N>, out: &mut LawOutput<N>) {
         let tip = forward_kinematics(model, data, &m.q);
         out.measured_tip = Some((tip.pos, tip.rot));
         jacobian_from_fk(data);
         let rows = if self.ik.clik.task == Task::Pose { 6 } else { 3 };
         let f = self.spring(data, reference, &m.qd);
-        let target = reference.joint.map(|_| (s.q, s.qd));
+        let target = reference.joint.map(|_| (out.q_d, out.qd_d));
         out.tau_fb = jt_times(&data.jacobian, &f, rows) + self.posture_torque(data, m, rows, target);
-        out.tau_ff = rnea_from_fk(model, data, &m.qd, &s.qdd, &reference.wrench, true);
+        out.tau_ff = rnea_from_fk(model, data, &m.qd, &out.qdd_d, &reference.wrench, true);
     }
 }

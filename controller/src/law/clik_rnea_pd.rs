@@ -28,18 +28,14 @@ impl<const N: usize> ClikRneaPd<N> {
 impl<const N: usize> ControlLaw<N> for ClikRneaPd<N> {
     ik_reference_law!();
     #[inline]
-    fn update(
-        &mut self,
-        model: &Model<N>,
-        data: &mut Data<N>,
-        reference: &Reference,
-        m: &Measured<N>,
-        dt_s: f64,
-        out: &mut LawOutput<N>,
-    ) {
+    fn reference(&mut self, model: &Model<N>, data: &mut Data<N>, reference: &Reference, dt_s: f64, out: &mut LawOutput<N>) {
         let s = self.ik.step(model, data, reference, dt_s, out);
-        // `data` holds FK at the step's q: reuse it for RNEA.
+        // `data` holds FK at the step's q: reuse it for RNEA. All of `tau_ff` is the
+        // reference's.
         out.tau_ff = rnea_from_fk(model, data, &s.qd, &s.qdd, &reference.wrench, true);
-        out.tau_fb = (s.q - m.q).component_mul(&self.kp) + (s.qd - m.qd).component_mul(&self.kd);
+    }
+    #[inline]
+    fn feedback(&mut self, _: &Model<N>, _: &mut Data<N>, _: &Reference, m: &Measured<N>, out: &mut LawOutput<N>) {
+        out.tau_fb = (out.q_d - m.q).component_mul(&self.kp) + (out.qd_d - m.qd).component_mul(&self.kd);
     }
 }

@@ -35,20 +35,15 @@ impl<const N: usize> ComputedTorque<N> {
 impl<const N: usize> ControlLaw<N> for ComputedTorque<N> {
     ik_reference_law!();
     #[inline]
-    fn update(
-        &mut self,
-        model: &Model<N>,
-        data: &mut Data<N>,
-        reference: &Reference,
-        m: &Measured<N>,
-        dt_s: f64,
-        out: &mut LawOutput<N>,
-    ) {
-        let s = self.ik.step(model, data, reference, dt_s, out);
-        let a_fb = (s.q - m.q).component_mul(&self.kp) + (s.qd - m.qd).component_mul(&self.kd);
+    fn reference(&mut self, model: &Model<N>, data: &mut Data<N>, reference: &Reference, dt_s: f64, out: &mut LawOutput<N>) {
+        self.ik.step(model, data, reference, dt_s, out);
+    }
+    #[inline]
+    fn feedback(&mut self, model: &Model<N>, data: &mut Data<N>, reference: &Reference, m: &Measured<N>, out: &mut LawOutput<N>) {
+        let a_fb = (out.q_d - m.q).component_mul(&self.kp) + (out.qd_d - m.qd).component_mul(&self.kd);
         let tip = forward_kinematics(model, data, &m.q);
         out.measured_tip = Some((tip.pos, tip.rot));
-        out.tau_ff = rnea_from_fk(model, data, &m.qd, &s.qdd, &reference.wrench, true);
+        out.tau_ff = rnea_from_fk(model, data, &m.qd, &out.qdd_d, &reference.wrench, true);
         out.tau_fb = rnea_from_fk(model, data, &JVec::zeros(), &a_fb, &Wrench::ZERO, false);
     }
 }

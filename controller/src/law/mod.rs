@@ -138,8 +138,12 @@ pub struct LawConfig<const N: usize> {
     pub posture_kd_nm_s_per_rad: f64,
 }
 
-/// A control law. `update` runs in the real-time tick: it must not allocate, lock,
-/// print or make system calls.
+/// A control law, in two halves: [`ControlLaw::reference`] reads only the supervisor's
+/// [`Reference`] (the joint reference by CLIK and any term of the reference alone), and
+/// [`ControlLaw::feedback`] the [`Measured`] state. The loop may run the first before the
+/// state arrives (in the spin before a release, [`crate::step::Controller::prepare`]),
+/// so that only the second is between the state and the command. Both run in the
+/// real-time tick: they must not allocate, lock, print or make system calls.
 pub trait ControlLaw<const N: usize> {
     /// The name in `[controller] law = "..."`.
     fn name(&self) -> &'static str;
@@ -147,8 +151,32 @@ pub trait ControlLaw<const N: usize> {
     fn reset(&mut self, q: &JVec<N>);
     /// The joint reference a hold holds (rad).
     fn joint_reference(&self) -> &JVec<N>;
-    /// One tick: `reference` from the supervisor, `measured` from the hardware, `dt_s`
-    /// since the last tick; writes the command into `out`. `data` is scratch.
+    /// The reference half of a tick: `reference` from the supervisor, `dt_s` since the
+    /// last tick; writes `q_d`, `qd_d`, `qdd_d`, `ref_rot`, `limit_clamped` and any
+    /// term it computes from them into `out`. `data` is scratch. It must not read the
+    /// measured state (it has none).
+    fn reference(
+        &mut self,
+        model: &Model<N>,
+        data: &mut Data<N>,
+        reference: &Reference,
+        dt_s: f64,
+        out: &mut LawOutput<N>,
+    );
+    /// The measured half, after [`ControlLaw::reference`] of the same tick: the command
+    /// for `measured`, from `out`'s reference half; writes `tau_ff`, `tau_fb` and
+    /// (where it computes FK of the measured `q`) `measured_tip`. `data` is scratch (it
+    /// need not hold what the reference half left there).
+    fn feedback(
+        &mut self,
+        model: &Model<N>,
+        data: &mut Data<N>,
+        reference: &Reference,
+        measured: &Measured<N>,
+        out: &mut LawOutput<N>,
+    );
+    /// One whole tick: [`ControlLaw::reference`], then [`ControlLaw::feedback`].
+    #[inline]
     fn update(
         &mut self,
         model: &Model<N>,
@@ -157,7 +185,10 @@ pub trait ControlLaw<const N: usize> {
         measured: &Measured<N>,
         dt_s: f64,
         out: &mut LawOutput<N>,
-    );
+    ) {
+        self.reference(model, data, reference, dt_s, out);
+        self.feedback(model, data, reference, measured, out);
+    }
 }
 
 /// The joint-space reference every law keeps: CLIK integrated from the last reset.
@@ -273,16 +304,13 @@ macro_rules! laws {
             }
             /// By static dispatch (inlined in the tick).
             #[inline]
-            fn update(
-                &mut self,
-                model: &Model<N>,
-                data: &mut Data<N>,
-                reference: &Reference,
-                measured: &Measured<N>,
-                dt_s: f64,
-                out: &mut LawOutput<N>,
-            ) {
-                match self { $(Law::$variant(l) => l.update(model, data, reference, measured, dt_s, out),)+ }
+            fn reference(&mut self, model: &Model<N>, data: &mut Data<N>, reference: &Reference, dt_s: f64, out: &mut LawOutput<N>) {
+                match self { $(Law::$variant(l) => l.reference(model, data, reference, dt_s, out),)+ }
+            }
+            /// By static dispatch (inlined in the tick).
+            #[inline]
+            fn feedback(&mut self, model: &Model<N>, data: &mut Data<N>, reference: &Reference, measured: &Measured<N>, out: &mut LawOutput<N>) {
+                match self { $(Law::$variant(l) => l.feedback(model, data, reference, measured, out),)+ }
             }
         }
     };

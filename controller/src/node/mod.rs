@@ -322,7 +322,6 @@ impl<const N: usize> ControllerNode<N> {
         let (inbox, counters) = (&self.inbox, &mut self.counters);
         self.stop_by_operator |=
             self.operator.drain(&inbox.operator, &self.outbox.expect, &mut self.ctl, counters, wake);
-        let t_s = wake.saturating_sub(self.start_ns) as f64 * 1e-9;
         // States are judged at the time they are taken: after a stall since the wake-up
         // (an operator connecting, the VM), a state published meanwhile is not from
         // the future.
@@ -337,6 +336,10 @@ impl<const N: usize> ControllerNode<N> {
             (ClockMode::Controller, _) => release,
         };
         let law_state = fresh.as_ref().map(|f| self.law_state(f, release));
+        // The reference's instant: the release (controller clock: the grid the states
+        // are stamped on and the instant `prepare` computed ahead for), or the wake-up.
+        let t_ref_ns = if self.timing.clock == ClockMode::Controller { release } else { wake };
+        let t_s = t_ref_ns.saturating_sub(self.start_ns) as f64 * 1e-9;
         let step_start = now_ns();
         let out = self.ctl.step(t_s, law_state.as_ref());
         let compute_done = now_ns();
@@ -349,7 +352,7 @@ impl<const N: usize> ControllerNode<N> {
             self.outbox.send_command(&out, tick, release, answered, self.states.position_hardware())
         };
         let predicted = fresh.as_ref().zip(law_state.as_ref()).is_some_and(|(f, l)| f.measured != *l);
-        let m = self.measure(&out, wake, fresh.as_ref(), predicted);
+        let m = self.measure(&out, t_ref_ns, fresh.as_ref(), predicted);
         self.last_measured = fresh.map(|f| f.measured);
         let record = self.account(&out, &m, tick, state_flags, (release, wake, compute_done, published), fresh);
         self.outbox.send_telemetry(&out, &record, &self.counters);
@@ -390,8 +393,9 @@ impl<const N: usize> ControllerNode<N> {
         }
     }
 
-    /// Controller clock: sleep to the spin margin, warm the caches with a step that is
-    /// undone (this VM flushes L1 on every exit), then spin to the release. Hardware
+    /// Controller clock: sleep to the spin margin, compute the reference half of the
+    /// release's step ahead ([`Controller::prepare`], which also warms the caches for
+    /// the rest: this VM flushes L1 on every exit), then spin to the release. Hardware
     /// clock: block on the state event (or its timeout: hardware lost). Returns
     /// `(release, wake)` (ns; release 0 in hardware clock).
     #[inline]
@@ -404,7 +408,9 @@ impl<const N: usize> ControllerNode<N> {
                     rtsys::clock::sleep_until_ns(release - spin);
                     self.pending_flags |= self.states.drain(&self.inbox.state, &mut self.counters, now_ns());
                     let t = release.saturating_sub(self.start_ns) as f64 * 1e-9;
-                    self.ctl.warm_up(t, self.last_measured.as_ref());
+                    let t0 = now_ns();
+                    self.ctl.prepare(t, self.last_measured.as_ref());
+                    self.hist.prepare.saturating_record(now_ns().saturating_sub(t0).max(1));
                 }
                 (release, wait_until_ns(release, spin))
             }
@@ -433,19 +439,19 @@ impl<const N: usize> ControllerNode<N> {
         f.measured.predicted(age_s, self.timing.period_ns as f64 * 1e-9)
     }
 
-    /// After the command is out: keep this tick's reference (for the instant of its
-    /// wake-up), then the measured tip pose and the tracking errors against the
+    /// After the command is out: keep this tick's reference (for its instant `t_ref_ns`,
+    /// ns), then the measured tip pose and the tracking errors against the
     /// reference at the instant the state describes ([`tracking`]); `predicted`: the law
     /// answered the state carried forward, so its tip is not the measured one.
     #[inline]
     fn measure(
         &mut self,
         out: &Output<N>,
-        wake: u64,
+        t_ref_ns: u64,
         fresh: Option<&FreshState<N>>,
         predicted: bool,
     ) -> Measurement<N> {
-        self.refs.push(RefPoint { t_ns: wake, pos: out.ee_ref, rot: out.ee_ref_rot, q_d: out.q_d, held: out.hold });
+        self.refs.push(RefPoint { t_ns: t_ref_ns, pos: out.ee_ref, rot: out.ee_ref_rot, q_d: out.q_d, held: out.hold });
         let Some(f) = fresh else { return Measurement::none() };
         let (pos, rot) = match out.ee {
             Some(ee) if !predicted => ee,
@@ -536,6 +542,7 @@ impl<const N: usize> ControllerNode<N> {
                 law: self.ctl.law_name(),
                 clock: self.timing.clock.name(),
                 overruns: self.sched.overruns(),
+                prepared_steps: self.ctl.prepared_steps(),
                 bad_senders: &bad,
                 info: self.outbox.info,
                 granted: self.granted.as_ref().map(|g| g.to_string()).unwrap_or_default(),

@@ -10,8 +10,13 @@ pub(crate) struct Histograms {
     pub wake: Histogram<u64>,
     /// State intake + step.
     pub compute: Histogram<u64>,
-    /// The step alone (the supervisor and the law: IK, dynamics, feedback).
+    /// The step alone (the law's feedback where its reference half was prepared; the
+    /// whole step otherwise).
     pub step: Histogram<u64>,
+    /// [`crate::step::Controller::prepare`] in the spin before the release (the
+    /// reference half: the supervisor, IK, the reference's own terms, and the warm-up
+    /// of the feedback), off the path from the state to the command.
+    pub prepare: Histogram<u64>,
     /// Age of the state used, at wake-up.
     pub state_age: Histogram<u64>,
     /// State publish to the answering command's publish.
@@ -21,7 +26,7 @@ pub(crate) struct Histograms {
 impl Histograms {
     pub fn new() -> Result<Self, hdrhistogram::CreationError> {
         let h = contract::latency::histogram;
-        Ok(Histograms { wake: h()?, compute: h()?, step: h()?, state_age: h()?, round_trip: h()? })
+        Ok(Histograms { wake: h()?, compute: h()?, step: h()?, prepare: h()?, state_age: h()?, round_trip: h()? })
     }
 }
 
