@@ -17,11 +17,18 @@
 //! 0.35 / 0.40 us; Pinocchio 4.1: J + 3x3 solve + RNEA 1.27-1.30 us, RNEA 0.80 us.
 //!
 //! `ur5/step/<law>`, `panda/step/<law>`: `Controller::step` with each registered law on
-//! `ur5-pose-line` / `panda-pose-line` (the law objects of the real-time loop), RUNNING.
+//! `ur5-pose-line` / `panda-pose-line` (the law objects of the real-time loop), RUNNING,
+//! whole (as `rtbot plan` and the in-process closed loop step). `ur5/feedback/<law>`,
+//! `panda/feedback/<law>`: the step as the loop runs it, after `Controller::prepare`
+//! (not timed): the law's feedback half (two clock reads included).
 //! Medians on 2026-12-22 (a slower hour: pose tick 912 / 978 ns, seed arm tick 543 ns):
 //! ur5 clik_rnea_pd 1.78 us, computed_torque 1.58 us, cartesian_impedance 1.77 us; panda
 //! 1.69, 2.05 and 2.51 us. In the loop the same day (`controller.json` `latency.step`,
-//! `scripts/laws.sh`): 2.4-3.7 us.
+//! `scripts/laws.sh`): 2.4-3.7 us. Medians on 2026-12-24 (a fast hour: pose tick 577 /
+//! 568 ns), whole step / feedback after `prepare`: ur5 clik_rnea_pd 648 / 34 ns,
+//! computed_torque 878 / 382 ns, cartesian_impedance 816 / 330 ns; panda 700 / 35,
+//! 969 / 432 and 1070 / 521 ns. In the loop the same day (`scripts/laws.sh`): step
+//! 0.04-0.67 us, tick compute 0.25-0.91 us.
 //!
 //! `rtbot bench` measures the same tick per call (median and tail over 1e6 ticks);
 //! criterion gives the mean cost of a call in a tight loop.
@@ -98,6 +105,31 @@ fn bench_law_steps<const N: usize>(c: &mut Criterion, arm: &str, name: &str) {
                 out.tau_ff
             })
         });
+    }
+    g.finish();
+    // The step as the loop runs it: its reference half prepared before (not timed),
+    // only the law's feedback between the state and the command.
+    let mut g = c.benchmark_group(format!("{arm}/feedback"));
+    for law in controller::law::LAWS {
+        let mut sc = scenario(name);
+        sc.controller.law = law.to_string();
+        let (mut ctl, mut m, mut k, _) = into_running::<N>(&sc);
+        g.bench_function(*law, |b| {
+            b.iter_custom(|iters| {
+                let mut spent = std::time::Duration::ZERO;
+                for _ in 0..iters {
+                    let t = k as f64 * 1e-3;
+                    ctl.prepare(t, Some(&m));
+                    let start = std::time::Instant::now();
+                    let out = ctl.step(black_box(t), Some(black_box(&m)));
+                    spent += start.elapsed();
+                    (m.q, m.qd) = (out.q_d, out.qd_d);
+                    k += 1;
+                }
+                spent
+            })
+        });
+        assert!(ctl.prepared_steps() > 0, "{arm} {law}: the prepared half was used");
     }
     g.finish();
 }

@@ -39,7 +39,8 @@ pub struct ControllerArgs {
     /// Override the scenario's spin before each release (us).
     #[arg(long)]
     pub spin_us: Option<u64>,
-    /// Do not warm the caches with a dry-run step during the spin before each release.
+    /// Do not prepare the reference half of the next step (and warm the caches) during
+    /// the spin before each release: every step whole, after the state.
     #[arg(long)]
     pub no_warm_up: bool,
     /// Write controller.json (histograms and counters) into this folder at the end.
