@@ -231,7 +231,7 @@ fn law_ticks<const N: usize>(mut sc: Scenario, model: Model<N>, law: &str) -> (T
     let mut m = Measured { q: p.q_start, qd: JVec::zeros(), force: f, safe_stop: false };
     let mut sum = 0.0;
     let mut tick = |k: usize, m: &mut Measured<N>| {
-        if k % 2 == 0 {
+        if k.is_multiple_of(2) {
             p.controller.prepare(k as f64 * 1e-3, Some(m));
         }
         let o = p.controller.step(k as f64 * 1e-3, Some(m));

@@ -50,13 +50,16 @@ fn event(k: u64) -> Event {
 /// how many steps used a prepared half.
 fn run<const N: usize>(mut c: Controller<N>, q0: robot::JVec<N>, ahead: bool) -> (Vec<Output<N>>, u64) {
     let mut m = Measured { q: q0, qd: robot::JVec::zeros(), force: DVec3::ZERO, safe_stop: false };
+    // The loop warms the feedback with the state of the tick before (its newest then),
+    // not the one the step answers: `older` lags the plant by one tick.
     let mut last: Option<Measured<N>> = None;
+    let mut older: Option<Measured<N>> = None;
     let mut outs = Vec::new();
     for k in 0..5000u64 {
         // A 40 ms gap in the clock from tick 4600 on.
         let t = k as f64 * 1e-3 + if k >= 4600 { 0.04 } else { 0.0 };
         if ahead {
-            c.prepare(t, last.as_ref());
+            c.prepare(t, older.as_ref());
         }
         let e = event(k);
         match e {
@@ -71,6 +74,7 @@ fn run<const N: usize>(mut c: Controller<N>, q0: robot::JVec<N>, ahead: bool) ->
         m.q = m.q * 0.7 + o.q_d * 0.3;
         m.qd = o.qd_d * 0.9;
         m.force = DVec3::new(9.0 + (k as f64 * 0.01).sin(), 0.2, -0.1);
+        older = last;
         last = (e != Event::Lost).then_some(m);
         outs.push(o);
     }
@@ -89,7 +93,8 @@ fn check<const N: usize>(name: &str) {
         // attaches after them), so the comparison compares the two paths.
         assert!(used > 4800, "{name} {law}: {used} of 5000 steps prepared");
         for (k, (a, b)) in alone.iter().zip(&ahead).enumerate() {
-            assert_eq!(a, b, "{name} {law}: tick {k} differs");
+            // Bit for bit: the shortest round-trip text of every float (so -0.0 is not 0.0).
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "{name} {law}: tick {k} differs");
         }
         let phases: std::collections::BTreeSet<u32> = alone.iter().map(|o| o.phase).collect();
         assert!(phases.len() >= 2, "{name} {law}: the script leaves running ({phases:?})");

@@ -337,8 +337,11 @@ impl<const N: usize> ControllerNode<N> {
         };
         let law_state = fresh.as_ref().map(|f| self.law_state(f, release));
         // The reference's instant: the release (controller clock: the grid the states
-        // are stamped on and the instant `prepare` computed ahead for), or the wake-up.
-        let t_ref_ns = if self.timing.clock == ClockMode::Controller { release } else { wake };
+        // are stamped on and the instant `prepare` computed ahead for), or the wake-up
+        // (hardware clock; and after a stall of more than a period before the wake-up,
+        // so that the step sees the gap on this tick and its reference is for now).
+        let on_grid = self.timing.clock == ClockMode::Controller && wake <= release + self.timing.period_ns;
+        let t_ref_ns = if on_grid { release } else { wake };
         let t_s = t_ref_ns.saturating_sub(self.start_ns) as f64 * 1e-9;
         let step_start = now_ns();
         let out = self.ctl.step(t_s, law_state.as_ref());
