@@ -88,14 +88,19 @@ fn into_running<const N: usize>(sc: &Scenario) -> (Controller<N>, Measured<N>, u
     (ctl, m, k, q0)
 }
 
+/// [`into_running`] on the scenario `name` with the law `law`.
+fn running_with<const N: usize>(name: &str, law: &str) -> (Controller<N>, Measured<N>, u64, JVec<N>) {
+    let mut sc = scenario(name);
+    sc.controller.law = law.to_string();
+    into_running::<N>(&sc)
+}
+
 /// `Controller::step` of every registered law on the scenario `name` (the law objects
 /// the real-time loop runs), in the RUNNING phase.
 fn bench_law_steps<const N: usize>(c: &mut Criterion, arm: &str, name: &str) {
     let mut g = c.benchmark_group(format!("{arm}/step"));
     for law in controller::law::LAWS {
-        let mut sc = scenario(name);
-        sc.controller.law = law.to_string();
-        let (mut ctl, mut m, mut k, _) = into_running::<N>(&sc);
+        let (mut ctl, mut m, mut k, _) = running_with::<N>(name, law);
         g.bench_function(*law, |b| {
             b.iter(|| {
                 let out = ctl.step(black_box(k as f64 * 1e-3), Some(black_box(&m)));
@@ -111,9 +116,7 @@ fn bench_law_steps<const N: usize>(c: &mut Criterion, arm: &str, name: &str) {
     // only the law's feedback between the state and the command.
     let mut g = c.benchmark_group(format!("{arm}/feedback"));
     for law in controller::law::LAWS {
-        let mut sc = scenario(name);
-        sc.controller.law = law.to_string();
-        let (mut ctl, mut m, mut k, _) = into_running::<N>(&sc);
+        let (mut ctl, mut m, mut k, _) = running_with::<N>(name, law);
         g.bench_function(*law, |b| {
             b.iter_custom(|iters| {
                 let mut spent = std::time::Duration::ZERO;

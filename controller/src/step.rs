@@ -234,7 +234,7 @@ impl<const N: usize> Controller<N> {
     /// the caches (this VM flushes L1 on every exit).
     pub fn prepare(&mut self, t_s: f64, warm: Option<&Measured<N>>) {
         self.discard_prepared();
-        let undo = Undo { sup: self.sup.state, law: self.law.clone(), joint_move: self.joint_move };
+        let undo = self.snapshot();
         let dt = self.sup.clock(t_s);
         let (law_dt, after_gap) = self.sup.law_dt(dt);
         if self.sup.needs_attach() || after_gap {
@@ -260,6 +260,11 @@ impl<const N: usize> Controller<N> {
         if let Some(p) = self.prepared.take() {
             self.restore(p.undo);
         }
+    }
+
+    /// What [`Controller::restore`] puts back.
+    fn snapshot(&self) -> Undo<N> {
+        Undo { sup: self.sup.state, law: self.law.clone(), joint_move: self.joint_move }
     }
 
     fn restore(&mut self, u: Undo<N>) {

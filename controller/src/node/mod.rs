@@ -342,7 +342,7 @@ impl<const N: usize> ControllerNode<N> {
         // so that the step sees the gap on this tick and its reference is for now).
         let on_grid = self.timing.clock == ClockMode::Controller && wake <= release + self.timing.period_ns;
         let t_ref_ns = if on_grid { release } else { wake };
-        let t_s = t_ref_ns.saturating_sub(self.start_ns) as f64 * 1e-9;
+        let t_s = self.since_start_s(t_ref_ns);
         let step_start = now_ns();
         let out = self.ctl.step(t_s, law_state.as_ref());
         let compute_done = now_ns();
@@ -382,6 +382,13 @@ impl<const N: usize> ControllerNode<N> {
         }
     }
 
+    /// The controller's time (s) at `ns` (CLOCK_MONOTONIC): since the clock's start. One
+    /// expression for `prepare` and the step, whose instants must compare equal.
+    #[inline]
+    fn since_start_s(&self, ns: u64) -> f64 {
+        ns.saturating_sub(self.start_ns) as f64 * 1e-9
+    }
+
     /// Why the run ends at `wake`, if it does: a signal, the duration, an operator.
     #[inline]
     fn stop_cause_at(&self, wake: u64) -> Option<u32> {
@@ -410,7 +417,7 @@ impl<const N: usize> ControllerNode<N> {
                 if self.timing.warm_up && spin > 0 && now_ns() + spin < release {
                     rtsys::clock::sleep_until_ns(release - spin);
                     self.pending_flags |= self.states.drain(&self.inbox.state, &mut self.counters, now_ns());
-                    let t = release.saturating_sub(self.start_ns) as f64 * 1e-9;
+                    let t = self.since_start_s(release);
                     let t0 = now_ns();
                     self.ctl.prepare(t, self.last_measured.as_ref());
                     self.hist.prepare.saturating_record(now_ns().saturating_sub(t0).max(1));
@@ -513,7 +520,7 @@ impl<const N: usize> ControllerNode<N> {
         TickRecord {
             tick,
             flags,
-            t_s: wake.saturating_sub(self.start_ns) as f64 * 1e-9,
+            t_s: self.since_start_s(wake),
             release_ns: release,
             wake_ns: wake,
             published_ns: published,
@@ -530,7 +537,7 @@ impl<const N: usize> ControllerNode<N> {
     /// End of the run: the closing samples, the summary lines, the publishers of bad
     /// samples named, and `controller.json` (with `--run-dir`).
     pub fn deactivate(mut self) -> Result<ExitCode> {
-        let t_s = now_ns().saturating_sub(self.start_ns) as f64 * 1e-9;
+        let t_s = self.since_start_s(now_ns());
         self.outbox.send_final(self.sched.next_tick(), t_s, self.stop_cause, self.sched.overruns(), &self.counters);
         self.print_summary();
         // Named off the loop: the publishers of bad states or operator requests still connected.
