@@ -1,13 +1,13 @@
-//! A running bridge around one Zenoh session: one thread per exported service and one
-//! Zenoh callback per imported one, each with its own iceoryx2 node.
+//! A running bridge around one Zenoh session: one Zenoh callback per imported service and
+//! one export per exported one ([`crate::export`]), each with its own iceoryx2 node.
 //!
-//! - **Export** (iceoryx2 to Zenoh): a subscriber of `rtbot/<prefix>/<service>` woken by
-//!   the service's event (`command-ready`, `state-ready`) or polled every millisecond
-//!   (telemetry, operator); each sample's bytes are put, unchanged, on the Zenoh key of the
-//!   same name (express; commands and states dropped rather than queued behind a
-//!   congested link, since a late command is worth nothing; telemetry and operator
+//! - **Export** (iceoryx2 to Zenoh): each sample's bytes are put, unchanged, on the Zenoh
+//!   key of the same name (express; commands and states dropped rather than queued behind
+//!   a congested link, since a late command is worth nothing; telemetry and operator
 //!   requests never dropped, unless [`Options::never_block`]; commands and states at
-//!   Zenoh's real-time priority).
+//!   Zenoh's real-time priority). Commands and states are exported by a task on Zenoh's
+//!   transmit runtime woken by the service's event (`command-ready`, `state-ready`),
+//!   telemetry and operator requests by a thread polling every millisecond.
 //! - **Import** (Zenoh to iceoryx2), in Zenoh's receiving task (no hand-over to another
 //!   thread): each arriving payload must have the sample's exact size and pass the
 //!   header check (magic, contract version, kind, model hash, joint count); commands,
@@ -17,19 +17,20 @@
 //!   published. An accepted one is published into this machine's iceoryx2, and the
 //!   matching event is notified, so local processes cannot tell it from a local sample.
 
+use crate::export::Export;
 use crate::netconf::{ConfigError, NetConfig};
 use crate::owner::Owner;
 use crate::report::BridgeReport;
 use crate::services::{Directions, Service, Wire, bytes_of, from_bytes};
 use crate::stats::Stats;
 use contract::names::Prefix;
-use contract::ports::{Ipc, PortError, SvcThreadsafe, drain, publish_in_place, wait_event};
+use contract::ports::{Ipc, PortError, SvcThreadsafe, publish_in_place};
 use contract::wire::{CommandSample, Expect, OperatorSample, StateSample, TelemetrySample};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use rtsys::clock::now_ns;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, mpsc};
 use std::thread::JoinHandle;
 use std::time::Duration;
 use zenoh::Wait;
@@ -89,6 +90,8 @@ pub struct Bridge {
     opts: Options,
     stop: Arc<AtomicBool>,
     threads: Vec<JoinHandle<()>>,
+    /// The exports running as tasks on Zenoh's runtime: each disconnects when it ends.
+    tasks: Vec<mpsc::Receiver<()>>,
     stats: Arc<Stats>,
     subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
     _queryables: Vec<zenoh::query::Queryable<()>>,
@@ -109,6 +112,7 @@ impl Bridge {
             opts,
             stop,
             threads: Vec::new(),
+            tasks: Vec::new(),
             stats,
             subscribers: Vec::new(),
             _queryables: Vec::new(),
@@ -233,13 +237,25 @@ impl Bridge {
             stop: self.stop.clone(),
             exports_state: false,
         };
-        let f = move || match s {
-            Service::Command => export_loop::<CommandSample>(s, ctx, publisher),
-            Service::State => export_loop::<StateSample>(s, ctx, publisher),
-            Service::Telemetry => export_loop::<TelemetrySample>(s, ctx, publisher),
-            Service::Operator => export_loop::<OperatorSample>(s, ctx, publisher),
-        };
-        self.spawn(format!("bridge-out-{}", s.name()), f)
+        match s {
+            Service::Command => self.start_export(Export::<CommandSample>::new(s, ctx, publisher)?),
+            Service::State => self.start_export(Export::<StateSample>::new(s, ctx, publisher)?),
+            Service::Telemetry => self.start_export(Export::<TelemetrySample>::new(s, ctx, publisher)?),
+            Service::Operator => self.start_export(Export::<OperatorSample>::new(s, ctx, publisher)?),
+        }
+    }
+
+    /// A service with an event as a task on Zenoh's runtime, else a thread of its own
+    /// ([`crate::export`]).
+    fn start_export<T: Wire>(&mut self, e: Export<T>) -> Result<(), BridgeError> {
+        let s = e.service();
+        match s.event(&self.opts.prefix) {
+            Some(event) => {
+                self.tasks.push(e.spawn_evented(&event)?);
+                Ok(())
+            }
+            None => self.spawn(format!("bridge-out-{}", s.name()), move || e.run_polled()),
+        }
     }
 
     fn pinger(&mut self) -> Result<(), BridgeError> {
@@ -317,13 +333,16 @@ impl Bridge {
         for h in self.threads.drain(..) {
             let _ = h.join();
         }
+        for t in self.tasks.drain(..) {
+            let _ = t.recv_timeout(Duration::from_secs(1));
+        }
         let _ = self.session.close().wait();
     }
 }
 
 impl Drop for Bridge {
     fn drop(&mut self) {
-        if !self.threads.is_empty() || !self.subscribers.is_empty() {
+        if !self.threads.is_empty() || !self.tasks.is_empty() || !self.subscribers.is_empty() {
             self.halt();
         }
     }
@@ -350,14 +369,14 @@ pub fn ping(session: &zenoh::Session, prefix: &str, me: &str, timeout: Duration)
     None
 }
 
-struct Ctx {
-    prefix: Prefix,
-    expect: Expect,
-    stats: Arc<Stats>,
-    stop: Arc<AtomicBool>,
+pub(crate) struct Ctx {
+    pub(crate) prefix: Prefix,
+    pub(crate) expect: Expect,
+    pub(crate) stats: Arc<Stats>,
+    pub(crate) stop: Arc<AtomicBool>,
     /// This bridge also exports states: commands arriving here answer states published in
     /// this machine's clock.
-    exports_state: bool,
+    pub(crate) exports_state: bool,
 }
 
 /// Print a refusal in full for the first few, then once per second with the count.
@@ -447,36 +466,6 @@ fn note_import<T: Wire>(s: Service, t: &T, now: u64, ctx: &Ctx) {
         }
         _ => {}
     }
-}
-
-fn export_loop<T: Wire>(s: Service, ctx: Ctx, publisher: zenoh::pubsub::Publisher<'static>) -> Result<(), BridgeError> {
-    let ipc = Ipc::new(&ctx.prefix, &format!("bridge-out-{}", s.name()))?;
-    let sub = ipc.subscriber::<T>(&s.key(&ctx.prefix), 1024)?;
-    let listener = s.event(&ctx.prefix).map(|e| ipc.listener(&e)).transpose()?;
-    let flow = ctx.stats.out(s);
-    while !ctx.stop.load(Ordering::Relaxed) {
-        match &listener {
-            Some(l) => {
-                wait_event(l, Duration::from_millis(10));
-            }
-            None => std::thread::sleep(Duration::from_millis(1)),
-        }
-        drain(&sub, |t: &T| {
-            flow.received.fetch_add(1, Ordering::Relaxed);
-            if publisher.put(bytes_of(t).to_vec()).wait().is_err() {
-                flow.send_errors.fetch_add(1, Ordering::Relaxed);
-                return;
-            }
-            flow.forwarded.fetch_add(1, Ordering::Relaxed);
-            if s == Service::Command
-                && let Some(c) = from_bytes::<CommandSample>(bytes_of(t))
-                && let Some(arrived) = ctx.stats.arrival_of(c.answers_state_sequence)
-            {
-                Stats::record(&ctx.stats.controller_turnaround, now_ns().saturating_sub(arrived));
-            }
-        });
-    }
-    Ok(())
 }
 
 #[cfg(test)]

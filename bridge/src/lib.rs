@@ -9,6 +9,7 @@
 //! - [`services`]: the services, their keys, the per-direction lists and the role presets.
 //! - [`bridge`]: the running bridge ([`Bridge::start`]), its threads and the checks.
 //! - [`operator`]: a remote operator request, confirmed from telemetry.
+//! - `export`: the exports, as tasks on Zenoh's runtime (commands, states) or threads.
 //! - [`owner`]: one sender per imported command or state stream.
 //! - [`netconf`]: the Zenoh configuration: endpoints, mutual TLS, access control.
 //! - [`certs`]: a CA and per-machine certificates (for tests and labs).
@@ -20,6 +21,7 @@
 
 pub mod bridge;
 pub mod certs;
+mod export;
 pub mod netconf;
 pub mod operator;
 pub mod owner;

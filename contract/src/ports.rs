@@ -585,7 +585,10 @@ pub fn publish_in_place<S: IoxService, T: Debug + ZeroCopySend + Copy>(
 /// Drain a subscriber, passing each sample to `f` (in arrival order). Returns how many
 /// were received. Allocation-free.
 #[inline]
-pub fn drain<T: Debug + ZeroCopySend + Copy>(sub: &Subscriber<Svc, T, ()>, mut f: impl FnMut(&T)) -> usize {
+pub fn drain<S: IoxService, T: Debug + ZeroCopySend + Copy>(
+    sub: &Subscriber<S, T, ()>,
+    mut f: impl FnMut(&T),
+) -> usize {
     let mut n = 0;
     while let Ok(Some(s)) = sub.receive() {
         f(s.payload());
@@ -618,7 +621,7 @@ pub fn drain_from<T: Debug + ZeroCopySend + Copy>(sub: &Subscriber<Svc, T, ()>, 
 
 /// Drain pending events without waiting.
 #[inline]
-pub fn take_events(listener: &Listener<Svc>) -> bool {
+pub fn take_events<S: IoxService>(listener: &Listener<S>) -> bool {
     let mut got = false;
     let _ = listener.try_wait(|_| got = true);
     got
