@@ -2,11 +2,12 @@
 # Issue 16's numbers, in one sitting, on two simulated hosts (network, mount and, for the
 # hardware's host, time namespaces, joined by a veth pair; made here, removed at exit;
 # needs root): the UDP ping-pong floor of the link, a hardware-clock run on one host and
-# the same run with the hardware side on the other host over `rtbot bridge` (with Zenoh's
-# runtimes, then with --zenoh-one-worker), and a remote monitor on two robots at once.
+# the same run with the hardware side on the other host over `rtbot bridge` (one Zenoh
+# worker, the default, then --zenoh-runtimes), and a remote monitor on two robots at once.
 #
 #   scripts/distributed.sh                      # 60 s runs, release build
 #   DIST_SECONDS=20 scripts/distributed.sh
+#   DIST_MONITORS=0 scripts/distributed.sh     # without part 4 (for paired builds)
 #
 # Environment: RTBOT_BIN (default target/release/rtbot, built when missing),
 # DIST_OUT (default runs/<timestamp>-distributed). Needs jq, unshare, nsenter, ip.
@@ -83,28 +84,31 @@ fg "$PA" "$BIN" run --duration "$D" --view none --no-figures --out "$OUT/remote"
   --remote-hardware "quic/$B:7447" "${TLS[@]}" --name host-a > "$OUT/remote.log" 2>&1 || true
 kill -INT "${PIDS[-1]}"; wait "${PIDS[-1]}" 2>/dev/null || true
 
-echo "distributed: 3b/4 the same with both bridges on one Zenoh worker (--zenoh-one-worker), ${D} s"
+echo "distributed: 3b/4 the same with both bridges on Zenoh's own runtimes (--zenoh-runtimes), ${D} s"
 bg "$OUT/bridge-b1.log" on "$PB" "$BIN" bridge --role hardware --hardware sim --prefix remote1 --listen "quic/$B:7448" \
-  "${TLS[@]}" --name host-b --commanders host-a --run-dir "$OUT/remote1-hw" --zenoh-one-worker
+  "${TLS[@]}" --name host-b --commanders host-a --run-dir "$OUT/remote1-hw" --zenoh-runtimes
 wait_line "$OUT/bridge-b1.log" "bridge: prefix"
 fg "$PA" "$BIN" run --duration "$D" --view none --no-figures --out "$OUT/remote1" --prefix remote1 \
-  --remote-hardware "quic/$B:7448" "${TLS[@]}" --name host-a --zenoh-one-worker > "$OUT/remote1.log" 2>&1 || true
+  --remote-hardware "quic/$B:7448" "${TLS[@]}" --name host-a --zenoh-runtimes > "$OUT/remote1.log" 2>&1 || true
 kill -INT "${PIDS[-1]}"; wait "${PIDS[-1]}" 2>/dev/null || true
 
-echo "distributed: 4/4 a remote monitor on two robots at once, ${D} s"
-for r in 1 2; do
-  bg "$OUT/loop$r-bridge.log" on "$PA" "$BIN" bridge --prefix "robot$r" --listen "quic/$A:745$r" "${TLS[@]}" --name host-a
-  wait_line "$OUT/loop$r-bridge.log" "bridge: prefix"
-  bg "$OUT/mon$r.log" on "$PB" "$BIN" monitor --prefix "robot$r" --remote "quic/$A:745$r" "${TLS[@]}" --name host-b \
-    --view none --run-dir "$OUT/mon$r" --duration $((D + 60))
-  wait_line "$OUT/mon$r.log" "over Zenoh"
-done
-sleep 1
-for r in 1 2; do
-  bg "$OUT/robot$r.log" on "$PA" "$BIN" run --prefix "robot$r" --duration "$D" --view none --no-figures --out "$OUT/robot$r" --cpus $((r - 1)),$((r - 1))
-done
-for r in 1 2; do wait "${PIDS[-$r]}" || true; done
-for _ in $(seq 100); do [[ -f $OUT/mon1/report.json && -f $OUT/mon2/report.json ]] && break; sleep 0.2; done
+MON=${DIST_MONITORS:-1}
+if [[ $MON == 1 ]]; then
+  echo "distributed: 4/4 a remote monitor on two robots at once, ${D} s"
+  for r in 1 2; do
+    bg "$OUT/loop$r-bridge.log" on "$PA" "$BIN" bridge --prefix "robot$r" --listen "quic/$A:745$r" "${TLS[@]}" --name host-a
+    wait_line "$OUT/loop$r-bridge.log" "bridge: prefix"
+    bg "$OUT/mon$r.log" on "$PB" "$BIN" monitor --prefix "robot$r" --remote "quic/$A:745$r" "${TLS[@]}" --name host-b \
+      --view none --run-dir "$OUT/mon$r" --duration $((D + 60))
+    wait_line "$OUT/mon$r.log" "over Zenoh"
+  done
+  sleep 1
+  for r in 1 2; do
+    bg "$OUT/robot$r.log" on "$PA" "$BIN" run --prefix "robot$r" --duration "$D" --view none --no-figures --out "$OUT/robot$r" --cpus $((r - 1)),$((r - 1))
+  done
+  for r in 1 2; do wait "${PIDS[-$r]}" || true; done
+  for _ in $(seq 100); do [[ -f $OUT/mon1/report.json && -f $OUT/mon2/report.json ]] && break; sleep 0.2; done
+fi
 
 us() { jq -r "$1 / 1000 | . * 10 | round / 10" "$2"; }
 {
@@ -115,14 +119,22 @@ us() { jq -r "$1 / 1000 | . * 10 | round / 10" "$2"; }
   l=$OUT/local/report.json
   echo "| one host: state publish -> command publish (controller round trip) | $(us .latency.round_trip.p50_ns $l) | $(us .latency.round_trip.p99_ns $l) | $(us .latency.round_trip.p999_ns $l) | $(us .latency.round_trip.max_ns $l) | $(jq .ticks $l) ticks, $(jq .deadline_misses $l) misses, $(jq .safety.safe_stop_events $l) safe stops, verdict $(jq -r .verdict $l) |"
   r=$OUT/remote/report.json
-  echo "| two hosts: state publish -> command at the hardware's bridge | $(us .network.hardware_round_trip.p50_ns $r) | $(us .network.hardware_round_trip.p99_ns $r) | $(us .network.hardware_round_trip.p999_ns $r) | $(us .network.hardware_round_trip.max_ns $r) | $(jq .ticks $r) ticks, $(jq .deadline_misses $r) misses, $(jq .safety.safe_stop_events $r) safe stops, $(jq .safety.rejected_commands $r) rejected commands, verdict $(jq -r .verdict $r) |"
+  echo "| two hosts (one Zenoh worker, the default): state publish -> command at the hardware's bridge | $(us .network.hardware_round_trip.p50_ns $r) | $(us .network.hardware_round_trip.p99_ns $r) | $(us .network.hardware_round_trip.p999_ns $r) | $(us .network.hardware_round_trip.max_ns $r) | $(jq .ticks $r) ticks, $(jq .deadline_misses $r) misses, $(jq .safety.safe_stop_events $r) safe stops, $(jq .safety.rejected_commands $r) rejected commands, verdict $(jq -r .verdict $r) |"
   echo "| two hosts: the controller's machine, state arrival -> command departure | $(us .network.controller_turnaround.p50_ns $r) | $(us .network.controller_turnaround.p99_ns $r) | $(us .network.controller_turnaround.p999_ns $r) | $(us .network.controller_turnaround.max_ns $r) | network share at p50 $(us .network.network_share_p50_ns $r) us |"
   r=$OUT/remote1/report.json
-  echo "| the same, one Zenoh worker: state publish -> command at the hardware's bridge | $(us .network.hardware_round_trip.p50_ns $r) | $(us .network.hardware_round_trip.p99_ns $r) | $(us .network.hardware_round_trip.p999_ns $r) | $(us .network.hardware_round_trip.max_ns $r) | $(jq .ticks $r) ticks, $(jq .deadline_misses $r) misses, $(jq .safety.safe_stop_events $r) safe stops, $(jq .safety.rejected_commands $r) rejected commands, verdict $(jq -r .verdict $r) |"
-  echo "| the same, one Zenoh worker: state arrival -> command departure | $(us .network.controller_turnaround.p50_ns $r) | $(us .network.controller_turnaround.p99_ns $r) | $(us .network.controller_turnaround.p999_ns $r) | $(us .network.controller_turnaround.max_ns $r) | network share at p50 $(us .network.network_share_p50_ns $r) us |"
+  echo "| the same, Zenoh's runtimes (--zenoh-runtimes): state publish -> command at the hardware's bridge | $(us .network.hardware_round_trip.p50_ns $r) | $(us .network.hardware_round_trip.p99_ns $r) | $(us .network.hardware_round_trip.p999_ns $r) | $(us .network.hardware_round_trip.max_ns $r) | $(jq .ticks $r) ticks, $(jq .deadline_misses $r) misses, $(jq .safety.safe_stop_events $r) safe stops, $(jq .safety.rejected_commands $r) rejected commands, verdict $(jq -r .verdict $r) |"
+  echo "| the same, Zenoh's runtimes: state arrival -> command departure | $(us .network.controller_turnaround.p50_ns $r) | $(us .network.controller_turnaround.p99_ns $r) | $(us .network.controller_turnaround.p999_ns $r) | $(us .network.controller_turnaround.max_ns $r) | network share at p50 $(us .network.network_share_p50_ns $r) us |"
   for m in 1 2; do
+    [[ $MON == 1 ]] || break
     j=$OUT/mon$m/report.json
     echo "| remote monitor, robot $m: network round trip (pings) | $(us .remote.network_round_trip.p50_ns $j) | $(us .remote.network_round_trip.p99_ns $j) | $(us .remote.network_round_trip.p999_ns $j) | $(us .remote.network_round_trip.max_ns $j) | $(jq .ticks $j) ticks, monitor missed $(jq .safety.monitor_missed $j), local run's ticks $(jq .ticks $OUT/robot$m/report.json) |"
+  done
+  echo
+  fl=$(jq .p50_ns "$OUT/floor.json"); lo=$(jq .latency.round_trip.p50_ns "$OUT/local/report.json")
+  for r in "remote:one Zenoh worker (the default)" "remote1:Zenoh's runtimes"; do
+    hw=$(jq .network.hardware_round_trip.p50_ns "$OUT/${r%%:*}/report.json")
+    jq -rn --argjson hw "$hw" --argjson lo "$lo" --argjson fl "$fl" --arg r "${r#*:}" \
+      '"\($r): the bridge adds \(($hw - $lo) / 100 | round / 10) us at p50 to the one-host round trip; 2x the floor is \(2 * $fl / 100 | round / 10) us: \(if $hw - $lo <= 2 * $fl then "within" else "over" end)"'
   done
 } | tee "$OUT/summary.md"
 echo "distributed: results in $OUT"

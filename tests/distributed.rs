@@ -360,8 +360,8 @@ struct RemoteHw {
     lab: Lab,
     p: String,
     sc: String,
-    /// Both bridges with `--zenoh-one-worker`.
-    one_worker: bool,
+    /// Both bridges with `--zenoh-runtimes` (else one Zenoh worker, their default).
+    runtimes: bool,
 }
 
 impl RemoteHw {
@@ -370,7 +370,7 @@ impl RemoteHw {
     fn start(tag: &str, child: bool) -> Option<RemoteHw> {
         let lab = Lab::new(tag, 100_000)?;
         let (p, sc) = (prefix(&format!("rhw{tag}")), tolerant_scenario());
-        let mut r = RemoteHw { lab, p, sc, bridge: None, hw: None, one_worker: tag.ends_with('1') };
+        let mut r = RemoteHw { lab, p, sc, bridge: None, hw: None, runtimes: tag.ends_with('1') };
         if !child {
             let a = ["hardware-sim", "--clock", "hardware", "--scenario", &r.sc, "--prefix", &r.p, "--no-rt"];
             r.hw = Some(r.lab.spawn(&r.lab.b, &a, &r.lab.dir.join("hw.log")));
@@ -407,8 +407,8 @@ impl RemoteHw {
         if child {
             a.extend(["--hardware", "sim", "--no-rt"]);
         }
-        if self.one_worker {
-            a.push("--zenoh-one-worker");
+        if self.runtimes {
+            a.push("--zenoh-runtimes");
         }
         let b = lab.spawn(&lab.b, &a, &log);
         assert!(wait_for(&log, "bridge: prefix", Duration::from_secs(20)), "bridge B: {}", log_of(&log));
@@ -444,8 +444,8 @@ impl RemoteHw {
             "--name",
             "host-a",
         ];
-        if self.one_worker {
-            a.push("--zenoh-one-worker");
+        if self.runtimes {
+            a.push("--zenoh-runtimes");
         }
         (self.lab.spawn(&self.lab.a, &a, &self.lab.dir.join("run.log")), out)
     }
@@ -460,18 +460,21 @@ fn finish(run: &mut Proc, out: &Path, log: &Path) -> Report {
 fn a_remote_hardware_side_with_another_clock_tracks_the_line_and_reports_the_network() {
     let _alone = alone();
     let Some(r) = RemoteHw::start("h", true) else { return };
-    remote_hardware_run_tracks_and_reports(&r);
-}
-
-/// The same run with both bridges on one Zenoh worker (`--zenoh-one-worker`): they say
-/// so, and the loop behaves as with Zenoh's runtimes; a `loop` bridge refuses the option.
-#[test]
-fn with_one_zenoh_worker_the_remote_hardware_side_runs_the_same() {
-    let _alone = alone();
-    let Some(r) = RemoteHw::start("w1", true) else { return };
+    // One Zenoh worker: the default of the hardware and controller roles.
     assert!(log_of(&r.lab.dir.join("bridge-b.log")).contains("Zenoh on one worker"));
     remote_hardware_run_tracks_and_reports(&r);
     assert!(log_of(&r.lab.dir.join("run.log")).contains("Zenoh on one worker"));
+}
+
+/// The same run with both bridges on Zenoh's own runtimes (`--zenoh-runtimes`): they say
+/// so, and the loop behaves as with one worker; a `loop` bridge refuses `--zenoh-one-worker`.
+#[test]
+fn on_zenohs_own_runtimes_the_remote_hardware_side_runs_the_same() {
+    let _alone = alone();
+    let Some(r) = RemoteHw::start("w1", true) else { return };
+    assert!(log_of(&r.lab.dir.join("bridge-b.log")).contains("Zenoh's runtimes"));
+    remote_hardware_run_tracks_and_reports(&r);
+    assert!(log_of(&r.lab.dir.join("run.log")).contains("Zenoh's runtimes"));
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_rtbot"))
         .args(["bridge", "--role", "loop", "--zenoh-one-worker", "--prefix", "x"])
         .output()

@@ -181,8 +181,9 @@ pub enum Role {
 }
 
 impl Role {
-    /// Whether a bridge of this role may run Zenoh on one worker ([`crate::runtime`]):
-    /// the two ends of a remote arm's command and state streams. A `loop` bridge serves
+    /// Whether a bridge of this role may run Zenoh on one worker ([`crate::runtime`]), as
+    /// it does unless told otherwise: the two ends of a remote arm's command and state
+    /// streams. A `loop` bridge serves
     /// remote monitors, whose telemetry waits for room in their queues (congestion
     /// control *block*) inside Zenoh's tasks: with one worker that wait would hold up
     /// every other stream.

@@ -93,10 +93,15 @@ pub struct RunArgs {
     #[arg(long, value_delimiter = ',')]
     pub operators: Vec<String>,
     /// Run Zenoh's tasks on one worker thread (`bridge::runtime`), and every export with
-    /// congestion control drop: lower latency, slower recovery after a link failure
+    /// congestion control drop: the default of the `hardware` and `controller` roles
     /// (docs/distributed.md). Not with the `loop` role, which serves remote monitors.
     #[arg(long)]
     pub zenoh_one_worker: bool,
+    /// Run Zenoh on its own five runtimes (Zenoh's default), also with the `hardware` and
+    /// `controller` roles: telemetry and operator requests then wait for room rather than
+    /// being dropped; the state -> command round trip is slower (docs/distributed.md).
+    #[arg(long, conflicts_with = "zenoh_one_worker")]
+    pub zenoh_runtimes: bool,
     /// Scenario file (the model hash arriving samples must carry).
     #[arg(long, default_value = "config/scenarios/default.toml")]
     pub scenario: PathBuf,
@@ -187,18 +192,26 @@ fn directions(a: &RunArgs) -> Result<Directions> {
     Ok(Directions::new(export, import)?)
 }
 
-/// `--zenoh-one-worker`: refused for the `loop` role, else Zenoh's runtimes on one worker.
-fn one_worker(a: &RunArgs) -> Result<()> {
-    if a.zenoh_one_worker {
-        anyhow::ensure!(
-            a.role.may_use_one_worker(),
-            "--zenoh-one-worker: not with the `{}` role, whose remote monitors' telemetry waits for room inside Zenoh's tasks",
-            a.role.name()
-        );
+/// Whether Zenoh runs on one worker: `--zenoh-runtimes` says no, `--zenoh-one-worker`
+/// (refused for the `loop` role) yes, else the role's default (one worker for the
+/// `hardware` and `controller` roles).
+fn wants_one_worker(a: &RunArgs) -> Result<bool> {
+    anyhow::ensure!(
+        !a.zenoh_one_worker || a.role.may_use_one_worker(),
+        "--zenoh-one-worker: not with the `{}` role, whose remote monitors' telemetry waits for room inside Zenoh's tasks",
+        a.role.name()
+    );
+    Ok(!a.zenoh_runtimes && a.role.may_use_one_worker())
+}
+
+/// [`wants_one_worker`], and Zenoh's runtimes set up for it.
+fn one_worker(a: &RunArgs) -> Result<bool> {
+    let one = wants_one_worker(a)?;
+    if one {
         // SAFETY: `rtbot bridge` has started no thread and made no Zenoh call yet.
         unsafe { bridge::runtime::use_one_worker() };
     }
-    Ok(())
+    Ok(one)
 }
 
 fn net_config(a: &RunArgs, name: &str) -> NetConfig {
@@ -215,7 +228,7 @@ fn net_config(a: &RunArgs, name: &str) -> NetConfig {
 }
 
 fn serve(a: RunArgs) -> Result<ExitCode> {
-    one_worker(&a)?;
+    let one_worker = one_worker(&a)?;
     let name = a.name.clone().unwrap_or_else(hostname);
     let net = net_config(&a, &name);
     if a.print_config {
@@ -233,7 +246,7 @@ fn serve(a: RunArgs) -> Result<ExitCode> {
         expect: expect_of(&a.scenario)?,
         net,
         ping_every_ms: 0,
-        never_block: a.zenoh_one_worker,
+        never_block: one_worker,
     };
     let b = match bridge::Bridge::start(opts) {
         Ok(b) => b,
@@ -254,7 +267,7 @@ fn serve(a: RunArgs) -> Result<ExitCode> {
         if a.connect.is_empty() { String::new() } else { format!("connected to {}", a.connect.join(" ")) },
         names(&directions.export),
         names(&directions.import),
-        if a.zenoh_one_worker { "; Zenoh on one worker, every export drop" } else { "" }
+        if one_worker { "; Zenoh on one worker, every export drop" } else { "; Zenoh's runtimes" }
     );
     let mut hw = a.hardware.as_deref().map(|k| start_hardware(k, &a)).transpose()?;
     let end = a.duration.map(|d| std::time::Instant::now() + Duration::from_secs_f64(d));
@@ -337,4 +350,35 @@ fn start_hardware(kind: &str, a: &RunArgs) -> Result<ChildProc> {
     }
     let plan = rtbot::launch::Plan::new(exe, &a.scenario, &a.prefix, k);
     plan.spawn(rtbot::launch::Role::Hardware, &extra, &Output::Inherit).context("starting the hardware side")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(clap::Parser)]
+    struct Cli {
+        #[command(flatten)]
+        run: RunArgs,
+    }
+
+    fn one(args: &[&str]) -> Result<bool> {
+        let cli = Cli::try_parse_from(std::iter::once("bridge").chain(args.iter().copied()))?;
+        wants_one_worker(&cli.run)
+    }
+
+    #[test]
+    fn a_remote_arms_bridges_run_on_one_worker_unless_told_and_a_loop_bridge_never() {
+        assert!(one(&["--role", "hardware"]).unwrap());
+        assert!(one(&["--role", "controller"]).unwrap());
+        assert!(one(&["--role", "hardware", "--zenoh-one-worker"]).unwrap());
+        assert!(!one(&["--role", "hardware", "--zenoh-runtimes"]).unwrap());
+        assert!(!one(&["--role", "controller", "--zenoh-runtimes"]).unwrap());
+        assert!(!one(&[]).unwrap(), "the loop role keeps Zenoh's runtimes");
+        assert!(!one(&["--role", "observe"]).unwrap());
+        let e = one(&["--role", "loop", "--zenoh-one-worker"]).unwrap_err().to_string();
+        assert!(e.contains("not with the `loop` role"), "{e}");
+        assert!(one(&["--role", "hardware", "--zenoh-one-worker", "--zenoh-runtimes"]).is_err(), "the two conflict");
+    }
 }

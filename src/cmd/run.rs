@@ -296,6 +296,9 @@ fn spawn_bridge(plan: &Plan, endpoint: &str, args: &Args, run_dir: &Path, out: &
     if args.zenoh_one_worker {
         cmd.arg("--zenoh-one-worker");
     }
+    if args.zenoh_runtimes {
+        cmd.arg("--zenoh-runtimes");
+    }
     ChildProc::spawn("bridge", cmd, out).context("starting the bridge to the remote hardware side")
 }
 

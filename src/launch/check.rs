@@ -85,9 +85,13 @@ pub struct RunArgs {
     #[arg(long)]
     pub name: Option<String>,
     /// With --remote-hardware: the bridge runs Zenoh on one worker (`rtbot bridge
-    /// --zenoh-one-worker`; lower latency, slower recovery: docs/distributed.md).
-    #[arg(long)]
+    /// --zenoh-one-worker`), its default for this role (docs/distributed.md).
+    #[arg(long, requires = "remote_hardware")]
     pub zenoh_one_worker: bool,
+    /// With --remote-hardware: the bridge runs Zenoh on Zenoh's own runtimes (`rtbot
+    /// bridge --zenoh-runtimes`; a slower state -> command round trip).
+    #[arg(long, conflicts_with = "zenoh_one_worker", requires = "remote_hardware")]
+    pub zenoh_runtimes: bool,
 }
 
 impl Default for RunArgs {
@@ -113,6 +117,7 @@ impl Default for RunArgs {
             foxglove_hz: monitor::mcap::live::DEFAULT_LIVE_HZ,
             remote_hardware: None,
             zenoh_one_worker: false,
+            zenoh_runtimes: false,
             tls_dir: PathBuf::from("certs"),
             name: None,
         }
