@@ -254,11 +254,12 @@ fn a_remote_monitor_sees_the_same_run_as_a_local_one() {
     assert_eq!(a.ticks, b.ticks, "ticks");
     assert_eq!(a.deadline_misses, b.deadline_misses, "deadline_misses");
     assert_eq!(a.tracking.ee_error_max_m, b.tracking.ee_error_max_m);
-    // Over QUIC nothing of the telemetry is lost (it goes with congestion control block);
-    // commands and states go with drop, so a loaded VM may lose a few of them on the way.
+    // Over QUIC nothing is lost: a `loop` bridge exports telemetry, and its commands and
+    // states, which only observers receive, with congestion control block.
     assert_eq!(b.streams.telemetry.missed, 0, "telemetry missed by the remote monitor");
-    let missed = b.safety.monitor_missed;
-    assert!(missed * 10 <= a.ticks, "the remote monitor missed {missed} samples");
+    assert_eq!(b.streams.state.missed, 0, "states missed by the remote monitor");
+    assert_eq!(b.streams.command.missed, 0, "commands missed by the remote monitor");
+    assert_eq!(b.safety.monitor_missed, 0);
     // The hardware publishes states before and after the controller's run: the two
     // monitors attach and stop at slightly different instants of that stream.
     let states = |r: &Report| r.streams.state.accepted as f64;

@@ -4,10 +4,12 @@
 //! - **Export** (iceoryx2 to Zenoh): each sample's bytes are put, unchanged, on the Zenoh
 //!   key of the same name (express; commands and states dropped rather than queued behind
 //!   a congested link, since a late command is worth nothing; telemetry and operator
-//!   requests never dropped, unless [`Options::never_block`]; commands and states at
+//!   requests never dropped, unless [`Options::never_block`], nor commands and states
+//!   meant only for observers, [`Options::observers_only`]; commands and states at
 //!   Zenoh's real-time priority). Commands and states are exported by a task on Zenoh's
-//!   transmit runtime woken by the service's event (`command-ready`, `state-ready`),
-//!   telemetry and operator requests by a thread polling every millisecond.
+//!   transmit runtime woken by the service's event (`command-ready`, `state-ready`), or
+//!   by a thread woken by it when they may wait; telemetry and operator requests by a
+//!   thread polling every millisecond.
 //! - **Import** (Zenoh to iceoryx2), in Zenoh's receiving task (no hand-over to another
 //!   thread): each arriving payload must have the sample's exact size and pass the
 //!   header check (magic, contract version, kind, model hash, joint count); commands,
@@ -29,8 +31,9 @@ use contract::wire::{CommandSample, Expect, OperatorSample, StateSample, Telemet
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use rtsys::clock::now_ns;
+use std::future::Future;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex, mpsc};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 use zenoh::Wait;
@@ -82,6 +85,11 @@ pub struct Options {
     /// operator requests too): for a bridge on one Zenoh worker ([`crate::runtime`]),
     /// where a router forwarding a waiting sample would hold up every other stream.
     pub never_block: bool,
+    /// The whole loop runs on this machine: the exported commands and states are for
+    /// observers only (remote monitors), so they wait for room like telemetry instead of
+    /// being dropped, from a thread of their own woken by their event (a wait inside
+    /// Zenoh's transmit runtime would hold up its one worker). Ignored with `never_block`.
+    pub observers_only: bool,
 }
 
 /// A running bridge. Dropping it without [`Bridge::stop`] stops it too.
@@ -90,8 +98,8 @@ pub struct Bridge {
     opts: Options,
     stop: Arc<AtomicBool>,
     threads: Vec<JoinHandle<()>>,
-    /// The exports running as tasks on Zenoh's runtime: each disconnects when it ends.
-    tasks: Vec<mpsc::Receiver<()>>,
+    /// The exports running as tasks on Zenoh's runtime, by service.
+    tasks: Vec<(Service, tokio::task::JoinHandle<()>)>,
     stats: Arc<Stats>,
     subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
     _queryables: Vec<zenoh::query::Queryable<()>>,
@@ -217,14 +225,15 @@ impl Bridge {
     fn export(&mut self, s: Service) -> Result<(), BridgeError> {
         let key = s.key(&self.opts.prefix);
         let realtime = matches!(s, Service::Command | Service::State);
-        let drop = realtime || self.opts.never_block;
+        let drop = (realtime && !self.opts.observers_only) || self.opts.never_block;
         let publisher = self
             .session
             .declare_publisher(key.clone())
-            // Commands and states are dropped rather than queued behind a congested link
-            // (late, they are worth nothing); telemetry and operator requests block the
-            // bridge's thread instead, so that a remote monitor misses nothing (unless
-            // `never_block`).
+            // Commands and states on their way to a controller or a hardware side are
+            // dropped rather than queued behind a congested link (late, they are worth
+            // nothing); telemetry and operator requests, and commands and states meant
+            // only for observers, wait for room instead, so that a remote monitor misses
+            // nothing (unless `never_block`).
             .congestion_control(if drop { CongestionControl::Drop } else { CongestionControl::Block })
             .priority(if realtime { Priority::RealTime } else { Priority::Data })
             .express(true)
@@ -238,23 +247,26 @@ impl Bridge {
             exports_state: false,
         };
         match s {
-            Service::Command => self.start_export(Export::<CommandSample>::new(s, ctx, publisher)?),
-            Service::State => self.start_export(Export::<StateSample>::new(s, ctx, publisher)?),
-            Service::Telemetry => self.start_export(Export::<TelemetrySample>::new(s, ctx, publisher)?),
-            Service::Operator => self.start_export(Export::<OperatorSample>::new(s, ctx, publisher)?),
+            Service::Command => self.start_export(Export::<CommandSample>::new(s, ctx, publisher)?, drop),
+            Service::State => self.start_export(Export::<StateSample>::new(s, ctx, publisher)?, drop),
+            Service::Telemetry => self.start_export(Export::<TelemetrySample>::new(s, ctx, publisher)?, drop),
+            Service::Operator => self.start_export(Export::<OperatorSample>::new(s, ctx, publisher)?, drop),
         }
     }
 
-    /// A service with an event as a task on Zenoh's runtime, else a thread of its own
-    /// ([`crate::export`]).
-    fn start_export<T: Wire>(&mut self, e: Export<T>) -> Result<(), BridgeError> {
+    /// A service with an event: a task on Zenoh's runtime when its puts never wait
+    /// (`drop`), else a thread woken by the event; a service without one: a thread polling
+    /// every millisecond ([`crate::export`]).
+    fn start_export<T: Wire>(&mut self, e: Export<T>, drop: bool) -> Result<(), BridgeError> {
         let s = e.service();
+        let name = format!("bridge-out-{}", s.name());
         match s.event(&self.opts.prefix) {
-            Some(event) => {
-                self.tasks.push(e.spawn_evented(&event)?);
+            Some(event) if drop => {
+                self.tasks.push((s, e.spawn_evented(&event)?));
                 Ok(())
             }
-            None => self.spawn(format!("bridge-out-{}", s.name()), move || e.run_polled()),
+            Some(event) => self.spawn(name, move || e.run_woken(&event)),
+            None => self.spawn(name, move || e.run_polled()),
         }
     }
 
@@ -333,8 +345,8 @@ impl Bridge {
         for h in self.threads.drain(..) {
             let _ = h.join();
         }
-        for t in self.tasks.drain(..) {
-            let _ = t.recv_timeout(Duration::from_secs(1));
+        for (s, t) in self.tasks.drain(..) {
+            end_task(s, t);
         }
         let _ = self.session.close().wait();
     }
@@ -345,6 +357,24 @@ impl Drop for Bridge {
         if !self.threads.is_empty() || !self.tasks.is_empty() || !self.subscribers.is_empty() {
             self.halt();
         }
+    }
+}
+
+/// Wait up to 1 s for an export's task to see the stop flag (it looks every 10 ms), and
+/// say so if it panicked or would not end (then it is aborted).
+fn end_task(s: Service, mut t: tokio::task::JoinHandle<()>) {
+    let until = std::time::Instant::now() + Duration::from_secs(1);
+    while !t.is_finished() && std::time::Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    if !t.is_finished() {
+        eprintln!("bridge: the {} export did not stop within 1 s: aborted", s.name());
+        t.abort();
+        return;
+    }
+    let mut cx = std::task::Context::from_waker(std::task::Waker::noop());
+    if let std::task::Poll::Ready(Err(e)) = std::pin::Pin::new(&mut t).poll(&mut cx) {
+        eprintln!("bridge: the {} export ended with an error: {e}", s.name());
     }
 }
 

@@ -4,8 +4,14 @@
 //!   `state-ready`): a task on Zenoh's transmit runtime, woken by the readiness of the
 //!   iceoryx2 listener's file descriptor (tokio's `AsyncFd`). The put then wakes no other
 //!   thread: Zenoh's transmit task runs on the same worker as soon as the export's task
-//!   waits again, and with `--zenoh-one-worker` so do QUIC's drivers ([`crate::runtime`]).
-//!   A task never waits in a put: both streams go with congestion control *drop*.
+//!   yields, which it does after every put, and on one worker (the default of a remote
+//!   arm's bridges) so do QUIC's drivers ([`crate::runtime`]). A task never waits in a
+//!   put: both streams go with congestion control *drop*, and Zenoh drops at once rather
+//!   than wait for a free batch (`wait_before_drop` 0, [`crate::netconf`]): that batch
+//!   could only come back from the transmit task this worker is running.
+//! - **Commands and states for observers only** (a bridge of the whole loop,
+//!   `Options::observers_only`: they wait for room in a queue, congestion control
+//!   *block*, which must not happen inside Zenoh's runtime): a thread woken by the event.
 //! - **Telemetry and operator requests** (no event; telemetry may wait for room in a
 //!   queue, congestion control *block*): a thread of their own, polled every millisecond.
 //!
@@ -14,15 +20,15 @@
 use crate::bridge::{BridgeError, Ctx};
 use crate::services::{Service, Wire, bytes_of, from_bytes};
 use crate::stats::Stats;
-use contract::ports::{Ipc, SvcThreadsafe, drain, take_events};
+use contract::ports::{Ipc, SvcThreadsafe, drain, take_events, wait_event};
 use contract::wire::CommandSample;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::FileDescriptorBased;
 use rtsys::clock::now_ns;
 use std::os::fd::{AsRawFd, RawFd};
-use std::sync::atomic::Ordering;
-use std::sync::mpsc;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 use tokio::io::Interest;
 use tokio::io::unix::AsyncFd;
@@ -41,6 +47,8 @@ pub(crate) struct Export<T: Wire> {
     publisher: zenoh::pubsub::Publisher<'static>,
     /// How often a waiting task looks at the stop flag and drains ([`CHECK_EVERY`]).
     check_every: Duration,
+    /// Times the export woke (an event, or its check interval).
+    wakes: Arc<AtomicU64>,
 }
 
 /// A raw descriptor for `AsyncFd`; it stays owned by the listener it came from.
@@ -63,7 +71,7 @@ impl<T: Wire> Export<T> {
     pub(crate) fn new(s: Service, ctx: Ctx, publisher: zenoh::pubsub::Publisher<'static>) -> Result<Self, BridgeError> {
         let ipc = Ipc::new_threadsafe(&ctx.prefix, &format!("bridge-out-{}", s.name()))?;
         let sub = ipc.subscriber::<T>(&s.key(&ctx.prefix), 1024)?;
-        Ok(Export { s, ctx, ipc, sub, publisher, check_every: CHECK_EVERY })
+        Ok(Export { s, ctx, ipc, sub, publisher, check_every: CHECK_EVERY, wakes: Arc::default() })
     }
 
     /// The exported service.
@@ -71,23 +79,40 @@ impl<T: Wire> Export<T> {
         self.s
     }
 
-    /// Put every pending sample on Zenoh, counted.
-    fn forward_pending(&self) {
+    /// Put one sample on Zenoh, counted: `forwarded` when Zenoh took it (its congestion
+    /// control may still drop it on the way; the receiver counts those as gaps).
+    fn forward(&self, t: &T) {
         let flow = self.ctx.stats.out(self.s);
-        drain(&self.sub, |t: &T| {
-            flow.received.fetch_add(1, Ordering::Relaxed);
-            if self.publisher.put(bytes_of(t).to_vec()).wait().is_err() {
-                flow.send_errors.fetch_add(1, Ordering::Relaxed);
-                return;
-            }
-            flow.forwarded.fetch_add(1, Ordering::Relaxed);
-            if self.s == Service::Command
-                && let Some(c) = from_bytes::<CommandSample>(bytes_of(t))
-                && let Some(arrived) = self.ctx.stats.arrival_of(c.answers_state_sequence)
-            {
-                Stats::record(&self.ctx.stats.controller_turnaround, now_ns().saturating_sub(arrived));
-            }
-        });
+        flow.received.fetch_add(1, Ordering::Relaxed);
+        if self.publisher.put(bytes_of(t).to_vec()).wait().is_err() {
+            flow.send_errors.fetch_add(1, Ordering::Relaxed);
+            return;
+        }
+        flow.forwarded.fetch_add(1, Ordering::Relaxed);
+        if self.s == Service::Command
+            && let Some(c) = from_bytes::<CommandSample>(bytes_of(t))
+            && let Some(arrived) = self.ctx.stats.arrival_of(c.answers_state_sequence)
+        {
+            Stats::record(&self.ctx.stats.controller_turnaround, now_ns().saturating_sub(arrived));
+        }
+    }
+
+    /// Put every pending sample on Zenoh (a thread's export).
+    fn forward_pending(&self) {
+        drain(&self.sub, |t: &T| self.forward(t));
+    }
+
+    /// Put every pending sample on Zenoh, yielding after each so that Zenoh's transmit
+    /// task, on this worker, sends it and frees its batch (a task's export).
+    async fn forward_pending_yielding(&self) {
+        loop {
+            let t = match self.sub.receive() {
+                Ok(Some(sample)) => *sample.payload(),
+                _ => return,
+            };
+            self.forward(&t);
+            tokio::task::yield_now().await;
+        }
     }
 
     /// A service without an event: poll every millisecond until the bridge stops.
@@ -99,15 +124,26 @@ impl<T: Wire> Export<T> {
         Ok(())
     }
 
+    /// A service with an event whose puts may wait for room: a thread woken by the event
+    /// (or every [`CHECK_EVERY`]) until the bridge stops.
+    pub(crate) fn run_woken(self, event: &str) -> Result<(), BridgeError> {
+        let listener = self.ipc.listener(event)?;
+        while !self.ctx.stop.load(Ordering::Relaxed) {
+            wait_event(&listener, self.check_every);
+            self.wakes.fetch_add(1, Ordering::Relaxed);
+            self.forward_pending();
+        }
+        Ok(())
+    }
+
     /// A service with an event: a task on Zenoh's transmit runtime, woken by the event.
-    /// The returned channel disconnects when the task has ended.
-    pub(crate) fn spawn_evented(self, event: &str) -> Result<mpsc::Receiver<()>, BridgeError> {
+    pub(crate) fn spawn_evented(self, event: &str) -> Result<tokio::task::JoinHandle<()>, BridgeError> {
         let listener = self.ipc.listener(event)?;
         let rt: &tokio::runtime::Handle = &zenoh_runtime::ZRuntime::TX;
         let _in_runtime = rt.enter();
         // SAFETY: the descriptor is the listener's, open for as long as the listener
-        // lives; `Woken` drops the registration before the listener, and nothing here
-        // reads or closes it.
+        // lives; `Woken` drops the registration before the listener, and only the
+        // listener itself reads it or closes it.
         let fd = unsafe {
             let raw = listener.file_descriptor().native_handle();
             AsyncFd::register_with_interest(ListenerFd(raw), Interest::READABLE)
@@ -116,13 +152,7 @@ impl<T: Wire> Export<T> {
             what: format!("registering the {event} listener with Zenoh's runtime"),
             message: e.to_string(),
         })?;
-        let woken = Woken { fd, listener };
-        let (done, ended) = mpsc::channel::<()>();
-        rt.spawn(async move {
-            let _done = done;
-            self.run_evented(woken).await;
-        });
-        Ok(ended)
+        Ok(rt.spawn(self.run_evented(Woken { fd, listener })))
     }
 
     async fn run_evented(self, w: Woken) {
@@ -137,8 +167,9 @@ impl<T: Wire> Export<T> {
                 }
                 Err(_) => {}
             }
+            self.wakes.fetch_add(1, Ordering::Relaxed);
             take_events(&w.listener);
-            self.forward_pending();
+            self.forward_pending_yielding().await;
         }
     }
 }
@@ -151,6 +182,7 @@ mod tests {
     use contract::wire::{Expect, Header, StateSample, kind};
     use std::sync::Arc;
     use std::sync::atomic::AtomicBool;
+    use std::sync::mpsc;
 
     const EXPECT: Expect = Expect { model_hash: 0x5eed, n_joints: 3 };
 
@@ -170,20 +202,44 @@ mod tests {
         s
     }
 
+    /// How the export runs, to wait for its end.
+    enum Ended {
+        Task(tokio::task::JoinHandle<()>),
+        Thread(std::thread::JoinHandle<()>),
+    }
+
+    impl Ended {
+        fn within(&self, d: Duration) -> bool {
+            let until = std::time::Instant::now() + d;
+            loop {
+                let done = match self {
+                    Ended::Task(t) => t.is_finished(),
+                    Ended::Thread(t) => t.is_finished(),
+                };
+                if done || std::time::Instant::now() > until {
+                    return done;
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        }
+    }
+
     struct Rig {
         prefix: Prefix,
         session: zenoh::Session,
         arrived: mpsc::Receiver<Vec<u8>>,
         stop: Arc<AtomicBool>,
         stats: Arc<Stats>,
-        ended: mpsc::Receiver<()>,
+        ended: Ended,
+        wakes: Arc<AtomicU64>,
         ipc: Ipc,
         _sub: zenoh::pubsub::Subscriber<()>,
     }
 
     /// A state export, woken by its event or every `check_every`, putting to a Zenoh
-    /// subscriber of the same session.
-    fn rig(tag: &str, check_every: Duration) -> Rig {
+    /// subscriber of the same session: a task on Zenoh's runtime, or with `thread` a
+    /// thread of its own ([`Export::run_woken`]).
+    fn rig(tag: &str, check_every: Duration, thread: bool) -> Rig {
         let prefix = Prefix::new(&format!("brexp{tag}{}", std::process::id())).unwrap();
         let session = lonely_session();
         let key = Service::State.key(&prefix);
@@ -206,9 +262,15 @@ mod tests {
             exports_state: false,
         };
         let export = Export::<StateSample> { check_every, ..Export::new(Service::State, ctx, publisher).unwrap() };
-        let ended = export.spawn_evented(&prefix.state_event()).unwrap();
+        let event = prefix.state_event();
+        let wakes = export.wakes.clone();
+        let ended = if thread {
+            Ended::Thread(std::thread::spawn(move || export.run_woken(&event).unwrap()))
+        } else {
+            Ended::Task(export.spawn_evented(&event).unwrap())
+        };
         let ipc = Ipc::new(&prefix, "test-hardware").unwrap();
-        Rig { prefix, session, arrived, stop, stats, ended, ipc, _sub }
+        Rig { prefix, session, arrived, stop, stats, ended, wakes, ipc, _sub }
     }
 
     impl Rig {
@@ -226,11 +288,7 @@ mod tests {
         }
 
         fn expect_end(self, forwarded: u64) {
-            assert_eq!(
-                self.ended.recv_timeout(Duration::from_secs(2)),
-                Err(mpsc::RecvTimeoutError::Disconnected),
-                "the task ended"
-            );
+            assert!(self.ended.within(Duration::from_secs(2)), "the export ended");
             // Counted after the put (a local subscriber gets the sample inside the put).
             assert_eq!(self.stats.out(Service::State).forwarded.load(Ordering::Relaxed), forwarded);
             let _ = self.session.close().wait();
@@ -241,7 +299,19 @@ mod tests {
     /// into iceoryx2 reaches Zenoh in order, unchanged, and a stop is seen at the next event.
     #[test]
     fn an_evented_export_is_woken_by_each_event_and_puts_every_sample() {
-        let r = rig("ev", Duration::from_secs(3600));
+        woken_by_each_event(rig("ev", Duration::from_secs(3600), false));
+    }
+
+    /// The same for the thread of an export whose puts may wait (observers only).
+    #[test]
+    fn a_woken_thread_export_is_woken_by_each_event_and_puts_every_sample() {
+        woken_by_each_event(rig("th", Duration::from_secs(3600), true));
+    }
+
+    /// 50 states, each with its event, then a burst of 5 with one event: all arrive in
+    /// order; the export woke about once per event (not a spin on a readiness never
+    /// cleared), and it ends at the event after the stop.
+    fn woken_by_each_event(r: Rig) {
         let p = r.ipc.publisher::<StateSample>(&Service::State.key(&r.prefix)).unwrap();
         let n = r.ipc.notifier(&r.prefix.state_event()).unwrap();
         for seq in 1..=50u64 {
@@ -249,16 +319,25 @@ mod tests {
             n.notify().unwrap();
             r.expect_arrival(seq);
         }
+        for seq in 51..=55u64 {
+            r.publish(&p, seq);
+        }
+        n.notify().unwrap();
+        for seq in 51..=55u64 {
+            r.expect_arrival(seq);
+        }
+        let wakes = r.wakes.load(Ordering::Relaxed);
+        assert!(wakes <= 60, "{wakes} wake-ups for 51 events: a spin");
         r.stop.store(true, Ordering::Relaxed);
         n.notify().unwrap();
-        r.expect_end(50);
+        r.expect_end(55);
     }
 
     /// Without an event, the periodic drain still forwards a sample, and the task sees a
     /// stop within its check interval.
     #[test]
     fn an_evented_export_drains_without_an_event_and_stops_unwoken() {
-        let r = rig("poll", CHECK_EVERY);
+        let r = rig("poll", CHECK_EVERY, false);
         let p = r.ipc.publisher::<StateSample>(&Service::State.key(&r.prefix)).unwrap();
         r.publish(&p, 7);
         r.expect_arrival(7);

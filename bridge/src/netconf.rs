@@ -174,7 +174,12 @@ impl NetConfig {
             // message in full under the link's lock, so congestion control (drop) and
             // priorities do nothing, and a stalled observer would hold back the states
             // the controller waits for (docs/distributed.md).
-            "transport": {"link": {"tx": {"lease": LEASE_MS, "keep_alive": 4}, "tls": {
+            // A put with congestion control drop finds no free batch only when the link
+            // cannot keep up: it is dropped at once (Zenoh's default waits up to 1 ms), so
+            // that it never holds up the worker whose transmit task would free the batch
+            // (`crate::export`).
+            "transport": {"link": {"tx": {"lease": LEASE_MS, "keep_alive": 4,
+                "queue": {"congestion_control": {"drop": {"wait_before_drop": 0}}}}, "tls": {
                 "root_ca_certificate": p(&self.tls.ca),
                 "listen_certificate": p(&self.tls.cert),
                 "listen_private_key": p(&self.tls.key),
@@ -245,9 +250,12 @@ mod tests {
         zenoh::Config::from_json5(&v.to_string()).expect("zenoh 1.10 parses the client configuration");
         let v = net(&["quic/127.0.0.1:7447"], &["quic/127.0.0.2:7447"]).to_json().unwrap();
         assert_eq!(v["transport"]["link"]["tx"]["lease"], LEASE_MS);
+        assert_eq!(v["transport"]["link"]["tx"]["queue"]["congestion_control"]["drop"]["wait_before_drop"], 0);
         assert!(v["transport"].get("unicast").is_none(), "the normal transport: drop and priorities apply");
         let subjects = &v["access_control"]["subjects"][0];
         assert_eq!(subjects["link_protocols"], serde_json::json!(["quic"]));
-        zenoh::Config::from_json5(&v.to_string()).expect("zenoh 1.10 parses a QUIC configuration");
+        let c = zenoh::Config::from_json5(&v.to_string()).expect("zenoh 1.10 parses a QUIC configuration");
+        let wait = c.get_json("transport/link/tx/queue/congestion_control/drop/wait_before_drop").unwrap();
+        assert_eq!(wait, "0", "a drop is at once");
     }
 }

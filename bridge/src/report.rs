@@ -10,7 +10,9 @@ use std::collections::BTreeMap;
 pub struct FlowReport {
     /// Samples taken in (from iceoryx2 for an export, from Zenoh for an import).
     pub received: u64,
-    /// Samples passed on.
+    /// Samples passed on: for an export, handed to Zenoh (its congestion control may
+    /// still drop one on the way; the receiver counts those as sequence gaps); for an
+    /// import, published into iceoryx2.
     pub forwarded: u64,
     /// Refused on arrival, by header reason (`magic`, `version`, `model_hash`, ...).
     pub refused_header: BTreeMap<String, u64>,

@@ -3,12 +3,13 @@
 //! Zenoh 1.10 runs its tasks on five tokio runtimes (receive, transmit, acceptor,
 //! application, network), and QUIC's endpoint and connection drivers on the one that
 //! opened the link; a sample crossing a bridge then hops between threads several times,
-//! and on a loaded 2-core machine every hop is a wake-up of 20-90 us. With
-//! `--zenoh-one-worker` a bridge process hands them all to one runtime with one worker,
-//! so a sample's way through Zenoh and QUIC stays on one thread: lower latency, slower
-//! recovery after a link failure (both measured: `docs/distributed.md`). The bridge's own
-//! work in those tasks never waits (an import publishes into iceoryx2 and returns, a ping
-//! is asked with congestion control *drop*, stats are answered from a thread).
+//! and on a loaded 2-core machine every hop is a wake-up of 20-90 us. A bridge of a remote
+//! arm (the `hardware` and `controller` roles, unless `--zenoh-runtimes`) hands them all
+//! to one runtime with one worker, so a sample's way through the bridge, Zenoh and QUIC
+//! stays on one thread (measured: `docs/distributed.md`). The bridge's own work in those
+//! tasks never waits (an import publishes into iceoryx2 and returns, an export puts with
+//! congestion control *drop*, which Zenoh drops at once when no batch is free, a ping is
+//! asked with *drop*, stats are answered from a thread).
 
 /// The `ZENOH_RUNTIME` value (Zenoh's RON syntax) a bridge process uses unless the
 /// variable is set.

@@ -19,7 +19,9 @@ pub fn histogram() -> Histogram<u64> {
 pub struct Flow {
     /// Samples taken in (from iceoryx2 for an export, from Zenoh for an import).
     pub received: AtomicU64,
-    /// Samples passed on.
+    /// Samples passed on: for an export, handed to Zenoh (its congestion control may
+    /// still drop one on the way; the receiver counts those as sequence gaps); for an
+    /// import, published into iceoryx2.
     pub forwarded: AtomicU64,
     /// Refused on arrival, by header reason ([`Reject::code`]).
     pub refused_header: [AtomicU64; Reject::CODES],

@@ -600,7 +600,7 @@ pub fn drain<S: IoxService, T: Debug + ZeroCopySend + Copy>(
 /// Wait up to `timeout` for an event on `listener`, draining every pending one.
 /// Returns whether any arrived.
 #[inline]
-pub fn wait_event(listener: &Listener<Svc>, timeout: Duration) -> bool {
+pub fn wait_event<S: IoxService>(listener: &Listener<S>, timeout: Duration) -> bool {
     let mut got = false;
     let _ = listener.timed_wait(|_| got = true, timeout);
     got

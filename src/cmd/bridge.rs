@@ -204,14 +204,32 @@ fn wants_one_worker(a: &RunArgs) -> Result<bool> {
     Ok(!a.zenoh_runtimes && a.role.may_use_one_worker())
 }
 
-/// [`wants_one_worker`], and Zenoh's runtimes set up for it.
-fn one_worker(a: &RunArgs) -> Result<bool> {
+/// [`wants_one_worker`], and Zenoh's runtimes set up for it. Returns it and how the start
+/// line names Zenoh's runtimes (`ZENOH_RUNTIME`, when set, is what Zenoh uses; with
+/// `--zenoh-runtimes` it is refused, since Zenoh's own runtimes were asked for).
+fn one_worker(a: &RunArgs) -> Result<(bool, String)> {
     let one = wants_one_worker(a)?;
-    if one {
+    let env = std::env::var("ZENOH_RUNTIME").ok();
+    anyhow::ensure!(
+        !(a.zenoh_runtimes && env.is_some()),
+        "--zenoh-runtimes: ZENOH_RUNTIME is set ({}); unset it for Zenoh's own runtimes",
+        env.unwrap_or_default()
+    );
+    let named = if one {
         // SAFETY: `rtbot bridge` has started no thread and made no Zenoh call yet.
-        unsafe { bridge::runtime::use_one_worker() };
-    }
-    Ok(one)
+        let v = unsafe { bridge::runtime::use_one_worker() };
+        if v == bridge::runtime::ONE_WORKER {
+            "Zenoh on one worker, every export drop".to_string()
+        } else {
+            format!("Zenoh on ZENOH_RUNTIME={v}, every export drop")
+        }
+    } else {
+        match env {
+            Some(v) => format!("Zenoh's runtimes as ZENOH_RUNTIME={v} sets them"),
+            None => "Zenoh's runtimes".to_string(),
+        }
+    };
+    Ok((one, named))
 }
 
 fn net_config(a: &RunArgs, name: &str) -> NetConfig {
@@ -228,7 +246,7 @@ fn net_config(a: &RunArgs, name: &str) -> NetConfig {
 }
 
 fn serve(a: RunArgs) -> Result<ExitCode> {
-    let one_worker = one_worker(&a)?;
+    let (one_worker, runtimes) = one_worker(&a)?;
     let name = a.name.clone().unwrap_or_else(hostname);
     let net = net_config(&a, &name);
     if a.print_config {
@@ -247,6 +265,7 @@ fn serve(a: RunArgs) -> Result<ExitCode> {
         net,
         ping_every_ms: 0,
         never_block: one_worker,
+        observers_only: a.role == Role::Loop,
     };
     let b = match bridge::Bridge::start(opts) {
         Ok(b) => b,
@@ -260,14 +279,13 @@ fn serve(a: RunArgs) -> Result<ExitCode> {
     };
     let names = |l: &[Service]| l.iter().map(|s| s.name()).collect::<Vec<_>>().join(",");
     println!(
-        "bridge: prefix {}, {} as {name}, {}{}; export [{}], import [{}]{}",
+        "bridge: prefix {}, {} as {name}, {}{}; export [{}], import [{}]; {runtimes}",
         prefix.as_str(),
         a.role.name(),
         if a.listen.is_empty() { String::new() } else { format!("listening on {} ", a.listen.join(" ")) },
         if a.connect.is_empty() { String::new() } else { format!("connected to {}", a.connect.join(" ")) },
         names(&directions.export),
         names(&directions.import),
-        if one_worker { "; Zenoh on one worker, every export drop" } else { "; Zenoh's runtimes" }
     );
     let mut hw = a.hardware.as_deref().map(|k| start_hardware(k, &a)).transpose()?;
     let end = a.duration.map(|d| std::time::Instant::now() + Duration::from_secs_f64(d));

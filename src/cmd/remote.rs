@@ -89,6 +89,7 @@ pub fn monitor(cmd: MonitorCmd) -> Result<ExitCode> {
         net: cmd.remote.net(&endpoint),
         ping_every_ms: 100,
         never_block: false,
+        observers_only: false,
     };
     let b = bridge::Bridge::start(opts).with_context(|| format!("connecting to {endpoint}"))?;
     println!("monitor: prefix {} of {endpoint}, over Zenoh (TLS, as {})", args.prefix, cmd.remote.name());
