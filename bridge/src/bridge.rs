@@ -190,14 +190,19 @@ impl Bridge {
         Ok(())
     }
 
-    fn import(&mut self, s: Service) -> Result<(), BridgeError> {
-        let ctx = Ctx {
+    /// What an import or export shares with the bridge.
+    fn ctx(&self, exports_state: bool) -> Ctx {
+        Ctx {
             prefix: self.opts.prefix.clone(),
             expect: self.opts.expect,
             stats: self.stats.clone(),
             stop: self.stop.clone(),
-            exports_state: self.opts.directions.export.contains(&Service::State),
-        };
+            exports_state,
+        }
+    }
+
+    fn import(&mut self, s: Service) -> Result<(), BridgeError> {
+        let ctx = self.ctx(self.opts.directions.export.contains(&Service::State));
         let sub = match s {
             Service::Command => self.subscribe(Importer::<CommandSample>::new(s, ctx)?),
             Service::State => self.subscribe(Importer::<StateSample>::new(s, ctx)?),
@@ -239,13 +244,7 @@ impl Bridge {
             .express(true)
             .wait()
             .map_err(zerr(format!("declaring the publisher of {key}")))?;
-        let ctx = Ctx {
-            prefix: self.opts.prefix.clone(),
-            expect: self.opts.expect,
-            stats: self.stats.clone(),
-            stop: self.stop.clone(),
-            exports_state: false,
-        };
+        let ctx = self.ctx(false);
         match s {
             Service::Command => self.start_export(Export::<CommandSample>::new(s, ctx, publisher)?, drop),
             Service::State => self.start_export(Export::<StateSample>::new(s, ctx, publisher)?, drop),
@@ -265,8 +264,7 @@ impl Bridge {
                 self.tasks.push((s, e.spawn_evented(&event)?));
                 Ok(())
             }
-            Some(event) => self.spawn(name, move || e.run_woken(&event)),
-            None => self.spawn(name, move || e.run_polled()),
+            event => self.spawn(name, move || e.run_on_thread(event.as_deref())),
         }
     }
 

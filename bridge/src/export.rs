@@ -115,21 +115,18 @@ impl<T: Wire> Export<T> {
         }
     }
 
-    /// A service without an event: poll every millisecond until the bridge stops.
-    pub(crate) fn run_polled(self) -> Result<(), BridgeError> {
+    /// On a thread of its own until the bridge stops: woken by `event` (or every
+    /// [`CHECK_EVERY`]) when the service has one and its puts may wait for room, else
+    /// polling every millisecond.
+    pub(crate) fn run_on_thread(self, event: Option<&str>) -> Result<(), BridgeError> {
+        let listener = event.map(|e| self.ipc.listener(e)).transpose()?;
         while !self.ctx.stop.load(Ordering::Relaxed) {
-            std::thread::sleep(Duration::from_millis(1));
-            self.forward_pending();
-        }
-        Ok(())
-    }
-
-    /// A service with an event whose puts may wait for room: a thread woken by the event
-    /// (or every [`CHECK_EVERY`]) until the bridge stops.
-    pub(crate) fn run_woken(self, event: &str) -> Result<(), BridgeError> {
-        let listener = self.ipc.listener(event)?;
-        while !self.ctx.stop.load(Ordering::Relaxed) {
-            wait_event(&listener, self.check_every);
+            match &listener {
+                Some(l) => {
+                    wait_event(l, self.check_every);
+                }
+                None => std::thread::sleep(Duration::from_millis(1)),
+            }
             self.wakes.fetch_add(1, Ordering::Relaxed);
             self.forward_pending();
         }
@@ -238,7 +235,7 @@ mod tests {
 
     /// A state export, woken by its event or every `check_every`, putting to a Zenoh
     /// subscriber of the same session: a task on Zenoh's runtime, or with `thread` a
-    /// thread of its own ([`Export::run_woken`]).
+    /// thread of its own ([`Export::run_on_thread`]).
     fn rig(tag: &str, check_every: Duration, thread: bool) -> Rig {
         let prefix = Prefix::new(&format!("brexp{tag}{}", std::process::id())).unwrap();
         let session = lonely_session();
@@ -265,7 +262,7 @@ mod tests {
         let event = prefix.state_event();
         let wakes = export.wakes.clone();
         let ended = if thread {
-            Ended::Thread(std::thread::spawn(move || export.run_woken(&event).unwrap()))
+            Ended::Thread(std::thread::spawn(move || export.run_on_thread(Some(&event)).unwrap()))
         } else {
             Ended::Task(export.spawn_evented(&event).unwrap())
         };
